@@ -32,8 +32,6 @@ import argparse
 import json
 import math
 import os
-import re
-import shutil
 import subprocess
 import sys
 import tempfile
@@ -41,11 +39,11 @@ import time
 from pathlib import Path
 
 import numpy as np
+from anchors import DEFAULT_ANCHOR_DIR, run_c_anchor
 from scipy.integrate import solve_ivp
 
 import servogantry as sg
 
-REPO_ROOT = Path(__file__).resolve().parents[1]
 TS = 1e-4
 DURATION = 10.0
 
@@ -69,19 +67,20 @@ def lugre_open_loop_rhs(force, lugre: sg.LuGre, axis: sg.Axis):
     return rhs
 
 
-def accuracy(exact_sine: bool) -> dict:
-    n = round(DURATION / TS)
-    t_samples = np.arange(n + 1) * TS
-    f_samples = 2.0 * np.sin(np.pi * t_samples)
-    axis, lugre = sg.Axis(), sg.LuGre(beta1=math.sqrt(1e5))
-    result = sg.simulate(
-        open_loop_force=(t_samples, f_samples),
-        duration=DURATION,
-        Ts=TS,
-        axis=axis,
-        friction=lugre,
-        disturbance=sg.Disturbance.none(),
-    )
+OPEN_LOOP_AXIS = sg.Axis()
+OPEN_LOOP_LUGRE = sg.LuGre(beta1=math.sqrt(1e5))
+
+
+def open_loop_force_samples() -> tuple[np.ndarray, np.ndarray]:
+    """The open-loop test force F = 2 sin(2 pi 0.5 t) N sampled at t_k = k Ts (k = 0..N)."""
+    t_samples = np.arange(round(DURATION / TS) + 1) * TS
+    return t_samples, 2.0 * np.sin(np.pi * t_samples)
+
+
+def radau_reference(exact_sine: bool) -> tuple[np.ndarray, dict]:
+    """Position at t_k from solve_ivp(Radau, rtol=1e-10), and a description."""
+    t_samples, f_samples = open_loop_force_samples()
+    n = t_samples.size - 1
 
     def piecewise_linear(t):
         k = min(int(t / TS), n - 1)
@@ -92,26 +91,52 @@ def accuracy(exact_sine: bool) -> dict:
 
     start = time.perf_counter()
     sol = solve_ivp(
-        lugre_open_loop_rhs(sine if exact_sine else piecewise_linear, lugre, axis),
+        lugre_open_loop_rhs(sine if exact_sine else piecewise_linear, OPEN_LOOP_LUGRE,
+                            OPEN_LOOP_AXIS),
         (0.0, DURATION),
         [0.0, 0.0, 0.0],
         method="Radau",
         rtol=1e-10,
         atol=[1e-14, 1e-12, 1e-16],
-        t_eval=result.time,
-    )
-    dx = float(np.max(np.abs(result["position"] - sol.y[0])))
-    span = float(np.ptp(sol.y[0]))
-    return {
-        "benchmark": "accuracy",
-        "case": "open loop, F = 2 sin(2 pi 0.5 t) N, 10 s, Ts = 1e-4 s, default integrator",
+        t_eval=t_samples[:-1],
+    )  # fmt: skip
+    return sol.y[0], {
         "reference": "solve_ivp Radau rtol=1e-10",
         "reference_force": "exact sine" if exact_sine else "piecewise-linear samples at k Ts",
+        "reference_seconds": time.perf_counter() - start,
+        "reference_nfev": int(sol.nfev),
+    }
+
+
+def open_loop_error(reference: np.ndarray, integrator: sg.Integrator) -> dict:
+    """Max position error of ``integrator`` on the open-loop test against ``reference``."""
+    result = sg.simulate(
+        open_loop_force=open_loop_force_samples(),
+        duration=DURATION,
+        Ts=TS,
+        axis=OPEN_LOOP_AXIS,
+        friction=OPEN_LOOP_LUGRE,
+        disturbance=sg.Disturbance.none(),
+        integrator=integrator,
+    )
+    dx = float(np.max(np.abs(result["position"] - reference)))
+    span = float(np.ptp(reference))
+    return {
+        "integrator": integrator.model_dump(),
+        "rhs_evaluations": result.stats["rhs_evaluations"],
         "max_abs_dx_m": dx,
         "position_range_m": span,
         "max_dx_relative": dx / span,
-        "reference_seconds": time.perf_counter() - start,
-        "reference_nfev": int(sol.nfev),
+    }
+
+
+def accuracy(exact_sine: bool) -> dict:
+    reference, about = radau_reference(exact_sine)
+    return {
+        "benchmark": "accuracy",
+        "case": "open loop, F = 2 sin(2 pi 0.5 t) N, 10 s, Ts = 1e-4 s, default integrator",
+        **about,
+        **open_loop_error(reference, sg.Integrator()),
     }
 
 
@@ -154,32 +179,16 @@ def cold_start() -> dict:
 
 
 def anchor(anchor_dir: Path, our_wall_s: float) -> dict:
-    source = anchor_dir / "closed_loop.c"
-    gcc = shutil.which("gcc")
-    if gcc is None or not source.is_file():
-        return {"benchmark": "anchor", "skipped": f"need gcc and {source}"}
-    with tempfile.TemporaryDirectory(prefix="anchor-") as tmp:
-        exe = Path(tmp) / "closed_loop"
-        subprocess.run(
-            [gcc, "-O2", "-march=native", "-o", str(exe), str(source), "-lm"], check=True
-        )
-        out = subprocess.run(
-            [str(exe), "pid", "3"], check=True, capture_output=True, text=True
-        ).stdout
-    match = re.search(r"^wall_s\s+(\S+)", out, re.MULTILINE)
-    rms = re.search(r"^rms_e\s+(\S+)", out, re.MULTILINE)
-    if match is None:
-        return {"benchmark": "anchor", "skipped": "no wall_s line in closed_loop output"}
-    c_wall = float(match.group(1))
+    c = run_c_anchor(anchor_dir, "pid", 3)
     return {
         "benchmark": "anchor",
-        "anchor": f"{source} (gcc -O2 -march=native), 'closed_loop pid 3'",
-        "c_pid_wall_s": c_wall,
-        "c_pid_rms_error_m": float(rms.group(1)) if rms else None,
+        "anchor": f"{anchor_dir / 'closed_loop.c'} (gcc -O2 -march=native), 'closed_loop pid 3'",
+        "c_pid_wall_s": c["wall_s"],
+        "c_pid_rms_error_m": c["rms_e"],
         "servogantry_pd_wall_s": our_wall_s,
-        "ratio_to_c": our_wall_s / c_wall,
+        "ratio_to_c": our_wall_s / c["wall_s"],
         "note": "different controllers (our PD vs the anchor's PID); same plant, sensor, "
-        "RK4 with 10 sub-steps per sample",
+        "RK4 with 10 sub-steps per sample; benchmarks/closed_loop.py runs the same controllers",
     }
 
 
@@ -189,7 +198,7 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument(
         "--anchor-dir",
         type=Path,
-        default=REPO_ROOT / ".." / "shared" / "bench",
+        default=DEFAULT_ANCHOR_DIR,
         help="directory holding closed_loop.c (default: ../shared/bench from the repo root)",
     )
     parser.add_argument(

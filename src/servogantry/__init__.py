@@ -18,6 +18,7 @@ from servogantry.simulation import (
     SimulationResult,
     Sine,
     simulate,
+    simulate_batch,
     simulate_gantry,
     tracking_metrics,
 )
@@ -44,6 +45,7 @@ __all__ = [
     "VelocityEstimator",
     "__version__",
     "simulate",
+    "simulate_batch",
     "simulate_gantry",
     "tracking_metrics",
 ]

@@ -16,7 +16,8 @@ import pytest
 from scipy import signal
 from scipy.integrate import solve_ivp
 
-from servogantry import Axis, CoulombViscous, Disturbance, LuGre, simulate
+from servogantry import Axis, CoulombViscous, Disturbance, Integrator, LuGre, simulate
+from servogantry.models.plant import lugre_sine_slopes, plant_slopes
 
 TS = 1e-4  # control period [s] (the default), also the force sample period
 
@@ -92,7 +93,15 @@ def check_against_reference(result, ref_position, label):
     return rel
 
 
-def test_lugre_open_loop_sine_force_matches_radau():
+# the anchor's scheme (the default) and Dormand-Prince 5 with located reversals,
+# one step per period (about 1/6 of the right-hand-side evaluations)
+SCHEMES = pytest.mark.parametrize(
+    "integrator", [Integrator(), Integrator(method="dp5", substeps=1)], ids=["rk4x10", "dp5x1"]
+)
+
+
+@SCHEMES
+def test_lugre_open_loop_sine_force_matches_radau(integrator):
     """(a) F(t) = 2 sin(2 pi 0.5 t) N, no disturbance, 2 s (one force period).
 
     The engine sees F only through its samples at t_k = k Ts and holds it
@@ -111,6 +120,7 @@ def test_lugre_open_loop_sine_force_matches_radau():
         axis=Axis(),
         friction=canonical_lugre(),
         disturbance=Disturbance.none(),
+        integrator=integrator,
     )
     assert result.success
     np.testing.assert_array_equal(result.time, t_samples[:-1])  # same grid by construction
@@ -122,7 +132,8 @@ def test_lugre_open_loop_sine_force_matches_radau():
     check_against_reference(result, ref[0], "sine force")
 
 
-def test_lugre_open_loop_default_disturbance_matches_radau():
+@SCHEMES
+def test_lugre_open_loop_default_disturbance_matches_radau(integrator):
     """(b) zero force, default d(t) = 0.2 sin(2 pi t) + 0.1 sin(2 pi 5 t) N, 2 s.
 
     |d| <= 0.3 N < Fc: the stage stays in presliding (range ~ 6 um) with
@@ -135,8 +146,11 @@ def test_lugre_open_loop_default_disturbance_matches_radau():
         axis=Axis(),
         friction=canonical_lugre(),
         disturbance=Disturbance(),
+        integrator=integrator,
     )
     assert result.success
+    if integrator.method == "dp5":  # 7 evaluations per period, 13 more at a reversal
+        assert result.stats["rhs_evaluations"] < 0.25 * 40 * result.time.size
 
     def disturbance(t):
         return 0.2 * math.sin(TWO_PI * 1.0 * t) + 0.1 * math.sin(TWO_PI * 5.0 * t)
@@ -149,6 +163,18 @@ def test_lugre_open_loop_default_disturbance_matches_radau():
     np.testing.assert_allclose(
         result["disturbance"], [disturbance(t) for t in result.time], rtol=0, atol=1e-15
     )
+
+
+def test_specialised_lugre_right_hand_side_equals_the_general_one_exactly():
+    rng = np.random.default_rng(4)
+    fp = canonical_lugre().to_array()
+    dp = Disturbance(sine_phases=(0.3, -1.0)).to_array()
+    ap = Axis().to_array()
+    for _ in range(200):
+        t, x1, x2, z, force = rng.normal(size=5) * [1.0, 1e-2, 1e-2, 1e-5, 3.0]
+        assert lugre_sine_slopes(t, x1, x2, z, force, ap, fp, dp) == plant_slopes(
+            t, x1, x2, z, force, ap, fp, dp
+        )
 
 
 def step_response(t, F0):

@@ -22,6 +22,7 @@ import numba as nb
 import numpy as np
 from pydantic import Field, model_validator
 
+from servogantry.compiled import HOT, INLINE
 from servogantry.controllers.base import ControlContext, Controller
 from servogantry.models.base import ParameterError
 from servogantry.models.friction import LuGre
@@ -117,14 +118,14 @@ FIELD_DOCS = {
 }
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(**INLINE)
 def _clamp(x, lo, hi):
     return min(max(x, lo), hi)
 
 
-@nb.njit(cache=True, inline="always")
-def _observer_update(z, a, drive, Ts, exponential):
-    """One period of ``z' = drive - a z``: forward Euler or the exact update.
+@nb.njit(**INLINE)
+def _observer_update(z, a, v, correction, Ts, exponential):
+    """One period of ``z' = v - a z + correction``: forward Euler or the exact update.
 
     Forward Euler is unstable for ``a Ts > 2`` (fast sliding, ``|x2| >
     2 g / (sigma0 Ts)``, 0.2 m/s by default); beyond ``a Ts = 1`` the exact
@@ -132,11 +133,11 @@ def _observer_update(z, a, drive, Ts, exponential):
     accurate."""
     if (exponential and a * Ts > 1e-12) or a * Ts > 1.0:
         decay = math.exp(-a * Ts)
-        return decay * z + (1.0 - decay) / a * drive
-    return z + Ts * (drive - a * z)
+        return decay * z + (1.0 - decay) / a * (v + correction)
+    return z + Ts * (v - a * z + correction)
 
 
-@nb.njit(cache=True)
+@nb.njit(**HOT)
 def asmc_step(p, st, y, v, t, ref, sig):
     """ASMC step [V]: eqs. (8)-(15) with the section 8 and 10 options."""
     Ts = p[_TS]
@@ -157,16 +158,15 @@ def asmc_step(p, st, y, v, t, ref, sig):
     r = abs(vc) / g
     z0 = st[_Z0]
     z1 = st[_Z1]
+    sgn = 1.0 if s > 0.0 else (-1.0 if s < 0.0 else 0.0)
+    sat = _clamp(s / p[_PHI], -1.0, 1.0)
+    # (9), summed term by term in the order of the equation
+    uu = p[_A2] * y + p[_A1] * v + ref[2] - surface_rate
     comp = 0.0
     if p[_COMP] != 0.0:
         comp = st[_TH1] * z0 + st[_TH2] * vc - st[_TH3] * r * z1
-    sgn = 1.0 if s > 0.0 else (-1.0 if s < 0.0 else 0.0)
-    sat = _clamp(s / p[_PHI], -1.0, 1.0)
-    # (9)
-    uu = (
-        p[_A2] * y + p[_A1] * v + ref[2] - surface_rate + comp
-        - p[_K1] * s - p[_K2] * abs(s) ** p[_ALPHA] * sgn - st[_D] * sat
-    ) / p[_B]  # fmt: skip
+        uu = uu + st[_TH1] * z0 + st[_TH2] * vc - st[_TH3] * r * z1
+    uu = (uu - p[_K1] * s - p[_K2] * abs(s) ** p[_ALPHA] * sgn - st[_D] * sat) / p[_B]
     u = _clamp(uu, -p[_UMAX], p[_UMAX])
     frozen = p[_AW] != 0.0 and u != uu
     if p[_ADAPT] != 0.0 and not frozen:
@@ -188,15 +188,18 @@ def asmc_step(p, st, y, v, t, ref, sig):
         st[_TH3] = _clamp(st[_TH3], p[_TH3MIN], p[_TH3MAX])
         if p[_COUPLE23] != 0.0:
             st[_TH3] = p[_SIGMA0] * st[_TH2]
-        dD = p[_GD] * abs(s) if abs(s) >= p[_DZD] else 0.0  # (15), dead zone
-        st[_D] = _clamp(st[_D] + Ts * (dD - leak * st[_D]), 0.0, p[_DMAX])
+        if abs(s) >= p[_DZD]:
+            st[_D] += Ts * p[_GD] * abs(s)  # (15), outside the dead zone
+        if leak != 0.0:
+            st[_D] -= Ts * leak * st[_D]
+        st[_D] = _clamp(st[_D], 0.0, p[_DMAX])
     if p[_INTEGRAL] != 0.0 and not frozen:
         st[_IE] += Ts * e
     # dual observer (10)-(11)
     a = p[_SIGMA0] * r
     exponential = p[_EXPOBS] != 0.0
-    st[_Z0] = _observer_update(z0, a, vc - p[_L0] * s, Ts, exponential)
-    st[_Z1] = _observer_update(z1, a, vc + p[_L1] * r * s, Ts, exponential)
+    st[_Z0] = _observer_update(z0, a, vc, -p[_L0] * s, Ts, exponential)
+    st[_Z1] = _observer_update(z1, a, vc, p[_L1] * r * s, Ts, exponential)
     sig[0] = s
     sig[1] = z0
     sig[2] = z1

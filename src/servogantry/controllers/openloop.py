@@ -10,12 +10,13 @@ from typing import ClassVar
 import numba as nb
 import numpy as np
 
+from servogantry.compiled import HOT
 from servogantry.controllers.base import ControlContext, Controller
 
 KIND = 0
 
 
-@nb.njit(cache=True)
+@nb.njit(**HOT)
 def open_loop_step(p, s, y, v, t, ref, sig):
     """Return the next stored command [V] (the last one once exhausted)."""
     k = int(s[0])

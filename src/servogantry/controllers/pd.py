@@ -12,6 +12,7 @@ import numba as nb
 import numpy as np
 from pydantic import Field
 
+from servogantry.compiled import HOT
 from servogantry.controllers.base import ControlContext, Controller
 
 KIND = 1
@@ -29,7 +30,7 @@ FIELD_DOCS = {
 }
 
 
-@nb.njit(cache=True)
+@nb.njit(**HOT)
 def pd_step(p, s, y, v, t, ref, sig):
     """PD law with acceleration feed-forward [V]."""
     u = (ref[2] + p[1] * (ref[0] - y) + p[2] * (ref[1] - v)) / p[0]

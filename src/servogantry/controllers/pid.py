@@ -18,6 +18,7 @@ import numba as nb
 import numpy as np
 from pydantic import Field
 
+from servogantry.compiled import HOT, INLINE
 from servogantry.controllers.base import ControlContext, Controller
 
 KIND = 2
@@ -40,7 +41,7 @@ FIELD_DOCS = {
 }
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(**INLINE)
 def pid_law(p, s, y, v, ref, extra):
     """PID + feed-forward command [V] with ``extra`` [m/s^2] added before 1/b;
     updates the integrator unless clipped. Returns (u, clipped)."""
@@ -55,7 +56,7 @@ def pid_law(p, s, y, v, ref, extra):
     return u, clipped
 
 
-@nb.njit(cache=True)
+@nb.njit(**HOT)
 def pid_step(p, s, y, v, t, ref, sig):
     """PID step kernel [V]; logs the integral of the error [m s]."""
     u, _ = pid_law(p, s, y, v, ref, 0.0)

@@ -17,6 +17,7 @@ from typing import ClassVar
 import numba as nb
 import numpy as np
 
+from servogantry.compiled import HOT
 from servogantry.controllers import pid
 from servogantry.controllers.base import ControlContext
 from servogantry.controllers.pid import PID, pid_law
@@ -45,7 +46,7 @@ FIELD_DOCS = pid.FIELD_DOCS | {
 }
 
 
-@nb.njit(cache=True)
+@nb.njit(**HOT)
 def pid_lugre_step(p, s, y, v, t, ref, sig):
     """PID + LuGre observer compensation [V]; logs I, z_hat [m], F_hat [N]."""
     sigma0 = p[_P + 1]

@@ -1,5 +1,6 @@
 """Sampled-data loop, trajectories, results and metrics."""
 
+from servogantry.simulation.batch import simulate_batch
 from servogantry.simulation.contour import contour_metrics
 from servogantry.simulation.engine import Integrator, rebuild_simulation, simulate
 from servogantry.simulation.gantry import Coupling, GantryResult, simulate_gantry
@@ -50,6 +51,7 @@ __all__ = [
     "load_scenario",
     "rebuild_simulation",
     "simulate",
+    "simulate_batch",
     "simulate_gantry",
     "square",
     "star",

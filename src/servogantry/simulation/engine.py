@@ -20,11 +20,13 @@ import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Literal
 
 import numba as nb
 import numpy as np
 from pydantic import Field
 
+from servogantry.compiled import HOT, INLINE
 from servogantry.controllers.base import (
     CUSTOM_KIND,
     CompiledController,
@@ -43,7 +45,13 @@ from servogantry.models.friction import (
     friction_state_rate,
 )
 from servogantry.models.parameters import Axis, Disturbance, Sensor
-from servogantry.models.plant import N_STATES, disturbance_force, plant_step_rk4
+from servogantry.models.plant import (
+    METHODS,
+    N_STATES,
+    WORK_ROWS,
+    disturbance_force,
+    plant_step,
+)
 from servogantry.simulation.results import CORE_SIGNALS, SimulationResult, Status
 from servogantry.simulation.trajectories import Hold, Sine, Trajectory
 
@@ -57,8 +65,14 @@ class Integrator(Params):
 
     Parameters
     ----------
+    method : {"rk4", "dp5"}
+        ``"rk4"`` (default): classic RK4, ``substeps`` equal sub-steps per
+        period (the reference loop's scheme). ``"dp5"``: Dormand-Prince 5
+        with located velocity reversals; one step per period
+        (``substeps=1``) is already more accurate than RK4 with 10, at a
+        fraction of the right-hand-side evaluations (benchmarks/README.md).
     substeps : int
-        RK4 sub-steps per control period (minimum); >= 1. Default 10. More
+        Sub-steps per control period (minimum); >= 1. Default 10. More
         are taken when the sticking bristle mode ``sqrt(beta0/M)`` or its
         damping rate times the sub-step would exceed ``max_rate_step``.
     max_rate_step : float
@@ -67,11 +81,12 @@ class Integrator(Params):
         (keeps RK4 stable and accurate at speed); 0 disables. Default 0.5.
     """
 
-    substeps: int = Field(10, ge=1, le=100_000, description="RK4 sub-steps per sample")
+    method: Literal["rk4", "dp5"] = Field("rk4", description="plant integration scheme")
+    substeps: int = Field(10, ge=1, le=100_000, description="sub-steps per sample (minimum)")
     max_rate_step: float = Field(0.5, ge=0, le=2.5, description="bound on rate * h")
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(**INLINE)
 def sense_encoder(k, x, noise, q, delay_buf):
     """Encoder sample at ``t_k``: noise, quantisation, whole-sample delay."""
     nbuf = delay_buf.shape[0]
@@ -84,7 +99,7 @@ def sense_encoder(k, x, noise, q, delay_buf):
     return delay_buf[(k + 1) % nbuf]
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(**INLINE)
 def log_state(k, Ts, x, u, y, v_est, fp, dp, ref, log):
     """Write row ``k`` of ``log`` (layout ``CORE_SIGNALS``) at ``t_k``."""
     t = k * Ts
@@ -104,7 +119,7 @@ def log_state(k, Ts, x, u, y, v_est, fp, dp, ref, log):
     row[11] = x[0] - ref[k, 0]
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(**INLINE)
 def state_status(x, position_limit):
     """``Status`` code of a plant state after a step (0: fine)."""
     if not (math.isfinite(x[0]) and math.isfinite(x[1]) and math.isfinite(x[2])):
@@ -114,45 +129,60 @@ def state_status(x, position_limit):
     return 0
 
 
-@nb.njit(cache=True, inline="always")
-def _log_and_advance(
-    k, Ts, x, f0, f1, u, y, v_est, ap, fp, dp, ref, substeps, max_rate_step, position_limit,
-    log, counters, work,
-):  # fmt: skip
-    """Log the state at ``t_k``, then integrate the plant over
-    ``[t_k, t_k + Ts]``; returns a ``Status`` code."""
-    log_state(k, Ts, x, u, y, v_est, fp, dp, ref, log)
-    counters[0] += plant_step_rk4(k * Ts, Ts, x, f0, f1, ap, fp, dp, substeps, max_rate_step,
-                                  work)  # fmt: skip
+@nb.njit(**INLINE)
+def control_sample(k, Ts, x, ref_k, noise, q, delay_buf, kind, cp, cs, vp, vstate, sig, u_max,
+                   command_limit):  # fmt: skip
+    """Steps 2-4 at ``t_k``: encoder, velocity estimate, controller, clipping.
+
+    Returns ``(u, y, v_est, status code)``: code 3 for a non-finite command,
+    4 for ``|u| > command_limit`` before clipping (0: fine).
+    """
+    y = sense_encoder(k, x, noise, q, delay_buf)
+    v_est = estimate_velocity(vp, vstate, y, x[1])
+    u = controller_step(kind, cp, cs, y, v_est, k * Ts, ref_k, sig)
+    if not math.isfinite(u):
+        return u, y, v_est, 3
+    if abs(u) > command_limit:
+        return u, y, v_est, 4
+    return min(max(u, -u_max), u_max), y, v_est, 0
+
+
+@nb.njit(**INLINE)
+def advance(k, Ts, x, f0, f1, ap, fp, dp, method, substeps, max_rate_step, position_limit,
+            counters, work):  # fmt: skip
+    """Step 5: integrate the plant over ``[t_k, t_k + Ts]``; returns a ``Status`` code."""
+    counters[0] += plant_step(method, k * Ts, Ts, x, f0, f1, ap, fp, dp, substeps,
+                              max_rate_step, work)  # fmt: skip
     return state_status(x, position_limit)
 
 
-@nb.njit(cache=True)
+@nb.njit(**HOT)
 def _run_samples(
     k0, k1, Ts, x, ap, fp, dp, ref, noise, q, delay_buf, kind, cp, cs, vp, vstate,
-    mode, force_table, substeps, max_rate_step, position_limit, log, counters,
+    mode, force_table, method, substeps, max_rate_step, position_limit, command_limit, log,
+    counters,
 ):  # fmt: skip
     """Run samples ``k0 <= k < k1`` of a built-in controller (or open-loop
     force); returns (samples done, status code)."""
-    work = np.empty((5, N_STATES))
+    work = np.empty((WORK_ROWS, N_STATES))
     for k in range(k0, k1):
-        y = sense_encoder(k, x, noise, q, delay_buf)
-        v_est = estimate_velocity(vp, vstate, y, x[1])
         if mode == CLOSED_LOOP:
-            u = controller_step(kind, cp, cs, y, v_est, k * Ts, ref[k], log[k, N_CORE:])
-            if not math.isfinite(u):
-                return k - k0, 3
-            u = min(max(u, -ap[4]), ap[4])
+            u, y, v_est, code = control_sample(k, Ts, x, ref[k], noise, q, delay_buf, kind, cp,
+                                               cs, vp, vstate, log[k, N_CORE:], ap[4],
+                                               command_limit)  # fmt: skip
+            if code != 0:
+                return k - k0, code
             f0 = ap[3] * u
             f1 = f0
         else:
+            y = sense_encoder(k, x, noise, q, delay_buf)
+            v_est = estimate_velocity(vp, vstate, y, x[1])
             f0 = force_table[k]
             f1 = force_table[k + 1]
             u = f0 / ap[3]
-        code = _log_and_advance(
-            k, Ts, x, f0, f1, u, y, v_est, ap, fp, dp, ref, substeps, max_rate_step,
-            position_limit, log, counters, work,
-        )  # fmt: skip
+        log_state(k, Ts, x, u, y, v_est, fp, dp, ref, log)
+        code = advance(k, Ts, x, f0, f1, ap, fp, dp, method, substeps, max_rate_step,
+                       position_limit, counters, work)  # fmt: skip
         if code != 0:
             return k + 1 - k0, code
     return k1 - k0, 0
@@ -161,22 +191,23 @@ def _run_samples(
 @nb.njit
 def _run_samples_custom(
     step, k0, k1, Ts, x, ap, fp, dp, ref, noise, q, delay_buf, cp, cs, vp, vstate,
-    substeps, max_rate_step, position_limit, log, counters,
+    method, substeps, max_rate_step, position_limit, command_limit, log, counters,
 ):  # fmt: skip
     """:func:`_run_samples` for a user kernel ``step`` (a first-class numba
     function: compiled per process, not cached)."""
-    work = np.empty((5, N_STATES))
+    work = np.empty((WORK_ROWS, N_STATES))
     for k in range(k0, k1):
         y = sense_encoder(k, x, noise, q, delay_buf)
         v_est = estimate_velocity(vp, vstate, y, x[1])
         u = step(cp, cs, y, v_est, k * Ts, ref[k], log[k, N_CORE:])
         if not math.isfinite(u):
             return k - k0, 3
+        if abs(u) > command_limit:
+            return k - k0, 4
         u = min(max(u, -ap[4]), ap[4])
-        code = _log_and_advance(
-            k, Ts, x, ap[3] * u, ap[3] * u, u, y, v_est, ap, fp, dp, ref, substeps,
-            max_rate_step, position_limit, log, counters, work,
-        )  # fmt: skip
+        log_state(k, Ts, x, u, y, v_est, fp, dp, ref, log)
+        code = advance(k, Ts, x, ap[3] * u, ap[3] * u, ap, fp, dp, method, substeps,
+                       max_rate_step, position_limit, counters, work)  # fmt: skip
         if code != 0:
             return k + 1 - k0, code
     return k1 - k0, 0
@@ -230,6 +261,7 @@ def rebuild_simulation(params: dict) -> dict:
         "nominal_friction": tagged(params["nominal_friction"], "model", FRICTION_MODELS),
         "initial_state": tuple(params["initial_state"]),
         "position_limit": params["position_limit"],
+        "command_limit": params.get("command_limit"),
         "metadata": params.get("metadata", {}),
     }
 
@@ -277,6 +309,16 @@ def check_timing(duration: float, Ts: float, position_limit: float) -> int:
     return n
 
 
+def check_command_limit(command_limit: float | None) -> float:
+    """``command_limit`` [V] as the compiled loop's bound (``inf``: none)."""
+    if command_limit is None:
+        return math.inf
+    number = isinstance(command_limit, int | float) and not isinstance(command_limit, bool)
+    if not (number and command_limit > 0 and not math.isnan(command_limit)):
+        raise ParameterError(f"simulate: command_limit = {command_limit!r}: must be a number > 0 V")
+    return float(command_limit)
+
+
 @dataclass
 class AxisRun:
     """Everything the compiled loop needs for one axis, allocated up front."""
@@ -310,6 +352,11 @@ class AxisRun:
     def kind(self) -> int:
         return self.compiled.kind if self.compiled else -1
 
+    @property
+    def method(self) -> int:
+        """Compiled id of ``integrator.method``."""
+        return METHODS[self.integrator.method]
+
     def plant_arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         return self.axis.to_array(), self.friction.to_array(), self.disturbance.to_array()
 
@@ -321,8 +368,8 @@ class AxisRun:
     def loop_args_custom(self) -> tuple:
         """Arguments of :func:`_run_samples_custom` from ``x`` to ``max_rate_step``."""
         return (self.x, *self.plant_arrays(), self.ref, self.noise, self.sensor.resolution,
-                self.delay_buf, self.cp, self.cs, self.vp, self.vstate, self.substeps,
-                self.integrator.max_rate_step)  # fmt: skip
+                self.delay_buf, self.cp, self.cs, self.vp, self.vstate, self.method,
+                self.substeps, self.integrator.max_rate_step)  # fmt: skip
 
     def params_record(self, duration, Ts, position_limit, metadata) -> dict:
         """The full parameter set of the run (JSON-ready)."""
@@ -369,10 +416,11 @@ class AxisRun:
 def prepare_axis(
     controller, trajectory: Trajectory, n: int, Ts: float, *, axis=None, friction=None,
     sensor=None, disturbance=None, integrator=None, nominal_axis=None, nominal_friction=None,
-    initial_state=(0.0, 0.0, 0.0), reference: np.ndarray | None = None,
+    initial_state=(0.0, 0.0, 0.0), reference: np.ndarray | None = None, with_log: bool = True,
 ) -> AxisRun:  # fmt: skip
     """Validate one axis' inputs and allocate its loop arrays (defaults of
-    :func:`simulate`); ``reference`` (n, 3) overrides ``trajectory.sample``."""
+    :func:`simulate`); ``reference`` (n, 3) overrides ``trajectory.sample``;
+    ``with_log=False`` skips the (n, signals) log (the batch loop keeps none)."""
     axis = axis or Axis()
     friction = friction or LuGre()
     sensor = sensor or Sensor()
@@ -412,7 +460,7 @@ def prepare_axis(
         times=times,
         ref=ref,
         noise=noise,
-        log=np.full((n, len(signal_names)), np.nan),
+        log=np.full((n if with_log else 0, len(signal_names)), np.nan),
         signal_names=signal_names,
         x=np.array(initial_state, dtype=np.float64),
         cp=compiled.params if compiled else np.zeros(1),
@@ -441,6 +489,7 @@ def simulate(
     open_loop_force: tuple[np.ndarray, np.ndarray] | None = None,
     initial_state: tuple[float, float, float] = (0.0, 0.0, 0.0),
     position_limit: float = 1.0,
+    command_limit: float | None = None,
     progress: Callable[[float], None] | None = None,
     metadata: dict | None = None,
 ) -> SimulationResult:
@@ -470,6 +519,9 @@ def simulate(
         Initial position [m], velocity [m/s], bristle deflection [m].
     position_limit : float
         The run stops with ``Status.POSITION_LIMIT`` beyond ``|x1|`` [m].
+    command_limit : float, optional
+        The run stops with ``Status.COMMAND_LIMIT`` when the controller asks
+        for ``|u|`` beyond this [V] before clipping (default: no limit).
     progress : callable, optional
         Called with the finished fraction after each chunk.
     metadata : dict, optional
@@ -485,6 +537,7 @@ def simulate(
     if mode == CLOSED_LOOP and controller is None:
         raise ParameterError("simulate: give a controller, or open_loop_force for an open-loop run")
     n = check_timing(duration, Ts, position_limit)
+    limit = check_command_limit(command_limit)
     run = prepare_axis(
         controller, trajectory or (Sine() if mode == CLOSED_LOOP else Hold()), n, Ts,
         axis=axis, friction=friction, sensor=sensor, disturbance=disturbance,
@@ -502,12 +555,12 @@ def simulate(
         if run.kind == CUSTOM_KIND:
             ran, code = _run_samples_custom(
                 run.compiled.kernel, done, k1, Ts, *run.loop_args_custom(),
-                position_limit, run.log, run.counters,
+                position_limit, limit, run.log, run.counters,
             )  # fmt: skip
         else:
             ran, code = _run_samples(
-                done, k1, Ts, *run.loop_args(), mode, force_table, run.substeps,
-                run.integrator.max_rate_step, position_limit, run.log, run.counters,
+                done, k1, Ts, *run.loop_args(), mode, force_table, run.method, run.substeps,
+                run.integrator.max_rate_step, position_limit, limit, run.log, run.counters,
             )  # fmt: skip
         done += ran
         status = Status(code)
@@ -515,6 +568,7 @@ def simulate(
             progress(done / n)
     wall = time.perf_counter() - start
     record = run.params_record(duration, Ts, position_limit, metadata)
+    record["command_limit"] = command_limit
     if mode == OPEN_LOOP_FORCE:
         record["controller"] = {"name": "open_loop_force"}
     return run.result(done, status, wall, record)

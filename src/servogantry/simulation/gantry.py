@@ -31,7 +31,14 @@ from servogantry.controllers.velocity import estimate_velocity
 from servogantry.models.base import ParameterError, Params
 from servogantry.models.friction import FrictionModel
 from servogantry.models.parameters import Axis, Disturbance, Sensor, y_axis
-from servogantry.models.plant import N_STATES, plant_rhs, plant_step_rk4, substep_count
+from servogantry.models.plant import (
+    METHODS,
+    N_STATES,
+    WORK_ROWS,
+    plant_rhs,
+    plant_step,
+    substep_count,
+)
 from servogantry.simulation.engine import (
     N_CORE,
     Integrator,
@@ -102,13 +109,13 @@ def gantry_step_rk4(t0, Ts, xx, xy, fx, fy, apx, fpx, dpx, apy, fpy, dpy, cxy, c
 
 @nb.njit(cache=True)
 def _run_gantry(
-    k0, k1, Ts, cxy, cyx, max_rate_step, position_limit,
+    k0, k1, Ts, cxy, cyx, method, max_rate_step, position_limit,
     xx, apx, fpx, dpx, refx, noisex, qx, bufx, kindx, cpx, csx, vpx, vsx, logx, cntx, subx,
     xy, apy, fpy, dpy, refy, noisey, qy, bufy, kindy, cpy, csy, vpy, vsy, logy, cnty, suby,
 ):  # fmt: skip
     """Run samples ``k0 <= k < k1`` of both axes; returns (done, status code)."""
-    workx = np.empty((5, N_STATES))
-    worky = np.empty((5, N_STATES))
+    workx = np.empty((WORK_ROWS, N_STATES))
+    worky = np.empty((WORK_ROWS, N_STATES))
     work = np.empty((10, N_STATES))
     coupled = cxy != 0.0 or cyx != 0.0
     for k in range(k0, k1):
@@ -135,10 +142,10 @@ def _run_gantry(
             cntx[0] += evals // 2
             cnty[0] += evals // 2
         else:
-            cntx[0] += plant_step_rk4(t, Ts, xx, fx, fx, apx, fpx, dpx, subx, max_rate_step,
-                                      workx)  # fmt: skip
-            cnty[0] += plant_step_rk4(t, Ts, xy, fy, fy, apy, fpy, dpy, suby, max_rate_step,
-                                      worky)  # fmt: skip
+            cntx[0] += plant_step(method, t, Ts, xx, fx, fx, apx, fpx, dpx, subx,
+                                  max_rate_step, workx)  # fmt: skip
+            cnty[0] += plant_step(method, t, Ts, xy, fy, fy, apy, fpy, dpy, suby,
+                                  max_rate_step, worky)  # fmt: skip
         code = max(state_status(xx, position_limit), state_status(xy, position_limit))
         if code != 0:
             return k + 1 - k0, code
@@ -250,7 +257,8 @@ def simulate_gantry(
     coupling : Coupling
         Cross-coupling (default none).
     integrator : Integrator
-        RK4 options (shared).
+        Integration options (shared); the coupled gantry (``coupling``
+        active) integrates both axes together with RK4.
     initial_states : ((x1, x2, z), (x1, x2, z)), optional
         Initial states [m, m/s, m]; default: at rest on the path's start point.
     position_limit : float
@@ -270,6 +278,11 @@ def simulate_gantry(
     disturbances = disturbances or (Disturbance(), Disturbance())
     coupling = coupling or Coupling()
     integrator = integrator or Integrator()
+    if coupling.active and integrator.method != "rk4":
+        raise ParameterError(
+            f"simulate_gantry: integrator.method = {integrator.method!r}: a coupled gantry "
+            "integrates with 'rk4' only"
+        )
     if any(getattr(c, "kind", None) == CUSTOM_KIND for c in controllers):
         raise ParameterError("simulate_gantry: custom kernels are single-axis only for now")
     if axes[0].M * axes[1].M - coupling.xy * coupling.yx <= 0:
@@ -311,7 +324,8 @@ def simulate_gantry(
     while done < n and status == Status.OK:
         k1 = min(n, done + chunk)
         ran, code = _run_gantry(
-            done, k1, Ts, coupling.xy, coupling.yx, integrator.max_rate_step, position_limit,
+            done, k1, Ts, coupling.xy, coupling.yx, METHODS[integrator.method],
+            integrator.max_rate_step, position_limit,
             *axis_args(runs[0]), *axis_args(runs[1]),
         )  # fmt: skip
         done += ran

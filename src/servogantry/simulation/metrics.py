@@ -1,10 +1,74 @@
-"""Tracking metrics of design/scenarios.md, from a result."""
+"""Tracking metrics of design/scenarios.md, from a result or accumulated in the loop.
+
+One compiled accumulator (:func:`accumulate_metrics`) serves both the
+single run (over its logged signals) and the batch loop (sample by sample,
+without a log), so a batch run's metrics equal the single run's exactly.
+"""
 
 from __future__ import annotations
 
+import math
+
+import numba as nb
 import numpy as np
 
+from servogantry.compiled import HOT, INLINE
 from servogantry.simulation.results import SimulationResult
+
+#: Metric names, in SI units (m, m, m, m, V, V/s); see :func:`tracking_metrics`.
+METRIC_NAMES = (
+    "rms_error",
+    "max_error",
+    "mean_abs_error",
+    "rms_error_steady",
+    "rms_u",
+    "u_total_variation_per_s",
+)
+#: Length of the accumulator array of :func:`accumulate_metrics`.
+ACCUMULATOR_SIZE = 7
+
+
+@nb.njit(**INLINE)
+def accumulate_metrics(acc, k, e, u, u_prev, steady_start):
+    """Add sample ``k`` (error ``e`` [m], command ``u`` [V]) to ``acc``:
+    ``[sum e^2, max |e|, sum |e|, sum e^2 (k >= steady_start), n steady,
+    sum u^2, sum |u_k - u_(k-1)|]``."""
+    ae = abs(e)
+    acc[0] += e * e
+    if ae > acc[1]:
+        acc[1] = ae
+    acc[2] += ae
+    if k >= steady_start:
+        acc[3] += e * e
+        acc[4] += 1.0
+    acc[5] += u * u
+    if k > 0:
+        acc[6] += abs(u - u_prev)
+
+
+@nb.njit(**HOT)
+def _accumulate_all(e, u, steady_start, acc):
+    for k in range(e.shape[0]):
+        accumulate_metrics(acc, k, e[k], u[k], u[k - 1] if k > 0 else 0.0, steady_start)
+
+
+def finish_metrics(acc: np.ndarray, samples: int, Ts: float) -> dict[str, float]:
+    """The metrics of :data:`METRIC_NAMES` from an accumulator over ``samples`` samples."""
+    if samples == 0:
+        return dict.fromkeys(METRIC_NAMES, math.nan)
+    return {
+        "rms_error": math.sqrt(acc[0] / samples),
+        "max_error": float(acc[1]),
+        "mean_abs_error": float(acc[2] / samples),
+        "rms_error_steady": math.sqrt(acc[3] / acc[4]) if acc[4] > 0 else math.nan,
+        "rms_u": math.sqrt(acc[5] / samples),
+        "u_total_variation_per_s": float(acc[6] / (samples * Ts)),
+    }
+
+
+def steady_start_index(times: np.ndarray, steady_after: float) -> int:
+    """Number of samples before the steady window ``t >= steady_after`` [s]."""
+    return int(np.count_nonzero(times < steady_after))
 
 
 def tracking_metrics(result: SimulationResult, steady_after: float = 1.0) -> dict[str, float]:
@@ -25,15 +89,8 @@ def tracking_metrics(result: SimulationResult, steady_after: float = 1.0) -> dic
         ``u_total_variation_per_s`` (sum |u_k - u_{k-1}| / duration).
         Error is true position minus reference.
     """
-    e = result["error"]
-    u = result["command"]
-    steady = e[result.time >= steady_after]
-    duration = len(e) * result.params["Ts"]
-    return {
-        "rms_error": float(np.sqrt(np.mean(e**2))),
-        "max_error": float(np.max(np.abs(e))),
-        "mean_abs_error": float(np.mean(np.abs(e))),
-        "rms_error_steady": float(np.sqrt(np.mean(steady**2))) if steady.size else float("nan"),
-        "rms_u": float(np.sqrt(np.mean(u**2))),
-        "u_total_variation_per_s": float(np.sum(np.abs(np.diff(u))) / duration),
-    }
+    e = np.ascontiguousarray(result["error"])
+    u = np.ascontiguousarray(result["command"])
+    acc = np.zeros(ACCUMULATOR_SIZE)
+    _accumulate_all(e, u, steady_start_index(result.time, steady_after), acc)
+    return finish_metrics(acc, e.size, result.params["Ts"])

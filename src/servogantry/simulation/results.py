@@ -35,6 +35,7 @@ class Status(enum.IntEnum):
     NON_FINITE_STATE = 1
     POSITION_LIMIT = 2
     NON_FINITE_COMMAND = 3
+    COMMAND_LIMIT = 4
 
     @property
     def message(self) -> str:
@@ -43,6 +44,7 @@ class Status(enum.IntEnum):
             Status.NON_FINITE_STATE: "diverged: plant state became NaN or inf",
             Status.POSITION_LIMIT: "diverged: position beyond position_limit",
             Status.NON_FINITE_COMMAND: "diverged: controller returned NaN or inf",
+            Status.COMMAND_LIMIT: "diverged: controller command beyond command_limit",
         }[self]
 
 

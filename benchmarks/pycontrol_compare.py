@@ -1,0 +1,75 @@
+"""servogantry against python-control on the anchor loop, in the same run.
+
+Run from anywhere (needs python-control: ``pip install ".[bench]"``)::
+
+    python benchmarks/pycontrol_compare.py --controller asmc|pid [--horizon 2] [--repeats 3]
+        [--anchor-dir DIR]
+
+Runs ``pycontrol_peer.py discrete CONTROLLER T=HORIZON`` from ``--anchor-dir``
+(the same loop assembled the way python-control users do it: the plant as a
+discrete ``nlsys`` whose update is the sampled-data RK4 map, the controller as
+a discrete ``nlsys``, ``interconnect`` + ``input_output_response``) in a
+subprocess with this interpreter, then servogantry on the same horizon with
+the anchor's configuration, and prints one JSON line with both wall times
+(servogantry: best of ``--repeats`` after warm-up; python-control: one run,
+it takes seconds), ``speedup`` = python-control / servogantry (target >= 60),
+both RMS errors and their relative difference (should be <= 1e-3).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+from anchors import DEFAULT_ANCHOR_DIR, anchor_simulation, parse_metrics
+from closed_loop import best_of
+
+import servogantry as sg
+
+
+def run_peer(anchor_dir: Path, controller: str, horizon: float) -> dict:
+    peer = anchor_dir / "pycontrol_peer.py"
+    if not peer.is_file():
+        raise SystemExit(f"{peer} not found (pass --anchor-dir)")
+    try:
+        import control  # noqa: F401
+    except ImportError:
+        raise SystemExit('python-control is not installed: pip install ".[bench]"') from None
+    out = subprocess.run(
+        [sys.executable, str(peer), "discrete", controller, f"T={horizon:g}"],
+        check=True, capture_output=True, text=True,
+    ).stdout  # fmt: skip
+    return parse_metrics(out)
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--controller", choices=("asmc", "pid"), default="asmc")
+    parser.add_argument("--horizon", type=float, default=2.0, help="simulated seconds")
+    parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--anchor-dir", type=Path, default=DEFAULT_ANCHOR_DIR)
+    args = parser.parse_args(argv)
+
+    peer = run_peer(args.anchor_dir.resolve(), args.controller, args.horizon)
+    ours, result = best_of(anchor_simulation(args.controller, duration=args.horizon), args.repeats)
+    rms = sg.tracking_metrics(result)["rms_error"]
+    print(json.dumps({
+        "benchmark": "pycontrol_compare",
+        "controller": args.controller,
+        "horizon_s": args.horizon,
+        "pycontrol_mode": "discrete",
+        "pycontrol_seconds": peer["wall_s"],
+        "seconds_per_run": ours,
+        "speedup": peer["wall_s"] / ours,
+        "rms_error": rms,
+        "pycontrol_rms_error": peer["rms_e"],
+        "rms_relative_difference": abs(rms - peer["rms_e"]) / peer["rms_e"],
+        "servogantry": sg.__version__,
+    }), flush=True)  # fmt: skip
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,309 @@
+"""Many closed-loop runs in one compiled, parallel call (Monte Carlo, sweeps).
+
+:func:`simulate_batch` takes a list of :func:`~servogantry.simulation.simulate`
+keyword sets (parameter sets, seeds, controllers, trajectories), packs each
+chunk of runs into padded arrays and runs them with ``numba.prange`` across
+the cores. Each run executes exactly the single run's sample step
+(:func:`~servogantry.simulation.engine.control_sample` and
+:func:`~servogantry.simulation.engine.advance`), accumulates its metrics in
+the loop instead of logging every signal (:mod:`.metrics`), optionally keeps
+a decimated trace, and stops on its own at divergence with a recorded
+status, so one bad run never poisons the batch.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from contextlib import contextmanager
+
+import numba as nb
+import numpy as np
+
+from servogantry.compiled import HOT
+from servogantry.controllers.base import CUSTOM_KIND
+from servogantry.controllers.velocity import VELOCITY_STATE_SIZE
+from servogantry.models.base import ParameterError
+from servogantry.models.plant import N_STATES, WORK_ROWS
+from servogantry.simulation.engine import (
+    AxisRun,
+    advance,
+    check_command_limit,
+    check_timing,
+    control_sample,
+    prepare_axis,
+)
+from servogantry.simulation.metrics import (
+    ACCUMULATOR_SIZE,
+    METRIC_NAMES,
+    accumulate_metrics,
+    finish_metrics,
+    steady_start_index,
+)
+from servogantry.simulation.results import Status
+from servogantry.simulation.trajectories import Sine
+
+#: Keys a run of :func:`simulate_batch` may set (the arguments of ``simulate``).
+RUN_KEYS = frozenset({
+    "controller", "trajectory", "duration", "Ts", "axis", "friction", "sensor", "disturbance",
+    "integrator", "nominal_axis", "nominal_friction", "initial_state", "position_limit",
+    "command_limit", "metadata",
+})  # fmt: skip
+#: Signals of a decimated trace (besides ``time``), SI units.
+TRACE_SIGNALS = ("reference", "position", "error", "command")
+#: Controller signal slots per run (every built-in controller logs fewer).
+_MAX_SIGNALS = 16
+
+__all__ = ["METRIC_NAMES", "RUN_KEYS", "TRACE_SIGNALS", "simulate_batch"]
+
+
+@nb.njit(**HOT)
+def _run_one(
+    r, Ts, n, X0, AP, FP, DP, REF, NOISE, Q, NDELAY, KIND, CP, CS0, VP, METHOD, SUBSTEPS,
+    MAX_RATE, POS_LIMIT, CMD_LIMIT, STEADY, trace_every, TRACE, ACC, DONE, STATUS, EVALS,
+):  # fmt: skip
+    """Run ``r`` of the batch: the sample loop of ``_run_samples`` with metrics
+    accumulated (``ACC[r]``) instead of a log. Scratch is allocated once per run."""
+    x = X0[r].copy()
+    cs = CS0[r].copy()
+    vstate = np.zeros(VELOCITY_STATE_SIZE)
+    delay_buf = np.zeros(NDELAY[r] + 1)
+    sig = np.zeros(_MAX_SIGNALS)
+    work = np.empty((WORK_ROWS, N_STATES))
+    counters = np.zeros(1, dtype=np.int64)
+    acc = ACC[r]
+    ts = Ts[r]
+    u_prev = 0.0
+    done = 0
+    code = 0
+    for k in range(n[r]):
+        u, _, _, code = control_sample(k, ts, x, REF[r, k], NOISE[r], Q[r], delay_buf, KIND[r],
+                                       CP[r], cs, VP[r], vstate, sig, AP[r, 4],
+                                       CMD_LIMIT[r])  # fmt: skip
+        if code != 0:
+            break
+        e = x[0] - REF[r, k, 0]
+        accumulate_metrics(acc, k, e, u, u_prev, STEADY[r])
+        u_prev = u
+        if trace_every > 0 and k % trace_every == 0:
+            row = TRACE[r, k // trace_every]
+            row[0] = REF[r, k, 0]
+            row[1] = x[0]
+            row[2] = e
+            row[3] = u
+        done = k + 1
+        code = advance(k, ts, x, AP[r, 3] * u, AP[r, 3] * u, AP[r], FP[r], DP[r], METHOD[r],
+                       SUBSTEPS[r], MAX_RATE[r], POS_LIMIT[r], counters, work)  # fmt: skip
+        if code != 0:
+            break
+    DONE[r] = done
+    STATUS[r] = code
+    EVALS[r] = counters[0]
+
+
+@nb.njit(parallel=True, **HOT)
+def _run_batch(
+    Ts, n, X0, AP, FP, DP, REF, NOISE, Q, NDELAY, KIND, CP, CS0, VP, METHOD, SUBSTEPS,
+    MAX_RATE, POS_LIMIT, CMD_LIMIT, STEADY, trace_every, TRACE, ACC, DONE, STATUS, EVALS,
+):  # fmt: skip
+    """Every run of the chunk, in parallel over the cores (one run per iteration)."""
+    for r in nb.prange(X0.shape[0]):
+        _run_one(r, Ts, n, X0, AP, FP, DP, REF, NOISE, Q, NDELAY, KIND, CP, CS0, VP, METHOD,
+                 SUBSTEPS, MAX_RATE, POS_LIMIT, CMD_LIMIT, STEADY, trace_every, TRACE, ACC,
+                 DONE, STATUS, EVALS)  # fmt: skip
+
+
+def _padded(rows: list[np.ndarray], dtype=np.float64) -> np.ndarray:
+    """Stack 1-D arrays of different lengths, zero-padded on the right."""
+    out = np.zeros((len(rows), max(len(a) for a in rows)), dtype=dtype)
+    for i, a in enumerate(rows):
+        out[i, : len(a)] = a
+    return out
+
+
+def _check_run(i: int, run: dict, command_limit: float | None) -> tuple[int, float, float, float]:
+    """Validate run ``i``'s keys and timing; returns (samples, Ts, command limit,
+    position limit)."""
+    if not isinstance(run, dict):
+        raise ParameterError(f"simulate_batch: runs[{i}] must be a dict, got {type(run).__name__}")
+    unknown = set(run) - RUN_KEYS
+    if unknown:
+        raise ParameterError(
+            f"simulate_batch: runs[{i}] has unknown key(s) {sorted(unknown)}; "
+            f"allowed: {', '.join(sorted(RUN_KEYS))}"
+        )
+    if "controller" not in run:
+        raise ParameterError(f"simulate_batch: runs[{i}] needs a 'controller'")
+    Ts = run.get("Ts", 1e-4)
+    position_limit = run.get("position_limit", 1.0)
+    try:
+        n = check_timing(run.get("duration", 10.0), Ts, position_limit)
+        limit = check_command_limit(run.get("command_limit", command_limit))
+    except ParameterError as err:
+        raise ParameterError(f"simulate_batch: runs[{i}]: {err}") from None
+    return n, float(Ts), limit, float(position_limit)
+
+
+def _prepare(i: int, run: dict, n: int, Ts: float) -> AxisRun:
+    kwargs = {k: run[k] for k in ("axis", "friction", "sensor", "disturbance", "integrator",
+                                   "nominal_axis", "nominal_friction") if k in run}  # fmt: skip
+    try:
+        prepared = prepare_axis(
+            run["controller"], run.get("trajectory") or Sine(), n, Ts,
+            initial_state=run.get("initial_state", (0.0, 0.0, 0.0)), with_log=False, **kwargs,
+        )  # fmt: skip
+    except ParameterError as err:
+        raise ParameterError(f"simulate_batch: runs[{i}]: {err}") from None
+    if prepared.compiled is None or prepared.kind == CUSTOM_KIND:
+        raise ParameterError(
+            f"simulate_batch: runs[{i}]: batch runs take built-in controllers only "
+            "(run a custom kernel with simulate)"
+        )
+    if len(prepared.compiled.signal_names) > _MAX_SIGNALS:
+        raise ParameterError(f"simulate_batch: runs[{i}]: more than {_MAX_SIGNALS} signals")
+    return prepared
+
+
+@contextmanager
+def _numba_threads(threads: int | None):
+    if threads is None:
+        yield
+        return
+    if not (isinstance(threads, int) and 1 <= threads <= nb.config.NUMBA_NUM_THREADS):
+        raise ParameterError(
+            f"simulate_batch: threads = {threads!r}: an integer in 1..{nb.config.NUMBA_NUM_THREADS}"
+        )
+    before = nb.get_num_threads()
+    nb.set_num_threads(threads)
+    try:
+        yield
+    finally:
+        nb.set_num_threads(before)
+
+
+def _run_chunk(
+    prepared: list[AxisRun], Ts, n, limits, position_limits, steady_after, trace_every
+) -> list[dict]:
+    """Pack one chunk of prepared runs, run it compiled, unpack one row per run."""
+    R = len(prepared)
+    n_max = int(n.max())
+    REF = np.zeros((R, n_max, 3))
+    NOISE = np.zeros((R, n_max))
+    for r, p in enumerate(prepared):
+        REF[r, : n[r]] = p.ref
+        NOISE[r, : n[r]] = p.noise
+    plant = [p.plant_arrays() for p in prepared]
+    n_trace = (n_max + trace_every - 1) // trace_every if trace_every > 0 else 0
+    TRACE = np.full((R, max(n_trace, 1), len(TRACE_SIGNALS)), np.nan)
+    ACC = np.zeros((R, ACCUMULATOR_SIZE))
+    DONE = np.zeros(R, dtype=np.int64)
+    STATUS = np.zeros(R, dtype=np.int64)
+    EVALS = np.zeros(R, dtype=np.int64)
+    steady = np.array([steady_start_index(p.times, steady_after) for p in prepared], np.int64)
+    _run_batch(
+        Ts, n, np.array([p.x for p in prepared]), _padded([a for a, _, _ in plant]),
+        _padded([f for _, f, _ in plant]), _padded([d for _, _, d in plant]), REF, NOISE,
+        np.array([p.sensor.resolution for p in prepared]),
+        np.array([p.sensor.delay_samples for p in prepared], np.int64),
+        np.array([p.kind for p in prepared], np.int64), _padded([p.cp for p in prepared]),
+        _padded([p.cs for p in prepared]), _padded([p.vp for p in prepared]),
+        np.array([p.method for p in prepared], np.int64),
+        np.array([p.substeps for p in prepared], np.int64),
+        np.array([p.integrator.max_rate_step for p in prepared]),
+        position_limits, limits, steady, trace_every, TRACE, ACC,
+        DONE, STATUS, EVALS,
+    )  # fmt: skip
+    rows = []
+    for r in range(R):
+        status = Status(int(STATUS[r]))
+        done = int(DONE[r])
+        row = {
+            "status": status.name.lower(),
+            "reason": ""
+            if status == Status.OK
+            else f"{status.message} at t = {done * Ts[r]:.6g} s",
+            "samples": done,
+            **finish_metrics(ACC[r], done, float(Ts[r])),
+            "rhs_evaluations": int(EVALS[r]),
+        }
+        if trace_every > 0:
+            m = (done + trace_every - 1) // trace_every
+            trace = {"time": np.arange(m) * trace_every * Ts[r]}
+            for j, name in enumerate(TRACE_SIGNALS):
+                trace[name] = TRACE[r, :m, j].copy()
+            row["trace"] = trace
+        rows.append(row)
+    return rows
+
+
+def simulate_batch(
+    runs: Sequence[dict],
+    *,
+    steady_after: float = 1.0,
+    command_limit: float | None = 1e3,
+    trace_every: int = 0,
+    threads: int | None = None,
+    chunk_size: int | None = None,
+    progress: Callable[[float], None] | None = None,
+) -> list[dict]:
+    """Run many single-axis closed loops, in parallel across the cores.
+
+    Parameters
+    ----------
+    runs : sequence of dict
+        Each the keyword arguments of :func:`~servogantry.simulation.simulate`
+        for one run (keys :data:`RUN_KEYS`; ``controller`` required, a
+        built-in :class:`~servogantry.controllers.Controller`). ``metadata``
+        is ignored; ``command_limit`` overrides the batch's for that run.
+    steady_after : float
+        Start of the steady window of ``rms_error_steady`` [s]; >= 0.
+    command_limit : float or None
+        A run stops as diverged (``command_limit``) when its controller asks
+        for ``|u|`` beyond this [V] before clipping; None: no limit. Default
+        1e3 V (100 x the amplifier's default 10 V).
+    trace_every : int
+        > 0: keep every ``trace_every``-th sample of :data:`TRACE_SIGNALS`.
+    threads : int, optional
+        numba threads (default: all cores).
+    chunk_size : int, optional
+        Runs packed per compiled call (default 8 per thread): bounds the
+        memory of the packed references and noise.
+    progress : callable, optional
+        Called with the finished fraction after each chunk.
+
+    Returns
+    -------
+    list of dict
+        One row per run, in order: ``status`` (``Status`` name, lower case),
+        ``reason`` ("" when ok), ``samples`` done, the metrics of
+        :data:`METRIC_NAMES` over them (SI units) and ``rhs_evaluations``;
+        with ``trace_every``, ``trace``: arrays ``time`` and
+        :data:`TRACE_SIGNALS`. A run's metrics equal
+        ``tracking_metrics(simulate(**run))`` exactly.
+    """
+    if not (isinstance(steady_after, int | float) and math.isfinite(steady_after)
+            and steady_after >= 0):  # fmt: skip
+        raise ParameterError(f"simulate_batch: steady_after = {steady_after!r}: a number >= 0 s")
+    if not (isinstance(trace_every, int) and trace_every >= 0):
+        raise ParameterError(f"simulate_batch: trace_every = {trace_every!r}: an integer >= 0")
+    checked = [_check_run(i, run, command_limit) for i, run in enumerate(runs)]
+    for i, (run, check) in enumerate(zip(runs, checked, strict=True)):
+        _prepare(i, run, 1, check[1])  # validate every run before anything runs
+    with _numba_threads(threads):
+        size = chunk_size or 8 * nb.get_num_threads()
+        if not (isinstance(size, int) and size >= 1):
+            raise ParameterError(f"simulate_batch: chunk_size = {chunk_size!r}: an integer >= 1")
+        rows: list[dict] = []
+        for start in range(0, len(runs), size):
+            stop = min(len(runs), start + size)
+            part = checked[start:stop]
+            prepared = [_prepare(i, runs[i], part[i - start][0], part[i - start][1])
+                        for i in range(start, stop)]  # fmt: skip
+            rows += _run_chunk(
+                prepared, np.array([c[1] for c in part]),
+                np.array([c[0] for c in part], np.int64), np.array([c[2] for c in part]),
+                np.array([c[3] for c in part]), float(steady_after), trace_every,
+            )  # fmt: skip
+            if progress is not None:
+                progress(stop / len(runs))
+    return rows
