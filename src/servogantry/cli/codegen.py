@@ -12,16 +12,9 @@ from pathlib import Path
 from typing import Annotated
 
 import typer
-from rich.console import Console
 
+from servogantry.cli.output import fail as _fail
 from servogantry.models.base import ParameterError
-
-_console = Console()
-
-
-def _fail(message: str) -> None:
-    _console.print(f"[red]error:[/red] {message}", highlight=False)
-    raise typer.Exit(code=2)
 
 
 def codegen(

@@ -18,9 +18,11 @@ from typing import Annotated
 
 import numpy as np
 import typer
+from rich.markup import escape
 from rich.table import Table
 
-from servogantry.cli.main import _fail, console
+from servogantry.cli.output import console, warn
+from servogantry.cli.output import fail as _fail
 from servogantry.models.base import ParameterError
 
 EXPERIMENTS = ("plant", "static", "dynamic")
@@ -113,7 +115,9 @@ def _fmt(x: float) -> str:
 def _table(report) -> Table:
     table = Table(title=f"{report.experiment} fit: {report.source}")
     for col in ("parameter", "estimate", "95 % interval", "unit", "status", "note"):
-        table.add_column(col, justify="right" if col in {"estimate", "95 % interval"} else "left")
+        table.add_column(
+            escape(col), justify="right" if col in {"estimate", "95 % interval"} else "left"
+        )
     for e in report.estimates.values():
         status = (
             "nuisance" if e.nuisance else ("identified" if e.identified else "[red]NOT IDENTIFIED")
@@ -192,9 +196,9 @@ def identify(
         text = str(w.message)
         if text not in seen:
             seen.add(text)
-            console.print(f"[yellow]warning:[/yellow] {text}", highlight=False)
+            warn(text)
     for text in report.warnings:
-        console.print(f"[yellow]warning:[/yellow] {text}", highlight=False)
+        warn(text)
     console.print(
         f"residual RMS {report.residual_rms:.4g} {report.residual_unit} over "
         f"{report.n_used} residuals",

@@ -7,10 +7,12 @@ from pathlib import Path
 from typing import Annotated
 
 import typer
-from rich.console import Console
+from rich.markup import escape
 from rich.progress import Progress
 from rich.table import Table
 
+from servogantry.cli.output import console
+from servogantry.cli.output import fail as _fail
 from servogantry.models.base import ParameterError
 
 app = typer.Typer(
@@ -18,14 +20,8 @@ app = typer.Typer(
     no_args_is_help=False,
     add_completion=False,
 )
-console = Console()
 
 _UM = 1e6
-
-
-def _fail(message: str) -> None:
-    console.print(f"[red]error:[/red] {message}", highlight=False)
-    raise typer.Exit(code=2)
 
 
 def _load(source: str):
@@ -49,7 +45,7 @@ def _table(comparison) -> Table:
         "TV u [V/s]",
         "status",
     ):
-        table.add_column(col, justify="right" if col != "controller" else "left")
+        table.add_column(escape(col), justify="right" if col != "controller" else "left")
     for name, metrics in comparison.metrics.items():
         rows = ({f"{name} {a}": metrics[a] for a in ("x", "y")} if comparison.is_gantry
                 else {name: metrics})  # fmt: skip
@@ -66,7 +62,7 @@ def _table(comparison) -> Table:
 def _contour_table(comparison) -> Table:
     table = Table(title=f"{comparison.scenario.name}: contour ({comparison.protocol} protocol)")
     for col in ("controller", "contour RMS [um]", "contour max [um]", "reversal peak [um]"):
-        table.add_column(col, justify="right" if col != "controller" else "left")
+        table.add_column(escape(col), justify="right" if col != "controller" else "left")
     for name, metrics in comparison.metrics.items():
         m = metrics["xy"]
         table.add_row(name, f"{m['contour_rms'] * _UM:.4f}", f"{m['contour_max'] * _UM:.3f}",
@@ -133,7 +129,7 @@ def scenarios() -> None:
 
     table = Table(title="built-in scenarios")
     table.add_column("name")
-    table.add_column("duration [s]", justify="right")
+    table.add_column(escape("duration [s]"), justify="right")
     table.add_column("description")
     for name, sc in BUILTIN_SCENARIOS.items():
         table.add_row(name, f"{sc.duration:g}", sc.description)
@@ -197,3 +193,8 @@ from servogantry.cli.realtime import realtime, virtual_hw  # noqa: E402
 
 app.command()(realtime)
 app.command("virtual-hw")(virtual_hw)
+
+from servogantry.cli.sweep import sweep, sweep_report  # noqa: E402
+
+app.command()(sweep)
+app.command("sweep-report")(sweep_report)

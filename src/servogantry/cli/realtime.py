@@ -18,20 +18,15 @@ from typing import Annotated
 
 import numpy as np
 import typer
-from rich.console import Console
 from rich.markup import escape
 from rich.table import Table
 
+from servogantry.cli.output import console
+from servogantry.cli.output import fail as _fail
 from servogantry.models.base import ParameterError
 
-_console = Console()
 _EXIT = {"finished": 0, "tripped": 1, "interrupted": 130}
 _US = 1e6
-
-
-def _fail(message: str) -> None:
-    _console.print(f"[red]error:[/red] {message}", highlight=False)
-    raise typer.Exit(code=2)
 
 
 def _summary_table(summary: dict) -> Table:
@@ -154,9 +149,9 @@ def realtime(
     if json_output:
         typer.echo(json.dumps(summary, allow_nan=True))
     else:
-        _console.print(_summary_table(summary))
+        console.print(_summary_table(summary))
         if result.log_path is not None:
-            _console.print(f"log written to {result.log_path.resolve()}", highlight=False)
+            console.print(f"log written to {result.log_path.resolve()}", highlight=False)
     raise typer.Exit(code=_EXIT[summary["status"]])
 
 

@@ -182,36 +182,46 @@ def _numba_threads(threads: int | None):
 
 
 def _run_chunk(
-    prepared: list[AxisRun], Ts, n, limits, position_limits, steady_after, trace_every
+    prepare: Callable[[int], AxisRun], Ts, n, limits, position_limits, steady_after, trace_every
 ) -> list[dict]:
-    """Pack one chunk of prepared runs, run it compiled, unpack one row per run."""
-    R = len(prepared)
+    """Prepare and pack the chunk's runs one by one (only the packed reference
+    and noise stay in memory), run them compiled, unpack one row per run."""
+    R = len(n)
     n_max = int(n.max())
     REF = np.zeros((R, n_max, 3))
     NOISE = np.zeros((R, n_max))
-    for r, p in enumerate(prepared):
-        REF[r, : n[r]] = p.ref
-        NOISE[r, : n[r]] = p.noise
-    plant = [p.plant_arrays() for p in prepared]
+    small: dict[str, list] = {key: [] for key in (
+        "x", "ap", "fp", "dp", "q", "delay", "kind", "cp", "cs", "vp", "method", "substeps",
+        "max_rate", "steady",
+    )}  # fmt: skip
+    for r in range(R):
+        run = prepare(r)
+        REF[r, : n[r]] = run.ref
+        NOISE[r, : n[r]] = run.noise
+        ap, fp, dp = run.plant_arrays()
+        for key, value in (
+            ("x", run.x), ("ap", ap), ("fp", fp), ("dp", dp), ("q", run.sensor.resolution),
+            ("delay", run.sensor.delay_samples), ("kind", run.kind), ("cp", run.cp),
+            ("cs", run.cs), ("vp", run.vp), ("method", run.method),
+            ("substeps", run.substeps), ("max_rate", run.integrator.max_rate_step),
+            ("steady", steady_start_index(run.times, steady_after)),
+        ):  # fmt: skip
+            small[key].append(value)
+        del run
     n_trace = (n_max + trace_every - 1) // trace_every if trace_every > 0 else 0
     TRACE = np.full((R, max(n_trace, 1), len(TRACE_SIGNALS)), np.nan)
     ACC = np.zeros((R, ACCUMULATOR_SIZE))
     DONE = np.zeros(R, dtype=np.int64)
     STATUS = np.zeros(R, dtype=np.int64)
     EVALS = np.zeros(R, dtype=np.int64)
-    steady = np.array([steady_start_index(p.times, steady_after) for p in prepared], np.int64)
+    ints = {key: np.array(small[key], np.int64) for key in ("delay", "kind", "method",
+                                                             "substeps", "steady")}  # fmt: skip
     _run_batch(
-        Ts, n, np.array([p.x for p in prepared]), _padded([a for a, _, _ in plant]),
-        _padded([f for _, f, _ in plant]), _padded([d for _, _, d in plant]), REF, NOISE,
-        np.array([p.sensor.resolution for p in prepared]),
-        np.array([p.sensor.delay_samples for p in prepared], np.int64),
-        np.array([p.kind for p in prepared], np.int64), _padded([p.cp for p in prepared]),
-        _padded([p.cs for p in prepared]), _padded([p.vp for p in prepared]),
-        np.array([p.method for p in prepared], np.int64),
-        np.array([p.substeps for p in prepared], np.int64),
-        np.array([p.integrator.max_rate_step for p in prepared]),
-        position_limits, limits, steady, trace_every, TRACE, ACC,
-        DONE, STATUS, EVALS,
+        Ts, n, np.array(small["x"]), _padded(small["ap"]), _padded(small["fp"]),
+        _padded(small["dp"]), REF, NOISE, np.array(small["q"]), ints["delay"], ints["kind"],
+        _padded(small["cp"]), _padded(small["cs"]), _padded(small["vp"]), ints["method"],
+        ints["substeps"], np.array(small["max_rate"]), position_limits, limits, ints["steady"],
+        trace_every, TRACE, ACC, DONE, STATUS, EVALS,
     )  # fmt: skip
     rows = []
     for r in range(R):
@@ -266,8 +276,8 @@ def simulate_batch(
     threads : int, optional
         numba threads (default: all cores).
     chunk_size : int, optional
-        Runs packed per compiled call (default 8 per thread): bounds the
-        memory of the packed references and noise.
+        Runs packed per compiled call (default 4 per thread): bounds the
+        memory of the packed references and noise (32 bytes per sample and run).
     progress : callable, optional
         Called with the finished fraction after each chunk.
 
@@ -290,17 +300,19 @@ def simulate_batch(
     for i, (run, check) in enumerate(zip(runs, checked, strict=True)):
         _prepare(i, run, 1, check[1])  # validate every run before anything runs
     with _numba_threads(threads):
-        size = chunk_size or 8 * nb.get_num_threads()
+        size = chunk_size or 4 * nb.get_num_threads()
         if not (isinstance(size, int) and size >= 1):
             raise ParameterError(f"simulate_batch: chunk_size = {chunk_size!r}: an integer >= 1")
         rows: list[dict] = []
         for start in range(0, len(runs), size):
             stop = min(len(runs), start + size)
             part = checked[start:stop]
-            prepared = [_prepare(i, runs[i], part[i - start][0], part[i - start][1])
-                        for i in range(start, stop)]  # fmt: skip
+
+            def prepare(r, start=start, part=part):
+                return _prepare(start + r, runs[start + r], part[r][0], part[r][1])
+
             rows += _run_chunk(
-                prepared, np.array([c[1] for c in part]),
+                prepare, np.array([c[1] for c in part]),
                 np.array([c[0] for c in part], np.int64), np.array([c[2] for c in part]),
                 np.array([c[3] for c in part]), float(steady_after), trace_every,
             )  # fmt: skip

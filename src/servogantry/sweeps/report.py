@@ -1,0 +1,352 @@
+"""Summary of a sweep's results: statistics per controller, worst runs, sensitivity, figures.
+
+Statistics are over the runs that finished (status ``ok``); runs stopped as
+diverged are counted and listed apart (their metrics cover only what ran).
+The most influential swept parameter is the one with the largest absolute
+Spearman rank correlation with ``rms_error`` over the ok runs, averaged over
+the controllers (each controller's correlation over the runs where the
+parameter applies). Files are in SI units (m); the printed tables in um.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt
+import numpy as np
+import pandas as pd
+import pyarrow as pa
+import pyarrow.parquet as pq
+from rich.markup import escape
+from rich.table import Table
+
+from servogantry.sweeps.store import METADATA_KEY
+
+UM = 1e6  # m -> um for display
+#: Columns of every results file besides the swept parameters and traces.
+BASE_COLUMNS = ("run_id", "scenario", "controller", "sample", "rms_error", "max_error",
+                "mean_abs_error", "rms_error_steady", "rms_u", "u_total_variation_per_s",
+                "status", "reason", "samples", "rhs_evaluations")  # fmt: skip
+STATISTICS = ("rms_error", "max_error")
+
+
+class ReportError(ValueError):
+    """The file is not a readable sweep results file."""
+
+
+@dataclass
+class SweepReport:
+    """Everything ``sweep-report`` prints and writes.
+
+    Attributes
+    ----------
+    source : Path
+        The results file.
+    frame : DataFrame
+        Its rows (no trace columns).
+    parameters : list of str
+        The swept parameter columns.
+    summary : DataFrame
+        Per (scenario, controller): runs, ok, and median / p95 / worst of
+        ``rms_error`` and ``max_error`` over the ok runs [m].
+    worst : DataFrame
+        The ok runs of largest ``rms_error`` with their swept parameters.
+    failed : DataFrame
+        Runs that did not finish (status, reason, parameters).
+    sensitivity : DataFrame
+        Spearman rho of each numeric parameter with ``rms_error`` per
+        controller, and ``mean_abs_rho`` over controllers.
+    influential : str or None
+        Parameter of largest ``mean_abs_rho`` (None when nothing varies).
+    """
+
+    source: Path
+    frame: pd.DataFrame
+    parameters: list[str]
+    summary: pd.DataFrame
+    worst: pd.DataFrame
+    failed: pd.DataFrame
+    sensitivity: pd.DataFrame
+    influential: str | None
+
+    @property
+    def groups(self) -> list[str]:
+        """Grouping columns: controller, plus scenario when there are several."""
+        many = self.frame["scenario"].nunique() > 1
+        return ["scenario", "controller"] if many else ["controller"]
+
+    def rich_tables(self) -> list[Table]:
+        """Per-controller statistics (um), worst runs, failed runs, sensitivity."""
+        tables = []
+        stats = Table(title=f"{self.source.name}: {len(self.frame)} runs (statistics over ok runs)")
+        for col in self.groups:
+            stats.add_column(col)
+        for col in ("runs", "ok", "RMS e median [um]", "RMS e p95 [um]", "RMS e worst [um]",
+                    "max |e| median [um]", "max |e| p95 [um]", "max |e| worst [um]"):  # fmt: skip
+            stats.add_column(escape(col), justify="right")
+        for _, row in self.summary.iterrows():
+            values = [f"{row[f'{m}_{s}'] * UM:.4g}" for m in STATISTICS
+                      for s in ("median", "p95", "worst")]  # fmt: skip
+            stats.add_row(*(str(row[g]) for g in self.groups), str(row["runs"]), str(row["ok"]),
+                          *values)  # fmt: skip
+        tables.append(stats)
+        if len(self.worst):
+            worst = Table(title=f"worst {len(self.worst)} runs by RMS error")
+            for col in ("run_id", *self.groups, "RMS e [um]", "max |e| [um]", "parameters"):
+                right = "[" in col or col == "run_id"
+                worst.add_column(escape(col), justify="right" if right else "left")
+            for _, row in self.worst.iterrows():
+                worst.add_row(str(row["run_id"]), *(str(row[g]) for g in self.groups),
+                              f"{row['rms_error'] * UM:.4g}", f"{row['max_error'] * UM:.4g}",
+                              _params_text(row, self.parameters))  # fmt: skip
+            tables.append(worst)
+        if len(self.failed):
+            failed = Table(title=f"{len(self.failed)} runs did not finish")
+            for col in ("run_id", *self.groups, "status", "reason", "parameters"):
+                failed.add_column(col)
+            for _, row in self.failed.head(50).iterrows():
+                failed.add_row(str(row["run_id"]), *(str(row[g]) for g in self.groups),
+                               row["status"], row["reason"],
+                               _params_text(row, self.parameters))  # fmt: skip
+            tables.append(failed)
+        if len(self.sensitivity):
+            sens = Table(title="influence on RMS error: Spearman rank correlation (ok runs)")
+            sens.add_column("parameter")
+            for col in self.sensitivity.columns:
+                sens.add_column(col, justify="right")
+            for name, row in self.sensitivity.iterrows():
+                mark = " *" if name == self.influential else ""
+                sens.add_row(f"{name}{mark}", *(_rho(v) for v in row))
+            tables.append(sens)
+        return tables
+
+
+def _rho(value: float) -> str:
+    return "-" if not np.isfinite(value) else f"{value:+.3f}"
+
+
+def _params_text(row: pd.Series, parameters: list[str]) -> str:
+    return ", ".join(f"{p} = {row[p]:.6g}" if isinstance(row[p], float) else f"{p} = {row[p]}"
+                     for p in parameters if not pd.isna(row[p]))  # fmt: skip
+
+
+def _read(path: Path) -> tuple[pd.DataFrame, list[str]]:
+    try:
+        schema = pq.read_schema(path)
+    except (OSError, pa.ArrowInvalid) as err:
+        raise ReportError(f"{str(path)!r}: not a readable Parquet file ({err})") from None
+    names = [n for n in schema.names if not n.startswith("trace.")]
+    missing = [c for c in BASE_COLUMNS if c not in names]
+    if missing:
+        raise ReportError(
+            f"{str(path)!r}: not a sweep results file (no column {missing[0]!r}); "
+            "write one with servogantry sweep"
+        )
+    raw = (schema.metadata or {}).get(METADATA_KEY)
+    record = json.loads(raw) if raw else {}
+    parameters = record.get("columns") or [n for n in names if n not in BASE_COLUMNS]
+    frame = pq.read_table(path, columns=names).to_pandas()
+    if frame.empty:
+        raise ReportError(f"{str(path)!r}: no rows")
+    return frame, [p for p in parameters if p in frame.columns]
+
+
+def _summary(frame: pd.DataFrame, groups: list[str]) -> pd.DataFrame:
+    rows = []
+    for key, group in frame.groupby(groups, sort=False):
+        key = key if isinstance(key, tuple) else (key,)
+        ok = group[group["status"] == "ok"]
+        row = dict(zip(groups, key, strict=True))
+        row |= {"runs": len(group), "ok": len(ok)}
+        for metric in STATISTICS:
+            values = ok[metric].to_numpy()
+            have = values.size > 0
+            row[f"{metric}_median"] = float(np.median(values)) if have else np.nan
+            row[f"{metric}_p95"] = float(np.percentile(values, 95)) if have else np.nan
+            row[f"{metric}_worst"] = float(values.max()) if have else np.nan
+        rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def _numeric(series: pd.Series) -> bool:
+    return pd.api.types.is_numeric_dtype(series) and not pd.api.types.is_bool_dtype(series)
+
+
+def _sensitivity(ok: pd.DataFrame, parameters: list[str]) -> pd.DataFrame:
+    """Spearman rho with rms_error per controller; ``mean_abs_rho`` over controllers."""
+    controllers = list(dict.fromkeys(ok["controller"]))
+    table = {}
+    for p in parameters:
+        if not _numeric(ok[p]):
+            continue
+        rhos = {}
+        for c in controllers:
+            sub = ok.loc[(ok["controller"] == c) & ok[p].notna(), [p, "rms_error"]]
+            if len(sub) < 3 or sub[p].nunique() < 2 or sub["rms_error"].nunique() < 2:
+                rhos[c] = np.nan
+                continue
+            rhos[c] = float(sub[p].rank().corr(sub["rms_error"].rank()))
+        values = [abs(v) for v in rhos.values() if np.isfinite(v)]
+        if values:
+            table[p] = {**rhos, "mean_abs_rho": float(np.mean(values))}
+    if not table:
+        return pd.DataFrame(columns=[*controllers, "mean_abs_rho"])
+    out = pd.DataFrame.from_dict(table, orient="index")
+    out.index.name = "parameter"
+    return out.sort_values("mean_abs_rho", ascending=False)
+
+
+def build_report(path: str | Path, worst: int = 10) -> SweepReport:
+    """Read a results file of ``servogantry sweep`` and summarise it.
+
+    Parameters
+    ----------
+    path : str or Path
+        The results file (Parquet).
+    worst : int
+        Number of worst ok runs to list; >= 1.
+
+    Returns
+    -------
+    SweepReport
+    """
+    path = Path(path)
+    frame, parameters = _read(path)
+    many = frame["scenario"].nunique() > 1
+    groups = ["scenario", "controller"] if many else ["controller"]
+    ok = frame[frame["status"] == "ok"]
+    keep = ["run_id", "scenario", "controller", *parameters, "rms_error", "max_error"]
+    worst_rows = ok.sort_values("rms_error", ascending=False).head(worst)[keep]
+    failed = frame[frame["status"] != "ok"][
+        ["run_id", "scenario", "controller", "status", "reason", "samples", *parameters]
+    ]
+    sensitivity = _sensitivity(ok, parameters)
+    influential = sensitivity.index[0] if len(sensitivity) else None
+    return SweepReport(
+        source=path,
+        frame=frame,
+        parameters=parameters,
+        summary=_summary(frame, groups),
+        worst=worst_rows.reset_index(drop=True),
+        failed=failed.reset_index(drop=True),
+        sensitivity=sensitivity,
+        influential=influential,
+    )
+
+
+def _log_scale(values: np.ndarray) -> bool:
+    values = values[np.isfinite(values)]
+    return values.size > 1 and values.min() > 0 and values.max() / values.min() > 10
+
+
+def _save(fig, path: Path) -> Path:
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
+def distribution_figure(report: SweepReport, path: Path) -> Path:
+    """Box plot and points of the RMS error per controller (ok runs) [um]."""
+    ok = report.frame[report.frame["status"] == "ok"]
+    groups = report.groups
+    labels, data = [], []
+    for key, group in ok.groupby(groups, sort=False):
+        key = key if isinstance(key, tuple) else (key,)
+        labels.append("\n".join(str(k) for k in reversed(key)))
+        data.append(group["rms_error"].to_numpy() * UM)
+    fig, ax = plt.subplots(figsize=(max(5.0, 1.4 * len(labels) + 2), 4.2))
+    ax.boxplot(data, showfliers=False)
+    ax.set_xticks(range(1, len(labels) + 1), labels)
+    rng = np.random.default_rng(0)  # fixed jitter: the same figure every time
+    for i, values in enumerate(data, start=1):
+        ax.plot(i + rng.uniform(-0.15, 0.15, values.size), values, ".", alpha=0.5, ms=4)
+    if data and _log_scale(np.concatenate(data)):
+        ax.set_yscale("log")
+    ax.set_ylabel("RMS error [um]")
+    ax.set_title(f"RMS error per controller ({len(ok)} ok runs of {len(report.frame)})")
+    ax.grid(True, alpha=0.3)
+    return _save(fig, path)
+
+
+def influence_figure(report: SweepReport, path: Path) -> Path:
+    """RMS error against the most influential swept parameter, one colour per controller."""
+    p = report.influential
+    ok = report.frame[(report.frame["status"] == "ok") & report.frame[p].notna()]
+    fig, ax = plt.subplots(figsize=(6.4, 4.4))
+    for controller, group in ok.groupby("controller", sort=False):
+        ax.plot(group[p], group["rms_error"] * UM, "o", ms=4, alpha=0.7, label=controller)
+    if _log_scale(ok[p].to_numpy(dtype=float)):
+        ax.set_xscale("log")
+    if _log_scale(ok["rms_error"].to_numpy()):
+        ax.set_yscale("log")
+    rho = report.sensitivity.loc[p, "mean_abs_rho"]
+    ax.set_xlabel(p)
+    ax.set_ylabel("RMS error [um]")
+    ax.set_title(f"RMS error against {p}\n(most influential swept parameter: "
+                 f"mean |Spearman rho| = {rho:.2f})")  # fmt: skip
+    ax.grid(True, alpha=0.3)
+    ax.legend()
+    return _save(fig, path)
+
+
+def _markdown(frame: pd.DataFrame, index: bool = False) -> str:
+    if index:
+        frame = frame.reset_index()
+    if frame.empty:
+        return "(none)\n"
+
+    def cell(v) -> str:
+        if isinstance(v, float):
+            return f"{v:.6g}"
+        return str(v).replace("|", "\\|")
+
+    lines = ["| " + " | ".join(map(str, frame.columns)) + " |",
+             "|" + "---|" * len(frame.columns)]  # fmt: skip
+    lines += ["| " + " | ".join(cell(v) for v in row) + " |" for row in frame.itertuples(False)]
+    return "\n".join(lines) + "\n"
+
+
+def write_report(report: SweepReport, out_dir: str | Path, figures: bool = True) -> list[Path]:
+    """Write ``summary.csv``, ``worst.csv``, ``failed.csv``, ``sensitivity.csv``,
+    ``summary.md`` (SI units) and the PNG figures into ``out_dir``; returns the paths."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    written = []
+    for name, frame, index in (("summary", report.summary, False),
+                               ("worst", report.worst, False),
+                               ("failed", report.failed, False),
+                               ("sensitivity", report.sensitivity, True)):  # fmt: skip
+        path = out / f"{name}.csv"
+        frame.to_csv(path, index=index)
+        written.append(path)
+    influential = (
+        f"most influential swept parameter: {report.influential} (mean |Spearman rho| = "
+        f"{report.sensitivity.loc[report.influential, 'mean_abs_rho']:.3f})"
+        if report.influential
+        else "no numeric swept parameter varies over the ok runs"
+    )
+    text = "\n".join([
+        f"# Sweep report: {report.source.name}", "",
+        f"{len(report.frame)} runs, {int((report.frame['status'] == 'ok').sum())} ok. "
+        "Errors in metres (SI); statistics over the ok runs.", "",
+        "## Per controller", "", _markdown(report.summary),
+        f"## Worst {len(report.worst)} runs by RMS error", "", _markdown(report.worst),
+        "## Runs that did not finish", "", _markdown(report.failed),
+        "## Sensitivity (Spearman rho with rms_error)", "", influential, "",
+        _markdown(report.sensitivity, index=True),
+    ])  # fmt: skip
+    path = out / "summary.md"
+    path.write_text(text)
+    written.append(path)
+    if figures and (report.frame["status"] == "ok").any():
+        written.append(distribution_figure(report, out / "rms_error_by_controller.png"))
+        if report.influential:
+            name = f"rms_error_vs_{report.influential}.png"
+            written.append(influence_figure(report, out / name))
+    return written

@@ -1,0 +1,130 @@
+"""``servogantry sweep-report`` (sweeps/report.py): tables, worst cases, figures, summaries.
+
+Spec: a table per controller (runs, ok, median / p95 / worst RMS and max
+error; um on screen, SI in files), the worst runs with their swept
+parameters, runs that did not finish with their reason, figures (RMS error
+per controller; RMS error against the most influential swept parameter,
+chosen by absolute Spearman rank correlation over the ok runs) and
+CSV/Markdown summaries, written into ``--out`` (default ``<stem>-report``
+next to the results file).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+import pytest
+import yaml
+from typer.testing import CliRunner
+
+from servogantry.cli.main import app
+from servogantry.simulation.batch import METRIC_NAMES
+from servogantry.sweeps.report import build_report
+from servogantry.sweeps.runner import run_sweep
+from servogantry.sweeps.spec import parse_sweep
+from servogantry.sweeps.store import ResultStore
+
+PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
+SWEEP = {
+    "scenario": "sine", "controllers": ["pid", "asmc"], "duration": 0.1, "seed": 4,
+    "samples": 10, "grid": {"friction.Fs": [1.2, 1.5, 1.8]},
+    "random": {"axis.M": {"uniform": [0.8, 1.2]}},
+}  # fmt: skip
+
+
+def _flat(text: str) -> str:
+    return " ".join(text.split())
+
+
+@pytest.fixture(scope="module")
+def runner():
+    return CliRunner(env={"COLUMNS": "400"})
+
+
+@pytest.fixture(scope="module")
+def synthetic(tmp_path_factory):
+    """A results file whose RMS error grows with friction.Fs (axis.M: noise); run 59 failed."""
+    spec = parse_sweep(SWEEP)
+    rng = np.random.default_rng(0)
+    rows = []
+    for run in spec.iter_runs():
+        scale = 1e-6 if run["controller"] == "pid" else 2e-7
+        rms = scale * run["params"]["friction.Fs"] * (1 + 0.05 * rng.standard_normal())
+        failed = run["run_id"] == 59
+        rows.append({
+            "run_id": run["run_id"], "scenario": run["scenario"],
+            "controller": run["controller"], "sample": run["sample"], **run["params"],
+            **{m: rms for m in METRIC_NAMES}, "max_error": 5 * rms,
+            "status": "position_limit" if failed else "ok",
+            "reason": "diverged: position beyond position_limit at t = 0.01 s" if failed else "",
+            "samples": 100 if failed else 1000, "rhs_evaluations": 4000,
+        })  # fmt: skip
+    out = tmp_path_factory.mktemp("report") / "synthetic.parquet"
+    store = ResultStore(out, spec)
+    store.write(rows)
+    store.finish()
+    return out
+
+
+def test_report_statistics(synthetic):
+    report = build_report(synthetic, worst=5)
+    assert report.influential == "friction.Fs"
+    assert report.parameters == ["friction.Fs", "axis.M"]
+    summary = report.summary.set_index("controller")
+    assert summary.loc["pid", "runs"] == 30 and summary.loc["pid", "ok"] == 30
+    assert summary.loc["asmc", "ok"] == 29
+    frame = report.frame
+    ok_pid = frame[(frame["controller"] == "pid") & (frame["status"] == "ok")]["rms_error"]
+    assert summary.loc["pid", "rms_error_median"] == pytest.approx(np.median(ok_pid))
+    assert summary.loc["pid", "rms_error_worst"] == ok_pid.max()
+    assert summary.loc["pid", "rms_error_p95"] == pytest.approx(np.percentile(ok_pid, 95))
+    assert len(report.worst) == 5 and (report.worst["controller"] == "pid").all()
+    assert report.worst["rms_error"].is_monotonic_decreasing
+    assert report.failed["run_id"].tolist() == [59]
+
+
+def test_report_command_writes_figures_and_tables(synthetic, runner, tmp_path):
+    out = tmp_path / "rep"
+    result = runner.invoke(app, ["sweep-report", str(synthetic), "--out", str(out), "--worst", "3"])
+    assert result.exit_code == 0, result.output
+    text = _flat(result.output)
+    for controller in ("pid", "asmc"):
+        assert f"│ {controller} " in result.output
+    assert "RMS e median [um]" in text and "worst 3 runs by RMS error" in text
+    assert "friction.Fs = 1.8" in text  # worst cases with their parameters
+    assert "1 runs did not finish" in text and "position beyond position_limit" in text
+    assert "friction.Fs *" in text  # the most influential parameter is marked
+    for name in ("rms_error_by_controller.png", "rms_error_vs_friction.Fs.png"):
+        assert (out / name).read_bytes()[:8] == PNG_MAGIC
+    summary = pd.read_csv(out / "summary.csv")
+    assert summary["controller"].tolist() == ["pid", "asmc"]
+    assert summary["rms_error_worst"].max() < 1e-5  # SI (m) in the files
+    assert pd.read_csv(out / "sensitivity.csv")["parameter"][0] == "friction.Fs"
+    assert len(pd.read_csv(out / "worst.csv")) == 3
+    markdown = (out / "summary.md").read_text()
+    assert "most influential swept parameter: friction.Fs" in markdown and "| asmc |" in markdown
+
+
+def test_report_of_a_real_sweep_default_folder(tmp_path, runner):
+    path = tmp_path / "real.yaml"
+    path.write_text(yaml.safe_dump({
+        "scenario": "sine", "controllers": ["pd", "pid"], "duration": 0.1, "steady_after": 0.05,
+        "fixed": {"axis.u_max": 1e6}, "grid": {"gains.pid.bandwidth_hz": [20, 30, 40, 60, 4000]},
+    }))  # fmt: skip
+    results = tmp_path / "real.parquet"
+    run_sweep(parse_sweep(yaml.safe_load(path.read_text()), tmp_path, "real"), results)
+    result = runner.invoke(app, ["sweep-report", str(results)])
+    assert result.exit_code == 0, result.output
+    assert "command_limit" in result.output
+    folder = tmp_path / "real-report"
+    assert (folder / "rms_error_by_controller.png").read_bytes()[:8] == PNG_MAGIC
+    assert (folder / "rms_error_vs_gains.pid.bandwidth_hz.png").exists()
+
+
+def test_report_rejects_other_files(tmp_path, runner):
+    path = tmp_path / "x.parquet"
+    pd.DataFrame({"a": [1]}).to_parquet(path)
+    result = runner.invoke(app, ["sweep-report", str(path)])
+    assert result.exit_code == 2 and "not a sweep results file" in _flat(result.output)
+    result = runner.invoke(app, ["sweep-report", str(tmp_path / "missing.parquet")])
+    assert result.exit_code == 2 and "not a readable Parquet file" in _flat(result.output)
