@@ -17,38 +17,21 @@ import numpy as np
 import pandas as pd
 import pytest
 import yaml
-from typer.testing import CliRunner
+from text import flat
 
 from servogantry.cli.main import app
 from servogantry.controllers import CONTROLLERS
 from servogantry.simulation import SimulationResult
+from servogantry.simulation.metrics import METRIC_NAMES
 from servogantry.simulation.scenario import BUILTIN_SCENARIOS, load_scenario
 
-METRIC_KEYS = {
-    "rms_error",
-    "max_error",
-    "mean_abs_error",
-    "rms_error_steady",
-    "rms_u",
-    "u_total_variation_per_s",
-}
+METRIC_KEYS = set(METRIC_NAMES)
 DEFAULT_CONTROLLERS = ["pid", "smc", "asmc"]
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 
 # 0.5 s at 10 kHz keeps each run well under a second once the kernels are cached
 TINY = "name: tiny\nduration: 0.5\nsteady_after: 0.2\n"
 TINY_SAMPLES = 5000
-
-
-def _flat(text: str) -> str:
-    """Undo rich's line wrapping and the indentation of multi-line messages."""
-    return " ".join(text.split())
-
-
-@pytest.fixture(scope="module")
-def runner():
-    # wide terminal: rich would otherwise wrap tables and messages at 80 columns
-    return CliRunner(env={"COLUMNS": "400"})
 
 
 @pytest.fixture(scope="module")
@@ -82,7 +65,7 @@ def _one(out, pattern: str):
 def test_run_succeeds_prints_table_and_output_path(tiny_run):
     result, out = tiny_run
     assert result.exit_code == 0, result.output
-    text = _flat(result.output)
+    text = flat(result.output)
     for header in ("controller", "RMS e", "max |e|", "RMS u"):
         assert header in text
     lines = [line for line in result.output.splitlines() if line.strip()]
@@ -167,7 +150,7 @@ def test_unknown_controller_exits_2_naming_the_allowed_ones(runner, tiny_file, t
         app, ["run", str(tiny_file), "--controllers", "pid,lqr", "--out", str(tmp_path)]
     )
     assert result.exit_code == 2
-    text = _flat(result.output)
+    text = flat(result.output)
     assert "'lqr'" in text
     assert "--controllers" in text
     for name in CONTROLLERS:
@@ -181,7 +164,7 @@ def test_unknown_protocol_exits_2(runner, tiny_file, tmp_path):
         app, ["run", str(tiny_file), "--protocol", "fast", "--out", str(tmp_path)]
     )
     assert result.exit_code == 2
-    text = _flat(result.output)
+    text = flat(result.output)
     for word in ("'fast'", "bandwidth", "activity", "both"):
         assert word in text
     assert not (tmp_path / "metrics.json").exists()
@@ -193,7 +176,7 @@ def test_default_output_folder_is_runs_scenario(runner, tiny_file, tmp_path, mon
     assert result.exit_code == 0, result.output
     out = tmp_path / "runs" / "tiny"
     assert (out / "metrics.json").is_file()
-    assert str(out.resolve()) in _flat(result.output)
+    assert str(out.resolve()) in flat(result.output)
 
 
 @pytest.mark.parametrize(
@@ -217,7 +200,7 @@ def test_bad_scenario_file_exits_2_with_the_message(runner, tmp_path, text, expe
     path.write_text(text)
     result = runner.invoke(app, ["run", str(path), "--out", str(tmp_path / "out")])
     assert result.exit_code == 2
-    message = _flat(result.output)
+    message = flat(result.output)
     assert "error:" in message
     for item in expected:
         assert item in message
@@ -229,7 +212,7 @@ def test_missing_scenario_file_exits_2(runner, tmp_path):
     path = tmp_path / "absent.yaml"
     result = runner.invoke(app, ["run", str(path)])
     assert result.exit_code == 2
-    message = _flat(result.output)
+    message = flat(result.output)
     assert "cannot read" in message
     assert "absent.yaml" in message
 
@@ -237,7 +220,7 @@ def test_missing_scenario_file_exits_2(runner, tmp_path):
 def test_unknown_scenario_name_exits_2_listing_the_builtins(runner):
     result = runner.invoke(app, ["run", "no-such-scenario"])
     assert result.exit_code == 2
-    message = _flat(result.output)
+    message = flat(result.output)
     for name in BUILTIN_SCENARIOS:
         assert name in message
 
@@ -271,7 +254,7 @@ def test_show_scenario_prints_yaml_that_loads_back(runner, tmp_path, name):
 def test_show_scenario_unknown_name_exits_2(runner):
     result = runner.invoke(app, ["show-scenario", "nope"])
     assert result.exit_code == 2
-    assert "sine" in _flat(result.output)
+    assert "sine" in flat(result.output)
 
 
 # --- the real default run -----------------------------------------------------------------------

@@ -16,21 +16,12 @@ import numpy as np
 import pandas as pd
 import pytest
 import yaml
-from typer.testing import CliRunner
+from text import flat
 
 from servogantry.cli.main import app
 from servogantry.identification import load_data
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
-
-
-def _flat(text: str) -> str:
-    return " ".join(text.split())
-
-
-@pytest.fixture(scope="module")
-def runner():
-    return CliRunner(env={"COLUMNS": "400"})
 
 
 @pytest.fixture(scope="module")
@@ -63,12 +54,12 @@ def test_experiment_writes_the_documented_columns(chain):
 
 def test_identify_prints_estimates_with_intervals(chain):
     _, outputs = chain
-    plant = _flat(outputs["plant"])
+    plant = flat(outputs["plant"])
     assert "plant fit: plant.csv" in plant and "95 % interval" in plant
     for name in ("M", "C", "K", "b", "a1", "a2"):
         assert f"│ {name} " in outputs["plant"]
     assert "no --params: the stage is taken as Axis() defaults" in plant
-    static = _flat(outputs["static"])
+    static = flat(outputs["static"])
     assert all(f"│ {n} " in outputs["static"] for n in ("Fc", "Fs", "vs", "viscous"))
     assert "NOT IDENTIFIED" not in outputs["dynamic"] and "identified" in static
 
@@ -114,7 +105,7 @@ def test_identify_dynamic_on_stribeck_data_reports_not_identified(runner, tmp_pa
     done = runner.invoke(app, ["identify", "dynamic", str(data), "--out", str(out), "--params",
                                str(stage), "--no-figures"])  # fmt: skip
     assert done.exit_code == 0, done.output
-    text = _flat(done.output)
+    text = flat(done.output)
     assert "NOT IDENTIFIED" in done.output
     assert "beta0, beta1 not identified" in text
     doc = yaml.safe_load(out.read_text())
@@ -137,7 +128,7 @@ def test_usage_errors_exit_2(runner, args, expected, tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     done = runner.invoke(app, args)
     assert done.exit_code == 2
-    assert expected in _flat(done.output)
+    assert expected in flat(done.output)
 
 
 def test_bad_data_exits_2_naming_column_and_row(runner, tmp_path):
@@ -148,7 +139,7 @@ def test_bad_data_exits_2_naming_column_and_row(runner, tmp_path):
     df.to_csv(path, index=False)
     done = runner.invoke(app, ["identify", "plant", str(path), "--out", str(tmp_path / "p.yaml")])
     assert done.exit_code == 2
-    assert "bad.csv: column 'command' row 7 is NaN" in _flat(done.output)
+    assert "bad.csv: column 'command' row 7 is NaN" in flat(done.output)
     assert not (tmp_path / "p.yaml").exists()
 
 
@@ -157,4 +148,4 @@ def test_bad_parameter_file_exits_2(runner, tmp_path):
     bad.write_text("axis: {M: -1.0}\n")
     done = runner.invoke(app, ["identify", "plant", "x.csv", "--params", str(bad)])
     assert done.exit_code == 2
-    assert "Axis.M" in _flat(done.output)
+    assert "Axis.M" in flat(done.output)

@@ -13,6 +13,7 @@ import warnings
 import numpy as np
 import pandas as pd
 import pytest
+from text import flat
 
 from servogantry.identification import (
     COLUMNS,
@@ -40,10 +41,6 @@ def _frame(**changes) -> pd.DataFrame:
     for key, value in changes.items():
         df[key] = value
     return df
-
-
-def _flat(text: str) -> str:
-    return " ".join(str(text).split())
 
 
 def _no_warnings(df, **kw):
@@ -113,7 +110,7 @@ def test_window_selects_time_range():
 def test_missing_column_lists_the_allowed_ones():
     with pytest.raises(DataError) as err:
         validate_frame(_frame().drop(columns=["command"]), source="bench.csv")
-    msg = _flat(err.value)
+    msg = flat(err.value)
     assert "bench.csv: missing column(s) 'command'" in msg
     assert "required columns: time [s], position [m], command [V]" in msg
     assert "optional: velocity [m/s], force [N]" in msg
@@ -136,7 +133,7 @@ def test_non_finite_value_names_column_and_row(value, word):
     df.loc[30, "position"] = value
     with pytest.raises(DataError) as err:
         validate_frame(df, source="bench.csv")
-    assert _flat(err.value) == (
+    assert flat(err.value) == (
         f"bench.csv: column 'position' row 17 is {word} (and 1 more rows): every value must be "
         "finite (no NaN or inf); remove or repair those rows"
     )
@@ -154,7 +151,7 @@ def test_non_monotonic_time_names_the_row():
     df.loc[42, "time"] = df.loc[41, "time"]
     with pytest.raises(DataError) as err:
         validate_frame(df)
-    msg = _flat(err.value)
+    msg = flat(err.value)
     assert "time is not strictly increasing at row 42" in msg
     assert "sort the samples and remove duplicates" in msg
 
@@ -165,7 +162,7 @@ def test_time_not_in_seconds(factor, hint):
     df["time"] *= factor
     with pytest.raises(DataError) as err:
         validate_frame(df)
-    msg = _flat(err.value)
+    msg = flat(err.value)
     assert "is outside 1e-06 s to 0.01 s (1 MHz to 100 Hz): time must be in seconds" in msg
     assert hint in msg
 
@@ -176,9 +173,9 @@ def test_position_in_millimetres():
     with pytest.raises(DataError) as err:
         validate_frame(df)
     assert "position spans 25 over the record, more than 10 m: position must be in metres " in (
-        _flat(err.value)
+        flat(err.value)
     )
-    assert "(is it in mm or um?)" in _flat(err.value)
+    assert "(is it in mm or um?)" in flat(err.value)
 
 
 def test_unreadable_and_unknown_files(tmp_path):
@@ -202,8 +199,8 @@ def test_uneven_sampling_is_resampled_with_a_warning():
     df = _frame(time=t, position=1e-6 * np.sin(2 * np.pi * 50 * t))
     with pytest.warns(DataWarning, match="uneven sampling") as rec:
         data = validate_frame(df)
-    assert "resampled to a uniform grid at" in _flat(rec[0].message)
-    assert "by linear interpolation" in _flat(rec[0].message)
+    assert "resampled to a uniform grid at" in flat(rec[0].message)
+    assert "by linear interpolation" in flat(rec[0].message)
     # uniform now, at the median period; spacing exact to float rounding of the grid
     np.testing.assert_allclose(np.diff(data.time), data.Ts, rtol=1e-9)
     # interpolating a 50 Hz sine sampled at 10 kHz: error below (pi f Ts)^2 / 2 of 1 um
@@ -235,7 +232,7 @@ def test_velocity_in_mm_per_s_warns():
     v_mm = 1e3 * 2 * np.pi * 50e-6 * np.cos(2 * np.pi * 50 * t)
     with pytest.warns(DataWarning) as rec:
         validate_frame(_frame(velocity=v_mm))
-    msg = _flat(rec[0].message)
+    msg = flat(rec[0].message)
     assert "velocity disagrees with the derivative of position by a factor 1e+03" in msg
     assert "velocity must be in m/s (is it in mm/s, or of opposite sign?)" in msg
 

@@ -19,6 +19,7 @@ import numpy as np
 import pandas as pd
 import pytest
 from rt_helpers import LOOPBACK, Process, summary_of
+from text import flat
 from typer.testing import CliRunner
 
 from servogantry.cli.main import app
@@ -46,10 +47,6 @@ def runner():
     return CliRunner()
 
 
-def _flat(text: str) -> str:
-    return " ".join(text.split())
-
-
 # --- usage errors (in process, no hardware needed) ----------------------------------------------
 
 
@@ -68,7 +65,7 @@ def _flat(text: str) -> str:
 def test_realtime_usage_errors(runner, args, words):
     res = runner.invoke(app, ["realtime", *args], terminal_width=200)
     assert res.exit_code == 2, res.output
-    assert words in _flat(res.output)
+    assert words in flat(res.output)
 
 
 def test_bad_supervisor_section_is_named(runner, tmp_path):
@@ -97,7 +94,7 @@ def test_unreachable_hardware_is_reported(runner):
         res = runner.invoke(app, ["realtime", "sine", "--hw", f"udp://{LOOPBACK}:{port}",
                                   "--connect-timeout", "0.3"], terminal_width=200)  # fmt: skip
     assert res.exit_code == 2
-    assert "no position packet" in _flat(res.output)
+    assert "no position packet" in flat(res.output)
     assert "virtual-hw" in res.output
 
 
@@ -113,7 +110,7 @@ def test_unreachable_hardware_is_reported(runner):
 def test_virtual_hw_usage_errors(runner, args, words):
     res = runner.invoke(app, ["virtual-hw", "--host", LOOPBACK, *args], terminal_width=200)
     assert res.exit_code == 2, res.output
-    assert words in _flat(res.output)
+    assert words in flat(res.output)
 
 
 # --- the UDP path in one process ----------------------------------------------------------------

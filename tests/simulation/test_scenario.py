@@ -14,6 +14,7 @@ import re
 import numpy as np
 import pytest
 import yaml
+from text import flat
 
 from servogantry import Axis, LuGre, ParameterError, Sine
 from servogantry.controllers import CONTROLLERS
@@ -23,11 +24,6 @@ from servogantry.simulation.trajectories import TRAJECTORIES, PointToPoint
 
 SCENARIO_KEYS = list(Scenario.model_fields)
 AXIS_KEYS = list(Axis.model_fields)
-
-
-def _flat(text: str) -> str:
-    """Collapse the message's line breaks and indentation (multi-error layout)."""
-    return " ".join(text.split())
 
 
 def _missing(message: str, expected) -> list:
@@ -118,7 +114,7 @@ def test_invalid_scenario_file_message_names_key_and_allowed_values(tmp_path, te
     path = _write(tmp_path, text)
     with pytest.raises(ParameterError) as info:
         load_scenario(path)
-    message = _flat(str(info.value))
+    message = flat(str(info.value))
     missing = _missing(message, expected)
     assert not missing, f"message lacks {missing}:\n{info.value}"
 
@@ -135,7 +131,7 @@ def test_missing_file_is_a_parameter_error_naming_it(tmp_path):
     path = tmp_path / "absent.yaml"
     with pytest.raises(ParameterError) as info:
         load_scenario(path)
-    message = _flat(str(info.value))
+    message = flat(str(info.value))
     assert str(path) in message
     assert "cannot read" in message
 
@@ -143,7 +139,7 @@ def test_missing_file_is_a_parameter_error_naming_it(tmp_path):
 def test_unknown_builtin_name_lists_the_builtins():
     with pytest.raises(ParameterError) as info:
         load_scenario("no-such-scenario")
-    message = _flat(str(info.value))
+    message = flat(str(info.value))
     assert "'no-such-scenario'" in message
     for name in BUILTIN_SCENARIOS:
         assert name in message
@@ -208,7 +204,7 @@ def test_yaml_is_loaded_with_a_safe_loader(tmp_path):
     for text in tagged:
         with pytest.raises(ParameterError, match="python/") as info:
             load_scenario(_write(tmp_path, text))
-        assert "invalid YAML" in _flat(str(info.value))
+        assert "invalid YAML" in flat(str(info.value))
     assert not marker.exists()
 
 
@@ -404,6 +400,6 @@ def test_point_to_point_limits_must_be_positive(tmp_path):
     text = "trajectory: {kind: point-to-point, j_max: 0.0}\n"
     with pytest.raises(ParameterError) as info:
         load_scenario(_write(tmp_path, text))
-    message = _flat(str(info.value))
+    message = flat(str(info.value))
     assert "j_max" in message
     assert "greater than 0" in message

@@ -13,6 +13,7 @@ import numpy as np
 import pandas as pd
 import pytest
 import yaml
+from text import flat
 from typer.testing import CliRunner
 
 from servogantry.cli.main import app
@@ -27,10 +28,6 @@ SWEEP = {
     "trace_every": 50, "chunk_size": 2,
 }  # fmt: skip
 TRACES = ["trace.time", "trace.reference", "trace.position", "trace.error", "trace.command"]
-
-
-def _flat(text: str) -> str:
-    return " ".join(text.split())
 
 
 @pytest.fixture(scope="module")
@@ -69,7 +66,7 @@ def test_dask_scheduler_equals_local(sweep_file, local, cluster):
         app, ["sweep", str(sweep_file), "--out", str(out), "--scheduler", cluster.scheduler_address]
     )
     assert result.exit_code == 0, result.output
-    assert "18 runs" in _flat(result.output)
+    assert "18 runs" in flat(result.output)
     frame = pd.read_parquet(out)
     assert frame["run_id"].tolist() == list(range(18))
     assert len(local) == 18 and (local["status"] == "ok").all()

@@ -15,7 +15,7 @@ import numpy as np
 import pandas as pd
 import pytest
 import yaml
-from typer.testing import CliRunner
+from text import flat
 
 from servogantry.cli.main import app
 from servogantry.simulation.batch import METRIC_NAMES
@@ -30,15 +30,6 @@ SWEEP = {
     "samples": 10, "grid": {"friction.Fs": [1.2, 1.5, 1.8]},
     "random": {"axis.M": {"uniform": [0.8, 1.2]}},
 }  # fmt: skip
-
-
-def _flat(text: str) -> str:
-    return " ".join(text.split())
-
-
-@pytest.fixture(scope="module")
-def runner():
-    return CliRunner(env={"COLUMNS": "400"})
 
 
 @pytest.fixture(scope="module")
@@ -87,7 +78,7 @@ def test_report_command_writes_figures_and_tables(synthetic, runner, tmp_path):
     out = tmp_path / "rep"
     result = runner.invoke(app, ["sweep-report", str(synthetic), "--out", str(out), "--worst", "3"])
     assert result.exit_code == 0, result.output
-    text = _flat(result.output)
+    text = flat(result.output)
     for controller in ("pid", "asmc"):
         assert f"│ {controller} " in result.output
     assert "RMS e median [um]" in text and "worst 3 runs by RMS error" in text
@@ -125,6 +116,6 @@ def test_report_rejects_other_files(tmp_path, runner):
     path = tmp_path / "x.parquet"
     pd.DataFrame({"a": [1]}).to_parquet(path)
     result = runner.invoke(app, ["sweep-report", str(path)])
-    assert result.exit_code == 2 and "not a sweep results file" in _flat(result.output)
+    assert result.exit_code == 2 and "not a sweep results file" in flat(result.output)
     result = runner.invoke(app, ["sweep-report", str(tmp_path / "missing.parquet")])
-    assert result.exit_code == 2 and "not a readable Parquet file" in _flat(result.output)
+    assert result.exit_code == 2 and "not a readable Parquet file" in flat(result.output)

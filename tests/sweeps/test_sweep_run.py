@@ -20,7 +20,7 @@ import numpy as np
 import pandas as pd
 import pytest
 import yaml
-from typer.testing import CliRunner
+from text import flat
 
 import servogantry
 from servogantry.cli.main import app
@@ -29,15 +29,6 @@ from servogantry.sweeps.runner import run_sweep
 from servogantry.sweeps.spec import load_sweep
 
 CLI = [sys.executable, "-c", "from servogantry.cli.main import app; app()"]
-
-
-def _flat(text: str) -> str:
-    return " ".join(text.split())
-
-
-@pytest.fixture(scope="module")
-def runner():
-    return CliRunner(env={"COLUMNS": "400"})
 
 
 def _write(path, data: dict):
@@ -78,7 +69,7 @@ def test_kill_9_then_resume_completes_without_duplicates(tmp_path):
 
     resumed = subprocess.run(command, capture_output=True, text=True, timeout=300)
     assert resumed.returncode == 0, resumed.stderr + resumed.stdout
-    assert "already done" in _flat(resumed.stdout)
+    assert "already done" in flat(resumed.stdout)
     assert not parts.exists()
 
     reference = tmp_path / "reference.parquet"
@@ -89,7 +80,7 @@ def test_kill_9_then_resume_completes_without_duplicates(tmp_path):
     pd.testing.assert_frame_equal(killed, whole)
 
     again = subprocess.run(command, capture_output=True, text=True, timeout=300)
-    assert again.returncode == 0 and "nothing to do" in _flat(again.stdout)
+    assert again.returncode == 0 and "nothing to do" in flat(again.stdout)
 
 
 def test_rows_match_single_simulations(tmp_path):
@@ -130,7 +121,7 @@ def test_divergence_is_reported_not_raised(tmp_path, runner):
     out = tmp_path / "div.parquet"
     result = runner.invoke(app, ["sweep", str(sweep), "--out", str(out)])
     assert result.exit_code == 0, result.output
-    assert "1 command_limit, 1 ok" in _flat(result.output)
+    assert "1 command_limit, 1 ok" in flat(result.output)
     frame = pd.read_parquet(out)
     assert frame["status"].tolist() == ["ok", "command_limit"]
     assert frame["reason"][0] == ""
@@ -155,7 +146,7 @@ def test_other_sweep_refused_then_overwritten(tmp_path, runner):
     assert runner.invoke(app, ["sweep", str(first), "--out", out]).exit_code == 0
     refused = runner.invoke(app, ["sweep", str(second), "--out", out])
     assert refused.exit_code == 2
-    assert "holds the results of a different sweep" in _flat(refused.output)
+    assert "holds the results of a different sweep" in flat(refused.output)
     assert "--overwrite" in refused.output
     done = runner.invoke(app, ["sweep", str(second), "--out", out, "--overwrite"])
     assert done.exit_code == 0, done.output
@@ -166,9 +157,9 @@ def test_usage_errors(tmp_path, runner):
     sweep = _write(tmp_path / "a.yaml", {"controllers": ["pd"], "duration": 0.05})
     both = runner.invoke(app, ["sweep", str(sweep), "--workers", "2", "--scheduler",
                                "tcp://127.0.0.1:1"])  # fmt: skip
-    assert both.exit_code == 2 and "give one of them" in _flat(both.output)
+    assert both.exit_code == 2 and "give one of them" in flat(both.output)
     csv = runner.invoke(app, ["sweep", str(sweep), "--out", str(tmp_path / "r.csv")])
-    assert csv.exit_code == 2 and "must end in .parquet" in _flat(csv.output)
+    assert csv.exit_code == 2 and "must end in .parquet" in flat(csv.output)
     dry = runner.invoke(app, ["sweep", str(sweep), "--dry-run", "--out", str(tmp_path / "d.pq")])
-    assert dry.exit_code == 0 and "1 runs" in _flat(dry.output)
+    assert dry.exit_code == 0 and "1 runs" in flat(dry.output)
     assert not (tmp_path / "d.pq").exists()

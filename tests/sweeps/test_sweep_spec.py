@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
+from text import flat
 from typer.testing import CliRunner
 
 from servogantry.cli.main import app
@@ -25,14 +26,10 @@ from servogantry.sweeps.spec import build_run, load_sweep, parse_sweep
 BASE = {"scenario": "sine", "controllers": ["pid", "asmc"], "duration": 0.1}
 
 
-def _flat(text: str) -> str:
-    return " ".join(text.split())
-
-
 def _error(data: dict) -> str:
     with pytest.raises(ParameterError) as info:
         parse_sweep({**BASE, **data})
-    return _flat(str(info.value))
+    return flat(str(info.value))
 
 
 @pytest.mark.parametrize(
@@ -108,7 +105,7 @@ def test_cli_rejects_a_bad_file_before_running(tmp_path):
     out = tmp_path / "r.parquet"
     result = CliRunner(env={"COLUMNS": "400"}).invoke(app, ["sweep", str(path), "--out", str(out)])
     assert result.exit_code == 2
-    assert "samples: required with random" in _flat(result.output)
+    assert "samples: required with random" in flat(result.output)
     assert not out.exists() and not (tmp_path / "r.parquet.parts").exists()
 
 
