@@ -15,7 +15,10 @@ every core, and prints one JSON line with
 - ``ideal_s``: ``runs x single_run_s / cores``,
 - ``ratio_to_ideal``: ``batch_s / ideal_s`` (target <= 1.2),
 - ``statuses``: run count per status, ``peak_rss_mb``: the process's peak
-  resident memory.
+  resident memory;
+- ``c_seconds_per_run``: the C anchor's unperturbed run (``closed_loop.c``,
+  best of 3, same invocation) and ``batch_per_run_ratio_to_c``: the batch's
+  wall time per run times the cores, over it.
 """
 
 from __future__ import annotations
@@ -26,9 +29,10 @@ import json
 import os
 import resource
 import time
+from pathlib import Path
 
 import numpy as np
-from anchors import anchor_simulation
+from anchors import DEFAULT_ANCHOR_DIR, anchor_simulation, run_c_anchor
 
 import servogantry as sg
 from servogantry.simulation.batch import simulate_batch
@@ -55,7 +59,9 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--runs", type=int, default=1000)
     parser.add_argument("--duration", type=float, default=10.0, help="simulated seconds per run")
     parser.add_argument("--controller", choices=("asmc", "pid"), default="asmc")
+    parser.add_argument("--anchor-dir", type=Path, default=DEFAULT_ANCHOR_DIR)
     args = parser.parse_args(argv)
+    c = run_c_anchor(args.anchor_dir.resolve(), args.controller, 3, f"T={args.duration:g}")
 
     runs = perturbed_runs(args.controller, args.runs, args.duration)
     simulate_batch(runs[:2], threads=None)  # compile or load the cache
@@ -80,6 +86,8 @@ def main(argv: list[str] | None = None) -> None:
         "batch_s": batch,
         "ideal_s": ideal,
         "ratio_to_ideal": batch / ideal,
+        "c_seconds_per_run": c["wall_s"],
+        "batch_per_run_ratio_to_c": batch * cores / args.runs / c["wall_s"],
         "statuses": dict(collections.Counter(r["status"] for r in rows)),
         "median_rms_error_m": float(np.median([r["rms_error"] for r in rows])),
         "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,

@@ -13,7 +13,9 @@ subprocess with this interpreter, then servogantry on the same horizon with
 the anchor's configuration, and prints one JSON line with both wall times
 (servogantry: best of ``--repeats`` after warm-up; python-control: one run,
 it takes seconds), ``speedup`` = python-control / servogantry (target >= 60),
-both RMS errors and their relative difference (should be <= 1e-3).
+both RMS errors and their relative difference (should be <= 1e-3), and the
+C anchor (``closed_loop.c``, same horizon, best of ``--repeats``) with the
+ratios of both to it.
 """
 
 from __future__ import annotations
@@ -24,7 +26,7 @@ import subprocess
 import sys
 from pathlib import Path
 
-from anchors import DEFAULT_ANCHOR_DIR, anchor_simulation, parse_metrics
+from anchors import DEFAULT_ANCHOR_DIR, anchor_simulation, parse_metrics, run_c_anchor
 from closed_loop import best_of
 
 import servogantry as sg
@@ -53,6 +55,8 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--anchor-dir", type=Path, default=DEFAULT_ANCHOR_DIR)
     args = parser.parse_args(argv)
 
+    c = run_c_anchor(args.anchor_dir.resolve(), args.controller, args.repeats,
+                     f"T={args.horizon:g}")  # fmt: skip
     peer = run_peer(args.anchor_dir.resolve(), args.controller, args.horizon)
     ours, result = best_of(anchor_simulation(args.controller, duration=args.horizon), args.repeats)
     rms = sg.tracking_metrics(result)["rms_error"]
@@ -64,6 +68,9 @@ def main(argv: list[str] | None = None) -> None:
         "pycontrol_seconds": peer["wall_s"],
         "seconds_per_run": ours,
         "speedup": peer["wall_s"] / ours,
+        "c_seconds_per_run": c["wall_s"],
+        "ratio_to_c": ours / c["wall_s"],
+        "pycontrol_ratio_to_c": peer["wall_s"] / c["wall_s"],
         "rms_error": rms,
         "pycontrol_rms_error": peer["rms_e"],
         "rms_relative_difference": abs(rms - peer["rms_e"]) / peer["rms_e"],

@@ -7,5 +7,8 @@ divergence); ``cache=True`` keeps compiled code on disk between processes.
 
 #: Options of every compiled hot-path function.
 HOT = {"cache": True, "error_model": "numpy"}
-#: :data:`HOT` for small helpers inlined into their callers at the numba IR level.
+#: :data:`HOT` plus inlining at the numba IR level. It costs compile time on an
+#: empty cache (every call site is compiled anew), and LLVM inlines small
+#: callees anyway, so it is kept for the few helpers where it was measured to
+#: pay (the Dormand-Prince stages: about 15 % per run).
 INLINE = {**HOT, "inline": "always"}

@@ -19,7 +19,7 @@ from text import flat
 
 from servogantry.cli.main import app
 from servogantry.simulation.batch import METRIC_NAMES
-from servogantry.sweeps.report import build_report
+from servogantry.sweeps.report import _sensitivity, build_report
 from servogantry.sweeps.runner import run_sweep
 from servogantry.sweeps.spec import parse_sweep
 from servogantry.sweeps.store import ResultStore
@@ -119,3 +119,14 @@ def test_report_rejects_other_files(tmp_path, runner):
     assert result.exit_code == 2 and "not a sweep results file" in flat(result.output)
     result = runner.invoke(app, ["sweep-report", str(tmp_path / "missing.parquet")])
     assert result.exit_code == 2 and "not a readable Parquet file" in flat(result.output)
+
+
+def test_seeds_are_not_ranked_as_influential_parameters():
+    ok = pd.DataFrame({
+        "controller": ["pid"] * 6,
+        "rms_error": [1.0, 2.0, 3.0, 4.0, 5.0, 6.0],
+        "sensor.seed": [1, 2, 3, 4, 5, 6],  # perfectly "correlated", and meaningless
+        "axis.M": [0.9, 1.1, 0.8, 1.2, 1.0, 1.3],
+    })  # fmt: skip
+    table = _sensitivity(ok, ["sensor.seed", "axis.M"])
+    assert list(table.index) == ["axis.M"]

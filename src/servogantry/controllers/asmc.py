@@ -22,7 +22,7 @@ import numba as nb
 import numpy as np
 from pydantic import Field, model_validator
 
-from servogantry.compiled import HOT, INLINE
+from servogantry.compiled import HOT
 from servogantry.controllers.base import ControlContext, Controller
 from servogantry.models.base import ParameterError
 from servogantry.models.friction import LuGre
@@ -118,12 +118,12 @@ FIELD_DOCS = {
 }
 
 
-@nb.njit(**INLINE)
+@nb.njit(**HOT)
 def _clamp(x, lo, hi):
     return min(max(x, lo), hi)
 
 
-@nb.njit(**INLINE)
+@nb.njit(**HOT)
 def _observer_update(z, a, v, correction, Ts, exponential):
     """One period of ``z' = v - a z + correction``: forward Euler or the exact update.
 
@@ -188,10 +188,11 @@ def asmc_step(p, st, y, v, t, ref, sig):
         st[_TH3] = _clamp(st[_TH3], p[_TH3MIN], p[_TH3MAX])
         if p[_COUPLE23] != 0.0:
             st[_TH3] = p[_SIGMA0] * st[_TH2]
+        d_before = st[_D]
         if abs(s) >= p[_DZD]:
             st[_D] += Ts * p[_GD] * abs(s)  # (15), outside the dead zone
         if leak != 0.0:
-            st[_D] -= Ts * leak * st[_D]
+            st[_D] -= Ts * leak * d_before
         st[_D] = _clamp(st[_D], 0.0, p[_DMAX])
     if p[_INTEGRAL] != 0.0 and not frozen:
         st[_IE] += Ts * e

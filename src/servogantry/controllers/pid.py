@@ -18,7 +18,7 @@ import numba as nb
 import numpy as np
 from pydantic import Field
 
-from servogantry.compiled import HOT, INLINE
+from servogantry.compiled import HOT
 from servogantry.controllers.base import ControlContext, Controller
 
 KIND = 2
@@ -41,7 +41,7 @@ FIELD_DOCS = {
 }
 
 
-@nb.njit(**INLINE)
+@nb.njit(**HOT)
 def pid_law(p, s, y, v, ref, extra):
     """PID + feed-forward command [V] with ``extra`` [m/s^2] added before 1/b;
     updates the integrator unless clipped. Returns (u, clipped)."""

@@ -57,7 +57,7 @@ _DP_A = np.array([
 ])  # fmt: skip
 
 
-@nb.njit(**INLINE)
+@nb.njit(**HOT)
 def disturbance_force(t, y, dp):
     """External force ``d(t, y)`` [N] from the packed disturbance ``dp``."""
     d = 0.0
@@ -78,7 +78,7 @@ def disturbance_force(t, y, dp):
     return d
 
 
-@nb.njit(**INLINE)
+@nb.njit(**HOT)
 def plant_slopes(t, x1, x2, z, force, ap, fp, dp):
     """Eqs. (2) and (4): ``(x1', x2', z')`` with ``M x2' = F - C x2 - K x1 - F_f + d``.
 
@@ -105,7 +105,7 @@ def lugre_sine_slopes(t, x1, x2, z, force, ap, fp, dp):
     return x2, (force - ap[1] * x2 - ap[2] * x1 - ff + d) / ap[0], zdot
 
 
-@nb.njit(**INLINE)
+@nb.njit(**HOT)
 def is_lugre_with_sines(fp, dp):
     """True when :func:`lugre_sine_slopes` applies: dynamic friction, and a
     disturbance without steps or position ripple."""
@@ -143,7 +143,7 @@ def substep_count(x, fp, Ts, substeps, max_rate_step):
 # The two RK4 loops below differ only in the right-hand side they call: numba
 # cannot cache a loop that takes the right-hand side as an argument, and a
 # run-time branch per evaluation costs about 20 %.
-@nb.njit(**INLINE)
+@nb.njit(**HOT)
 def _rk4_lugre_sines(t0, h, n, x1, x2, z, force0, slope, ap, fp, dp):
     """``n`` RK4 steps of :func:`lugre_sine_slopes`; force ``force0 + slope (t - t0)``."""
     for j in range(n):
@@ -165,7 +165,7 @@ def _rk4_lugre_sines(t0, h, n, x1, x2, z, force0, slope, ap, fp, dp):
     return x1, x2, z
 
 
-@nb.njit(**INLINE)
+@nb.njit(**HOT)
 def _rk4_general(t0, h, n, x1, x2, z, force0, slope, ap, fp, dp):
     """:func:`_rk4_lugre_sines` for any plant (:func:`plant_slopes`)."""
     for j in range(n):
@@ -224,7 +224,7 @@ def _dp5_trial(special, t, h, x, force_t, fslope, ap, fp, dp, k, out):
         )
 
 
-@nb.njit(**INLINE)
+@nb.njit(**HOT)
 def _velocity_zero(v0, a0, v1, a1, h):
     """Fraction ``theta`` of the step where the cubic Hermite interpolant of
     the velocity (values ``v0, v1``, slopes ``a0, a1``) crosses zero; needs

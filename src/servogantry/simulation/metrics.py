@@ -12,7 +12,7 @@ import math
 import numba as nb
 import numpy as np
 
-from servogantry.compiled import HOT, INLINE
+from servogantry.compiled import HOT
 from servogantry.simulation.results import SimulationResult
 
 #: Metric names, in SI units (m, m, m, m, V, V/s); see :func:`tracking_metrics`.
@@ -28,7 +28,7 @@ METRIC_NAMES = (
 ACCUMULATOR_SIZE = 7
 
 
-@nb.njit(**INLINE)
+@nb.njit(**HOT)
 def accumulate_metrics(acc, k, e, u, u_prev, steady_start):
     """Add sample ``k`` (error ``e`` [m], command ``u`` [V]) to ``acc``:
     ``[sum e^2, max |e|, sum |e|, sum e^2 (k >= steady_start), n steady,

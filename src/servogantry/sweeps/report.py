@@ -59,8 +59,8 @@ class SweepReport:
     failed : DataFrame
         Runs that did not finish (status, reason, parameters).
     sensitivity : DataFrame
-        Spearman rho of each numeric parameter with ``rms_error`` per
-        controller, and ``mean_abs_rho`` over controllers.
+        Spearman rho of each numeric parameter (seeds excepted) with
+        ``rms_error`` per controller, and ``mean_abs_rho`` over controllers.
     influential : str or None
         Parameter of largest ``mean_abs_rho`` (None when nothing varies).
     """
@@ -182,8 +182,8 @@ def _sensitivity(ok: pd.DataFrame, parameters: list[str]) -> pd.DataFrame:
     controllers = list(dict.fromkeys(ok["controller"]))
     table = {}
     for p in parameters:
-        if not _numeric(ok[p]):
-            continue
+        if not _numeric(ok[p]) or p.rsplit(".", 1)[-1] == "seed":
+            continue  # a random-number seed is a label, not an ordered quantity
         rhos = {}
         for c in controllers:
             sub = ok.loc[(ok["controller"] == c) & ok[p].notna(), [p, "rms_error"]]
