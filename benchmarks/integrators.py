@@ -2,13 +2,14 @@
 
 Run from anywhere::
 
-    python benchmarks/integrators.py [--repeats 5] [--anchor-dir DIR]
+    python benchmarks/integrators.py [--repeats 5] [--anchor-dir DIR] [--reference radau|dop853]
 
 For each scheme (``Integrator(method, substeps)``, ``max_rate_step=0``):
 
 - ``open_loop_max_dx_relative``: the open-loop test of ``simulator.py``
   (10 s of F = 2 sin(2 pi 0.5 t) N, LuGre with beta1 = sqrt(1e5)) against
-  ``solve_ivp(Radau, rtol=1e-10)``: max position error / position range;
+  ``solve_ivp(Radau, rtol=1e-10)`` (``--reference dop853``: DOP853 at
+  rtol 1e-13, about 2.5 min): max position error / position range;
 - ``closed_loop_s``: best wall time of the anchor loop (``anchors.py``,
   ASMC and PID) with that scheme, its ratio to RK4 x 10 measured in the same
   run and its ratio to the C anchor (built and run in the same invocation);
@@ -27,7 +28,7 @@ from pathlib import Path
 
 from anchors import DEFAULT_ANCHOR_DIR, anchor_simulation, run_c_anchor
 from closed_loop import best_of
-from simulator import open_loop_error, radau_reference
+from simulator import REFERENCES, open_loop_error, open_loop_reference
 
 import servogantry as sg
 
@@ -38,9 +39,10 @@ def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=5)
     parser.add_argument("--anchor-dir", type=Path, default=DEFAULT_ANCHOR_DIR)
+    parser.add_argument("--reference", choices=sorted(REFERENCES), default="radau")
     args = parser.parse_args(argv)
 
-    reference, about = radau_reference(exact_sine=False)
+    reference, about = open_loop_reference(exact_sine=False, reference=args.reference)
     for controller in ("asmc", "pid"):
         c = run_c_anchor(args.anchor_dir.resolve(), controller, args.repeats)
         baseline = None

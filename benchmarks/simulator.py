@@ -77,8 +77,16 @@ def open_loop_force_samples() -> tuple[np.ndarray, np.ndarray]:
     return t_samples, 2.0 * np.sin(np.pi * t_samples)
 
 
-def radau_reference(exact_sine: bool) -> tuple[np.ndarray, dict]:
-    """Position at t_k from solve_ivp(Radau, rtol=1e-10), and a description."""
+#: solve_ivp settings of the references: implicit Radau (the default) and, as a
+#: second opinion of a different family, explicit DOP853 at a tighter tolerance.
+REFERENCES = {
+    "radau": {"method": "Radau", "rtol": 1e-10, "atol": [1e-14, 1e-12, 1e-16]},
+    "dop853": {"method": "DOP853", "rtol": 1e-13, "atol": [1e-17, 1e-15, 1e-19]},
+}
+
+
+def open_loop_reference(exact_sine: bool, reference: str = "radau") -> tuple[np.ndarray, dict]:
+    """Position at t_k from solve_ivp (``REFERENCES[reference]``), and a description."""
     t_samples, f_samples = open_loop_force_samples()
     n = t_samples.size - 1
 
@@ -95,13 +103,12 @@ def radau_reference(exact_sine: bool) -> tuple[np.ndarray, dict]:
                             OPEN_LOOP_AXIS),
         (0.0, DURATION),
         [0.0, 0.0, 0.0],
-        method="Radau",
-        rtol=1e-10,
-        atol=[1e-14, 1e-12, 1e-16],
         t_eval=t_samples[:-1],
+        **REFERENCES[reference],
     )  # fmt: skip
+    settings = REFERENCES[reference]
     return sol.y[0], {
-        "reference": "solve_ivp Radau rtol=1e-10",
+        "reference": f"solve_ivp {settings['method']} rtol={settings['rtol']:g}",
         "reference_force": "exact sine" if exact_sine else "piecewise-linear samples at k Ts",
         "reference_seconds": time.perf_counter() - start,
         "reference_nfev": int(sol.nfev),
@@ -131,7 +138,7 @@ def open_loop_error(reference: np.ndarray, integrator: sg.Integrator) -> dict:
 
 
 def accuracy(exact_sine: bool) -> dict:
-    reference, about = radau_reference(exact_sine)
+    reference, about = open_loop_reference(exact_sine)
     return {
         "benchmark": "accuracy",
         "case": "open loop, F = 2 sin(2 pi 0.5 t) N, 10 s, Ts = 1e-4 s, default integrator",

@@ -8,14 +8,14 @@ from __future__ import annotations
 
 import numba as nb
 
-from servogantry.compiled import HOT
+from servogantry.compiled import INLINE
 from servogantry.controllers import asmc, openloop, pd, pid, pid_lugre
 
 #: Every id :func:`controller_step` knows.
 KNOWN_KINDS = frozenset({openloop.KIND, pd.KIND, pid.KIND, asmc.KIND, pid_lugre.KIND})
 
 
-@nb.njit(**HOT)
+@nb.njit(**INLINE)
 def controller_step(kind, p, s, y, v, t, ref, sig):
     """Run the step kernel of controller ``kind``; returns the command [V]."""
     if kind == asmc.KIND:

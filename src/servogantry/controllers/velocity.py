@@ -23,7 +23,7 @@ import numba as nb
 import numpy as np
 from pydantic import Field
 
-from servogantry.compiled import HOT
+from servogantry.compiled import INLINE
 from servogantry.models.base import Params
 
 LOWPASS = 0
@@ -73,7 +73,7 @@ class VelocityEstimator(Params):
         return np.array([_METHODS[self.method], a, Ts, self.lipschitz], dtype=np.float64)
 
 
-@nb.njit(**HOT)
+@nb.njit(**INLINE)
 def estimate_velocity(vp, vs, y, v_true):
     """One sample of the velocity estimator [m/s]; updates state ``vs`` in place."""
     method = int(vp[0])

@@ -143,7 +143,7 @@ def substep_count(x, fp, Ts, substeps, max_rate_step):
 # The two RK4 loops below differ only in the right-hand side they call: numba
 # cannot cache a loop that takes the right-hand side as an argument, and a
 # run-time branch per evaluation costs about 20 %.
-@nb.njit(**HOT)
+@nb.njit(**INLINE)
 def _rk4_lugre_sines(t0, h, n, x1, x2, z, force0, slope, ap, fp, dp):
     """``n`` RK4 steps of :func:`lugre_sine_slopes`; force ``force0 + slope (t - t0)``."""
     for j in range(n):
@@ -165,7 +165,7 @@ def _rk4_lugre_sines(t0, h, n, x1, x2, z, force0, slope, ap, fp, dp):
     return x1, x2, z
 
 
-@nb.njit(**HOT)
+@nb.njit(**INLINE)
 def _rk4_general(t0, h, n, x1, x2, z, force0, slope, ap, fp, dp):
     """:func:`_rk4_lugre_sines` for any plant (:func:`plant_slopes`)."""
     for j in range(n):
@@ -186,7 +186,7 @@ def _rk4_general(t0, h, n, x1, x2, z, force0, slope, ap, fp, dp):
     return x1, x2, z
 
 
-@nb.njit(**HOT)
+@nb.njit(**INLINE)
 def plant_step_rk4(t0, Ts, x, force0, force1, ap, fp, dp, substeps, max_rate_step, work):
     """Advance ``x`` in place from ``t0`` to ``t0 + Ts`` (classic RK4).
 
@@ -284,7 +284,7 @@ def plant_step_dp5(t0, Ts, x, force0, force1, ap, fp, dp, substeps, max_rate_ste
     return evals
 
 
-@nb.njit(**HOT)
+@nb.njit(**INLINE)
 def plant_step(method, t0, Ts, x, force0, force1, ap, fp, dp, substeps, max_rate_step, work):
     """One control period with scheme ``method`` (``RK4`` or ``DP5``); see
     :func:`plant_step_rk4` and :func:`plant_step_dp5`."""

@@ -37,7 +37,7 @@ import numpy as np
 import pandas as pd
 
 from servogantry.models.base import ParameterError
-from servogantry.models.plant import N_STATES, plant_step_rk4
+from servogantry.models.plant import N_STATES, WORK_ROWS, plant_step_rk4
 from servogantry.realtime import protocol as wire
 from servogantry.realtime.faults import FaultInjector, FaultSchedule
 from servogantry.realtime.hardware import NO_MEASUREMENT, HardwareInterface, Measurement
@@ -125,10 +125,13 @@ class VirtualStage:
         self.force = 0.0
         self.u_applied = 0.0
         self.evaluations = 0
-        self._work = np.empty((5, N_STATES))
+        self._work = np.empty((WORK_ROWS, N_STATES))
         self.resolution = scenario.sensor.resolution
         self.noise_rms = scenario.sensor.noise_rms
         self._rng = np.random.default_rng(scenario.sensor.seed)
+        # compile (or load from the cache) now, not when the first packet is due
+        advance_plant(0.0, 0.0, self.x, 0.0, self.ap, self.fp, self.dp, self.step, self.substeps,
+                      self.max_rate_step, self._work)  # fmt: skip
 
     def advance(self, t: float) -> None:
         """Integrate up to time ``t`` [s] (no-op if ``t`` is not later).

@@ -26,7 +26,7 @@ import numba as nb
 import numpy as np
 from pydantic import Field
 
-from servogantry.compiled import HOT
+from servogantry.compiled import HOT, INLINE
 from servogantry.controllers.base import (
     CUSTOM_KIND,
     CompiledController,
@@ -86,7 +86,7 @@ class Integrator(Params):
     max_rate_step: float = Field(0.5, ge=0, le=2.5, description="bound on rate * h")
 
 
-@nb.njit(**HOT)
+@nb.njit(**INLINE)
 def sense_encoder(k, x, noise, q, delay_buf):
     """Encoder sample at ``t_k``: noise, quantisation, whole-sample delay."""
     nbuf = delay_buf.shape[0]
@@ -99,7 +99,7 @@ def sense_encoder(k, x, noise, q, delay_buf):
     return delay_buf[(k + 1) % nbuf]
 
 
-@nb.njit(**HOT)
+@nb.njit(**INLINE)
 def log_state(k, Ts, x, u, y, v_est, fp, dp, ref, log):
     """Write row ``k`` of ``log`` (layout ``CORE_SIGNALS``) at ``t_k``."""
     t = k * Ts
@@ -119,7 +119,7 @@ def log_state(k, Ts, x, u, y, v_est, fp, dp, ref, log):
     row[11] = x[0] - ref[k, 0]
 
 
-@nb.njit(**HOT)
+@nb.njit(**INLINE)
 def state_status(x, position_limit):
     """``Status`` code of a plant state after a step (0: fine)."""
     if not (math.isfinite(x[0]) and math.isfinite(x[1]) and math.isfinite(x[2])):
@@ -129,7 +129,7 @@ def state_status(x, position_limit):
     return 0
 
 
-@nb.njit(**HOT)
+@nb.njit(**INLINE)
 def control_sample(k, Ts, x, ref_k, noise, q, delay_buf, kind, cp, cs, vp, vstate, sig, u_max,
                    command_limit):  # fmt: skip
     """Steps 2-4 at ``t_k``: encoder, velocity estimate, controller, clipping.
@@ -147,7 +147,7 @@ def control_sample(k, Ts, x, ref_k, noise, q, delay_buf, kind, cp, cs, vp, vstat
     return min(max(u, -u_max), u_max), y, v_est, 0
 
 
-@nb.njit(**HOT)
+@nb.njit(**INLINE)
 def advance(k, Ts, x, f0, f1, ap, fp, dp, method, substeps, max_rate_step, position_limit,
             counters, work):  # fmt: skip
     """Step 5: integrate the plant over ``[t_k, t_k + Ts]``; returns a ``Status`` code."""
