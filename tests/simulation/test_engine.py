@@ -212,6 +212,7 @@ def test_stored_params_reproduce_the_run(tmp_path):
         nominal_friction=LuGre(),
         initial_state=(2e-5, 0.0, 1e-6),
         position_limit=0.5,
+        command_limit=50.0,
         metadata={"scenario": "custom"},
     )
     assert original.success
