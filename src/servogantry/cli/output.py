@@ -1,4 +1,4 @@
-"""Console output shared by the commands: one console, errors, plain text.
+"""Console output shared by the commands: one console, errors and warnings.
 
 Messages are printed literally (rich markup escaped): error texts name
 ranges such as ``[0.1, 3]`` and units such as ``[um]``, which rich would
@@ -23,8 +23,3 @@ def fail(message: str) -> None:
 def warn(message: str) -> None:
     """Print ``warning: message``."""
     console.print(f"[yellow]warning:[/yellow] {escape(message)}", highlight=False)
-
-
-def say(message: str) -> None:
-    """Print ``message`` as it is (no markup, no highlighting)."""
-    console.print(message, highlight=False, markup=False)

@@ -164,8 +164,11 @@ def asmc_step(p, st, y, v, t, ref, sig):
     uu = p[_A2] * y + p[_A1] * v + ref[2] - surface_rate
     comp = 0.0
     if p[_COMP] != 0.0:
-        comp = st[_TH1] * z0 + st[_TH2] * vc - st[_TH3] * r * z1
-        uu = uu + st[_TH1] * z0 + st[_TH2] * vc - st[_TH3] * r * z1
+        f1 = st[_TH1] * z0
+        f2 = st[_TH2] * vc
+        f3 = st[_TH3] * r * z1
+        comp = f1 + f2 - f3
+        uu = uu + f1 + f2 - f3
     uu = (uu - p[_K1] * s - p[_K2] * abs(s) ** p[_ALPHA] * sgn - st[_D] * sat) / p[_B]
     u = _clamp(uu, -p[_UMAX], p[_UMAX])
     frozen = p[_AW] != 0.0 and u != uu

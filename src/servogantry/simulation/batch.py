@@ -13,6 +13,7 @@ status, so one bad run never poisons the batch.
 
 from __future__ import annotations
 
+import inspect
 import math
 from collections.abc import Callable, Sequence
 from contextlib import contextmanager
@@ -32,6 +33,7 @@ from servogantry.simulation.engine import (
     check_timing,
     control_sample,
     prepare_axis,
+    simulate,
 )
 from servogantry.simulation.metrics import (
     ACCUMULATOR_SIZE,
@@ -49,6 +51,8 @@ RUN_KEYS = frozenset({
     "integrator", "nominal_axis", "nominal_friction", "initial_state", "position_limit",
     "command_limit", "metadata",
 })  # fmt: skip
+#: ``simulate``'s defaults, which a run's missing keys take.
+_DEFAULTS = {name: p.default for name, p in inspect.signature(simulate).parameters.items()}
 #: Signals of a decimated trace (besides ``time``), SI units.
 TRACE_SIGNALS = ("reference", "position", "error", "command")
 #: Controller signal slots per run (every built-in controller logs fewer).
@@ -134,10 +138,10 @@ def _check_run(i: int, run: dict, command_limit: float | None) -> tuple[int, flo
         )
     if "controller" not in run:
         raise ParameterError(f"simulate_batch: runs[{i}] needs a 'controller'")
-    Ts = run.get("Ts", 1e-4)
-    position_limit = run.get("position_limit", 1.0)
+    Ts = run.get("Ts", _DEFAULTS["Ts"])
+    position_limit = run.get("position_limit", _DEFAULTS["position_limit"])
     try:
-        n = check_timing(run.get("duration", 10.0), Ts, position_limit)
+        n = check_timing(run.get("duration", _DEFAULTS["duration"]), Ts, position_limit)
         limit = check_command_limit(run.get("command_limit", command_limit))
     except ParameterError as err:
         raise ParameterError(f"simulate_batch: runs[{i}]: {err}") from None
@@ -150,7 +154,8 @@ def _prepare(i: int, run: dict, n: int, Ts: float) -> AxisRun:
     try:
         prepared = prepare_axis(
             run["controller"], run.get("trajectory") or Sine(), n, Ts,
-            initial_state=run.get("initial_state", (0.0, 0.0, 0.0)), with_log=False, **kwargs,
+            initial_state=run.get("initial_state", _DEFAULTS["initial_state"]), with_log=False,
+            **kwargs,
         )  # fmt: skip
     except ParameterError as err:
         raise ParameterError(f"simulate_batch: runs[{i}]: {err}") from None

@@ -309,6 +309,27 @@ def check_timing(duration: float, Ts: float, position_limit: float) -> int:
     return n
 
 
+def run_in_chunks(
+    run_span: Callable[[int, int], tuple[int, int]],
+    n: int,
+    Ts: float,
+    progress: Callable[[float], None] | None,
+) -> tuple[int, Status, float]:
+    """Run samples ``0..n-1`` through ``run_span(k0, k1) -> (ran, status code)``:
+    in one call, or in 1-s chunks reporting ``progress`` after each; stops at
+    the first non-OK status. Returns (samples done, status, wall seconds)."""
+    chunk = n if progress is None else max(1, int(round(1.0 / Ts)))
+    done, status = 0, Status.OK
+    start = time.perf_counter()
+    while done < n and status == Status.OK:
+        ran, code = run_span(done, min(n, done + chunk))
+        done += ran
+        status = Status(code)
+        if progress is not None:
+            progress(done / n)
+    return done, status, time.perf_counter() - start
+
+
 def check_command_limit(command_limit: float | None) -> float:
     """``command_limit`` [V] as the compiled loop's bound (``inf``: none)."""
     if command_limit is None:
@@ -547,26 +568,23 @@ def simulate(
     force_table = (
         _open_loop_force_table(open_loop_force, n, Ts) if mode == OPEN_LOOP_FORCE else np.zeros(1)
     )
-    chunk = n if progress is None else max(1, int(round(1.0 / Ts)))
-    done, status = 0, Status.OK
-    start = time.perf_counter()
-    while done < n and status == Status.OK:
-        k1 = min(n, done + chunk)
-        if run.kind == CUSTOM_KIND:
-            ran, code = _run_samples_custom(
-                run.compiled.kernel, done, k1, Ts, *run.loop_args_custom(),
+    if run.kind == CUSTOM_KIND:
+
+        def run_span(k0, k1):
+            return _run_samples_custom(
+                run.compiled.kernel, k0, k1, Ts, *run.loop_args_custom(),
                 position_limit, limit, run.log, run.counters,
             )  # fmt: skip
-        else:
-            ran, code = _run_samples(
-                done, k1, Ts, *run.loop_args(), mode, force_table, run.method, run.substeps,
+
+    else:
+
+        def run_span(k0, k1):
+            return _run_samples(
+                k0, k1, Ts, *run.loop_args(), mode, force_table, run.method, run.substeps,
                 run.integrator.max_rate_step, position_limit, limit, run.log, run.counters,
             )  # fmt: skip
-        done += ran
-        status = Status(code)
-        if progress is not None:
-            progress(done / n)
-    wall = time.perf_counter() - start
+
+    done, status, wall = run_in_chunks(run_span, n, Ts, progress)
     record = run.params_record(duration, Ts, position_limit, metadata)
     record["command_limit"] = command_limit
     if mode == OPEN_LOOP_FORCE:

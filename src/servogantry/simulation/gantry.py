@@ -16,7 +16,6 @@ coupling (the default) each axis is integrated on its own, exactly as
 
 from __future__ import annotations
 
-import time
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -45,6 +44,7 @@ from servogantry.simulation.engine import (
     check_timing,
     log_state,
     prepare_axis,
+    run_in_chunks,
     sense_encoder,
     state_status,
 )
@@ -318,21 +318,14 @@ def simulate_gantry(
                 run.delay_buf, run.kind, run.cp, run.cs, run.vp, run.vstate, run.log,
                 run.counters, run.substeps)  # fmt: skip
 
-    chunk = n if progress is None else max(1, int(round(1.0 / Ts)))
-    done, status = 0, Status.OK
-    start = time.perf_counter()
-    while done < n and status == Status.OK:
-        k1 = min(n, done + chunk)
-        ran, code = _run_gantry(
-            done, k1, Ts, coupling.xy, coupling.yx, METHODS[integrator.method],
+    def run_span(k0, k1):
+        return _run_gantry(
+            k0, k1, Ts, coupling.xy, coupling.yx, METHODS[integrator.method],
             integrator.max_rate_step, position_limit,
             *axis_args(runs[0]), *axis_args(runs[1]),
         )  # fmt: skip
-        done += ran
-        status = Status(code)
-        if progress is not None:
-            progress(done / n)
-    wall = time.perf_counter() - start
+
+    done, status, wall = run_in_chunks(run_span, n, Ts, progress)
     results = []
     for name, run in zip("xy", runs, strict=True):
         record = run.params_record(duration, Ts, position_limit, metadata)
