@@ -3,6 +3,7 @@
 Run from anywhere::
 
     python benchmarks/batch.py [--runs 1000] [--duration 10] [--controller asmc|pid]
+        [--anchor-dir DIR]
 
 Draws ``--runs`` perturbed versions of the anchor loop (``anchors.py``):
 encoder noise seed, stage mass +-10 %, Stribeck force Fs +-20 %, uniform
@@ -16,9 +17,11 @@ every core, and prints one JSON line with
 - ``ratio_to_ideal``: ``batch_s / ideal_s`` (target <= 1.2),
 - ``statuses``: run count per status, ``peak_rss_mb``: the process's peak
   resident memory;
-- ``c_seconds_per_run``: the C anchor's unperturbed run (``closed_loop.c``,
-  best of 3, same invocation) and ``batch_per_run_ratio_to_c``: the batch's
-  wall time per run times the cores, over it.
+- ``c_seconds_per_run``: the C loop's unperturbed run (the shipped
+  ``benchmarks/reference/closed_loop.c``, or that of ``--anchor-dir`` /
+  ``$SERVOGANTRY_ANCHOR_DIR``; best of 3, same invocation) and
+  ``batch_per_run_ratio_to_c``: the batch's wall time per run times the
+  cores, over it.
 """
 
 from __future__ import annotations
@@ -29,10 +32,9 @@ import json
 import os
 import resource
 import time
-from pathlib import Path
 
 import numpy as np
-from anchors import DEFAULT_ANCHOR_DIR, anchor_simulation, run_c_anchor
+from anchors import add_anchor_dir_option, anchor_dir, anchor_simulation, run_c_anchor
 
 import servogantry as sg
 from servogantry.simulation.batch import simulate_batch
@@ -59,9 +61,9 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--runs", type=int, default=1000)
     parser.add_argument("--duration", type=float, default=10.0, help="simulated seconds per run")
     parser.add_argument("--controller", choices=("asmc", "pid"), default="asmc")
-    parser.add_argument("--anchor-dir", type=Path, default=DEFAULT_ANCHOR_DIR)
+    add_anchor_dir_option(parser)
     args = parser.parse_args(argv)
-    c = run_c_anchor(args.anchor_dir.resolve(), args.controller, 3, f"T={args.duration:g}")
+    c = run_c_anchor(anchor_dir(args.anchor_dir), args.controller, 3, f"T={args.duration:g}")
 
     runs = perturbed_runs(args.controller, args.runs, args.duration)
     simulate_batch(runs[:2], threads=None)  # compile or load the cache

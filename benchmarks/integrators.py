@@ -12,10 +12,15 @@ For each scheme (``Integrator(method, substeps)``, ``max_rate_step=0``):
   rtol 1e-13, about 2.5 min): max position error / position range;
 - ``closed_loop_s``: best wall time of the anchor loop (``anchors.py``,
   ASMC and PID) with that scheme, its ratio to RK4 x 10 measured in the same
-  run and its ratio to the C anchor (built and run in the same invocation);
+  run, and its ratios to the C loop with the same scheme and to the C RK4 x
+  10 loop (the shipped ``benchmarks/reference/closed_loop.c``, built once and
+  run interleaved with servogantry's runs; ``--anchor-dir`` /
+  ``$SERVOGANTRY_ANCHOR_DIR`` takes the RK4 x 10 program from another folder);
 - ``rms_error`` of that closed loop and its relative difference from the C
-  anchor's (the encoder quantiser makes the loop chaotic at about 1e-4
-  (PID) / 1e-3 (ASMC): that, not the integrator, is the floor there).
+  RK4 x 10 loop's (the encoder quantiser makes the loop chaotic at about
+  1e-4 (PID) / 1e-3 (ASMC): that, not the integrator, is the floor there)
+  and from the C loop with the same scheme's (the same arithmetic: it should
+  be at the last digits).
 
 Prints one JSON line per scheme and controller.
 """
@@ -24,10 +29,9 @@ from __future__ import annotations
 
 import argparse
 import json
-from pathlib import Path
 
-from anchors import DEFAULT_ANCHOR_DIR, anchor_simulation, run_c_anchor
-from closed_loop import best_of
+from anchors import REFERENCE_DIR, add_anchor_dir_option, anchor_dir, anchor_simulation
+from closed_loop import interleaved_best
 from simulator import REFERENCES, open_loop_error, open_loop_reference
 
 import servogantry as sg
@@ -38,20 +42,26 @@ SCHEMES = (("rk4", 10), ("rk4", 3), ("rk4", 1), ("dp5", 1), ("dp5", 2))
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=5)
-    parser.add_argument("--anchor-dir", type=Path, default=DEFAULT_ANCHOR_DIR)
+    add_anchor_dir_option(parser)
     parser.add_argument("--reference", choices=sorted(REFERENCES), default="radau")
     args = parser.parse_args(argv)
 
     reference, about = open_loop_reference(exact_sine=False, reference=args.reference)
+    folder = anchor_dir(args.anchor_dir)
     for controller in ("asmc", "pid"):
-        c = run_c_anchor(args.anchor_dir.resolve(), controller, args.repeats)
         baseline = None
         for method, substeps in SCHEMES:
             integrator = sg.Integrator(method=method, substeps=substeps, max_rate_step=0.0)
             accuracy = open_loop_error(reference, integrator)
-            wall, result = best_of(
-                anchor_simulation(controller, integrator=integrator), args.repeats
-            )
+            c_runs = {
+                "rk4x10": (folder, ()),
+                "same": (REFERENCE_DIR, (f"integrator={method}", f"nsub={substeps}")),
+            }
+            wall, result, c_best = interleaved_best(
+                anchor_simulation(controller, integrator=integrator), controller, args.repeats,
+                c_runs,
+            )  # fmt: skip
+            c, same = c_best["rk4x10"], c_best["same"]
             baseline = baseline or wall
             rms = sg.tracking_metrics(result)["rms_error"]
             print(json.dumps({
@@ -66,8 +76,13 @@ def main(argv: list[str] | None = None) -> None:
                 "ratio_to_rk4x10": wall / baseline,
                 "ratio_to_c": wall / c["wall_s"],
                 "c_seconds_per_run": c["wall_s"],
+                "c_same_scheme_seconds_per_run": same["wall_s"],
+                "ratio_to_c_same_scheme": wall / same["wall_s"],
+                "c_same_scheme_rhs_evaluations": int(same["rhs_evals"]),
                 "rms_error": rms,
                 "rms_relative_difference_to_c": abs(rms - c["rms_e"]) / c["rms_e"],
+                "rms_relative_difference_to_c_same_scheme": abs(rms - same["rms_e"])
+                / same["rms_e"],
                 **about,
             }), flush=True)  # fmt: skip
 

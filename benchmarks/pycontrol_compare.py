@@ -5,46 +5,37 @@ Run from anywhere (needs python-control: ``pip install ".[bench]"``)::
     python benchmarks/pycontrol_compare.py --controller asmc|pid [--horizon 2] [--repeats 3]
         [--anchor-dir DIR]
 
-Runs ``pycontrol_peer.py discrete CONTROLLER T=HORIZON`` from ``--anchor-dir``
-(the same loop assembled the way python-control users do it: the plant as a
-discrete ``nlsys`` whose update is the sampled-data RK4 map, the controller as
-a discrete ``nlsys``, ``interconnect`` + ``input_output_response``) in a
-subprocess with this interpreter, then servogantry on the same horizon with
+Runs the shipped ``benchmarks/reference/pycontrol_peer.py discrete CONTROLLER
+T=HORIZON`` (the same loop assembled the way python-control users do it: the
+plant as a discrete ``nlsys`` whose update is the sampled-data RK4 map, the
+controller as a discrete ``nlsys``, ``interconnect`` + ``input_output_response``)
+in a subprocess with this interpreter, then servogantry on the same horizon with
 the anchor's configuration, and prints one JSON line with both wall times
 (servogantry: best of ``--repeats`` after warm-up; python-control: one run,
 it takes seconds), ``speedup`` = python-control / servogantry (target >= 60),
 both RMS errors and their relative difference (should be <= 1e-3), and the
-C anchor (``closed_loop.c``, same horizon, best of ``--repeats``) with the
-ratios of both to it.
+shipped C loop (``benchmarks/reference/closed_loop.c``, ``anchors.C_FLAGS``,
+same horizon, best of ``--repeats``) with the ratios of both to it.
+``--anchor-dir DIR`` (or ``$SERVOGANTRY_ANCHOR_DIR``) runs the
+``pycontrol_peer.py`` and ``closed_loop.c`` of DIR instead.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
-import subprocess
-import sys
-from pathlib import Path
 
-from anchors import DEFAULT_ANCHOR_DIR, anchor_simulation, parse_metrics, run_c_anchor
+from anchors import (
+    add_anchor_dir_option,
+    anchor_dir,
+    anchor_simulation,
+    describe,
+    run_c_anchor,
+    run_pycontrol_peer,
+)
 from closed_loop import best_of
 
 import servogantry as sg
-
-
-def run_peer(anchor_dir: Path, controller: str, horizon: float) -> dict:
-    peer = anchor_dir / "pycontrol_peer.py"
-    if not peer.is_file():
-        raise SystemExit(f"{peer} not found (pass --anchor-dir)")
-    try:
-        import control  # noqa: F401
-    except ImportError:
-        raise SystemExit('python-control is not installed: pip install ".[bench]"') from None
-    out = subprocess.run(
-        [sys.executable, str(peer), "discrete", controller, f"T={horizon:g}"],
-        check=True, capture_output=True, text=True,
-    ).stdout  # fmt: skip
-    return parse_metrics(out)
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -52,12 +43,12 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--controller", choices=("asmc", "pid"), default="asmc")
     parser.add_argument("--horizon", type=float, default=2.0, help="simulated seconds")
     parser.add_argument("--repeats", type=int, default=3)
-    parser.add_argument("--anchor-dir", type=Path, default=DEFAULT_ANCHOR_DIR)
+    add_anchor_dir_option(parser)
     args = parser.parse_args(argv)
 
-    c = run_c_anchor(args.anchor_dir.resolve(), args.controller, args.repeats,
-                     f"T={args.horizon:g}")  # fmt: skip
-    peer = run_peer(args.anchor_dir.resolve(), args.controller, args.horizon)
+    folder = anchor_dir(args.anchor_dir)
+    c = run_c_anchor(folder, args.controller, args.repeats, f"T={args.horizon:g}")
+    peer = run_pycontrol_peer(folder, args.controller, args.horizon)
     ours, result = best_of(anchor_simulation(args.controller, duration=args.horizon), args.repeats)
     rms = sg.tracking_metrics(result)["rms_error"]
     print(json.dumps({
@@ -65,6 +56,7 @@ def main(argv: list[str] | None = None) -> None:
         "controller": args.controller,
         "horizon_s": args.horizon,
         "pycontrol_mode": "discrete",
+        "references": describe(folder),
         "pycontrol_seconds": peer["wall_s"],
         "seconds_per_run": ours,
         "speedup": peer["wall_s"] / ours,
@@ -74,6 +66,8 @@ def main(argv: list[str] | None = None) -> None:
         "rms_error": rms,
         "pycontrol_rms_error": peer["rms_e"],
         "rms_relative_difference": abs(rms - peer["rms_e"]) / peer["rms_e"],
+        "c_rms_error": c["rms_e"],
+        "c_rms_relative_difference": abs(rms - c["rms_e"]) / c["rms_e"],
         "servogantry": sg.__version__,
     }), flush=True)  # fmt: skip
 

@@ -19,9 +19,9 @@ Prints one JSON object per line:
    servogantry.simulate(servogantry.PD())"`` timed end to end, twice with
    one fresh, empty numba cache directory (first: compiles and fills the
    cache; second: loads it).
-4. ``anchor``: if gcc and ``closed_loop.c`` are found in ``--anchor-dir``
-   (default ``../shared/bench`` relative to the repository root), builds it
-   with ``gcc -O2 -march=native``, runs ``closed_loop pid 3`` and reports the
+4. ``anchor``: builds the shipped C loop ``benchmarks/reference/closed_loop.c``
+   (or the ``closed_loop.c`` of ``--anchor-dir`` / ``$SERVOGANTRY_ANCHOR_DIR``)
+   with ``anchors.C_FLAGS`` (gcc -O2 -march=native), runs ``closed_loop pid 3`` and reports the
    ratio of our PD wall time to its PID wall time (different controllers,
    same plant, sensor and RK4 10 sub-steps per sample).
 """
@@ -39,7 +39,7 @@ import time
 from pathlib import Path
 
 import numpy as np
-from anchors import DEFAULT_ANCHOR_DIR, run_c_anchor
+from anchors import C_FLAGS, add_anchor_dir_option, anchor_dir, describe, run_c_anchor
 from scipy.integrate import solve_ivp
 
 import servogantry as sg
@@ -185,11 +185,12 @@ def cold_start() -> dict:
     }
 
 
-def anchor(anchor_dir: Path, our_wall_s: float) -> dict:
-    c = run_c_anchor(anchor_dir, "pid", 3)
+def anchor(folder: Path, our_wall_s: float) -> dict:
+    c = run_c_anchor(folder, "pid", 3)
     return {
         "benchmark": "anchor",
-        "anchor": f"{anchor_dir / 'closed_loop.c'} (gcc -O2 -march=native), 'closed_loop pid 3'",
+        "anchor": f"{describe(folder)}/closed_loop.c (gcc {' '.join(C_FLAGS)}), "
+        "'closed_loop pid 3'",
         "c_pid_wall_s": c["wall_s"],
         "c_pid_rms_error_m": c["rms_e"],
         "servogantry_pd_wall_s": our_wall_s,
@@ -202,12 +203,7 @@ def anchor(anchor_dir: Path, our_wall_s: float) -> dict:
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=5, help="closed-loop repeats (best of)")
-    parser.add_argument(
-        "--anchor-dir",
-        type=Path,
-        default=DEFAULT_ANCHOR_DIR,
-        help="directory holding closed_loop.c (default: ../shared/bench from the repo root)",
-    )
+    add_anchor_dir_option(parser)
     parser.add_argument(
         "--exact-sine", action="store_true", help="reference with the exact sine force"
     )
@@ -218,7 +214,7 @@ def main(argv: list[str] | None = None) -> None:
     loop = closed_loop(args.repeats)
     emit(loop)
     emit(cold_start())
-    emit(anchor(args.anchor_dir.resolve(), loop["best_wall_s"]))
+    emit(anchor(anchor_dir(args.anchor_dir), loop["best_wall_s"]))
 
 
 if __name__ == "__main__":

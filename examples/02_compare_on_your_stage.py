@@ -9,8 +9,8 @@ prints one, then loaded back with the validating safe loader.
 import sys
 from pathlib import Path
 
+from servogantry.comparison import run_comparison, write_comparison
 from servogantry.simulation import load_scenario
-from servogantry.simulation.compare import run_comparison, write_comparison
 
 out = Path(sys.argv[1] if len(sys.argv) > 1 else "runs/my-stage")
 out.mkdir(parents=True, exist_ok=True)

@@ -1,4 +1,4 @@
-"""Every public parameter is documented (STYLE.md section 5).
+"""Every public parameter is documented (numpydoc).
 
 In the spirit of python-control's ``control/tests/docstrings_test.py``: for the
 public API (the ``__all__`` of ``servogantry``, ``servogantry.friction``,

@@ -20,7 +20,7 @@ import json
 import time
 from pathlib import Path
 
-from servogantry.simulation.compare import run_comparison
+from servogantry.comparison import run_comparison
 from servogantry.simulation.scenario import BUILTIN_SCENARIOS
 from servogantry.tuning import TUNABLE, ActivityBudget, activity_budget, tune
 from servogantry.tuning.tuner import TUNED_ON

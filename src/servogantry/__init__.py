@@ -1,5 +1,7 @@
 """servogantry: simulate, control, identify and deploy precision servo stages with friction."""
 
+import sys
+
 from servogantry.controllers import PD, Controller, VelocityEstimator
 from servogantry.models import (
     Axis,
@@ -10,6 +12,7 @@ from servogantry.models import (
     ParameterError,
     Sensor,
     Stribeck,
+    friction,
 )
 from servogantry.simulation import (
     Circle,
@@ -25,6 +28,10 @@ from servogantry.simulation import (
 from servogantry.simulation.results import package_version
 
 __version__ = package_version()
+
+# ``servogantry.friction`` is the friction module itself, under its short public
+# name (as ``os.path`` is ``posixpath``): one module, two names, no copy.
+sys.modules[f"{__name__}.friction"] = friction
 
 __all__ = [
     "PD",

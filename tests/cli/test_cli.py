@@ -2,21 +2,25 @@
 
 Spec: ``servogantry run [SCENARIO | FILE.yaml] [--controllers asmc,pid,smc] [--out DIR]``
 (default ``sine``, all three controllers) prints a comparison table and writes
-into DIR (default ``runs/<scenario>``, printed at the end) ``metrics.json``,
-Parquet and CSV traces of every run and PNG figures. Usage errors exit with
-code 2 and a message naming the allowed values.
+into DIR (default ``runs/<scenario>``, printed at the end) ``metrics.json``
+(validated against its shipped JSON Schema), Parquet traces of every run (CSV
+and ``.mat`` on request), PNG figures and ``report.html``. Usage errors exit
+with code 2 and a message naming the allowed values.
 """
 
 from __future__ import annotations
 
 import json
 import math
+from importlib.resources import files
 
 import matplotlib.image
 import numpy as np
 import pandas as pd
 import pytest
+import scipy.io
 import yaml
+from jsonschema import Draft202012Validator
 from text import flat
 
 from servogantry.cli.main import app
@@ -49,6 +53,20 @@ def tiny_run(runner, tiny_file, tmp_path_factory):
     return result, out
 
 
+@pytest.fixture(scope="module")
+def tiny_csv_mat(runner, tiny_file, tmp_path_factory):
+    """The tiny scenario with ``--csv --mat`` and no figures."""
+    out = tmp_path_factory.mktemp("out") / "csvmat"
+    result = runner.invoke(
+        app, ["run", str(tiny_file), "--out", str(out), "--csv", "--mat", "--no-figures"]
+    )
+    return result, out
+
+
+def _schema() -> dict:
+    return json.loads(files("servogantry.comparison").joinpath("metrics.schema.json").read_text())
+
+
 def _metrics(out) -> dict:
     return json.loads((out / "metrics.json").read_text())
 
@@ -66,7 +84,7 @@ def test_run_succeeds_prints_table_and_output_path(tiny_run):
     result, out = tiny_run
     assert result.exit_code == 0, result.output
     text = flat(result.output)
-    for header in ("controller", "RMS e", "max |e|", "RMS u"):
+    for header in ("controller", "RMS e", "max|e|", "RMS u", "µm"):
         assert header in text
     lines = [line for line in result.output.splitlines() if line.strip()]
     for name in DEFAULT_CONTROLLERS:
@@ -78,28 +96,45 @@ def test_run_metrics_json_schema(tiny_run):
     result, out = tiny_run
     assert result.exit_code == 0, result.output
     doc = _metrics(out)
-    assert doc["scenario"] == "tiny"
+    Draft202012Validator(_schema()).validate(doc)  # the documented, shipped schema
+    assert doc["schema_version"] == 2
+    assert doc["scenario"]["name"] == "tiny"
+    assert len(doc["scenario"]["sha256"]) == 64
+    assert doc["units"]["rms_error"] == "m" and doc["units"]["u_total_variation_per_s"] == "V/s"
     assert isinstance(doc["runs"], list)
     assert [run["controller"] for run in doc["runs"]] == DEFAULT_CONTROLLERS
     for run in doc["runs"]:
-        assert isinstance(run["controller"], str)
         assert run["axis"] == "x"
+        assert run["status"] == "OK"
+        assert run["Ts"] == 1e-4 and run["duration"] == 0.5
+        assert run["steady_window"] == [0.2, 0.5]
+        assert run["controller_parameters"]["name"] == run["controller"]
         assert set(run["metrics"]) >= METRIC_KEYS
         for key in METRIC_KEYS:
             value = run["metrics"][key]
             assert isinstance(value, float), (run["controller"], key)
             assert math.isfinite(value), (run["controller"], key)
             assert value >= 0.0, (run["controller"], key)
+    assert "contour" not in doc  # single axis: no contour block
 
 
-def test_run_writes_both_trace_formats_for_every_controller(tiny_run):
+def test_schema_rejects_a_wrong_document(tiny_run):
+    _, out = tiny_run
+    doc = _metrics(out)
+    doc["runs"][0]["status"] = "ok"  # the one spelling is the Status name
+    assert list(Draft202012Validator(_schema()).iter_errors(doc))
+    del doc["units"]
+    assert list(Draft202012Validator(_schema()).iter_errors(doc))
+
+
+def test_run_writes_parquet_traces_only_by_default(tiny_run):
     result, out = tiny_run
     assert result.exit_code == 0, result.output
     doc = _metrics(out)
+    assert not list(out.rglob("*.csv")) and not list(out.rglob("*.mat"))
     for run in doc["runs"]:
         name = run["controller"]
         parquet = _one(out, f"{name}.parquet")
-        csv = _one(out, f"{name}.csv")
         df = pd.read_parquet(parquet)
         assert len(df) == TINY_SAMPLES
         back = SimulationResult.read_parquet(parquet)
@@ -107,18 +142,53 @@ def test_run_writes_both_trace_formats_for_every_controller(tiny_run):
         # the stored trace is the run that was measured: rel 1e-12, only summation order differs
         rms = float(np.sqrt(np.mean(back["error"] ** 2)))
         assert rms == pytest.approx(run["metrics"]["rms_error"], rel=1e-12)
-        table = pd.read_csv(csv, skiprows=1, index_col="time")  # line 1: "# {metadata}"
+
+
+def test_csv_is_plain_and_equals_the_parquet_trace(tiny_csv_mat):
+    result, out = tiny_csv_mat
+    assert result.exit_code == 0, result.output
+    for name in DEFAULT_CONTROLLERS:
+        back = SimulationResult.read_parquet(_one(out, f"{name}.parquet"))
+        csv = _one(out, f"{name}.csv")
+        assert csv.read_text().splitlines()[0] == ",".join(["time", *back.signal_names])
+        table = pd.read_csv(csv)  # no options: one header row, then numbers
+        assert list(table.columns) == ["time", *back.signal_names]
         assert len(table) == TINY_SAMPLES
-        assert list(table.columns) == list(back.signal_names)
-        # %.17g text round-trips float64 exactly
-        np.testing.assert_array_equal(table.to_numpy(), back.signals)
+        np.testing.assert_array_equal(table["time"].to_numpy(), back.time)
+        np.testing.assert_array_equal(table[list(back.signal_names)].to_numpy(), back.signals)
+        meta = json.loads(csv.with_suffix(".json").read_text())
+        assert meta["status"] == "OK" and meta["params"] == back.params
+
+
+def test_mat_file_reads_back_with_scipy(tiny_csv_mat):
+    result, out = tiny_csv_mat
+    assert result.exit_code == 0, result.output
+    back = SimulationResult.read_parquet(_one(out, "asmc.parquet"))
+    mat = scipy.io.loadmat(_one(out, "asmc.mat"))
+    np.testing.assert_array_equal(mat["time"][:, 0], back.time)
+    for name in back.signal_names:
+        np.testing.assert_array_equal(mat[name][:, 0], back[name])
+    assert json.loads(str(mat["metadata"][0]))["status"] == "OK"
+
+
+def test_traces_none_and_decimated(runner, tiny_file, tmp_path):
+    args = ["run", str(tiny_file), "--controllers", "pid", "--no-figures", "--traces"]
+    result = runner.invoke(app, [*args, "none", "--out", str(tmp_path / "a")])
+    assert result.exit_code == 0, result.output
+    assert not list((tmp_path / "a").rglob("*.parquet"))
+    result = runner.invoke(app, [*args, "decimated", "--out", str(tmp_path / "b")])
+    assert result.exit_code == 0, result.output
+    assert len(pd.read_parquet(_one(tmp_path / "b", "pid.parquet"))) == TINY_SAMPLES // 10
 
 
 def test_run_writes_png_figures(tiny_run):
     result, out = tiny_run
     assert result.exit_code == 0, result.output
     pngs = sorted(out.rglob("*.png"))
-    assert {"position", "error", "command"} <= {p.stem for p in pngs}
+    stems = {"tracking", "error", "command", "friction", "estimates", "summary"}
+    assert stems <= {p.stem for p in pngs}
+    assert set(_metrics(out)["figures"]) == {p.name for p in pngs}
+    assert (out / "report.html").is_file()
     for png in pngs:
         data = png.read_bytes()
         assert data.startswith(PNG_MAGIC), png.name
@@ -134,7 +204,6 @@ def test_controllers_option_runs_only_those(runner, tiny_file, tmp_path):
     assert result.exit_code == 0, result.output
     assert [run["controller"] for run in _metrics(tmp_path)["runs"]] == ["pid"]
     assert {p.name for p in tmp_path.rglob("*.parquet")} == {"pid.parquet"}
-    assert {p.name for p in tmp_path.rglob("*.csv")} == {"pid.csv"}
 
 
 def test_controllers_option_keeps_the_given_order(runner, tiny_file, tmp_path):
@@ -262,18 +331,85 @@ def test_show_scenario_unknown_name_exits_2(runner):
 
 @pytest.mark.slow
 def test_default_run_sine_three_controllers(runner, tmp_path):
-    result = runner.invoke(app, ["run", "--out", str(tmp_path), "--no-figures"])
+    result = runner.invoke(app, ["run", "--out", str(tmp_path)])
     assert result.exit_code == 0, result.output
     doc = _metrics(tmp_path)
-    assert doc["scenario"] == "sine"
+    # the issue's budget: the default run writes at most 25 MB
+    size = sum(p.stat().st_size for p in tmp_path.rglob("*") if p.is_file())
+    assert size <= 25e6, size
+    names = {str(p.relative_to(tmp_path)) for p in tmp_path.rglob("*") if p.is_file()}
+    expected = {".servogantry-run", "metrics.json", "report.html",
+                *(f"traces/{n}.parquet" for n in DEFAULT_CONTROLLERS),
+                *(f"{f}.png" for f in ("tracking", "error", "command", "reversal", "friction",
+                                       "estimates", "sliding", "summary"))}  # fmt: skip
+    assert names == expected
+    assert doc["scenario"]["name"] == "sine"
     assert [run["controller"] for run in doc["runs"]] == DEFAULT_CONTROLLERS
     metrics = {run["controller"]: run["metrics"] for run in doc["runs"]}
     for name, m in metrics.items():
         assert set(m) >= METRIC_KEYS
         assert all(math.isfinite(m[key]) for key in METRIC_KEYS), name
         assert len(pd.read_parquet(_one(tmp_path, f"{name}.parquet"))) == 100_000  # 10 s, 10 kHz
-        assert _one(tmp_path, f"{name}.csv").stat().st_size > 0
     # the paper's headline: ASMC tracks best. Factor 2: observed about 5x below PID and 15x
     # below SMC, so this only fails on a real regression, not on small tuning changes
     rms = {name: m["rms_error"] for name, m in metrics.items()}
     assert rms["asmc"] < 0.5 * min(rms["pid"], rms["smc"]), rms
+
+
+# --- papercuts ----------------------------------------------------------------------------------
+
+
+def test_version(runner):
+    from servogantry.simulation.results import package_version
+
+    result = runner.invoke(app, ["--version"])
+    assert result.exit_code == 0
+    assert result.output.strip() == f"servogantry {package_version()}"
+
+
+def test_run_help_shows_defaults_and_names(runner):
+    result = runner.invoke(app, ["run", "--help"])
+    assert result.exit_code == 0
+    text = flat(result.output)
+    assert "runs/SCENARIO" in text
+    assert "bandwidth" in text and "full" in text
+    for name in [*BUILTIN_SCENARIOS, *CONTROLLERS]:
+        assert name in text, name
+
+
+def test_run_prints_progress_and_fits_80_columns(tiny_file, tmp_path):
+    from typer.testing import CliRunner
+
+    result = CliRunner(env={"COLUMNS": "80"}).invoke(
+        app, ["run", str(tiny_file), "--out", str(tmp_path / "r"), "--no-figures"]
+    )
+    assert result.exit_code == 0, result.output
+    assert "simulating tiny" in result.output
+    assert "writing traces" in result.output and "writing report.html" in result.output
+    assert all(len(line) <= 80 for line in result.output.splitlines())
+    assert "…" not in result.output  # no number cut short
+
+
+def test_run_refuses_a_foreign_non_empty_folder(runner, tiny_file, tmp_path):
+    (tmp_path / "mine.txt").write_text("keep me")
+    result = runner.invoke(app, ["run", str(tiny_file), "--out", str(tmp_path)])
+    assert result.exit_code == 2
+    assert "not written by servogantry" in flat(result.output)
+    assert [p.name for p in tmp_path.iterdir()] == ["mine.txt"]  # untouched
+
+
+def test_run_replaces_its_own_folder_whole(runner, tiny_file, tmp_path):
+    out = tmp_path / "r"
+    args = ["run", str(tiny_file), "--out", str(out), "--no-figures"]
+    assert runner.invoke(app, [*args, "--controllers", "pid,smc"]).exit_code == 0
+    assert (out / ".servogantry-run").is_file()
+    result = runner.invoke(app, [*args, "--controllers", "asmc"])
+    assert result.exit_code == 0, result.output
+    assert {p.name for p in out.rglob("*.parquet")} == {"asmc.parquet"}  # no stale pid, smc
+    assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]  # no staging left
+
+
+def test_status_prints_its_name():
+    from servogantry.simulation.results import Status
+
+    assert str(Status.OK) == "OK" and f"{Status.POSITION_LIMIT}" == "POSITION_LIMIT"

@@ -1,4 +1,9 @@
-"""Shared fixtures of the codegen tests: the C compiler, sine runs, built libraries."""
+"""Shared fixtures of the codegen tests: the C compiler, sine runs, built libraries.
+
+Plain constants live in ``codegen_helpers`` beside this file; pytest puts this
+directory on ``sys.path`` when it loads the conftest, so the tests in
+``translate/`` import them too.
+"""
 
 from __future__ import annotations
 

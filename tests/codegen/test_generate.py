@@ -1,4 +1,4 @@
-"""The generated C99 pair: strict compile, self-contained, documented, from the parameters."""
+"""The generated C99 pair: strict compile, parameters, the CLI."""
 
 from __future__ import annotations
 
@@ -9,27 +9,23 @@ from typing import ClassVar
 
 import numpy as np
 import pytest
+from codegen_helpers import ALL
 from typer.testing import CliRunner
 
 from servogantry import __version__
 from servogantry.cli.main import app
 from servogantry.codegen import STRICT_FLAGS, generate
 from servogantry.codegen.build import run_compiler
-from servogantry.codegen.generate import KERNEL_MODULES, describe
+from servogantry.codegen.generate import KERNEL_MODULES
 from servogantry.codegen.translate import TranslationError
 from servogantry.controllers import (
     ASMC,
-    CONTROLLERS,
     PID,
-    SMC,
     ControlContext,
     Controller,
     VelocityEstimator,
 )
-from servogantry.controllers import asmc as asmc_module
 from servogantry.models import Axis, LuGre, ParameterError
-
-ALL = sorted(CONTROLLERS)
 
 
 @pytest.mark.parametrize("float32", [False, True], ids=["float64", "float32"])
@@ -55,22 +51,6 @@ def test_generated_code_compiles_with_strict_flags(name, float32, tmp_path, cc):
                       str(main), "-lm"])  # fmt: skip
 
 
-@pytest.mark.parametrize("float32", [False, True], ids=["float64", "float32"])
-def test_only_math_h_no_allocation_no_io(float32):
-    for name in ALL:
-        code = generate(name, float32=float32)
-        text = code.header + code.source
-        includes = re.findall(r"#include\s*(\S+)", text)
-        assert includes == [f'"{code.name}.h"', "<math.h>"]
-        for call in ("malloc", "calloc", "free(", "printf", "memcpy", "memset", "static double"
-                     if float32 else "static float"):  # fmt: skip
-            assert call not in text, (name, call)
-        if float32:
-            code_only = re.sub(r"/\*.*?\*/", "", text, flags=re.S)  # comments may say "double"
-            assert "double" not in code_only
-            assert re.search(r"\b(exp|sqrt|pow|fabs)\(", code.source) is None
-
-
 def test_header_carries_version_and_the_parameter_set():
     ctrl = ASMC(l0=12.5, theta_init=0.75)
     ctx = ControlContext(Ts=2e-4, axis=Axis(M=1.5), friction=LuGre(Fc=1.2))
@@ -86,33 +66,6 @@ def test_header_carries_version_and_the_parameter_set():
     assert ".l0 = 12.5," in code.header
     assert f".theta1_hat = {0.75 * 1e5 / 1.5!r}," in code.header
     assert ".Ts = 0.0002," in code.header
-
-
-@pytest.mark.parametrize("name", ALL)
-def test_every_struct_field_has_a_unit(name):
-    code = generate(name)
-    fields = re.findall(r"^    (?:double|float|unsigned long|\w+) (\w+); +/\*\*< (.*) \*/$",
-                        code.header, flags=re.M)  # fmt: skip
-    # all law, velocity, state and signal fields, plus the composite ones
-    module_names = {f.split(".", 1)[-1] for f in code.param_fields}
-    assert module_names <= {f for f, _ in fields}
-    for field, doc in fields:
-        if field in ("law", "velocity", "initial", "signals"):
-            continue
-        assert re.search(r"\[[^\]]+\]", doc), (field, doc)  # e.g. [1/s], [-]
-
-
-def test_pydantic_descriptions_take_precedence_over_the_table():
-    assert describe("lam", asmc_module, ASMC()) == ASMC.model_fields["lam"].description
-    assert describe("gamma1", asmc_module, ASMC()) == asmc_module.FIELD_DOCS["gamma1"]
-    assert "eq. (8)" in describe("lam", asmc_module, SMC())
-
-
-def test_equations_of_the_specification_are_cited():
-    code = generate("asmc")
-    for eq in ("(2)", "(4)", "(6)", "(7)", "(8)", "(9)", "(10)", "(11)", "(12)", "(13)", "(14)",
-               "(15)"):  # fmt: skip
-        assert f"eq. {eq}" in code.header, eq
 
 
 def test_parameters_are_refused_before_anything_is_generated():

@@ -1,4 +1,4 @@
-"""The paper's ASMC (design/asmc.md eqs. (8)-(15)): derivation, observer, options."""
+"""The paper's ASMC (docs/theory.md eqs. (8)-(15)): derivation, observer, options."""
 
 from __future__ import annotations
 

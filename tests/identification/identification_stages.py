@@ -8,10 +8,10 @@ from __future__ import annotations
 
 from servogantry import Axis, LuGre, Stribeck
 
-#: The default stage of design/scenarios.md.
+#: The default stage of docs/scenarios.md.
 AXIS = Axis()
 LUGRE = LuGre()
-#: The same with viscous friction (scenarios.md's reference behaviours), so that the
+#: The same with viscous friction (the reference behaviours of docs/scenarios.md), so that the
 #: viscous coefficient C + sigma2 = 0.8 N s/m is not just the plant's C.
 VISCOUS = LuGre(sigma2=0.4)
 #: A static Stribeck model with the same steady-state curve as VISCOUS.

@@ -1,4 +1,4 @@
-"""Every public parameter of servogantry.identification is documented (STYLE.md section 5).
+"""Every public parameter of servogantry.identification is documented (numpydoc).
 
 The same checks as tests/test_docstrings.py (whose helpers are reused) on the
 ``__all__`` of ``servogantry.identification``: fields of the parameter types
@@ -60,5 +60,5 @@ def test_every_function_parameter_is_documented(func):
 def test_every_class_and_function_has_a_short_summary(obj):
     doc = inspect.getdoc(obj)
     assert doc, obj
-    # STYLE.md: summary line under 64 characters
+    # numpydoc: summary line under 64 characters
     assert len(doc.splitlines()[0]) < 64, doc.splitlines()[0]

@@ -1,5 +1,5 @@
 """Friction models against closed forms, an independent ODE reference and the LuGre
-reference behaviours of design/scenarios.md.
+reference behaviours of docs/scenarios.md.
 
 Canonical LuGre parameters: C. Canudas de Wit, H. Olsson, K. J. Astrom and
 P. Lischinsky, "A new model for control of systems with friction", IEEE Trans.
@@ -154,7 +154,7 @@ VELOCITIES = np.array(
     ("model", "Fc", "Fs", "vs", "sigma2", "scale"),
     [
         pytest.param(LuGre(**CANONICAL), FC, FS, VS, SIGMA2, 1.0, id="lugre"),
-        # split stiffness: F_ss = beta0/sigma0 g(v) sign(v) + sigma2 v (design/asmc.md sec. 2)
+        # split stiffness: F_ss = beta0/sigma0 g(v) sign(v) + sigma2 v (docs/theory.md section 2)
         pytest.param(LuGre(**{**CANONICAL, "beta0": 2e5}), FC, FS, VS, SIGMA2, 2.0, id="lugre-b0"),
         pytest.param(Stribeck(Fc=FC, Fs=FS, vs=VS, sigma2=SIGMA2), FC, FS, VS, SIGMA2, 1.0),
         # Dahl and Coulomb + viscous: g(v) = Fc, so F_ss = Fc sign(v) + sigma2 v
@@ -418,7 +418,7 @@ def velocity_histories(draw):
 def test_bristle_deflection_stays_within_stiction_bound(lugre, history):
     t, v, z0 = history
     _, z = force_response(lugre, t, v, z0=z0, return_state=True)
-    # |z(0)| <= Fs/sigma0 implies |z(t)| <= Fs/sigma0 (design/asmc.md sec. 2); 1e-9 relative
+    # |z(0)| <= Fs/sigma0 implies |z(t)| <= Fs/sigma0 (docs/theory.md section 2); 1e-9 relative
     # allows round-off only
     assert np.all(np.isfinite(z))
     assert np.max(np.abs(z)) <= BOUND * (1.0 + 1e-9)

@@ -2,8 +2,8 @@
 
 Every invalid input must raise :class:`servogantry.ParameterError` whose
 message names the field, the offending value and the allowed range
-(STYLE.md section 2). Defaults are checked against the tables of
-design/scenarios.md, typed in here by hand (the independent reference).
+(frozen, validated at construction). Defaults are checked against the tables of
+docs/scenarios.md, typed in here by hand (the independent reference).
 """
 
 from __future__ import annotations
@@ -230,7 +230,7 @@ def test_from_dict_and_replace_validate():
     assert LuGre().replace(Fc=1.2).Fc == 1.2
 
 
-# design/scenarios.md, table "Plant (per axis)"
+# docs/scenarios.md, table "Plant (per axis)"
 SCENARIO_X_AXIS = {"M": 1.0, "C": 0.4, "K": 100.0, "K_F": 10.0, "K_u": 1.0, "u_max": 10.0}
 SCENARIO_Y_AXIS = {"M": 0.5, "C": 0.3, "K": 100.0, "K_F": 10.0, "K_u": 1.0, "u_max": 10.0}
 

@@ -2,7 +2,7 @@
 
 - LuGre plant in open loop against ``scipy.integrate.solve_ivp`` (Radau,
   rtol 1e-10) on a right-hand side written here in plain Python from
-  design/asmc.md sections 1-2 (no package kernel is called).
+  docs/theory.md sections 1-2 (no package kernel is called).
 - Friction-free plant against the closed-form step response of
   ``M y'' + C y' + K y = F0``.
 """
@@ -21,7 +21,7 @@ from servogantry.models.plant import lugre_sine_slopes, plant_slopes
 
 TS = 1e-4  # control period [s] (the default), also the force sample period
 
-# design/scenarios.md: X axis and canonical LuGre values, beta1 = sqrt(1e5)
+# docs/scenarios.md: X axis and canonical LuGre values, beta1 = sqrt(1e5)
 M, C, K = 1.0, 0.4, 100.0
 SIGMA0 = BETA0 = 1e5
 BETA1 = math.sqrt(1e5)

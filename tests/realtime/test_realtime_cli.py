@@ -203,7 +203,7 @@ def test_end_to_end_10s_at_1khz_tracks_and_logs_every_sample(virtual_hw, e2e_sce
 @pytest.mark.slow
 @pytest.mark.parametrize(
     ("fault", "reason"),
-    [("stale@5", TripReason.STALE_SENSOR), ("amplifier@5", TripReason.FOLLOWING_ERROR)],
+    [("stale@5", TripReason.STALE_SENSOR), ("amplifier@5", TripReason.AMPLIFIER_MISMATCH)],
 )
 def test_end_to_end_fault_mid_run_trips_and_the_log_shows_it(
     virtual_hw, e2e_scenario, tmp_path, fault, reason
@@ -216,9 +216,9 @@ def test_end_to_end_fault_mid_run_trips_and_the_log_shows_it(
     summary = summary_of(rt)
     assert summary["status"] == "tripped"
     assert summary["trip_reason"] == reason.name
-    # stale: the 0.1 s watchdog after 5 s; amplifier: the stage stops near 0 at 5 s and the
-    # sine (heading for -1 mm) is 1 mm away about 0.4 s later
-    lo, hi = (4.9, 5.5) if reason is TripReason.STALE_SENSOR else (5.1, 6.0)
+    # stale: the 0.1 s watchdog after 5 s; amplifier: the applied command (0 V) differs
+    # from the commands sent within a few samples of 5 s
+    lo, hi = (4.9, 5.5) if reason is TripReason.STALE_SENSOR else (4.9, 5.3)
     assert lo < summary["trip_time"] < hi
     log = pd.read_csv(log_path)
     _check_log(log, summary)

@@ -1,4 +1,4 @@
-"""Every public parameter of ``servogantry.realtime`` is documented (STYLE.md section 5).
+"""Every public parameter of ``servogantry.realtime`` is documented (numpydoc).
 
 Applies the checker of ``tests/test_docstrings.py`` to the ``__all__`` of
 ``servogantry.realtime``: every field of its ``Params`` types, every parameter of

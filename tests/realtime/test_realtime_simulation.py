@@ -192,8 +192,11 @@ def test_runaway_beyond_the_soft_limit_is_stopped(safe_state):
 
 
 def test_following_error_trips_on_an_amplifier_fault():
-    # commands ignored from 0.3 s: the stage stays near 0.8 mm while the sine moves on
-    r = simulate_supervised("sine", duration=1.5, Ts=TS, faults=faults("amplifier@0.3"))
+    # commands ignored from 0.3 s: the stage stays near 0.8 mm while the sine moves on;
+    # with the applied-command rule off, the following error is the backstop
+    off = SupervisorConfig(amplifier_tolerance=None)
+    r = simulate_supervised("sine", duration=1.5, Ts=TS, faults=faults("amplifier@0.3"),
+                            supervisor=off)  # fmt: skip
     log = r.log
     k_rule = first(np.abs(log["error"].to_numpy()) > CFG.following_error_max)  # rule 6
     assert 0.8 < log["time"].iloc[k_rule] < 1.0

@@ -88,7 +88,9 @@ def test_divergence_is_reported_per_run_not_raised():
     assert statuses[2] == Status.COMMAND_LIMIT.name.lower()
     assert statuses[3] in {"non_finite_state", "position_limit"}
     for row in rows[1:4]:
-        assert row["reason"].startswith("diverged") and " at t = " in row["reason"]
+        assert (
+            row["reason"].startswith(("diverged", "position limit")) and " at t = " in row["reason"]
+        )
         assert 0 <= row["samples"] < 2000
     assert rows[0] == {**rows[-1]}  # the good runs around the bad ones are untouched
     single = sg.simulate(**runs[1])

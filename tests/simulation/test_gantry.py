@@ -7,10 +7,10 @@ import pytest
 from scipy.integrate import solve_ivp
 
 import servogantry as sg
+from servogantry.comparison import run_comparison
 from servogantry.controllers import ASMC, PID
 from servogantry.models.base import ParameterError
 from servogantry.models.parameters import y_axis
-from servogantry.simulation.compare import run_comparison
 from servogantry.simulation.gantry import Coupling, gantry_step_rk4, simulate_gantry
 from servogantry.simulation.paths import Circle
 from servogantry.simulation.scenario import BUILTIN_SCENARIOS
@@ -100,4 +100,7 @@ def test_asmc_contours_the_circle_best():
         assert m["asmc"]["contour_rms"] < m[other]["contour_rms"], m
         assert m["asmc"]["reversal_peak"] < m[other]["reversal_peak"], m
     doc = comparison.to_json()
-    assert [r["axis"] for r in doc["runs"]] == ["x", "y", "xy"] * 3
+    assert [r["axis"] for r in doc["runs"]] == ["x", "y"] * 3
+    # contour metrics have their own block, one entry per controller
+    assert [c["controller"] for c in doc["contour"]] == ["pid", "smc", "asmc"]
+    assert doc["contour"][2]["metrics"]["contour_rms"] == m["asmc"]["contour_rms"]

@@ -3,7 +3,7 @@
 Scenario files are YAML read with a safe loader; every error raises
 :class:`servogantry.ParameterError` whose message names the offending key and
 the allowed values or range (scenario.py module docstring). Built-ins are
-checked against design/scenarios.md, typed in here by hand (the independent
+checked against docs/scenarios.md, typed in here by hand (the independent
 reference).
 """
 
@@ -14,11 +14,11 @@ import re
 import numpy as np
 import pytest
 import yaml
+from servogantry.friction import FRICTION_MODELS, CoulombViscous, Dahl, Stribeck
 from text import flat
 
 from servogantry import Axis, LuGre, ParameterError, Sine
 from servogantry.controllers import CONTROLLERS
-from servogantry.friction import FRICTION_MODELS, CoulombViscous, Dahl, Stribeck
 from servogantry.simulation.scenario import BUILTIN_SCENARIOS, Scenario, load_scenario
 from servogantry.simulation.trajectories import TRAJECTORIES, PointToPoint
 
@@ -244,7 +244,7 @@ def test_custom_scenario_round_trips(tmp_path, friction):
     assert type(back.friction) is type(friction)
 
 
-# --- built-ins follow design/scenarios.md -------------------------------------------------------
+# --- built-ins follow docs/scenarios.md ----------------------------------------------------------
 
 
 def test_builtin_names():

@@ -69,7 +69,7 @@ def test_dask_scheduler_equals_local(sweep_file, local, cluster):
     assert "18 runs" in flat(result.output)
     frame = pd.read_parquet(out)
     assert frame["run_id"].tolist() == list(range(18))
-    assert len(local) == 18 and (local["status"] == "ok").all()
+    assert len(local) == 18 and (local["status"] == "OK").all()
     _assert_same(frame, local)
 
 
@@ -94,7 +94,7 @@ def test_dask_local_cluster_with_workers(tmp_path):
                                     "grid": {"axis.M": [0.9, 1.1]}}))  # fmt: skip
     out = tmp_path / "w.parquet"
     outcome = run_sweep(load_sweep(path), out, workers=1)
-    assert outcome.ran == 4 and outcome.statuses == {"ok": 4}
+    assert outcome.ran == 4 and outcome.statuses == {"OK": 4}
     reference = tmp_path / "ref.parquet"
     run_sweep(load_sweep(path), reference)
     pd.testing.assert_frame_equal(pd.read_parquet(out), pd.read_parquet(reference))

@@ -1,7 +1,7 @@
 """``servogantry sweep-report`` (sweeps/report.py): tables, worst cases, figures, summaries.
 
 Spec: a table per controller (runs, ok, median / p95 / worst RMS and max
-error; um on screen, SI in files), the worst runs with their swept
+error; µm on screen and in the figures, SI in files), the worst runs with their swept
 parameters, runs that did not finish with their reason, figures (RMS error
 per controller; RMS error against the most influential swept parameter,
 chosen by absolute Spearman rank correlation over the ok runs) and
@@ -17,9 +17,11 @@ import pytest
 import yaml
 from text import flat
 
+import servogantry.sweeps.report as sweep_report
 from servogantry.cli.main import app
 from servogantry.simulation.batch import METRIC_NAMES
-from servogantry.sweeps.report import _sensitivity, build_report
+from servogantry.simulation.style import controller_style
+from servogantry.sweeps.report import _sensitivity, build_report, parameter_unit
 from servogantry.sweeps.runner import run_sweep
 from servogantry.sweeps.spec import parse_sweep
 from servogantry.sweeps.store import ResultStore
@@ -46,7 +48,7 @@ def synthetic(tmp_path_factory):
             "run_id": run["run_id"], "scenario": run["scenario"],
             "controller": run["controller"], "sample": run["sample"], **run["params"],
             **{m: rms for m in METRIC_NAMES}, "max_error": 5 * rms,
-            "status": "position_limit" if failed else "ok",
+            "status": "position_limit" if failed else "OK",
             "reason": "diverged: position beyond position_limit at t = 0.01 s" if failed else "",
             "samples": 100 if failed else 1000, "rhs_evaluations": 4000,
         })  # fmt: skip
@@ -62,10 +64,10 @@ def test_report_statistics(synthetic):
     assert report.influential == "friction.Fs"
     assert report.parameters == ["friction.Fs", "axis.M"]
     summary = report.summary.set_index("controller")
-    assert summary.loc["pid", "runs"] == 30 and summary.loc["pid", "ok"] == 30
-    assert summary.loc["asmc", "ok"] == 29
+    assert summary.loc["pid", "runs"] == 30 and summary.loc["pid", "OK"] == 30
+    assert summary.loc["asmc", "OK"] == 29
     frame = report.frame
-    ok_pid = frame[(frame["controller"] == "pid") & (frame["status"] == "ok")]["rms_error"]
+    ok_pid = frame[(frame["controller"] == "pid") & (frame["status"] == "OK")]["rms_error"]
     assert summary.loc["pid", "rms_error_median"] == pytest.approx(np.median(ok_pid))
     assert summary.loc["pid", "rms_error_worst"] == ok_pid.max()
     assert summary.loc["pid", "rms_error_p95"] == pytest.approx(np.percentile(ok_pid, 95))
@@ -81,7 +83,8 @@ def test_report_command_writes_figures_and_tables(synthetic, runner, tmp_path):
     text = flat(result.output)
     for controller in ("pid", "asmc"):
         assert f"│ {controller} " in result.output
-    assert "RMS e median [um]" in text and "worst 3 runs by RMS error" in text
+    assert "RMS e median [µm]" in text and "worst 3 runs by RMS error" in text
+    assert "[um]" not in text
     assert "friction.Fs = 1.8" in text  # worst cases with their parameters
     assert "1 runs did not finish" in text and "position beyond position_limit" in text
     assert "friction.Fs *" in text  # the most influential parameter is marked
@@ -130,3 +133,43 @@ def test_seeds_are_not_ranked_as_influential_parameters():
     })  # fmt: skip
     table = _sensitivity(ok, ["sensor.seed", "axis.M"])
     assert list(table.index) == ["axis.M"]
+
+
+def test_report_figures_share_the_style_and_label_units(synthetic, tmp_path, monkeypatch):
+    """The sweep figures draw each controller in its colour and marker of every other
+    figure, in µm, with the swept parameter's unit on its axis."""
+    import matplotlib.colors as mcolors
+
+    seen = {}
+    original = sweep_report.save_png
+
+    def keep(fig, path):
+        (ax,) = fig.axes
+        seen[path.stem] = {
+            "xlabel": ax.get_xlabel(), "ylabel": ax.get_ylabel(),
+            "points": {ln.get_label(): (mcolors.to_hex(ln.get_color()), ln.get_marker())
+                       for ln in ax.get_lines() if ln.get_marker() not in (None, "None", "")},
+        }  # fmt: skip
+        return original(fig, path)
+
+    monkeypatch.setattr(sweep_report, "save_png", keep)
+    sweep_report.write_report(build_report(synthetic), tmp_path)
+    influence = seen["rms_error_vs_friction.Fs"]
+    assert influence["xlabel"] == "friction.Fs [N]"
+    for figure in seen.values():
+        assert figure["ylabel"] == "RMS error [µm]"
+    for name in ("pid", "asmc"):
+        style = controller_style(name)
+        assert influence["points"][name] == (mcolors.to_hex(style["color"]), style["marker"])
+    colours = {c for c, _ in seen["rms_error_by_controller"]["points"].values()}
+    assert colours == {mcolors.to_hex(controller_style(n)["color"]) for n in ("pid", "asmc")}
+
+
+@pytest.mark.parametrize(
+    ("path", "unit"),
+    [("friction.Fs", "N"), ("axis.M", "kg"), ("sensor.noise_rms", "m"),
+     ("gains.pid.bandwidth_hz", "Hz"), ("nominal_friction.vs", "m/s"), ("trajectory.radius", "m"),
+     ("integrator.max_rate_step", "-")],
+)  # fmt: skip
+def test_parameter_units_come_from_the_models(path, unit):
+    assert parameter_unit(path, ["circle"] if "radius" in path else ["sine"]) == unit

@@ -76,7 +76,7 @@ def test_kill_9_then_resume_completes_without_duplicates(tmp_path):
     run_sweep(load_sweep(sweep), reference)
     killed, whole = pd.read_parquet(out), pd.read_parquet(reference)
     assert killed["run_id"].tolist() == list(range(48))  # each run exactly once, in order
-    assert (killed["status"] == "ok").all()
+    assert (killed["status"] == "OK").all()
     pd.testing.assert_frame_equal(killed, whole)
 
     again = subprocess.run(command, capture_output=True, text=True, timeout=300)
@@ -92,7 +92,7 @@ def test_rows_match_single_simulations(tmp_path):
     })  # fmt: skip
     out = tmp_path / "s.parquet"
     outcome = run_sweep(load_sweep(sweep), out)
-    assert outcome.total == outcome.ran == 6 and outcome.statuses == {"ok": 6}
+    assert outcome.total == outcome.ran == 6 and outcome.statuses == {"OK": 6}
     frame = pd.read_parquet(out)
     base = BUILTIN_SCENARIOS["mismatch"]
     for _, row in frame.iloc[[1, 5]].iterrows():
@@ -121,9 +121,9 @@ def test_divergence_is_reported_not_raised(tmp_path, runner):
     out = tmp_path / "div.parquet"
     result = runner.invoke(app, ["sweep", str(sweep), "--out", str(out)])
     assert result.exit_code == 0, result.output
-    assert "1 command_limit, 1 ok" in flat(result.output)
+    assert "1 COMMAND_LIMIT, 1 OK" in flat(result.output)
     frame = pd.read_parquet(out)
-    assert frame["status"].tolist() == ["ok", "command_limit"]
+    assert frame["status"].tolist() == ["OK", "COMMAND_LIMIT"]
     assert frame["reason"][0] == ""
     assert "command_limit at t = " in frame["reason"][1]
     assert frame["samples"][1] < 1000
@@ -133,9 +133,9 @@ def test_divergence_is_reported_not_raised(tmp_path, runner):
         "position_limit": 1e-5,  # the 1 mm sine leaves +-10 um within milliseconds
     })  # fmt: skip
     result = runner.invoke(app, ["sweep", str(limit), "--out", str(tmp_path / "limit.parquet")])
-    assert result.exit_code == 0, result.output
+    assert result.exit_code == 1, result.output  # every run failed (the rows are written)
     frame = pd.read_parquet(tmp_path / "limit.parquet")
-    assert (frame["status"] == "position_limit").all()
+    assert (frame["status"] == "POSITION_LIMIT").all()
     assert frame["reason"].str.contains("position beyond position_limit at t = ").all()
 
 

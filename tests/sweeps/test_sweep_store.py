@@ -35,7 +35,7 @@ def _rows(spec, ids):
             "run_id": i, "scenario": run["scenario"], "controller": run["controller"],
             "sample": run["sample"], **run["params"],
             **{m: float(i) for m in METRIC_NAMES},
-            "status": "ok", "reason": "", "samples": 1000, "rhs_evaluations": 40_000,
+            "status": "OK", "reason": "", "samples": 1000, "rhs_evaluations": 40_000,
         })  # fmt: skip
     return out
 

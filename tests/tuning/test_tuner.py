@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 import servogantry as sg
-from servogantry.simulation.compare import protocol_controller, run_comparison
+from servogantry.comparison import protocol_controller, run_comparison
 from servogantry.simulation.scenario import BUILTIN_SCENARIOS, Scenario
 from servogantry.tuning import ActivityBudget, activity_budget, tune, tuned_gains
 from servogantry.tuning.tuner import nominal_scenario

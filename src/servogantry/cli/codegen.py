@@ -13,6 +13,7 @@ from typing import Annotated
 
 import typer
 
+from servogantry.cli.output import check_output_path, write_errors
 from servogantry.cli.output import fail as _fail
 from servogantry.models.base import ParameterError
 
@@ -35,13 +36,16 @@ def codegen(
     """Generate C99 code of a controller (with its velocity estimator) for deployment."""
     from servogantry.codegen.generate import generate
     from servogantry.codegen.translate import TranslationError
-    from servogantry.controllers import CONTROLLERS, ControlContext
+    from servogantry.controllers import ControlContext, controller_class
     from servogantry.simulation.scenario import apply_parameter_file, load_scenario
 
-    if controller not in CONTROLLERS:
-        _fail(f"CONTROLLER {controller!r} is not one of {', '.join(sorted(CONTROLLERS))}")
+    try:
+        controller_class(controller, "CONTROLLER")
+    except ParameterError as err:
+        _fail(str(err))
     if axis not in ("x", "y"):
         _fail(f"--axis = {axis!r}: must be x or y")
+    check_output_path(out, "dir")
     try:
         sc = load_scenario(scenario)
         if params is not None:
@@ -62,6 +66,7 @@ def codegen(
         code = generate(sc.controller(controller), ctx, float32=float32, name=name, source=source)
     except (ParameterError, TranslationError) as err:
         _fail(str(err))
-    header, c_file = code.write(out)
+    with write_errors("--out", out):
+        header, c_file = code.write(out)
     precision = "float32" if float32 else "float64"
     typer.echo(f"{header}\n{c_file}\n({controller}, {precision}, Ts = {ctx.Ts:g} s)")

@@ -21,9 +21,16 @@ import typer
 from rich.markup import escape
 from rich.table import Table
 
-from servogantry.cli.output import console, warn
+from servogantry.cli.output import (
+    MAX_MEMORY_HELP,
+    check_output_path,
+    console,
+    limits,
+    warn,
+    write_errors,
+)
 from servogantry.cli.output import fail as _fail
-from servogantry.models.base import ParameterError
+from servogantry.models.base import ParameterError, describe_value
 
 EXPERIMENTS = ("plant", "static", "dynamic")
 
@@ -68,6 +75,7 @@ def experiment(
     out = out or Path(f"{kind}.csv")
     if out.suffix.lower() not in {".csv", ".parquet", ".pq"}:
         _fail(f"--out {str(out)!r}: must end in .csv or .parquet")
+    check_output_path(out, "file")
     axis, friction, sensor, disturbance = _stage(params, seed)
     with console.status(f"running the virtual {kind} experiment"):
         try:
@@ -76,8 +84,9 @@ def experiment(
             )
         except ParameterError as err:
             _fail(str(err))
-    out.parent.mkdir(parents=True, exist_ok=True)
-    data.write(out)
+    with write_errors("--out", out):
+        out.parent.mkdir(parents=True, exist_ok=True)
+        data.write(out)
     console.print(
         f"{kind} experiment: {len(data)} samples over {data.time[-1] - data.time[0]:.3f} s at "
         f"Ts = {data.Ts:g} s; position span {np.ptp(data.position):.4g} m, "
@@ -95,17 +104,24 @@ def _prior(params: Path | None):
 
     if params is None:
         return {}, Axis(), None
+    where = f"--params {str(params)!r}"
     try:
         raw = read_parameter_file(params)
-        axis = Axis(**raw["axis"]) if isinstance(raw.get("axis"), dict) else Axis()
-        friction = None
-        if isinstance(raw.get("friction"), dict):
-            friction = Scenario(friction=raw["friction"]).friction
-        if not any(k in raw for k in (*PARAMETER_FILE_KEYS, "identification")):
-            _fail(f"--params {str(params)!r}: none of the keys axis, friction, identification")
     except ParameterError as err:
         _fail(str(err))
-    return raw, axis, friction
+    try:
+        if not any(k in raw for k in (*PARAMETER_FILE_KEYS, "identification")):
+            _fail(f"{where}: none of the keys axis, friction, identification")
+        # every section checked now, before the fit runs (and the result is merged into it)
+        for key in (*PARAMETER_FILE_KEYS, "identification"):
+            if raw.get(key) is not None and not isinstance(raw[key], dict):
+                _fail(f"{where}: {key} = {describe_value(raw[key])}: must be a mapping of "
+                      "field: value")  # fmt: skip
+        sections = Scenario(**{k: raw[k] for k in PARAMETER_FILE_KEYS if k in raw})
+    except ParameterError as err:
+        _fail(f"{where}: {err}")
+    axis = sections.axis if "axis" in raw else Axis()
+    return raw, axis, sections.friction if "friction" in raw else None
 
 
 def _fmt(x: float) -> str:
@@ -142,6 +158,7 @@ def identify(
         float | None, typer.Option(help="K_u [A/V] from the datasheet (default: --params or 1)")
     ] = None,
     figures: Annotated[bool, typer.Option(help="write the PNG figure")] = True,
+    max_memory: Annotated[float | None, typer.Option(help=MAX_MEMORY_HELP)] = None,
 ) -> None:
     """Fit an experiment's data; print the estimates and write a parameter file."""
     from servogantry.identification import (
@@ -155,6 +172,9 @@ def identify(
     )
 
     kind = _kind(kind)
+    check_output_path(out, "file")
+    if figures:
+        check_output_path(out.with_name(f"{out.stem}-{kind}.png"), "file")
     raw, axis, friction = _prior(params)
     changes = {}
     if force_constant is not None:
@@ -181,7 +201,8 @@ def identify(
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         try:
-            measured = load_data(data)
+            with limits(max_memory):
+                measured = load_data(data, experiment=kind)
             if kind == "plant":
                 report = fit_plant(measured, axis=axis)
             elif kind == "static":
@@ -204,9 +225,11 @@ def identify(
         f"{report.n_used} residuals",
         highlight=False,
     )
-    out.parent.mkdir(parents=True, exist_ok=True)
-    write_parameter_file(out, [report], base=raw)
+    with write_errors("--out", out):
+        out.parent.mkdir(parents=True, exist_ok=True)
+        write_parameter_file(out, [report], base=raw)
     console.print(f"parameter file written to {out.resolve()}", highlight=False)
     if figures:
-        fig = save_fit_figure(report, out.with_name(f"{out.stem}-{kind}.png"))
+        with write_errors("--out", out):
+            fig = save_fit_figure(report, out.with_name(f"{out.stem}-{kind}.png"))
         console.print(f"figure written to {fig.resolve()}", highlight=False)

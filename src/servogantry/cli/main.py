@@ -1,4 +1,4 @@
-"""``servogantry`` command line: run, scenarios, show-scenario, tune."""
+"""``servogantry`` command line: run, report, scenarios, show-scenario, tune, --version."""
 
 from __future__ import annotations
 
@@ -7,11 +7,20 @@ from pathlib import Path
 from typing import Annotated
 
 import typer
+from rich import box
 from rich.markup import escape
 from rich.progress import Progress
 from rich.table import Table
 
-from servogantry.cli.output import console
+from servogantry.cli.output import (
+    MAX_EVALUATIONS_HELP,
+    MAX_MEMORY_HELP,
+    check_output_path,
+    console,
+    limits,
+    warn,
+    write_errors,
+)
 from servogantry.cli.output import fail as _fail
 from servogantry.models.base import ParameterError
 
@@ -34,18 +43,13 @@ def _load(source: str):
 
 
 def _table(comparison) -> Table:
-    table = Table(title=f"{comparison.scenario.name}: {comparison.protocol} protocol")
-    for col in (
-        "controller",
-        "RMS e [um]",
-        "max |e| [um]",
-        "mean |e| [um]",
-        "steady RMS e [um]",
-        "RMS u [V]",
-        "TV u [V/s]",
-        "status",
-    ):
-        table.add_column(escape(col), justify="right" if col != "controller" else "left")
+    """The metrics per controller; fits 80 columns (SI values scaled to µm, V, V/s)."""
+    table = Table(title=f"{comparison.scenario.name}: {comparison.protocol} protocol",
+                  box=box.SIMPLE_HEAD, pad_edge=False, padding=(0, 1))  # fmt: skip
+    for col in ("controller", "RMS e [µm]", "max|e| [µm]", "mean|e| [µm]", "steady RMS e [µm]",
+                "RMS u [V]", "TV u [V/s]", "status"):  # fmt: skip
+        first = col == "controller"
+        table.add_column(escape(col), justify="left" if first else "right", no_wrap=first)
     for name, metrics in comparison.metrics.items():
         rows = ({f"{name} {a}": metrics[a] for a in ("x", "y")} if comparison.is_gantry
                 else {name: metrics})  # fmt: skip
@@ -54,14 +58,15 @@ def _table(comparison) -> Table:
                 label, f"{m['rms_error'] * _UM:.4f}", f"{m['max_error'] * _UM:.3f}",
                 f"{m['mean_abs_error'] * _UM:.4f}", f"{m['rms_error_steady'] * _UM:.4f}",
                 f"{m['rms_u']:.4f}", f"{m['u_total_variation_per_s']:.1f}",
-                comparison.results[name].status.name,
+                str(comparison.results[name].status),
             )  # fmt: skip
     return table
 
 
 def _contour_table(comparison) -> Table:
-    table = Table(title=f"{comparison.scenario.name}: contour ({comparison.protocol} protocol)")
-    for col in ("controller", "contour RMS [um]", "contour max [um]", "reversal peak [um]"):
+    table = Table(title=f"{comparison.scenario.name}: contour ({comparison.protocol} protocol)",
+                  box=box.SIMPLE_HEAD, pad_edge=False)  # fmt: skip
+    for col in ("controller", "contour RMS [µm]", "contour max [µm]", "reversal peak [µm]"):
         table.add_column(escape(col), justify="right" if col != "controller" else "left")
     for name, metrics in comparison.metrics.items():
         m = metrics["xy"]
@@ -70,24 +75,64 @@ def _contour_table(comparison) -> Table:
     return table
 
 
-@app.command()
+def _names() -> tuple[str, str]:
+    from servogantry.controllers import CONTROLLERS
+    from servogantry.simulation.scenario import BUILTIN_SCENARIOS
+
+    return ", ".join(BUILTIN_SCENARIOS), ", ".join(CONTROLLERS)
+
+
+_SCENARIO_NAMES, _CONTROLLER_NAMES = _names()
+#: Whether this process has run a simulation yet (the kernels then are compiled or loaded).
+_SIMULATED = False
+
+
+def _say(message: str) -> None:
+    """A progress line, printed also when the output is not a terminal."""
+    console.print(escape(message), highlight=False)
+
+
+@app.command(
+    help="Simulate a scenario with each controller; print and save the comparison "
+    f"(metrics.json, traces, figures, report.html). Scenarios: {_SCENARIO_NAMES}. "
+    f"Controllers: {_CONTROLLER_NAMES}."
+)
 def run(
-    scenario: Annotated[str, typer.Argument(help="built-in name or FILE.yaml")] = "sine",
+    scenario: Annotated[
+        str, typer.Argument(help=f"built-in name ({_SCENARIO_NAMES}) or FILE.yaml")
+    ] = "sine",
     controllers: Annotated[
-        str | None, typer.Option(help="comma-separated, e.g. asmc,pid,smc")
+        str | None,
+        typer.Option(help=f"comma-separated, from {_CONTROLLER_NAMES} (default: the scenario's)"),
     ] = None,
-    out: Annotated[Path | None, typer.Option(help="output folder [runs/<scenario>]")] = None,
+    out: Annotated[Path | None, typer.Option(help="output folder (default: runs/SCENARIO)")] = None,
     protocol: Annotated[
         str, typer.Option(help="bandwidth (equal design bandwidth), activity (tuned), both")
     ] = "bandwidth",
     figures: Annotated[bool, typer.Option(help="write PNG figures")] = True,
+    traces: Annotated[
+        str, typer.Option(help="traces at every sample (full), 1 in 10 (decimated) or none")
+    ] = "full",
+    csv: Annotated[
+        bool, typer.Option(help="also write traces as plain CSV (+ JSON metadata)")
+    ] = False,
+    mat: Annotated[bool, typer.Option(help="also write traces as MATLAB .mat")] = False,
     params: Annotated[
         Path | None, typer.Option(help="parameter file (YAML: axis, friction, ...)")
     ] = None,
+    max_memory: Annotated[float | None, typer.Option(help=MAX_MEMORY_HELP)] = None,
+    max_evaluations: Annotated[float | None, typer.Option(help=MAX_EVALUATIONS_HELP)] = None,
 ) -> None:
-    """Simulate a scenario with each controller; print and save the comparison."""
-    from servogantry.controllers import CONTROLLERS
-    from servogantry.simulation.compare import PROTOCOLS, run_comparison, write_comparison
+    global _SIMULATED
+    from servogantry.comparison import PROTOCOLS, run_comparison, write_comparison
+    from servogantry.comparison.output import (
+        TRACE_MODES,
+        OutputFolderError,
+        check_output_folder,
+        commit_folder,
+        staging_folder,
+    )
+    from servogantry.simulation.results import Status
 
     sc = _load(scenario)
     if params is not None:
@@ -97,29 +142,119 @@ def run(
             sc = apply_parameter_file(sc, params)
         except ParameterError as err:
             _fail(str(err))
-    names = [c.strip() for c in controllers.split(",")] if controllers else sc.controllers
+    names = sc.controllers if controllers is None else [c.strip() for c in controllers.split(",")]
+    if not any(names):
+        _fail(f"--controllers: at least one controller is needed, from {_CONTROLLER_NAMES}")
+    from servogantry.controllers import controller_class
+
     for name in names:
-        if name not in CONTROLLERS:
-            _fail(f"--controllers: {name!r} is not one of {', '.join(sorted(CONTROLLERS))}")
+        try:
+            controller_class(name, "--controllers")
+        except ParameterError as err:
+            _fail(str(err))
     protocols = PROTOCOLS if protocol == "both" else (protocol,)
     if protocol != "both" and protocol not in PROTOCOLS:
         _fail(f"--protocol = {protocol!r}: must be bandwidth, activity or both")
+    if traces not in TRACE_MODES:
+        _fail(f"--traces = {traces!r}: must be one of {', '.join(TRACE_MODES)}")
+    formats = ("parquet", *(["csv"] if csv else []), *(["mat"] if mat else []))
     out_dir = out or Path("runs") / sc.name
-    for proto in protocols:
-        with Progress(console=console, transient=True) as bar:
-            task = bar.add_task(f"{sc.name} [{proto}]", total=len(names))
-            try:
-                comparison = run_comparison(
-                    sc, names, proto, on_done=lambda *_, t=task: bar.advance(t)
-                )
-            except (KeyError, ParameterError) as err:
-                _fail(str(err).strip('"'))
-        console.print(_table(comparison))
-        if comparison.is_gantry:
-            console.print(_contour_table(comparison))
-        target = out_dir if len(protocols) == 1 else out_dir / proto
-        write_comparison(comparison, target, figures=figures)
-        console.print(f"results written to {target.resolve()}", highlight=False)
+    check_output_path(out_dir, "dir")
+    try:
+        check_output_folder(out_dir)
+    except OutputFolderError as err:
+        _fail(str(err))
+    staging = None
+    diverged: list[str] = []
+    try:
+        for proto in protocols:
+            if not _SIMULATED:
+                _say("compiling kernels, first run only (may take a few seconds; "
+                     "later runs load them from the cache)")  # fmt: skip
+            _say(f"simulating {sc.name} [{proto}]: {', '.join(names)}")
+            with Progress(console=console, transient=True) as bar:
+                task = bar.add_task(f"{sc.name} [{proto}]", total=len(names))
+                try:
+                    with limits(max_memory, max_evaluations):
+                        comparison = run_comparison(
+                            sc, names, proto, on_done=lambda *_, t=task: bar.advance(t)
+                        )
+                except (KeyError, ParameterError) as err:
+                    _fail(str(err).strip('"'))
+            _SIMULATED = True
+            console.print(_table(comparison))
+            if comparison.is_gantry:
+                console.print(_contour_table(comparison))
+            for text in comparison.warnings:
+                warn(text)
+            diverged += [f"{name} [{proto}]: {result.status} ({result.status.message})"
+                         for name, result in comparison.results.items()
+                         if result.status != Status.OK]  # fmt: skip
+            with write_errors("--out", out_dir):
+                staging = staging or staging_folder(out_dir)
+                target = staging if len(protocols) == 1 else staging / proto
+                write_comparison(comparison, target, figures=figures, traces=traces,
+                                 formats=formats, progress=_say)  # fmt: skip
+        try:
+            with write_errors("--out", out_dir):
+                commit_folder(staging, out_dir)
+        except OutputFolderError as err:
+            _fail(str(err))
+        staging = None
+    finally:
+        if staging is not None:
+            import shutil
+
+            shutil.rmtree(staging, ignore_errors=True)
+    console.print(f"results written to {out_dir.resolve()}", highlight=False, markup=False)
+    if diverged:
+        for line in diverged:
+            console.print(f"[red]diverged:[/red] {escape(line)}", highlight=False)
+        raise typer.Exit(code=1)
+
+
+@app.command()
+def report(
+    source: Annotated[
+        Path,
+        typer.Argument(
+            help="a run folder, a sweep result (.parquet) or an identify parameter file"
+        ),
+    ],
+    out: Annotated[
+        Path | None,
+        typer.Option(help="HTML file (default: DIR/report.html, or <stem>-report.html beside it)"),
+    ] = None,
+) -> None:
+    """Write one self-contained HTML report (tables, figures, parameters, versions)."""
+    from servogantry.comparison.report import ReportSourceError, write_report
+
+    if out is not None:
+        check_output_path(out, "file")
+    try:
+        with write_errors("--out", out or source):
+            path = write_report(source, out)
+    except ReportSourceError as err:
+        _fail(str(err))
+    console.print(f"report written to {path.resolve()}", highlight=False, markup=False)
+
+
+def _version(value: bool) -> None:
+    if value:
+        from servogantry.simulation.results import package_version
+
+        typer.echo(f"servogantry {package_version()}")
+        raise typer.Exit()
+
+
+@app.callback()
+def _main(
+    version: Annotated[
+        bool,
+        typer.Option("--version", callback=_version, is_eager=True, help="print the version"),
+    ] = False,
+) -> None:
+    """servogantry: precision servo stages with dynamic friction (SI units throughout)."""
 
 
 @app.command()
@@ -156,6 +291,8 @@ def tune(
     if controller not in TUNABLE:
         _fail(f"--controller: {controller!r} is not one of {', '.join(sorted(TUNABLE))}")
     sc = _load(scenario)
+    if out is not None:
+        check_output_path(out, "file")
     with Progress(console=console, transient=True) as bar:
         task = bar.add_task(f"tuning {controller} on {sc.name}", total=max_evaluations)
         result = run_tune(
@@ -173,7 +310,8 @@ def tune(
     text = json.dumps(doc, indent=2)
     typer.echo(text)
     if out is not None:
-        out.write_text(text + "\n")
+        with write_errors("--out", out):
+            out.write_text(text + "\n")
 
 
 def main() -> None:  # pragma: no cover
@@ -189,10 +327,11 @@ from servogantry.cli.codegen import codegen  # noqa: E402
 
 app.command()(codegen)
 
-from servogantry.cli.realtime import realtime, virtual_hw  # noqa: E402
+from servogantry.cli.realtime import realtime, recover_log, virtual_hw  # noqa: E402
 
 app.command()(realtime)
 app.command("virtual-hw")(virtual_hw)
+app.command("recover-log")(recover_log)
 
 from servogantry.cli.sweep import sweep, sweep_report  # noqa: E402
 

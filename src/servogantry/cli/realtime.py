@@ -21,7 +21,7 @@ import typer
 from rich.markup import escape
 from rich.table import Table
 
-from servogantry.cli.output import console
+from servogantry.cli.output import MAX_MEMORY_HELP, check_output_path, console, limits, write_errors
 from servogantry.cli.output import fail as _fail
 from servogantry.models.base import ParameterError
 
@@ -83,11 +83,12 @@ def realtime(
     connect_timeout: Annotated[
         float, typer.Option(help="wait this long for the hardware's first position (s)")
     ] = 3.0,
+    max_memory: Annotated[float | None, typer.Option(help=MAX_MEMORY_HELP)] = None,
 ) -> None:
     """Run a controller at a fixed rate against hardware, behind the safety supervisor."""
-    from servogantry.controllers import CONTROLLERS
+    from servogantry.controllers import controller_class
     from servogantry.realtime.hardware import HardwareError, UdpHardware, parse_hw_url
-    from servogantry.realtime.loop import FileSink, RealtimeLoop
+    from servogantry.realtime.loop import MAX_RATE, FileSink, RealtimeLoop, check_loop_work
     from servogantry.realtime.simulate import compile_for, load_supervised_scenario
     from servogantry.realtime.supervisor import Supervisor
     from servogantry.simulation.results import package_version
@@ -96,9 +97,14 @@ def realtime(
         host, port = parse_hw_url(hw)
     except ValueError as err:
         _fail(str(err))
-    if controller not in CONTROLLERS:
-        _fail(f"--controller: {controller!r} is not one of {', '.join(sorted(CONTROLLERS))}")
+    try:
+        controller_class(controller, "--controller")
+    except ParameterError as err:
+        _fail(str(err))
     _finite_positive("--rate", rate)
+    if rate > MAX_RATE:
+        _fail(f"--rate = {rate:g} Hz: beyond the limit of {MAX_RATE:g} Hz (a period of "
+              f"{1e6 / MAX_RATE:g} us): the loop cannot be scheduled that fast")  # fmt: skip
     if duration is not None:
         _finite_positive("--duration", duration)
     if not (math.isfinite(spin) and spin >= 0):
@@ -106,6 +112,8 @@ def realtime(
     _finite_positive("--connect-timeout", connect_timeout)
     if log is not None and log.suffix.lower() not in FileSink.SUFFIXES:
         _fail(f"--log {str(log)!r}: the file must end in .parquet or .csv")
+    if log is not None:
+        check_output_path(log, "file", "--log")
     try:
         sc, config = load_supervised_scenario(scenario)
         if sc.is_gantry:
@@ -114,9 +122,11 @@ def realtime(
             )
         T = 1.0 / rate
         run_time = duration if duration is not None else sc.duration
-        n = int(round(run_time * rate))
+        n = int(round(min(run_time * rate, 1e15)))
         if n < 1:
             raise ParameterError(f"--duration {run_time!r} s is shorter than one period 1/rate")
+        with limits(max_memory):
+            check_loop_work(rate, n, in_memory=False)  # before the reference is sampled
         compiled = compile_for(sc, controller, T)
         supervisor = Supervisor(config, T, sc.axis)
         reference = sc.trajectory.sample(np.arange(n) * T)
@@ -126,10 +136,12 @@ def realtime(
             "version": package_version(),
         }  # fmt: skip
         if log is not None:
-            log.parent.mkdir(parents=True, exist_ok=True)
+            with write_errors("--log", log):
+                log.parent.mkdir(parents=True, exist_ok=True)
         hardware = UdpHardware(host, port, connect_timeout=connect_timeout)
-        loop = RealtimeLoop(hardware, compiled, supervisor, reference, rate, log=log,
-                            spin=spin, metadata=metadata)  # fmt: skip
+        with limits(max_memory), write_errors("--log", log or ""):
+            loop = RealtimeLoop(hardware, compiled, supervisor, reference, rate, log=log,
+                                spin=spin, metadata=metadata)  # fmt: skip
     except ParameterError as err:
         _fail(str(err))
     try:
@@ -155,11 +167,48 @@ def realtime(
     raise typer.Exit(code=_EXIT[summary["status"]])
 
 
+def _is_loopback(host: str) -> bool:
+    import ipaddress
+
+    if host.lower().rstrip(".") == "localhost":
+        return True
+    try:
+        return ipaddress.ip_address(host.strip("[]")).is_loopback
+    except ValueError:
+        return False
+
+
+def _check_host(host: str, allow_remote: bool) -> None:
+    """Refuse to expose the unauthenticated actuator protocol beyond loopback unless asked."""
+    if _is_loopback(host):
+        return
+    shown = "'' (every interface)" if not host else repr(host[:100])
+    if not allow_remote:
+        _fail(f"--host = {shown}: not a loopback address (127.0.0.1, ::1, localhost); the UDP "
+              "protocol has no authentication, so anyone who reaches the port can drive the "
+              "stage: give --allow-remote to bind it anyway")  # fmt: skip
+    typer.echo(f"warning: --host = {shown}: binding beyond loopback; anyone who reaches this "
+               "port can drive the stage (no authentication)", err=True)  # fmt: skip
+
+
 def virtual_hw(
     port: Annotated[
         int, typer.Option(min=0, max=65535, help="UDP port (0: a free one, printed at start)")
     ],
-    host: Annotated[str, typer.Option(help="address to bind")] = "127.0.0.1",
+    host: Annotated[
+        str,
+        typer.Option(
+            help="address to bind: loopback (127.0.0.1, ::1, localhost) unless --allow-remote"
+        ),
+    ] = "127.0.0.1",
+    allow_remote: Annotated[
+        bool,
+        typer.Option(
+            "--allow-remote",
+            help="allow a non-loopback --host (the protocol has no authentication: anyone "
+            "on that network can drive the stage)",
+        ),
+    ] = False,
     scenario: Annotated[
         str, typer.Option(help="built-in name or FILE.yaml: the simulated stage")
     ] = "sine",
@@ -189,10 +238,14 @@ def virtual_hw(
 ) -> None:
     """Simulate the stage in wall-clock time behind the UDP protocol, with faults."""
     from servogantry.realtime.faults import FaultSchedule, load_faults, parse_fault
+    from servogantry.realtime.loop import MAX_RATE
     from servogantry.realtime.simulate import load_supervised_scenario
     from servogantry.realtime.virtual_hw import VirtualHardwareServer, VirtualStage
 
+    _check_host(host, allow_remote)
     _finite_positive("--rate", rate)
+    if rate > MAX_RATE:
+        _fail(f"--rate = {rate:g} Hz: the virtual stage serves at most {MAX_RATE:g} Hz")
     _finite_positive("--step", step)
     if duration is not None:
         _finite_positive("--duration", duration)
@@ -221,3 +274,19 @@ def virtual_hw(
     finally:
         server.close()
     typer.echo(f"virtual-hw stopped: {json.dumps(stats)}")
+
+
+def recover_log(
+    log: Annotated[Path, typer.Argument(help="the --log file of servogantry realtime")],
+) -> None:
+    """Finish the log of a killed realtime run (Parquet: from its journal); print its rows."""
+    from servogantry.realtime.loop import read_log
+    from servogantry.realtime.loop import recover_log as recover
+
+    try:
+        rows = recover(log) if log.suffix.lower() == ".parquet" else len(read_log(log))
+        frame = read_log(log)
+    except ParameterError as err:
+        _fail(str(err))
+    last = int(frame["seq"].iloc[-1]) if rows else -1
+    typer.echo(f"{log}: {rows} rows, seq 0..{last}")

@@ -15,6 +15,7 @@ from pathlib import Path
 from typing import Annotated
 
 import typer
+from rich.markup import escape
 from rich.progress import (
     BarColumn,
     MofNCompleteColumn,
@@ -24,7 +25,14 @@ from rich.progress import (
     TimeRemainingColumn,
 )
 
-from servogantry.cli.output import console
+from servogantry.cli.output import (
+    MAX_EVALUATIONS_HELP,
+    MAX_MEMORY_HELP,
+    check_output_path,
+    console,
+    limits,
+    write_errors,
+)
 from servogantry.cli.output import fail as _error
 from servogantry.models.base import ParameterError
 
@@ -52,17 +60,29 @@ def sweep(
     dry_run: Annotated[
         bool, typer.Option(help="check the sweep file and count the runs; run nothing")
     ] = False,
+    max_runs: Annotated[
+        int | None, typer.Option(min=1, help="runs a sweep may have (default 100000)")
+    ] = None,
+    max_memory: Annotated[float | None, typer.Option(help=MAX_MEMORY_HELP)] = None,
+    max_evaluations: Annotated[float | None, typer.Option(help=MAX_EVALUATIONS_HELP)] = None,
 ) -> None:
     """Run (or resume) a parameter sweep; one row per run in a Parquet file."""
-    from servogantry.sweeps.runner import ClusterError, run_sweep
-    from servogantry.sweeps.spec import load_sweep
-    from servogantry.sweeps.store import StoreError
-
     if scheduler is not None and workers is not None:
         _error("--scheduler and --workers: give one of them, not both")
     out = out or Path(f"{sweep_file.stem}.parquet")
     if out.suffix.lower() not in {".parquet", ".pq"}:
         _error(f"--out {str(out)!r}: must end in .parquet")
+    if not dry_run:
+        check_output_path(out, "file")
+    with limits(max_memory, max_evaluations, max_runs):  # expansion's and every run's checks
+        _sweep(sweep_file, out, scheduler, workers, threads, overwrite, dry_run)
+
+
+def _sweep(sweep_file, out, scheduler, workers, threads, overwrite, dry_run) -> None:
+    from servogantry.sweeps.runner import ClusterError, run_sweep
+    from servogantry.sweeps.spec import load_sweep
+    from servogantry.sweeps.store import StoreError
+
     try:
         spec = load_sweep(sweep_file)
     except ParameterError as err:
@@ -107,6 +127,10 @@ def sweep(
         except (ParameterError, StoreError, ClusterError) as err:
             bar.stop()
             _error(str(err))
+        except OSError as err:
+            bar.stop()
+            _error(f"--out {str(out)!r}: writing {err.filename or out} failed: "
+                   f"{err.strerror or err}")  # fmt: skip
         except KeyboardInterrupt:
             bar.stop()
             console.print(
@@ -125,6 +149,9 @@ def sweep(
         markup=False,
     )
     console.print(f"results written to {outcome.out.resolve()}", highlight=False, markup=False)
+    if outcome.statuses and not any(status.lower() == "ok" for status in outcome.statuses):
+        console.print(f"[red]error:[/red] every run failed ({escape(counts)})", highlight=False)
+        raise typer.Exit(code=1)
 
 
 def sweep_report(
@@ -138,13 +165,15 @@ def sweep_report(
     """Summarise a sweep: statistics per controller, worst runs, figures."""
     from servogantry.sweeps.report import ReportError, build_report, write_report
 
+    target = out or results.with_name(f"{results.stem}-report")
+    check_output_path(target, "dir")
     try:
         report = build_report(results, worst=worst)
     except ReportError as err:
         _error(str(err))
     for table in report.rich_tables():
         console.print(table)
-    target = out or results.with_name(f"{results.stem}-report")
-    written = write_report(report, target, figures=figures)
+    with write_errors("--out", target):
+        written = write_report(report, target, figures=figures)
     for path in written:
         console.print(f"written {path.resolve()}", highlight=False, markup=False)

@@ -1,6 +1,6 @@
 """The paper's adaptive sliding-mode controller with dual LuGre observer.
 
-Implements design/asmc.md: sliding variable (8), control law (9) with the
+Implements docs/theory.md: sliding variable (8), control law (9) with the
 fractional-power reaching term, dual observer (10)-(11), adaptive laws
 (12)-(15), and the practical options of section 8 (boundary layer,
 projection, dead zone, anti-windup freeze, Euler or exponential observer
@@ -16,6 +16,7 @@ used to form ``u``.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from typing import ClassVar, Literal
 
 import numba as nb
@@ -61,7 +62,7 @@ SIGNALS = (
     "friction_estimate",
 )  # fmt: skip
 
-#: What each packed entry is: description [unit], equation of design/asmc.md (the
+#: What each packed entry is: description [unit], equation of docs/theory.md (the
 #: generated C headers document their struct fields with these; a controller's
 #: pydantic field description of the same name takes precedence).
 FIELD_DOCS = {
@@ -328,6 +329,7 @@ class ASMC(_SlidingMode):
 
     name: ClassVar[str] = "asmc"
     kind: ClassVar[int] = KIND
+    kernel: ClassVar[Callable] = staticmethod(asmc_step)
     l0: float = Field(10.0, gt=0, description="observer gain l0 [-], eq. (10)")
     l1: float = Field(10.0, gt=0, description="observer gain l1 [N s/m], eq. (11)")
     adaptation: Literal["per-unit", "si"] = "per-unit"
@@ -417,6 +419,7 @@ class SMC(_SlidingMode):
 
     name: ClassVar[str] = "smc"
     kind: ClassVar[int] = KIND
+    kernel: ClassVar[Callable] = staticmethod(asmc_step)
     switching_gain: float = Field(2.0, ge=0, description="fixed switching gain D [m/s^2]")
 
     def _pack(self, ctx: ControlContext):
@@ -428,3 +431,10 @@ class SMC(_SlidingMode):
         state = np.zeros(STATE_SIZE)
         state[_D] = self.switching_gain
         return _pack_layout(values), state, SIGNALS
+
+
+class ASMCFixed(ASMC):
+    """ASMC ablation: adaptation off, estimates fixed at the nominal values."""
+
+    name = "asmc-fixed"
+    adapt: bool = False

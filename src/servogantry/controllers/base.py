@@ -2,9 +2,9 @@
 
 A controller is a frozen parameter set (its gains, a :class:`VelocityEstimator`)
 that compiles, for a given control period and nominal model, into a
-:class:`CompiledController`: an integer kernel id, a packed float64 parameter
-array, an initial state array and the names of the internal signals it logs.
-The compiled kernel has the form (STYLE.md section 3)::
+:class:`CompiledController`: an integer kernel id, its step kernel, a packed
+float64 parameter array, an initial state array and the names of the internal
+signals it logs. The compiled kernel has the form::
 
     u = step(params, state, y, v, t, ref, signals)
 
@@ -13,6 +13,10 @@ with measured position ``y`` [m], estimated velocity ``v`` [m/s], time
 and writes ``signals`` in place (allocation-free) and returns the command
 ``u`` [V]. :class:`ControllerRuntime` is the thin stateful wrapper for use
 outside the simulator (hardware loops); a test proves both agree.
+
+Each law declares its own ``kernel``; this module imports none of them. The
+simulator's static dispatch by kind lives in
+:mod:`servogantry.controllers.registry`, above the laws.
 
 A user-written controller is a :class:`CustomController`: any function of
 that signature, compiled by numba (the simulator then runs a loop compiled
@@ -23,7 +27,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-from typing import Any, ClassVar
+from typing import ClassVar
 
 import numba as nb
 import numpy as np
@@ -70,7 +74,7 @@ class CompiledController:
     initial_state: np.ndarray
     signal_names: tuple[str, ...]
     velocity_params: np.ndarray
-    kernel: Any = None
+    kernel: Callable | None = None
 
     def runtime(self) -> ControllerRuntime:
         """A stateful wrapper around the same compiled kernel."""
@@ -89,18 +93,36 @@ class Controller(Params):
 
     name: ClassVar[str] = "controller"
     kind: ClassVar[int] = -1
+    #: The law's step kernel (see the module docstring); set by each law.
+    kernel: ClassVar[Callable | None] = None
     velocity: VelocityEstimator = VelocityEstimator()
 
     def compile(self, ctx: ControlContext) -> CompiledController:
-        """Pack gains and initial state for control period ``ctx.Ts``."""
-        params, state, signals = self._pack(ctx)
+        """Pack gains and initial state for control period ``ctx.Ts``.
+
+        Raises :class:`ParameterError` when a packed gain overflows (not finite:
+        ``bandwidth_hz = 1e300``), before anything runs."""
+        try:
+            with np.errstate(over="ignore", invalid="ignore"):
+                params, state, signals = self._pack(ctx)
+                packed = np.ascontiguousarray(params, dtype=np.float64)
+        except OverflowError:
+            packed = np.array([np.inf])
+        if not np.all(np.isfinite(packed)):
+            given = ", ".join(f"{k} = {v!r}" for k, v in self.model_dump().items()
+                              if isinstance(v, float) and abs(v) > 1e6)  # fmt: skip
+            raise ParameterError(
+                f"{self.name}: the packed gains overflow to inf or NaN"
+                f"{f' ({given})' if given else ''}: a gain or bandwidth_hz is too large"
+            )
         return CompiledController(
             name=self.name,
             kind=self.kind,
-            params=np.ascontiguousarray(params, dtype=np.float64),
+            params=packed,
             initial_state=np.ascontiguousarray(state, dtype=np.float64),
             signal_names=tuple(signals),
             velocity_params=self.velocity.to_array(ctx.Ts),
+            kernel=type(self).kernel,
         )
 
     def _pack(self, ctx: ControlContext) -> tuple[np.ndarray, np.ndarray, tuple[str, ...]]:
@@ -115,6 +137,8 @@ class ControllerRuntime:
     """
 
     def __init__(self, compiled: CompiledController) -> None:
+        if compiled.kernel is None:
+            raise ParameterError(f"controller {compiled.name!r} has no step kernel")
         self.compiled = compiled
         self.state = compiled.initial_state.copy()
         self.velocity_state = np.zeros(VELOCITY_STATE_SIZE)
@@ -134,14 +158,10 @@ class ControllerRuntime:
         Returns the command [V]. ``v_true`` is used only by the ``"ideal"``
         velocity estimator.
         """
-        from servogantry.controllers.kernels import controller_step
-
         c = self.compiled
         self.velocity = estimate_velocity(c.velocity_params, self.velocity_state, y, v_true)
         ref = np.asarray(ref, dtype=np.float64)
-        if c.kind == CUSTOM_KIND:
-            return c.kernel(c.params, self.state, y, self.velocity, t, ref, self.signals)
-        return controller_step(c.kind, c.params, self.state, y, self.velocity, t, ref, self.signals)
+        return c.kernel(c.params, self.state, y, self.velocity, t, ref, self.signals)
 
     def signal(self, name: str) -> float:
         """Current value of a logged internal signal."""

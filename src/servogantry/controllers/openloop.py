@@ -5,6 +5,7 @@ Packed params: the command at each sample [V]; state ``[k]``.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import ClassVar
 
 import numba as nb
@@ -37,6 +38,7 @@ class OpenLoopCommand(Controller):
 
     name: ClassVar[str] = "open_loop"
     kind: ClassVar[int] = KIND
+    kernel: ClassVar[Callable] = staticmethod(open_loop_step)
     command: tuple[float, ...]
 
     def _pack(self, ctx: ControlContext):

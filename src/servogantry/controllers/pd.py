@@ -6,6 +6,7 @@ is the nominal input gain of eq. (2). Packed params ``[b, Kp, Kd, u_max]``.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import ClassVar
 
 import numba as nb
@@ -20,7 +21,7 @@ KIND = 1
 LAYOUT = ("b", "Kp", "Kd", "u_max")
 STATE_LAYOUT = ("unused",)
 SIGNALS = ()
-#: What each packed entry is: description [unit], equation of design/asmc.md.
+#: What each packed entry is: description [unit], equation of docs/theory.md.
 FIELD_DOCS = {
     "b": "nominal input gain K_F K_u / M [m/(s^2 V)], eq. (2)",
     "Kp": "proportional gain w^2 [1/s^2]",
@@ -52,6 +53,7 @@ class PD(Controller):
 
     name: ClassVar[str] = "pd"
     kind: ClassVar[int] = KIND
+    kernel: ClassVar[Callable] = staticmethod(pd_step)
     bandwidth_hz: float = Field(40.0, gt=0, description="design bandwidth [Hz]")
     damping: float = Field(1.0, gt=0, description="damping ratio [-]")
 

@@ -1,4 +1,4 @@
-"""PID with feed-forward and conditional-integration anti-windup (design/asmc.md s. 9).
+"""PID with feed-forward and conditional-integration anti-windup (docs/theory.md section 9).
 
 ``u = (Kp e_r + Ki I + Kd (yd' - v) + ff) / b``, ``e_r = yd - y``, where ``ff``
 is ``yd''`` (acceleration feed-forward) plus ``a1 yd'`` (velocity
@@ -12,6 +12,7 @@ Packed params ``[b, Kp, Ki, Kd, u_max, Ts, ff_acc, ff_vel, a1]``; state ``[I]``.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import ClassVar
 
 import numba as nb
@@ -26,7 +27,7 @@ SIGNALS = ("integral",)
 #: Names of the packed parameters and of the state (generated C struct fields).
 LAYOUT = ("b", "Kp", "Ki", "Kd", "u_max", "Ts", "ff_acc", "ff_vel", "a1")
 STATE_LAYOUT = ("integral",)
-#: What each packed entry is: description [unit], equation of design/asmc.md.
+#: What each packed entry is: description [unit], equation of docs/theory.md.
 FIELD_DOCS = {
     "b": "nominal input gain K_F K_u / M [m/(s^2 V)], eq. (2)",
     "Kp": "proportional gain on e_r = yd - y [1/s^2], s. 9",
@@ -85,6 +86,7 @@ class PID(Controller):
 
     name: ClassVar[str] = "pid"
     kind: ClassVar[int] = KIND
+    kernel: ClassVar[Callable] = staticmethod(pid_step)
     bandwidth_hz: float = Field(40.0, gt=0, description="triple-pole frequency [Hz]")
     kp: float | None = Field(None, gt=0, description="proportional gain [1/s^2]")
     ki: float | None = Field(None, ge=0, description="integral gain [1/s^3]")

@@ -12,6 +12,7 @@ sigma2]``; state ``[I, z_hat]``.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from typing import ClassVar
 
 import numba as nb
@@ -31,7 +32,7 @@ _P = 9  # offset of the observer parameters
 LAYOUT = (*pid.LAYOUT, "M", "sigma0", "beta0", "beta1", "Fc", "Fs", "vs", "sigma2")
 STATE_LAYOUT = ("integral", "z_hat")
 assert LAYOUT.index("M") == _P
-#: What each packed entry is: description [unit], equation of design/asmc.md.
+#: What each packed entry is: description [unit], equation of docs/theory.md.
 FIELD_DOCS = pid.FIELD_DOCS | {
     "M": "nominal moving mass [kg], eq. (1)",
     "sigma0": "nominal bristle stiffness in the state equation [N/m], eq. (4)",
@@ -77,6 +78,7 @@ class PIDLuGre(PID):
 
     name: ClassVar[str] = "pid-lugre"
     kind: ClassVar[int] = KIND
+    kernel: ClassVar[Callable] = staticmethod(pid_lugre_step)
 
     def _pack(self, ctx: ControlContext):
         f = ctx.friction

@@ -4,7 +4,7 @@ Methods (``VelocityEstimator.method``):
 
 - ``"lowpass"`` (default): backward difference ``(y_k - y_{k-1})/Ts`` then a
   first-order low-pass discretised exactly, ``v_k = a v_{k-1} + (1 - a) vraw_k``,
-  ``a = exp(-2 pi f_c Ts)`` (design/asmc.md section 8).
+  ``a = exp(-2 pi f_c Ts)`` (docs/theory.md section 8.1).
 - ``"levant"``: first-order robust exact differentiator (Levant 1998),
   ``z0' = -1.5 L^(1/2) |z0 - y|^(1/2) sign(z0 - y) + z1``,
   ``z1' = -1.1 L sign(z0 - y)``, Euler at ``Ts``, output ``z0'``; ``L``
@@ -37,7 +37,7 @@ VELOCITY_STATE_SIZE = 4
 PARAM_LAYOUT = ("method", "a", "Ts", "L")
 STATE_LAYOUT = ("y_prev", "v", "started", "z0")
 assert len(STATE_LAYOUT) == VELOCITY_STATE_SIZE
-#: What each packed entry is: description [unit], equation of design/asmc.md.
+#: What each packed entry is: description [unit], equation of docs/theory.md.
 FIELD_DOCS = {
     "method": "estimator: 0 backward difference + low-pass, 1 Levant, 2 ideal [-], s. 8",
     "a": "low-pass pole a = exp(-2 pi f_c Ts) of v_k = a v_(k-1) + (1 - a) vraw_k [-], s. 8",

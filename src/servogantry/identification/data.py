@@ -22,18 +22,25 @@ rows, non-numeric values, NaN/inf (naming column and row), strictly
 increasing time, a plausible sample period (seconds), a plausible position
 range (metres), then warns about uneven sampling (and resamples), a
 constant position, a command beyond 100 V, a force beyond 10 kN and a
-velocity column inconsistent with the position.
+velocity column inconsistent with the position. A ``dynamic`` record spans
+at most 1 mm. A file must be a regular file of at most 1 GiB, a CSV file
+UTF-8 text, checked before it is parsed (:mod:`servogantry.models.files`).
 """
 
 from __future__ import annotations
 
 import json
+import math
 import warnings
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
+
+from servogantry.models.base import ParameterError
+from servogantry.models.files import check_data_file
+from servogantry.simulation.engine.checks import check_work
 
 __all__ = [
     "COLUMNS",
@@ -62,6 +69,8 @@ MIN_ROWS = 10
 PERIOD_RANGE = (1e-6, 1e-2)
 #: Largest plausible position span [m] (stage travel).
 MAX_POSITION_SPAN = 10.0
+#: Largest plausible position span of a presliding (``dynamic``) record [m].
+MAX_PRESLIDING_SPAN = 1e-3
 #: Largest plausible amplifier command [V].
 MAX_COMMAND = 100.0
 #: Largest plausible actuator force [N].
@@ -179,38 +188,43 @@ class ExperimentData:
         return path
 
 
+def _metadata(raw: str | bytes) -> dict:
+    try:  # optional: empty when unreadable
+        return meta if isinstance(meta := json.loads(raw), dict) else {}
+    except (ValueError, RecursionError):
+        return {}
+
+
 def _read(path: Path) -> tuple[pd.DataFrame, dict]:
     suffix = path.suffix.lower()
     if not path.exists():
         raise DataError(f"{path}: no such file")
+    try:
+        check_data_file(path, "data file")
+    except ParameterError as err:
+        raise DataError(str(err)) from None
     if suffix in {".parquet", ".pq"}:
         import pyarrow.parquet as pq
 
         try:
             table = pq.read_table(path)
+            raw = (table.schema.metadata or {}).get(b"servogantry")
+            return table.to_pandas(), _metadata(raw) if raw else {}
         except Exception as err:  # pyarrow raises several types
-            raise DataError(f"{path}: cannot read as Parquet ({err})") from None
-        raw = (table.schema.metadata or {}).get(b"servogantry")
-        meta = json.loads(raw) if raw else {}
-        return table.to_pandas(), meta
+            raise DataError(f"{path}: cannot read as Parquet ({str(err)[:300]})") from None
     if suffix == ".csv":
-        meta: dict = {}
-        with path.open() as fh:
-            first = fh.readline()
-        if first.startswith("# {"):
-            try:
-                meta = json.loads(first[2:])
-            except json.JSONDecodeError:
-                meta = {}
+        with path.open(encoding="utf-8-sig") as fh:
+            first = fh.readline(1 << 20)
+        meta = _metadata(first[2:]) if first.startswith("# {") else {}
         try:
-            df = pd.read_csv(path, comment="#", skipinitialspace=True)
-        except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as err:
-            raise DataError(f"{path}: cannot read as CSV ({err})") from None
+            df = pd.read_csv(path, comment="#", skipinitialspace=True, encoding="utf-8-sig")
+        except (pd.errors.ParserError, pd.errors.EmptyDataError, ValueError) as err:
+            raise DataError(f"{path}: cannot read as CSV ({str(err)[:300]})") from None
         return df, meta
     raise DataError(f"{path}: unknown data format {suffix!r}; use .csv or .parquet")
 
 
-def load_data(path: str | Path) -> ExperimentData:
+def load_data(path: str | Path, *, experiment: str | None = None) -> ExperimentData:
     """Read and validate a CSV or Parquet data file.
 
     Parameters
@@ -218,6 +232,8 @@ def load_data(path: str | Path) -> ExperimentData:
     path : str or Path
         ``.csv`` or ``.parquet`` file with the documented columns (module
         docstring).
+    experiment : str, optional
+        What the data is fitted as, for its unit checks (default: metadata).
 
     Returns
     -------
@@ -237,7 +253,7 @@ def load_data(path: str | Path) -> ExperimentData:
     """
     path = Path(path)
     df, meta = _read(path)
-    return validate_frame(df, source=path.name, metadata=meta)
+    return validate_frame(df, source=path.name, metadata=meta, experiment=experiment)
 
 
 def _finite_column(df: pd.DataFrame, name: str, source: str) -> np.ndarray:
@@ -263,8 +279,9 @@ def _finite_column(df: pd.DataFrame, name: str, source: str) -> np.ndarray:
 
 
 def validate_frame(
-    df: pd.DataFrame, *, source: str = "data", metadata: dict | None = None
-) -> ExperimentData:
+    df: pd.DataFrame, *, source: str = "data", metadata: dict | None = None,
+    experiment: str | None = None,
+) -> ExperimentData:  # fmt: skip
     """Check a table of samples and return :class:`ExperimentData`.
 
     Parameters
@@ -277,6 +294,8 @@ def validate_frame(
         Name used in messages (e.g. the file name).
     metadata : dict, optional
         Stored as ``ExperimentData.metadata``.
+    experiment : str, optional
+        ``dynamic``: spans at most 1 mm (default: ``metadata["experiment"]``).
 
     Returns
     -------
@@ -288,7 +307,7 @@ def validate_frame(
         Missing columns (listing the allowed ones), fewer than 10 rows,
         non-numeric or non-finite values (naming column and row), time not
         strictly increasing, sample period outside 1 us - 10 ms (time not
-        in seconds), position spanning more than 10 m (not metres).
+        in seconds), position spanning more than 10 m (1 mm if dynamic).
 
     Warns
     -----
@@ -343,9 +362,17 @@ def validate_frame(
             f"{source}: position spans {span:.6g} over the record, more than "
             f"{MAX_POSITION_SPAN:g} m: position must be in metres (is it in mm or um?)"
         )
+    if (experiment or meta.get("experiment")) == "dynamic" and span > MAX_PRESLIDING_SPAN:
+        raise DataError(f"{source}: position spans {span:.6g} over the record, more than "
+                        f"{MAX_PRESLIDING_SPAN * 1e3:g} mm in a dynamic (presliding) experiment: "
+                        "position must be in metres (is it in mm or um?)")  # fmt: skip
 
     if np.ptp(dt) > PERIOD_JITTER * period:
-        grid = t[0] + period * np.arange(int(np.floor((t[-1] - t[0]) / period + 1e-9)) + 1)
+        size = math.floor((t[-1] - t[0]) / period + 1e-9) + 1
+        check_work(f"{source}: resampling {t[-1] - t[0]:.6g} s at the median period {period:.6g} s",
+                   samples=size, values=len(arrays), error=DataError,
+                   hint="is a time value wrong (a gap, or a sample far off)?")  # fmt: skip
+        grid = t[0] + period * np.arange(size)
         warnings.warn(
             f"{source}: uneven sampling (period from {dt.min():.6g} s to {dt.max():.6g} s, "
             f"median {period:.6g} s); resampled to a uniform grid at {period:.6g} s by linear "

@@ -1,4 +1,9 @@
-"""Figures of a fit: data against model, residuals, and the Stribeck curve."""
+"""Figures of a fit: data against model, residuals, and the Stribeck curve.
+
+Drawn with the figures of every other command (:mod:`servogantry.simulation.style`):
+measured data in the colour of true signals, the fitted or simulated model in the
+model colour (outside the controllers' palette), µm and a unit on every axis.
+"""
 
 from __future__ import annotations
 
@@ -6,83 +11,93 @@ from pathlib import Path
 
 import numpy as np
 
-from servogantry.identification.fitting import FitReport
+from servogantry.identification.fitting.report import FitReport
+from servogantry.simulation.style import (
+    MODEL_COLOUR,
+    TRUE_COLOUR,
+    UM,
+    new_figure,
+    plain_log_axis,
+    save_png,
+    styled,
+)
 
 __all__ = ["plot_fit", "save_fit_figure"]
 
-_UM = 1e6
+#: The two directions of the static experiment: marker, face colour, label.
+_DIRECTIONS = ((1, "o", TRUE_COLOUR, "v > 0"), (-1, "s", "white", "v < 0 (|F| shown)"))
 
 
-def plot_fit(report: FitReport):
+@styled
+def plot_fit(report: FitReport, dpi: int = 100):
     """A matplotlib Figure of a fit (layout per experiment).
 
     - plant: filtered force ``F`` [N] against the fitted eq. (1), and the
-      residual, over time;
+      residual [mN], over time;
     - static: plateau forces against speed (log scale, both directions)
       with the fitted Stribeck curve (eq. (6) plus viscous), and residuals;
-    - dynamic: measured and simulated presliding position [um], residual,
-      and the applied force [N].
+    - dynamic: measured and simulated presliding position [µm], residual
+      [µm], and the applied force [N].
 
     Parameters
     ----------
     report : FitReport
         A result of ``fit_plant``, ``fit_static`` or ``fit_dynamic``.
+    dpi : int
+        Resolution of the figure.
 
     Returns
     -------
     matplotlib.figure.Figure
+        A plain Figure (no pyplot state) on an Agg canvas.
     """
-    import matplotlib
-
-    matplotlib.use("Agg", force=False)
-    import matplotlib.pyplot as plt
-
     c = report.curves
     if report.experiment == "static":
-        fig, (a, b) = plt.subplots(2, 1, figsize=(8, 7), height_ratios=(2, 1))
+        fig = new_figure(8, 7, dpi)
+        a, b = fig.subplots(2, 1, height_ratios=(2, 1))
         offset = float(c.get("offset", 0.0))
-        for sign, marker, label in ((1, "o", "v > 0"), (-1, "s", "v < 0 (|F| shown)")):
+        for sign, marker, face, label in _DIRECTIONS:
             sel = np.sign(c["v"]) == sign
-            a.errorbar(
-                np.abs(c["v"][sel]),
-                sign * (c["force"][sel] - offset),
-                yerr=1.96 * c["stderr"][sel],
-                fmt=marker,
-                ms=4,
-                capsize=2,
-                label=label,
-            )
+            a.errorbar(np.abs(c["v"][sel]), sign * (c["force"][sel] - offset),
+                       yerr=1.96 * c["stderr"][sel], fmt=marker, ms=5, capsize=2,
+                       color=TRUE_COLOUR, mfc=face, label=label)  # fmt: skip
+            b.plot(np.abs(c["v"][sel]), c["residual"][sel] * 1e3, marker, ms=5,
+                   color=TRUE_COLOUR, mfc=face)  # fmt: skip
         sel = c["curve_v"] > 0
-        a.plot(c["curve_v"][sel], c["curve_force"][sel] - offset, "k-", lw=1, label="fit")
-        a.set(
-            xscale="log",
-            xlabel="|v| [m/s]",
-            ylabel="steady-state friction |F| - F0 [N]",
-            title=f"static fit (Stribeck curve): {report.source}",
-        )
+        a.plot(c["curve_v"][sel], c["curve_force"][sel] - offset, color=MODEL_COLOUR, lw=1.2,
+               label="fit (Stribeck + viscous)")  # fmt: skip
+        a.set(xscale="log", xlabel="|v| [m/s]", ylabel="steady-state friction |F| - F0 [N]",
+              title=f"static fit (Stribeck curve): {report.source}")  # fmt: skip
         a.legend()
-        b.semilogx(np.abs(c["v"]), c["residual"] * 1e3, "o", ms=4)
-        b.axhline(0.0, color="k", lw=0.8)
+        b.set_xscale("log")
+        b.axhline(0.0, color="0.4", lw=0.8)
         b.set(xlabel="|v| [m/s]", ylabel="model - data [mN]")
+        for ax in (a, b):
+            plain_log_axis(ax.xaxis)
     elif report.experiment == "plant":
-        fig, (a, b) = plt.subplots(2, 1, figsize=(9, 6), sharex=True)
+        fig = new_figure(9, 6, dpi)
+        a, b = fig.subplots(2, 1, sharex=True)
         t = c["time"]
-        a.plot(t, c["measured"], ".", ms=1, label="force K_F K_u u (filtered)")
-        a.plot(t, c["model"], ".", ms=1, label="fit, eq. (1)")
+        a.plot(t, c["measured"], color=TRUE_COLOUR, lw=0.8, label="force K_F K_u u (filtered)")
+        a.plot(t, c["model"], color=MODEL_COLOUR, lw=0.8, ls="--", label="fit, eq. (1)")
         a.set(ylabel="force [N]", title=f"plant fit: {report.source}")
-        a.legend(markerscale=8)
-        b.plot(t, c["residual"] * 1e3, ".", ms=1)
+        a.legend(loc="upper right")
+        b.plot(t, c["residual"] * 1e3, color=TRUE_COLOUR, lw=0.5)
+        b.axhline(0.0, color="0.4", lw=0.8)
         b.set(xlabel="time [s]", ylabel="model - data [mN]")
     else:
-        fig, (a, b, f) = plt.subplots(3, 1, figsize=(9, 8), sharex=True)
+        fig = new_figure(9, 8, dpi)
+        a, b, f = fig.subplots(3, 1, sharex=True)
         t = c["time"]
-        a.plot(t, c["measured"] * _UM, lw=0.8, label="measured")
-        a.plot(t, c["model"] * _UM, lw=0.8, label="simulated LuGre fit")
-        a.set(ylabel="position [um]", title=f"dynamic (presliding) fit: {report.source}")
-        a.legend()
-        b.plot(t, c["residual"] * _UM, lw=0.6)
-        b.set(ylabel="model - data [um]")
-        f.plot(t, c["force"], lw=0.8)
+        a.plot(t, c["measured"] * UM, color=TRUE_COLOUR, lw=1.0, label="measured")
+        a.plot(t, c["model"] * UM, color=MODEL_COLOUR, lw=0.9, ls="--",
+               label="simulated LuGre fit")  # fmt: skip
+        a.set(ylabel="position [µm]", title=f"dynamic (presliding) fit: {report.source}")
+        a.legend(loc="upper left")
+        b.plot(t, c["residual"] * UM, color=TRUE_COLOUR, lw=0.5)
+        b.axhline(0.0, color="0.4", lw=0.8)
+        b.set(ylabel="model - data [µm]")
+        f.plot(t, c["force"], color=TRUE_COLOUR, lw=0.8)
         f.set(xlabel="time [s]", ylabel="applied force [N]")
     for ax in fig.axes:
         ax.grid(True, alpha=0.3)
@@ -106,10 +121,4 @@ def save_fit_figure(report: FitReport, path: str | Path, dpi: int = 100) -> Path
     -------
     Path
     """
-    import matplotlib.pyplot as plt
-
-    path = Path(path)
-    fig = plot_fit(report)
-    fig.savefig(path, dpi=dpi)
-    plt.close(fig)
-    return path
+    return save_png(plot_fit(report, dpi), Path(path))

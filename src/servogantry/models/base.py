@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 from typing import Any
 
 from pydantic import BaseModel, ConfigDict, ValidationError, model_validator
@@ -13,27 +14,99 @@ class ParameterError(ValueError):
 
 _HEADER = "invalid parameters:\n  "
 
+#: Longest rendering of an input value in an error message [characters].
+VALUE_LIMIT = 80
+
+
+def describe_value(value: Any, limit: int = VALUE_LIMIT) -> str:
+    """``repr(value)`` for error messages, at most ``limit`` characters (``...`` marks a cut).
+
+    Walks only as much of a list, tuple, dict or set as fits in ``limit``
+    (never the whole of a huge or self-referential structure), and renders
+    long strings and huge integers by a prefix or their size.
+
+    Parameters
+    ----------
+    value : Any
+        What to show.
+    limit : int
+        Most characters returned; >= 8.
+
+    Returns
+    -------
+    str
+    """
+    limit = max(int(limit), 8)
+    text = _render(value, limit + 1, 0)
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
+def _render(value: Any, budget: int, depth: int) -> str:
+    """A rendering of about ``budget`` characters (longer only by a closing bracket)."""
+    if isinstance(value, str | bytes):
+        return repr(value[:budget])
+    if isinstance(value, bool) or value is None:
+        return repr(value)
+    if isinstance(value, int):
+        return repr(value) if value.bit_length() <= 128 else f"<int of {value.bit_length()} bits>"
+    if isinstance(value, float):
+        return repr(value)
+    brackets = {list: "[]", tuple: "()", dict: "{}", set: "{}", frozenset: "{}"}
+    kind = next((k for k in brackets if isinstance(value, k)), None)
+    if kind is None:
+        try:
+            text = repr(value)
+        except Exception:  # a broken __repr__ must not hide the error being reported
+            text = f"<{type(value).__name__}>"
+        return text[:budget]
+    if depth > 20:
+        return brackets[kind][0] + "..." + brackets[kind][1]
+    items = value.items() if kind is dict else value
+    parts, used = [], 2
+    for item in itertools.islice(items, budget):
+        if used >= budget:
+            parts.append("...")
+            break
+        if kind is dict:
+            k = _render(item[0], budget - used, depth + 1)
+            text = f"{k}: {_render(item[1], max(budget - used - len(k) - 2, 1), depth + 1)}"
+        else:
+            text = _render(item, budget - used, depth + 1)
+        parts.append(text)
+        used += len(text) + 2
+    open_, close = brackets[kind]
+    return open_ + ", ".join(parts) + close
+
+
+#: Most errors listed in one message (the rest are counted), and the longest line.
+MAX_ERRORS, MAX_LINE = 20, 500
+
+
+def _loc(part: Any) -> str:
+    return part if isinstance(part, str) and len(part) <= 60 else describe_value(part, 60)
+
 
 def _format_errors(cls: type, err: ValidationError) -> str:
     cls_name = cls.__name__
     lines = []
-    for item in err.errors():
-        field = ".".join(str(p) for p in item["loc"]) or "(model)"
+    for item in err.errors()[:MAX_ERRORS]:
+        field = ".".join(_loc(p) for p in item["loc"]) or "(model)"
         message = item["msg"][0].lower() + item["msg"][1:]
         if item["type"] in {"value_error", "assertion_error"}:
             message = message.removeprefix("value error, ").removeprefix(_HEADER)
             where = f"{cls_name}.{field}" if item["loc"] else cls_name
-            for line in message.splitlines():
-                lines.append(f"{where}: {line.strip()}")
+            for line in message.splitlines()[:MAX_ERRORS]:
+                lines.append(f"{where}: {line.strip()[:MAX_LINE]}")
         elif item["type"] == "extra_forbidden":
             allowed = ", ".join(cls.model_fields)
-            lines.append(
-                f"{cls_name}.{field} = {item['input']!r}: unknown key; allowed keys: {allowed}"
-            )
+            shown = describe_value(item["input"])
+            lines.append(f"{cls_name}.{field} = {shown}: unknown key; allowed keys: {allowed}")
         elif "input" in item and item["type"] != "missing":
-            lines.append(f"{cls_name}.{field} = {item['input']!r}: {message}")
+            lines.append(f"{cls_name}.{field} = {describe_value(item['input'])}: {message}")
         else:
-            lines.append(f"{cls_name}.{field}: {message}")
+            lines.append(f"{cls_name}.{field}: {message[:MAX_LINE]}")
+    if err.error_count() > MAX_ERRORS:
+        lines.append(f"(and {err.error_count() - MAX_ERRORS} more errors)")
     return _HEADER + "\n  ".join(lines)
 
 
@@ -60,6 +133,17 @@ class Params(BaseModel):
             return {k: tuple(v) if isinstance(v, list) else v for k, v in data.items()}
         return data
 
+    @classmethod
+    def check_keys(cls, data: dict) -> None:
+        """Refuse a mapping with a key that is not a string (``**data`` would raise TypeError)."""
+        for bad in data:
+            if isinstance(bad, str):
+                continue
+            raise ParameterError(
+                f"{cls.__name__}: key {describe_value(bad, 40)} is a {type(bad).__name__}, not "
+                f"a string; allowed keys: {', '.join(cls.model_fields)}"
+            )
+
     def __setattr__(self, name: str, value: Any) -> None:
         raise ParameterError(
             f"{type(self).__name__}.{name}: parameters are immutable; use replace({name}=...)"
@@ -72,6 +156,7 @@ class Params(BaseModel):
             raise ParameterError(
                 f"{cls.__name__}: expected a mapping of field: value, got {type(data).__name__}"
             )
+        cls.check_keys(data)
         return cls(**data)
 
     def replace(self, **changes: Any) -> Params:

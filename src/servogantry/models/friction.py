@@ -7,6 +7,8 @@ All models pack into one float64 layout read by the compiled kernels::
 ``kind`` 0 is the dynamic single-state family of eqs. (4)-(6) (LuGre; Dahl
 is the special case ``beta0 = sigma0``, ``beta1 = 0``, ``Fs = Fc``); kind 1
 is a static map of velocity, ``F = g(v) sign(v) + sigma2 v``.
+
+Public name: ``servogantry.friction`` (this very module).
 """
 
 from __future__ import annotations
@@ -22,6 +24,9 @@ from servogantry.models.base import ParameterError, Params
 
 DYNAMIC = 0
 STATIC = 1
+
+#: Most RK4 sub-steps :func:`force_response` takes (about a minute of work).
+MAX_FORCE_RESPONSE_STEPS = 1e9
 
 # indices into the packed friction array
 _KIND, _SIGMA0, _BETA0, _BETA1, _FC, _FS, _VS, _SIGMA2 = range(8)
@@ -130,7 +135,7 @@ class FrictionModel(Params):
         """Steady-state force at constant velocity [N] (array in, array out).
 
         ``F_ss = beta0/sigma0 g(v) sign(v) + sigma2 v`` for the dynamic models
-        (``z_ss = g(v) sign(v) / sigma0``, design/asmc.md section 2), and
+        (``z_ss = g(v) sign(v) / sigma0``, docs/theory.md section 2), and
         ``g(v) sign(v) + sigma2 v`` for the static ones.
         """
         p = self.to_array()
@@ -316,7 +321,29 @@ def force_response(
         raise ParameterError("t must be strictly increasing")
     if not max_rate_step > 0:
         raise ParameterError(f"max_rate_step = {max_rate_step!r}: must be > 0")
+    fp = model.to_array()
+    if fp[_KIND] == DYNAMIC and t.size > 1:
+        # sub-steps _integrate_z takes, bounded before the compiled cast to int
+        rate = fp[_SIGMA0] * np.max(np.abs(v)) / fp[_FC]
+        steps = rate * float(np.sum(np.diff(t))) / max_rate_step + t.size
+        if not steps <= MAX_FORCE_RESPONSE_STEPS:
+            raise ParameterError(
+                f"force_response: about {steps:.3g} RK4 sub-steps needed (sigma0 |v|_max / Fc "
+                f"= {rate:.3g} 1/s over {t[-1] - t[0]:.3g} s at max_rate_step = "
+                f"{max_rate_step:g}); the limit is {MAX_FORCE_RESPONSE_STEPS:.0e}"
+            )
     force = np.empty_like(t)
     z = np.empty_like(t)
-    _force_response_kernel(t, v, model.to_array(), float(z0), float(max_rate_step), force, z)
+    _force_response_kernel(t, v, fp, float(z0), float(max_rate_step), force, z)
     return (force, z) if return_state else force
+
+
+__all__ = [
+    "FRICTION_MODELS",
+    "CoulombViscous",
+    "Dahl",
+    "FrictionModel",
+    "LuGre",
+    "Stribeck",
+    "force_response",
+]

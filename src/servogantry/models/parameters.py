@@ -1,4 +1,4 @@
-"""Stage, sensor and disturbance parameters (defaults: design/scenarios.md).
+"""Stage, sensor and disturbance parameters (defaults: docs/scenarios.md).
 
 Every field is SI and float64. Each class packs itself into a flat float64
 array with ``to_array()``: that array is what the compiled kernels read.
@@ -58,9 +58,9 @@ class Axis(Params):
         return np.array([self.M, self.C, self.K, self.K_F * self.K_u, self.u_max], dtype=np.float64)
 
 
-#: The Y axis of scenarios.md (the X axis, which carries the Y stage, is ``Axis()``).
+#: The Y axis of docs/scenarios.md (the X axis, which carries the Y stage, is ``Axis()``).
 def y_axis() -> Axis:
-    """The Y-axis defaults of design/scenarios.md (lighter moving mass)."""
+    """The Y-axis defaults of docs/scenarios.md (lighter moving mass)."""
     return Axis(M=0.5, C=0.3)
 
 

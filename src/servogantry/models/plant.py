@@ -41,6 +41,10 @@ DP5 = 1
 METHODS = {"rk4": RK4, "dp5": DP5}
 #: Rows of the scratch array ``work`` the plant steps need.
 WORK_ROWS = 9
+#: Most sub-steps per control period: ``Integrator.substeps``'s bound, the
+#: bound of the sub-step count a stiff friction asks for (refused up front by
+#: ``minimum_substeps``) and the cap of the per-sample count at speed.
+MAX_SUBSTEPS = 100_000
 
 # Dormand-Prince 5(4) tableau (Hairer, Norsett & Wanner, Table II.5.2): the
 # stage times c, the stage weights a (row i: stage i + 1) and the 5th-order
@@ -113,14 +117,6 @@ def is_lugre_with_sines(fp, dp):
     return fp[0] == DYNAMIC and dp[j] == 0.0 and dp[j + 1] == 0.0
 
 
-@nb.njit(**INLINE)
-def any_slopes(special, t, x1, x2, z, force, ap, fp, dp):
-    """:func:`lugre_sine_slopes` if ``special`` else :func:`plant_slopes`."""
-    if special:
-        return lugre_sine_slopes(t, x1, x2, z, force, ap, fp, dp)
-    return plant_slopes(t, x1, x2, z, force, ap, fp, dp)
-
-
 @nb.njit(**HOT)
 def plant_rhs(t, x, force, ap, fp, dp, dx):
     """:func:`plant_slopes` on arrays: writes ``x'`` into the preallocated ``dx``."""
@@ -130,11 +126,15 @@ def plant_rhs(t, x, force, ap, fp, dp, dx):
 @nb.njit(**HOT)
 def substep_count(x, fp, Ts, substeps, max_rate_step):
     """Sub-steps for one sample: at least ``substeps``, more when the LuGre
-    rate ``sigma0 |x2| / g(x2)`` times the sub-step exceeds ``max_rate_step``."""
+    rate ``sigma0 |x2| / g(x2)`` times the sub-step exceeds ``max_rate_step``;
+    at most :data:`MAX_SUBSTEPS` (or ``substeps``)."""
     n = substeps
     if fp[0] == DYNAMIC and max_rate_step > 0.0:
         rate = fp[1] * abs(x[1]) / stribeck_g(x[1], fp)
-        need = int(math.ceil(rate * Ts / max_rate_step))
+        steps = rate * Ts / max_rate_step
+        if not steps <= MAX_SUBSTEPS:  # also NaN and inf: bounded before the cast to int
+            steps = MAX_SUBSTEPS
+        need = int(math.ceil(steps))
         if need > n:
             n = need
     return n
@@ -204,24 +204,97 @@ def plant_step_rk4(t0, Ts, x, force0, force1, ap, fp, dp, substeps, max_rate_ste
     return 4 * n
 
 
-@nb.njit(**INLINE)
-def _dp5_trial(special, t, h, x, force_t, fslope, ap, fp, dp, k, out):
-    """One Dormand-Prince 5 step of size ``h`` from ``(t, x)`` into ``out``.
+# Dormand-Prince 5 tableau as scalars (the same values as _DP_A, _DP_C), for
+# the straight-line stages below.
+_C2, _C3, _C4, _C5 = _DP_C[1], _DP_C[2], _DP_C[3], _DP_C[4]
+_A21 = _DP_A[1, 0]
+_A31, _A32 = _DP_A[2, 0], _DP_A[2, 1]
+_A41, _A42, _A43 = _DP_A[3, 0], _DP_A[3, 1], _DP_A[3, 2]
+_A51, _A52, _A53, _A54 = _DP_A[4, 0], _DP_A[4, 1], _DP_A[4, 2], _DP_A[4, 3]
+_A61, _A62, _A63, _A64, _A65 = _DP_A[5, 0], _DP_A[5, 1], _DP_A[5, 2], _DP_A[5, 3], _DP_A[5, 4]
+_B1, _B3, _B4, _B5, _B6 = _DP_A[6, 0], _DP_A[6, 2], _DP_A[6, 3], _DP_A[6, 4], _DP_A[6, 5]
 
-    ``k[0]`` must hold the slope at ``(t, x)``; stages go to ``k[1..6]``
-    (``k[6]``: the slope at the end, FSAL). ``force_t`` is the force at ``t``,
-    changing at ``fslope`` [N/s].
-    """
-    for s in range(1, 7):
-        for i in range(N_STATES):
-            acc = 0.0
-            for m in range(s):
-                acc += _DP_A[s, m] * k[m, i]
-            out[i] = x[i] + h * acc
-        ts = t + _DP_C[s] * h
-        k[s, 0], k[s, 1], k[s, 2] = any_slopes(
-            special, ts, out[0], out[1], out[2], force_t + fslope * _DP_C[s] * h, ap, fp, dp
-        )
+
+@nb.njit(**INLINE)
+def lugre_sine_terms(t, x1, x2, z, force, ap, fp, dp):
+    """:func:`lugre_sine_slopes` plus what the log and the sub-step count
+    reuse: ``(x1', x2', z', friction force, disturbance, g(x2))``."""
+    w = x2 / fp[6]
+    g = fp[4] + (fp[5] - fp[4]) * math.exp(-(w * w))
+    zdot = x2 - fp[1] * abs(x2) / g * z
+    ff = fp[2] * z + fp[3] * zdot + fp[7] * x2
+    d = 0.0
+    for i in range(int(dp[0])):
+        d += dp[1 + 3 * i] * math.sin(TWO_PI * dp[2 + 3 * i] * t + dp[3 + 3 * i])
+    return x2, (force - ap[1] * x2 - ap[2] * x1 - ff + d) / ap[0], zdot, ff, d, g
+
+
+# The stages of one Dormand-Prince 5 step, written out with scalar state:
+# stages 2-6 and the 5th-order solution (row 7 of the tableau). The slope at
+# the solution (stage 7, first-same-as-last) has weight zero in it; it is
+# evaluated only where a reversal is located. The sums run in the tableau's
+# order (a zero weight adds an exact zero), so the results are those of the
+# loop over the tableau. Two copies, one per right-hand side (see the RK4
+# loops above).
+@nb.njit(**INLINE)
+def _dp5_stages_lugre_sines(t, h, x1, x2, z, a1, a2, a3, ft, fs, ap, fp, dp):
+    """One step of size ``h`` from ``(t, x)`` with slope ``a`` there; force
+    ``ft + fs (s - t)``; :func:`lugre_sine_slopes`. Returns the new state."""
+    b1, b2, b3 = lugre_sine_slopes(t + _C2 * h, x1 + h * (_A21 * a1), x2 + h * (_A21 * a2),
+                                   z + h * (_A21 * a3), ft + fs * _C2 * h, ap, fp, dp)  # fmt: skip
+    c1, c2, c3 = lugre_sine_slopes(
+        t + _C3 * h, x1 + h * (_A31 * a1 + _A32 * b1), x2 + h * (_A31 * a2 + _A32 * b2),
+        z + h * (_A31 * a3 + _A32 * b3), ft + fs * _C3 * h, ap, fp, dp,
+    )  # fmt: skip
+    d1, d2, d3 = lugre_sine_slopes(
+        t + _C4 * h, x1 + h * (_A41 * a1 + _A42 * b1 + _A43 * c1),
+        x2 + h * (_A41 * a2 + _A42 * b2 + _A43 * c2), z + h * (_A41 * a3 + _A42 * b3 + _A43 * c3),
+        ft + fs * _C4 * h, ap, fp, dp,
+    )  # fmt: skip
+    e1, e2, e3 = lugre_sine_slopes(
+        t + _C5 * h, x1 + h * (_A51 * a1 + _A52 * b1 + _A53 * c1 + _A54 * d1),
+        x2 + h * (_A51 * a2 + _A52 * b2 + _A53 * c2 + _A54 * d2),
+        z + h * (_A51 * a3 + _A52 * b3 + _A53 * c3 + _A54 * d3), ft + fs * _C5 * h, ap, fp, dp,
+    )  # fmt: skip
+    f1, f2, f3 = lugre_sine_slopes(
+        t + 1.0 * h, x1 + h * (_A61 * a1 + _A62 * b1 + _A63 * c1 + _A64 * d1 + _A65 * e1),
+        x2 + h * (_A61 * a2 + _A62 * b2 + _A63 * c2 + _A64 * d2 + _A65 * e2),
+        z + h * (_A61 * a3 + _A62 * b3 + _A63 * c3 + _A64 * d3 + _A65 * e3),
+        ft + fs * 1.0 * h, ap, fp, dp,
+    )  # fmt: skip
+    return (x1 + h * (_B1 * a1 + 0.0 * b1 + _B3 * c1 + _B4 * d1 + _B5 * e1 + _B6 * f1),
+            x2 + h * (_B1 * a2 + 0.0 * b2 + _B3 * c2 + _B4 * d2 + _B5 * e2 + _B6 * f2),
+            z + h * (_B1 * a3 + 0.0 * b3 + _B3 * c3 + _B4 * d3 + _B5 * e3 + _B6 * f3))  # fmt: skip
+
+
+@nb.njit(**HOT)
+def _dp5_stages_general(t, h, x1, x2, z, a1, a2, a3, ft, fs, ap, fp, dp):
+    """:func:`_dp5_stages_lugre_sines` for any plant (:func:`plant_slopes`)."""
+    b1, b2, b3 = plant_slopes(t + _C2 * h, x1 + h * (_A21 * a1), x2 + h * (_A21 * a2),
+                              z + h * (_A21 * a3), ft + fs * _C2 * h, ap, fp, dp)  # fmt: skip
+    c1, c2, c3 = plant_slopes(
+        t + _C3 * h, x1 + h * (_A31 * a1 + _A32 * b1), x2 + h * (_A31 * a2 + _A32 * b2),
+        z + h * (_A31 * a3 + _A32 * b3), ft + fs * _C3 * h, ap, fp, dp,
+    )  # fmt: skip
+    d1, d2, d3 = plant_slopes(
+        t + _C4 * h, x1 + h * (_A41 * a1 + _A42 * b1 + _A43 * c1),
+        x2 + h * (_A41 * a2 + _A42 * b2 + _A43 * c2), z + h * (_A41 * a3 + _A42 * b3 + _A43 * c3),
+        ft + fs * _C4 * h, ap, fp, dp,
+    )  # fmt: skip
+    e1, e2, e3 = plant_slopes(
+        t + _C5 * h, x1 + h * (_A51 * a1 + _A52 * b1 + _A53 * c1 + _A54 * d1),
+        x2 + h * (_A51 * a2 + _A52 * b2 + _A53 * c2 + _A54 * d2),
+        z + h * (_A51 * a3 + _A52 * b3 + _A53 * c3 + _A54 * d3), ft + fs * _C5 * h, ap, fp, dp,
+    )  # fmt: skip
+    f1, f2, f3 = plant_slopes(
+        t + 1.0 * h, x1 + h * (_A61 * a1 + _A62 * b1 + _A63 * c1 + _A64 * d1 + _A65 * e1),
+        x2 + h * (_A61 * a2 + _A62 * b2 + _A63 * c2 + _A64 * d2 + _A65 * e2),
+        z + h * (_A61 * a3 + _A62 * b3 + _A63 * c3 + _A64 * d3 + _A65 * e3),
+        ft + fs * 1.0 * h, ap, fp, dp,
+    )  # fmt: skip
+    return (x1 + h * (_B1 * a1 + 0.0 * b1 + _B3 * c1 + _B4 * d1 + _B5 * e1 + _B6 * f1),
+            x2 + h * (_B1 * a2 + 0.0 * b2 + _B3 * c2 + _B4 * d2 + _B5 * e2 + _B6 * f2),
+            z + h * (_B1 * a3 + 0.0 * b3 + _B3 * c3 + _B4 * d3 + _B5 * e3 + _B6 * f3))  # fmt: skip
 
 
 @nb.njit(**HOT)
@@ -244,44 +317,89 @@ def _velocity_zero(v0, a0, v1, a1, h):
 
 
 @nb.njit(**HOT)
+def dp5_lugre_sines(t0, h, n, x1, x2, z, a1, a2, a3, force0, fslope, ap, fp, dp):
+    """``n`` Dormand-Prince 5 steps of :func:`lugre_sine_slopes` from ``t0``,
+    located reversals (see :func:`plant_step_dp5`); ``a`` is the slope at
+    ``(t0, x)`` (evaluated by the caller, which reuses its terms); force
+    ``force0 + fslope (t - t0)``. Returns ``(x1, x2, z, evaluations)``."""
+    evals = 0
+    for j in range(n):
+        t = t0 + j * h
+        ft = force0 + fslope * (j * h)
+        if j > 0:
+            a1, a2, a3 = lugre_sine_slopes(t, x1, x2, z, ft, ap, fp, dp)
+            evals += 1
+        o1, o2, o3 = _dp5_stages_lugre_sines(t, h, x1, x2, z, a1, a2, a3, ft, fslope, ap, fp, dp)
+        evals += 5
+        if x2 * o2 < 0.0:
+            _, v1, _ = lugre_sine_slopes(t + 1.0 * h, o1, o2, o3, ft + fslope * 1.0 * h,
+                                         ap, fp, dp)  # fmt: skip
+            h1 = _velocity_zero(x2, a2, o2, v1, h) * h
+            m1, m2, m3 = _dp5_stages_lugre_sines(t, h1, x1, x2, z, a1, a2, a3, ft, fslope,
+                                                 ap, fp, dp)  # fmt: skip
+            t1 = t + h1
+            f1 = ft + fslope * h1
+            b1, b2, b3 = lugre_sine_slopes(t1, m1, m2, m3, f1, ap, fp, dp)
+            o1, o2, o3 = _dp5_stages_lugre_sines(t1, h - h1, m1, m2, m3, b1, b2, b3, f1, fslope,
+                                                 ap, fp, dp)  # fmt: skip
+            evals += 12
+        x1, x2, z = o1, o2, o3
+    return x1, x2, z, evals
+
+
+@nb.njit(**HOT)
+def dp5_general(t0, h, n, x1, x2, z, a1, a2, a3, force0, fslope, ap, fp, dp):
+    """:func:`dp5_lugre_sines` for any plant (:func:`plant_slopes`)."""
+    evals = 0
+    for j in range(n):
+        t = t0 + j * h
+        ft = force0 + fslope * (j * h)
+        if j > 0:
+            a1, a2, a3 = plant_slopes(t, x1, x2, z, ft, ap, fp, dp)
+            evals += 1
+        o1, o2, o3 = _dp5_stages_general(t, h, x1, x2, z, a1, a2, a3, ft, fslope, ap, fp, dp)
+        evals += 5
+        if x2 * o2 < 0.0:
+            _, v1, _ = plant_slopes(t + 1.0 * h, o1, o2, o3, ft + fslope * 1.0 * h, ap, fp, dp)
+            h1 = _velocity_zero(x2, a2, o2, v1, h) * h
+            m1, m2, m3 = _dp5_stages_general(t, h1, x1, x2, z, a1, a2, a3, ft, fslope,
+                                             ap, fp, dp)  # fmt: skip
+            t1 = t + h1
+            f1 = ft + fslope * h1
+            b1, b2, b3 = plant_slopes(t1, m1, m2, m3, f1, ap, fp, dp)
+            o1, o2, o3 = _dp5_stages_general(t1, h - h1, m1, m2, m3, b1, b2, b3, f1, fslope,
+                                             ap, fp, dp)  # fmt: skip
+            evals += 12
+        x1, x2, z = o1, o2, o3
+    return x1, x2, z, evals
+
+
+@nb.njit(**HOT)
 def plant_step_dp5(t0, Ts, x, force0, force1, ap, fp, dp, substeps, max_rate_step, work):
     """Advance ``x`` from ``t0`` to ``t0 + Ts`` with Dormand-Prince 5, located reversals.
 
     ``substeps`` equal steps (more at speed, as :func:`substep_count`). A step
     whose velocity changes sign is redone as two: up to the zero of the
     velocity's cubic Hermite interpolant, then on to the step's end (restores
-    the 5th order that the kink of ``|x2|`` in eq. (4) destroys). Force linear
-    from ``force0`` to ``force1``. ``work``: (``WORK_ROWS``, 3) scratch.
-    Returns the number of right-hand-side evaluations.
+    the 5th order that the kink of ``|x2|`` in eq. (4) destroys). Six
+    right-hand-side evaluations per step (the slope at the step's end only
+    where a reversal is located), 18 for a step with a reversal. Force linear
+    from ``force0`` to ``force1``. ``work`` is unused (kept for the common
+    signature of the plant steps). Returns the number of right-hand-side
+    evaluations.
     """
-    special = is_lugre_with_sines(fp, dp)
     n = substep_count(x, fp, Ts, substeps, max_rate_step)
     h = Ts / n
     fslope = (force1 - force0) / Ts
-    k = work[0:7]
-    out = work[7]
-    mid = work[8]
-    evals = 0
-    for j in range(n):
-        t = t0 + j * h
-        ft = force0 + fslope * (j * h)
-        k[0, 0], k[0, 1], k[0, 2] = any_slopes(special, t, x[0], x[1], x[2], ft, ap, fp, dp)
-        _dp5_trial(special, t, h, x, ft, fslope, ap, fp, dp, k, out)
-        evals += 7
-        if x[1] * out[1] < 0.0:
-            th = _velocity_zero(x[1], k[0, 1], out[1], k[6, 1], h)
-            h1 = th * h
-            _dp5_trial(special, t, h1, x, ft, fslope, ap, fp, dp, k, mid)
-            t1 = t + h1
-            f1 = ft + fslope * h1
-            k[0, 0], k[0, 1], k[0, 2] = any_slopes(special, t1, mid[0], mid[1], mid[2], f1,
-                                                   ap, fp, dp)  # fmt: skip
-            _dp5_trial(special, t1, h - h1, mid, f1, fslope, ap, fp, dp, k, out)
-            evals += 13
-        x[0] = out[0]
-        x[1] = out[1]
-        x[2] = out[2]
-    return evals
+    if is_lugre_with_sines(fp, dp):
+        a1, a2, a3 = lugre_sine_slopes(t0, x[0], x[1], x[2], force0, ap, fp, dp)
+        x[0], x[1], x[2], evals = dp5_lugre_sines(t0, h, n, x[0], x[1], x[2], a1, a2, a3,
+                                                  force0, fslope, ap, fp, dp)  # fmt: skip
+    else:
+        a1, a2, a3 = plant_slopes(t0, x[0], x[1], x[2], force0, ap, fp, dp)
+        x[0], x[1], x[2], evals = dp5_general(t0, h, n, x[0], x[1], x[2], a1, a2, a3, force0,
+                                              fslope, ap, fp, dp)  # fmt: skip
+    return evals + 1
 
 
 @nb.njit(**INLINE)

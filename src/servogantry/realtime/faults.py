@@ -40,10 +40,10 @@ from pathlib import Path
 from typing import Literal
 
 import numpy as np
-import yaml
 from pydantic import Field, model_validator
 
-from servogantry.models.base import ParameterError, Params
+from servogantry.models.base import ParameterError, Params, describe_value
+from servogantry.models.files import read_yaml_file
 
 FAULT_KINDS = ("loss", "delay", "stale", "jump", "nan", "amplifier")
 #: The parameter each kind takes (``VALUE`` on the command line).
@@ -129,6 +129,7 @@ class FaultSchedule(Params):
             for i, item in enumerate(data["faults"]):
                 if isinstance(item, dict):
                     try:
+                        Fault.check_keys(item)
                         item = Fault(**item)
                     except ParameterError as err:
                         lines = str(err).splitlines()[1:]  # without the header line
@@ -143,7 +144,9 @@ class FaultSchedule(Params):
         return ", ".join(format_fault(f) for f in self.faults) or "none"
 
 
-_NUMBER = r"(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?"
+_NUMBER = r"(?:\d+(?:\.\d*)?|\.\d+)(?:[eE][-+]?\d+)?"  # unambiguous: no backtracking blow-up
+#: Longest ``KIND[:VALUE]@START[-END]`` text parsed [characters].
+MAX_FAULT_TEXT = 200
 _FAULT_RE = re.compile(
     rf"^(?P<kind>[a-z]+)(?::(?P<value>[^@]+))?@(?P<start>{_NUMBER})(?:-(?P<end>{_NUMBER}))?$"
 )
@@ -166,10 +169,12 @@ def parse_fault(text: str) -> Fault:
     ParameterError
         Bad syntax, unknown kind or invalid value (the message names them).
     """
-    m = _FAULT_RE.match(text.strip())
+    if not isinstance(text, str):
+        raise ParameterError(f"fault {describe_value(text)}: must be a string KIND[:VALUE]@START")
+    m = _FAULT_RE.match(text.strip()) if len(text) <= MAX_FAULT_TEXT else None
     if m is None:
         raise ParameterError(
-            f"fault {text!r}: expected KIND[:VALUE]@START[-END], e.g. stale@5 or "
+            f"fault {describe_value(text)}: expected KIND[:VALUE]@START[-END], e.g. stale@5 or "
             f"loss:0.3@2-4; KIND is one of {', '.join(FAULT_KINDS)}"
         )
     kind = m["kind"]
@@ -221,16 +226,14 @@ def load_faults(path: str | Path) -> FaultSchedule:
     FaultSchedule
     """
     p = Path(path)
-    try:
-        data = yaml.safe_load(p.read_text())
-    except OSError as err:
-        raise ParameterError(f"fault file {str(p)!r}: cannot read ({err.strerror})") from None
-    except yaml.YAMLError as err:
-        raise ParameterError(f"fault file {str(p)!r}: invalid YAML: {err}") from None
+    data = read_yaml_file(p, "fault file")
     if data is None:
         data = {}
     if not isinstance(data, dict):
-        raise ParameterError(f"fault file {str(p)!r}: top level must be a mapping (faults, seed)")
+        raise ParameterError(
+            f"fault file {str(p)!r}: top level must be a mapping (faults, seed), not "
+            f"{describe_value(data)}"
+        )
     try:
         return FaultSchedule(**data)
     except ParameterError as err:

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from servogantry.controllers import CONTROLLERS
+from servogantry.controllers import controller_class
 from servogantry.controllers.base import (
     CompiledController,
     ControlContext,
@@ -31,6 +31,7 @@ from servogantry.simulation.scenario import (
     BUILTIN_SCENARIOS,
     Scenario,
     load_scenario,
+    plain_name,
     read_yaml_mapping,
 )
 
@@ -49,10 +50,7 @@ def compile_for(scenario: Scenario, controller, Ts: float) -> CompiledController
         Control period [s].
     """
     if isinstance(controller, str):
-        if controller not in CONTROLLERS:
-            raise ParameterError(
-                f"controller {controller!r} is not one of {', '.join(sorted(CONTROLLERS))}"
-            )
+        controller_class(controller)
         controller = scenario.controller(controller)
     if isinstance(controller, CompiledController):
         return controller
@@ -173,5 +171,5 @@ def load_supervised_scenario(source: str | Path) -> tuple[Scenario, SupervisorCo
             config = SupervisorConfig.from_dict(section)
         except ParameterError as err:
             raise ParameterError(f"scenario file {text!r}: supervisor: {err}") from None
-    data.setdefault("name", path.stem)
+    data.setdefault("name", plain_name(path.stem))
     return Scenario(**data), config

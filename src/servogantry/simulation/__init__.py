@@ -2,7 +2,7 @@
 
 from servogantry.simulation.batch import simulate_batch
 from servogantry.simulation.contour import contour_metrics
-from servogantry.simulation.engine import Integrator, rebuild_simulation, simulate
+from servogantry.simulation.engine import Integrator, rebuild_simulation, simulate, work_limits
 from servogantry.simulation.gantry import Coupling, GantryResult, simulate_gantry
 from servogantry.simulation.metrics import tracking_metrics
 from servogantry.simulation.paths import (
@@ -56,4 +56,5 @@ __all__ = [
     "square",
     "star",
     "tracking_metrics",
+    "work_limits",
 ]

@@ -25,16 +25,22 @@ from servogantry.compiled import HOT
 from servogantry.controllers.base import CUSTOM_KIND
 from servogantry.controllers.velocity import VELOCITY_STATE_SIZE
 from servogantry.models.base import ParameterError
+from servogantry.models.friction import LuGre
+from servogantry.models.parameters import Axis, Disturbance
 from servogantry.models.plant import N_STATES, WORK_ROWS
 from servogantry.simulation.engine import (
     AxisRun,
+    Integrator,
     advance,
     check_command_limit,
     check_timing,
+    check_work,
     control_sample,
+    minimum_substeps,
     prepare_axis,
     simulate,
 )
+from servogantry.simulation.engine.arguments import check_arguments, describe
 from servogantry.simulation.metrics import (
     ACCUMULATOR_SIZE,
     METRIC_NAMES,
@@ -125,11 +131,25 @@ def _padded(rows: list[np.ndarray], dtype=np.float64) -> np.ndarray:
     return out
 
 
+def _check_types(i: int, run: dict) -> dict:
+    """Run ``i`` with every argument type-checked (mappings made parameter sets)."""
+    names = ("controller", "trajectory", "axis", "friction", "sensor", "disturbance",
+             "integrator", "nominal_axis", "nominal_friction", "initial_state")  # fmt: skip
+    given = {k: run[k] for k in names if k in run}
+    checked = check_arguments(
+        "simulate_batch", controller_required=True, prefix=f"runs[{i}].", **given
+    )
+    return {**run, **{k: checked[k] for k in given}}
+
+
 def _check_run(i: int, run: dict, command_limit: float | None) -> tuple[int, float, float, float]:
     """Validate run ``i``'s keys and timing; returns (samples, Ts, command limit,
     position limit)."""
     if not isinstance(run, dict):
-        raise ParameterError(f"simulate_batch: runs[{i}] must be a dict, got {type(run).__name__}")
+        raise ParameterError(
+            f"simulate_batch: runs[{i}] must be a dict of simulate's keyword arguments, "
+            f"got {describe(run)}"
+        )
     unknown = set(run) - RUN_KEYS
     if unknown:
         raise ParameterError(
@@ -140,6 +160,7 @@ def _check_run(i: int, run: dict, command_limit: float | None) -> tuple[int, flo
         raise ParameterError(f"simulate_batch: runs[{i}] needs a 'controller'")
     Ts = run.get("Ts", _DEFAULTS["Ts"])
     position_limit = run.get("position_limit", _DEFAULTS["position_limit"])
+    position_limit = 1.0 if position_limit is None else position_limit  # closed loop: 1 m
     try:
         n = check_timing(run.get("duration", _DEFAULTS["duration"]), Ts, position_limit)
         limit = check_command_limit(run.get("command_limit", command_limit))
@@ -167,6 +188,35 @@ def _prepare(i: int, run: dict, n: int, Ts: float) -> AxisRun:
     if len(prepared.compiled.signal_names) > _MAX_SIGNALS:
         raise ParameterError(f"simulate_batch: runs[{i}]: more than {_MAX_SIGNALS} signals")
     return prepared
+
+
+def check_run_size(
+    what: str,
+    n: int,
+    Ts: float,
+    run: dict,
+    chunk: int | None = None,
+    trace_every: int = 0,
+    hint: str = "or give a smaller chunk_size",
+) -> None:
+    """Refuse a batch run of ``n`` samples when a chunk of ``chunk`` runs like it
+    (default 4 per numba thread) needs more memory (packed reference and noise,
+    trace) or the run more slope evaluations than the limits of
+    :func:`~servogantry.simulation.engine.check_work` allow. ``run``: the keywords
+    of ``simulate`` (``integrator``, ``axis``, ``friction``, ``disturbance``)."""
+    chunk = chunk or 4 * nb.get_num_threads()
+    integrator = run.get("integrator") or Integrator()
+    friction = run.get("friction") or LuGre()
+    disturbance = run.get("disturbance")
+    disturbance = Disturbance() if disturbance is None else disturbance
+    substeps = minimum_substeps(integrator, run.get("axis") or Axis(), friction, Ts)
+    what = f"{what} (duration {n * Ts:.6g} s at Ts = {Ts:.6g} s)"
+    per_sample = 4 * chunk + (len(TRACE_SIGNALS) * chunk / trace_every if trace_every else 0)
+    check_work(f"{what}, a chunk of {chunk} runs", samples=n, values=per_sample,
+               hint=hint)  # fmt: skip
+    check_work(what, samples=n, values=0, substeps=substeps,
+               evaluations_per_substep=4 if integrator.method == "rk4" else 7,
+               sines=int(disturbance.to_array()[0]))  # fmt: skip
 
 
 @contextmanager
@@ -301,13 +351,22 @@ def simulate_batch(
         raise ParameterError(f"simulate_batch: steady_after = {steady_after!r}: a number >= 0 s")
     if not (isinstance(trace_every, int) and trace_every >= 0):
         raise ParameterError(f"simulate_batch: trace_every = {trace_every!r}: an integer >= 0")
+    if not isinstance(runs, Sequence) or isinstance(runs, str | bytes):
+        raise ParameterError(
+            f"simulate_batch: runs must be a list of dicts (simulate's keyword arguments), "
+            f"got {describe(runs)}"
+        )
     checked = [_check_run(i, run, command_limit) for i, run in enumerate(runs)]
+    runs = [_check_types(i, run) for i, run in enumerate(runs)]
     for i, (run, check) in enumerate(zip(runs, checked, strict=True)):
         _prepare(i, run, 1, check[1])  # validate every run before anything runs
     with _numba_threads(threads):
         size = chunk_size or 4 * nb.get_num_threads()
         if not (isinstance(size, int) and size >= 1):
             raise ParameterError(f"simulate_batch: chunk_size = {chunk_size!r}: an integer >= 1")
+        for i, (run, check) in enumerate(zip(runs, checked, strict=True)):
+            check_run_size(f"simulate_batch: runs[{i}]", check[0], check[1], run, size,
+                           trace_every)  # fmt: skip
         rows: list[dict] = []
         for start in range(0, len(runs), size):
             stop = min(len(runs), start + size)

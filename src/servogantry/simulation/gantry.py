@@ -25,7 +25,7 @@ import pandas as pd
 from pydantic import Field
 
 from servogantry.controllers.base import CUSTOM_KIND, Controller
-from servogantry.controllers.kernels import controller_step
+from servogantry.controllers.registry import controller_step
 from servogantry.controllers.velocity import estimate_velocity
 from servogantry.models.base import ParameterError, Params
 from servogantry.models.friction import FrictionModel
@@ -42,13 +42,29 @@ from servogantry.simulation.engine import (
     N_CORE,
     Integrator,
     check_timing,
+    check_work,
     log_state,
     prepare_axis,
     run_in_chunks,
     sense_encoder,
     state_status,
 )
+from servogantry.simulation.engine.arguments import (
+    check_callable,
+    check_controller,
+    check_friction,
+    check_optional,
+    check_params,
+    check_state,
+    check_trajectory,
+    describe,
+)
+from servogantry.simulation.paths.base import Trajectory2D
 from servogantry.simulation.results import SimulationResult, Status
+
+#: float64 values per sample a gantry run holds at once (both axes' logs, references
+#: and noise, the path's samples; an upper bound for :func:`check_work`).
+GANTRY_VALUES = 60
 
 
 class Coupling(Params):
@@ -215,6 +231,51 @@ class GantryResult:
         return df
 
 
+def _pair(name: str, value, check, defaults=(None, None)) -> tuple:
+    """``value`` as an (x, y) pair checked element-wise (a None element: its default)."""
+    if value is None:
+        return defaults
+    if not (isinstance(value, tuple | list) and len(value) == 2):
+        raise ParameterError(
+            f"simulate_gantry: {name} must be a pair (x, y) (a tuple of 2), got {describe(value)}"
+        )
+    out = tuple(check(f"{name}[{i}]", v) for i, v in enumerate(value))
+    return tuple(d if v is None else v for v, d in zip(out, defaults, strict=True))
+
+
+def _check_gantry_arguments(
+    controllers, trajectory, axes, frictions, sensors, disturbances, nominal_axes,
+    nominal_frictions, coupling, integrator, initial_states, metadata, progress,
+) -> tuple:  # fmt: skip
+    """Every argument of :func:`simulate_gantry` checked (types, pairs) and defaulted."""
+    ctx = "simulate_gantry"
+    if controllers is None:
+        raise ParameterError(f"{ctx}: controllers must be a pair (x, y) of controllers, got None")
+    controllers = _pair("controllers", controllers, lambda n, v: check_controller(ctx, n, v, True))
+    if trajectory is None:
+        raise ParameterError(f"{ctx}: trajectory must be a 2-D path (e.g. Circle()), got None")
+    check_trajectory(ctx, "trajectory", trajectory, Trajectory2D)
+    axes = _pair("axes", axes, lambda n, v: check_params(ctx, n, v, Axis), (Axis(), y_axis()))
+    frictions = _pair("frictions", frictions, lambda n, v: check_friction(ctx, n, v))
+    sensors = _pair("sensors", sensors, lambda n, v: check_params(ctx, n, v, Sensor),
+                    (Sensor(), Sensor(seed=1)))  # fmt: skip
+    disturbances = _pair("disturbances", disturbances,
+                         lambda n, v: check_params(ctx, n, v, Disturbance),
+                         (Disturbance(), Disturbance()))  # fmt: skip
+    nominal_axes = _pair("nominal_axes", nominal_axes, lambda n, v: check_params(ctx, n, v, Axis))
+    nominal_frictions = _pair("nominal_frictions", nominal_frictions,
+                              lambda n, v: check_friction(ctx, n, v))  # fmt: skip
+    coupling = check_params(ctx, "coupling", coupling, Coupling) or Coupling()
+    integrator = check_params(ctx, "integrator", integrator, Integrator) or Integrator()
+    if initial_states is not None:
+        initial_states = _pair("initial_states", initial_states,
+                               lambda n, v: check_state(ctx, n, v))  # fmt: skip
+    check_optional(ctx, "metadata", metadata, dict, "a dict")
+    check_callable(ctx, "progress", progress)
+    return (controllers, trajectory, axes, frictions, sensors, disturbances, nominal_axes,
+            nominal_frictions, coupling, integrator, initial_states)  # fmt: skip
+
+
 def simulate_gantry(
     controllers: tuple[Controller, Controller],
     trajectory,
@@ -242,12 +303,17 @@ def simulate_gantry(
         The X and Y controllers (independent instances, any built-in type).
     trajectory : Trajectory2D
         Desired path (``servogantry.simulation.paths``).
+
+    Every parameter set (in ``axes``, ``frictions``, ..., ``coupling``,
+    ``integrator``) may also be given as a mapping of its fields, as in
+    :func:`~servogantry.simulate`; a wrong type is a ``ParameterError``
+    naming the argument.
     duration : float
         Simulated time [s].
     Ts : float
         Control period [s] (both axes sample at the same instants).
     axes : (Axis, Axis)
-        True X and Y stages; default ``(Axis(), y_axis())`` (design/scenarios.md:
+        True X and Y stages; default ``(Axis(), y_axis())`` (docs/scenarios.md:
         X carries the Y stage).
     frictions, sensors, disturbances : pairs, optional
         Per axis; defaults LuGre, 0.1 um encoders (seeds 0 and 1), the default
@@ -272,12 +338,12 @@ def simulate_gantry(
     -------
     GantryResult
     """
-    axes = axes or (Axis(), y_axis())
-    frictions = frictions or (None, None)
-    sensors = sensors or (Sensor(), Sensor(seed=1))
-    disturbances = disturbances or (Disturbance(), Disturbance())
-    coupling = coupling or Coupling()
-    integrator = integrator or Integrator()
+    checked = _check_gantry_arguments(
+        controllers, trajectory, axes, frictions, sensors, disturbances, nominal_axes,
+        nominal_frictions, coupling, integrator, initial_states, metadata, progress,
+    )  # fmt: skip
+    (controllers, trajectory, axes, frictions, sensors, disturbances, nominal_axes,
+     nominal_frictions, coupling, integrator, initial_states) = checked  # fmt: skip
     if coupling.active and integrator.method != "rk4":
         raise ParameterError(
             f"simulate_gantry: integrator.method = {integrator.method!r}: a coupled gantry "
@@ -291,6 +357,9 @@ def simulate_gantry(
             f"{axes[0].M * axes[1].M!r} (the coupled mass matrix must stay positive definite)"
         )
     n = check_timing(duration, Ts, position_limit)
+    # both axes' logs, references, noise and the path's samples, before any is allocated
+    check_work(f"simulate_gantry (duration {n * Ts:.6g} s at Ts = {Ts:.6g} s)", samples=n,
+               values=GANTRY_VALUES)  # fmt: skip
     reference = np.asarray(trajectory.sample(np.arange(n) * Ts), dtype=np.float64)
     if initial_states is None:
         initial_states = tuple((float(reference[0, i, 0]), 0.0, 0.0) for i in range(2))

@@ -1,4 +1,4 @@
-"""Tracking metrics of design/scenarios.md, from a result or accumulated in the loop.
+"""Tracking metrics of docs/scenarios.md, from a result or accumulated in the loop.
 
 One compiled accumulator (:func:`accumulate_metrics`) serves both the
 single run (over its logged signals) and the batch loop (sample by sample,
@@ -24,6 +24,24 @@ METRIC_NAMES = (
     "rms_u",
     "u_total_variation_per_s",
 )
+#: Unit of each metric of :data:`METRIC_NAMES` (SI), as written in ``metrics.json``.
+METRIC_UNITS = {
+    "rms_error": "m",
+    "max_error": "m",
+    "mean_abs_error": "m",
+    "rms_error_steady": "m",
+    "rms_u": "V",
+    "u_total_variation_per_s": "V/s",
+}
+#: What each metric of :data:`METRIC_NAMES` is, one line each (tables, reports, schema).
+METRIC_DESCRIPTIONS = {
+    "rms_error": "RMS tracking error e = x1 - yd over the whole run",
+    "max_error": "largest |e| over the whole run",
+    "mean_abs_error": "mean |e| over the whole run",
+    "rms_error_steady": "RMS e over the steady window t >= steady_after",
+    "rms_u": "RMS of the applied command u",
+    "u_total_variation_per_s": "sum |u_k - u_(k-1)| divided by the duration",
+}
 #: Length of the accumulator array of :func:`accumulate_metrics`.
 ACCUMULATOR_SIZE = 7
 

@@ -29,7 +29,8 @@ CORE_SIGNALS: tuple[str, ...] = (
 
 
 class Status(enum.IntEnum):
-    """Outcome of a run."""
+    """Outcome of a run; ``str(status)`` and ``print(status)`` give the name (``OK``), the one
+    spelling used in ``metrics.json``, trace metadata and sweep results."""
 
     OK = 0
     NON_FINITE_STATE = 1
@@ -42,10 +43,33 @@ class Status(enum.IntEnum):
         return {
             Status.OK: "finished",
             Status.NON_FINITE_STATE: "diverged: plant state became NaN or inf",
-            Status.POSITION_LIMIT: "diverged: position beyond position_limit",
+            Status.POSITION_LIMIT: "position limit reached: position beyond position_limit",
             Status.NON_FINITE_COMMAND: "diverged: controller returned NaN or inf",
             Status.COMMAND_LIMIT: "diverged: controller command beyond command_limit",
         }[self]
+
+    def __str__(self) -> str:
+        return self.name
+
+    def __format__(self, spec: str) -> str:
+        return format(self.name, spec)
+
+
+#: Parquet writer options of the traces: lossless float64, byte-stream-split + zstd (about
+#: 60 % of the raw size, several times faster than the dictionary default for float signals);
+#: columns with few distinct values (the quantised encoder output, constant signals) take a
+#: dictionary instead (:func:`parquet_options`).
+PARQUET_OPTIONS = {"compression": "zstd", "compression_level": 3, "write_statistics": False}
+
+
+def parquet_options(columns: dict[str, np.ndarray]) -> dict:
+    """Writer options of :meth:`SimulationResult.to_parquet` for these columns."""
+    few = [c for c, v in columns.items() if v.size and np.unique(v).size * 4 < v.size]
+    return {
+        **PARQUET_OPTIONS,
+        "use_dictionary": few,
+        "column_encoding": {c: "BYTE_STREAM_SPLIT" for c in columns if c not in few},
+    }
 
 
 def package_version() -> str:
@@ -93,6 +117,17 @@ class SimulationResult:
 
     @property
     def message(self) -> str:
+        """What happened; a position-limit stop says which limit and when."""
+        if self.status == Status.POSITION_LIMIT:
+            limit = self.params.get("position_limit")
+            at = float(self.time[-1]) + float(self.params.get("Ts", 0.0)) if self.time.size else 0.0
+            what = "position limit"
+            if isinstance(limit, int | float):
+                what = f"position limit {limit:g} m"
+            return (
+                f"{what} reached at t = {at:.4g} s (|position| beyond position_limit: a "
+                "safety stop, not necessarily a divergence)"
+            )
         return self.status.message
 
     def __getitem__(self, name: str) -> np.ndarray:
@@ -118,24 +153,46 @@ class SimulationResult:
             "stats": self.stats,
         }
 
-    def to_csv(self, path: str | Path) -> Path:
-        """Write signals as CSV; the first line is ``# {json metadata}``."""
+    def to_csv(self, path: str | Path, every: int = 1) -> Path:
+        """Write signals as a plain CSV (one header row: ``time`` then the signal names; SI
+        units) and the metadata as JSON beside it (``<stem>.json``).
+
+        The CSV needs no reader options: ``pandas.read_csv(path)``, MATLAB
+        ``readtable(path)`` and spreadsheets read it as it is. ``every`` keeps one sample in
+        ``every`` (1: all). Values are written with 17 significant digits (exact float64).
+        """
         path = Path(path)
-        with path.open("w", newline="") as fh:
-            fh.write("# " + json.dumps(self.metadata()) + "\n")
-            self.to_pandas().to_csv(fh, float_format="%.17g")
+        df = self.to_pandas().iloc[::every]
+        df.to_csv(path, float_format="%.17g", lineterminator="\n")
+        meta = {**self.metadata(), "every": every, "columns": ["time", *self.signal_names]}
+        path.with_suffix(".json").write_text(json.dumps(meta, indent=1) + "\n")
         return path
 
-    def to_parquet(self, path: str | Path) -> Path:
-        """Write signals as Parquet; metadata in the schema under ``servogantry``."""
+    def to_mat(self, path: str | Path, every: int = 1) -> Path:
+        """Write a MATLAB ``.mat`` file (v5, ``scipy.io.savemat``): one column vector per
+        signal under its own name, ``time``, and ``metadata`` (the JSON text)."""
+        from scipy.io import savemat
+
+        path = Path(path)
+        data = {"time": self.time[::every, None]}
+        for j, name in enumerate(self.signal_names):
+            data[name] = self.signals[::every, j : j + 1]
+        data["metadata"] = json.dumps({**self.metadata(), "every": every})
+        savemat(path, data, do_compression=False, oned_as="column")
+        return path
+
+    def to_parquet(self, path: str | Path, every: int = 1) -> Path:
+        """Write signals as Parquet (lossless float64, :func:`parquet_options`); metadata in
+        the schema under ``servogantry``. ``every`` keeps one sample in ``every`` (1: all)."""
         import pyarrow as pa
         import pyarrow.parquet as pq
 
         path = Path(path)
-        table = pa.Table.from_pandas(self.to_pandas().reset_index(), preserve_index=False)
-        meta = dict(table.schema.metadata or {})
-        meta[b"servogantry"] = json.dumps(self.metadata()).encode()
-        pq.write_table(table.replace_schema_metadata(meta), path)
+        columns = {"time": self.time[::every]}
+        columns |= {name: self.signals[::every, j] for j, name in enumerate(self.signal_names)}
+        table = pa.table(columns)
+        meta = {b"servogantry": json.dumps({**self.metadata(), "every": every}).encode()}
+        pq.write_table(table.replace_schema_metadata(meta), path, **parquet_options(columns))
         return path
 
     @classmethod

@@ -1,6 +1,6 @@
 """Scenarios: a plant, a reference and the controllers to compare, from YAML or built in.
 
-Built-ins follow design/scenarios.md. A scenario file is YAML (safe loader)
+Built-ins follow docs/scenarios.md. A scenario file is YAML (safe loader)
 with the keys of :class:`Scenario`; unknown keys and bad values are
 rejected with a message naming the key and the allowed values. Friction
 models are given as ``{model: lugre, sigma0: ..., ...}`` and trajectories as
@@ -17,7 +17,8 @@ import yaml
 from pydantic import Field, field_serializer, field_validator, model_validator
 
 from servogantry.controllers import CONTROLLERS, Controller
-from servogantry.models.base import ParameterError, Params
+from servogantry.models.base import ParameterError, Params, describe_value
+from servogantry.models.files import read_yaml_mapping
 from servogantry.models.friction import FRICTION_MODELS, FrictionModel, LuGre
 from servogantry.models.parameters import Axis, Disturbance, Sensor, y_axis
 from servogantry.simulation.engine import Integrator
@@ -26,32 +27,16 @@ from servogantry.simulation.paths import TRAJECTORIES_2D, Circle, Trajectory2D
 from servogantry.simulation.trajectories import TRAJECTORIES, PointToPoint, Sine, Trajectory
 
 
-class _Loader(yaml.SafeLoader):
-    """Safe loader that also reads ``1e-3`` as a float (YAML 1.1 wants ``1.0e-3``)."""
-
-
-_Loader.add_implicit_resolver(
-    "tag:yaml.org,2002:float",
-    re.compile(
-        r"""^(?:[-+]?(?:[0-9][0-9_]*)\.[0-9_]*(?:[eE][-+]?[0-9]+)?
-        |[-+]?(?:[0-9][0-9_]*)(?:[eE][-+]?[0-9]+)
-        |\.[0-9_]+(?:[eE][-+]?[0-9]+)?
-        |[-+]?\.(?:inf|Inf|INF)
-        |\.(?:nan|NaN|NAN))$""",
-        re.X,
-    ),
-    list("-+0123456789."),
-)
-
-
 def _tagged(value: Any, key: str, registry: dict[str, type], field: str) -> Any:
     """Turn ``{key: name, ...}`` into ``registry[name](...)``."""
     if not isinstance(value, dict):
         return value
     data = dict(value)
     name = data.pop(key, None)
-    if name not in registry:
-        raise ValueError(f"{field}.{key} = {name!r}: must be one of {sorted(registry)}")
+    if not isinstance(name, str) or name not in registry:
+        shown = describe_value(name)
+        raise ValueError(f"{field}.{key} = {shown}: must be one of {sorted(registry)}")
+    registry[name].check_keys(data)
     return registry[name](**data)
 
 
@@ -72,6 +57,8 @@ _PARAM_FIELDS: dict[str, type[Params]] = {
 GANTRY_FIELDS = ("axis_y", "friction_y", "nominal_axis_y", "nominal_friction_y", "sensor_y",
                  "disturbance_y", "coupling", "contour_window")  # fmt: skip
 _ALL_TRAJECTORIES = {**TRAJECTORIES, **TRAJECTORIES_2D}
+#: A scenario name (its output folder): letters, digits, '-', '_', '.'.
+_NAME = re.compile(r"[\w.-]{1,100}")
 
 
 def _untag(obj: Params, key: str, name: str) -> dict:
@@ -79,7 +66,7 @@ def _untag(obj: Params, key: str, name: str) -> dict:
 
 
 class Scenario(Params):
-    """One benchmark scenario (every field optional; defaults of scenarios.md).
+    """One benchmark scenario (every field optional; defaults of docs/scenarios.md).
 
     Parameters
     ----------
@@ -110,7 +97,7 @@ class Scenario(Params):
         Start of the "steady" window of the metrics [s]; >= 0.
     axis_y, friction_y, nominal_axis_y, nominal_friction_y, sensor_y, disturbance_y
         The Y axis of a gantry scenario (X uses the fields above); defaults:
-        the Y stage of scenarios.md, LuGre, a 0.1 um encoder with seed 1.
+        the Y stage of docs/scenarios.md, LuGre, a 0.1 um encoder with seed 1.
     coupling : Coupling
         Inertial cross-coupling of the gantry axes (default none).
     contour_window : float
@@ -159,17 +146,33 @@ class Scenario(Params):
     )  # fmt: skip
     @classmethod
     def _params(cls, v, info):
-        return _PARAM_FIELDS[info.field_name](**v) if isinstance(v, dict) else v
+        return _PARAM_FIELDS[info.field_name].from_dict(v) if isinstance(v, dict) else v
+
+    @field_validator("name")
+    @classmethod
+    def _plain_name(cls, v: str) -> str:
+        # the name is the output folder under runs/: no path, no "..", nothing hidden
+        if not (_NAME.fullmatch(v) and ".." not in v and not v.startswith(".")):
+            raise ValueError(
+                f"name = {describe_value(v)}: must be a plain name of letters, digits, '-', "
+                "'_' and '.' (at most 100 characters, no '/', not starting with '.', no '..')"
+            )
+        return v
 
     @model_validator(mode="after")
     def _known_controllers(self) -> Scenario:
         allowed = ", ".join(sorted(CONTROLLERS))
+        if not self.controllers:
+            raise ValueError(f"controllers: at least one controller is needed, from {allowed}")
         for name in self.controllers:
             if name not in CONTROLLERS:
-                raise ValueError(f"controllers: {name!r} is not one of {allowed}")
+                raise ValueError(f"controllers: {describe_value(name)} is not one of {allowed}")
         for name, overrides in self.gains.items():
             if name not in CONTROLLERS:
-                raise ValueError(f"gains.{name}: {name!r} is not one of {allowed}")
+                shown = describe_value(name)
+                raise ValueError(f"gains.{shown}: {shown} is not one of {allowed}")
+            if any(not isinstance(k, str) for k in overrides):
+                raise ValueError(f"gains.{name}: every key must be a parameter name (a string)")
             try:
                 CONTROLLERS[name](**overrides)  # validate now, before anything runs
             except ParameterError as err:
@@ -292,35 +295,6 @@ def _builtin() -> dict[str, Scenario]:
 BUILTIN_SCENARIOS: dict[str, Scenario] = _builtin()
 
 
-def read_yaml_mapping(path: Path, what: str) -> dict:
-    """A YAML file's top-level mapping (safe loader, ``1e-3`` read as a float).
-
-    Parameters
-    ----------
-    path : Path
-        The file.
-    what : str
-        How error messages name the file (e.g. ``"scenario file"``).
-
-    Returns
-    -------
-    dict
-        Empty for an empty file; ``ParameterError`` when unreadable, invalid
-        or not a mapping.
-    """
-    try:
-        data = yaml.load(path.read_text(), Loader=_Loader)
-    except OSError as err:
-        raise ParameterError(f"{what} {str(path)!r}: cannot read ({err.strerror})") from None
-    except yaml.YAMLError as err:
-        raise ParameterError(f"{what} {str(path)!r}: invalid YAML: {err}") from None
-    if data is None:
-        return {}
-    if not isinstance(data, dict):
-        raise ParameterError(f"{what} {str(path)!r}: top level must be a mapping of keys")
-    return data
-
-
 #: Keys a parameter file (``servogantry run --params``) may set.
 PARAMETER_FILE_KEYS = ("axis", "friction", "nominal_axis", "nominal_friction", "sensor",
                        "disturbance")  # fmt: skip
@@ -395,5 +369,12 @@ def load_scenario(source: str | Path) -> Scenario:
             "and not a .yaml file"
         )
     data = read_yaml_mapping(path, "scenario file")
-    data.setdefault("name", path.stem)
+    data.setdefault("name", plain_name(path.stem))
     return Scenario(**data)
+
+
+def plain_name(stem: str) -> str:
+    """A file stem as a scenario name: characters other than letters, digits, '-', '_'
+    and '.' become '_' (a file ``my run.yaml`` is scenario ``my_run``)."""
+    name = re.sub(r"[^\w.-]", "_", stem)[:100].lstrip(".").replace("..", "_")
+    return name or "custom"

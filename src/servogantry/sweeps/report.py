@@ -5,19 +5,16 @@ diverged are counted and listed apart (their metrics cover only what ran).
 The most influential swept parameter is the one with the largest absolute
 Spearman rank correlation with ``rms_error`` over the ok runs, averaged over
 the controllers (each controller's correlation over the runs where the
-parameter applies). Files are in SI units (m); the printed tables in um.
+parameter applies). Files are in SI units (m); the printed tables and figures in µm.
 """
 
 from __future__ import annotations
 
 import json
+import re
 from dataclasses import dataclass
 from pathlib import Path
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
 import pyarrow as pa
@@ -25,9 +22,16 @@ import pyarrow.parquet as pq
 from rich.markup import escape
 from rich.table import Table
 
+from servogantry.simulation.style import (
+    UM,
+    marker_style,
+    new_figure,
+    plain_log_axis,
+    save_png,
+    styled,
+)
 from servogantry.sweeps.store import METADATA_KEY
 
-UM = 1e6  # m -> um for display
 #: Columns of every results file besides the swept parameters and traces.
 BASE_COLUMNS = ("run_id", "scenario", "controller", "sample", "rms_error", "max_error",
                 "mean_abs_error", "rms_error_steady", "rms_u", "u_total_variation_per_s",
@@ -81,23 +85,23 @@ class SweepReport:
         return ["scenario", "controller"] if many else ["controller"]
 
     def rich_tables(self) -> list[Table]:
-        """Per-controller statistics (um), worst runs, failed runs, sensitivity."""
+        """Per-controller statistics (µm), worst runs, failed runs, sensitivity."""
         tables = []
         stats = Table(title=f"{self.source.name}: {len(self.frame)} runs (statistics over ok runs)")
         for col in self.groups:
             stats.add_column(col)
-        for col in ("runs", "ok", "RMS e median [um]", "RMS e p95 [um]", "RMS e worst [um]",
-                    "max |e| median [um]", "max |e| p95 [um]", "max |e| worst [um]"):  # fmt: skip
+        for col in ("runs", "OK", "RMS e median [µm]", "RMS e p95 [µm]", "RMS e worst [µm]",
+                    "max |e| median [µm]", "max |e| p95 [µm]", "max |e| worst [µm]"):  # fmt: skip
             stats.add_column(escape(col), justify="right")
         for _, row in self.summary.iterrows():
             values = [f"{row[f'{m}_{s}'] * UM:.4g}" for m in STATISTICS
                       for s in ("median", "p95", "worst")]  # fmt: skip
-            stats.add_row(*(str(row[g]) for g in self.groups), str(row["runs"]), str(row["ok"]),
+            stats.add_row(*(str(row[g]) for g in self.groups), str(row["runs"]), str(row["OK"]),
                           *values)  # fmt: skip
         tables.append(stats)
         if len(self.worst):
             worst = Table(title=f"worst {len(self.worst)} runs by RMS error")
-            for col in ("run_id", *self.groups, "RMS e [um]", "max |e| [um]", "parameters"):
+            for col in ("run_id", *self.groups, "RMS e [µm]", "max |e| [µm]", "parameters"):
                 right = "[" in col or col == "run_id"
                 worst.add_column(escape(col), justify="right" if right else "left")
             for _, row in self.worst.iterrows():
@@ -151,6 +155,8 @@ def _read(path: Path) -> tuple[pd.DataFrame, list[str]]:
     record = json.loads(raw) if raw else {}
     parameters = record.get("columns") or [n for n in names if n not in BASE_COLUMNS]
     frame = pq.read_table(path, columns=names).to_pandas()
+    # one spelling of statuses: the Status name (files of older versions wrote "ok")
+    frame["status"] = frame["status"].astype(str).str.upper()
     if frame.empty:
         raise ReportError(f"{str(path)!r}: no rows")
     return frame, [p for p in parameters if p in frame.columns]
@@ -160,9 +166,9 @@ def _summary(frame: pd.DataFrame, groups: list[str]) -> pd.DataFrame:
     rows = []
     for key, group in frame.groupby(groups, sort=False):
         key = key if isinstance(key, tuple) else (key,)
-        ok = group[group["status"] == "ok"]
+        ok = group[group["status"] == "OK"]
         row = dict(zip(groups, key, strict=True))
-        row |= {"runs": len(group), "ok": len(ok)}
+        row |= {"runs": len(group), "OK": len(ok)}
         for metric in STATISTICS:
             values = ok[metric].to_numpy()
             have = values.size > 0
@@ -219,10 +225,10 @@ def build_report(path: str | Path, worst: int = 10) -> SweepReport:
     frame, parameters = _read(path)
     many = frame["scenario"].nunique() > 1
     groups = ["scenario", "controller"] if many else ["controller"]
-    ok = frame[frame["status"] == "ok"]
+    ok = frame[frame["status"] == "OK"]
     keep = ["run_id", "scenario", "controller", *parameters, "rms_error", "max_error"]
     worst_rows = ok.sort_values("rms_error", ascending=False).head(worst)[keep]
-    failed = frame[frame["status"] != "ok"][
+    failed = frame[frame["status"] != "OK"][
         ["run_id", "scenario", "controller", "status", "reason", "samples", *parameters]
     ]
     sensitivity = _sensitivity(ok, parameters)
@@ -244,55 +250,98 @@ def _log_scale(values: np.ndarray) -> bool:
     return values.size > 1 and values.min() > 0 and values.max() / values.min() > 10
 
 
-def _save(fig, path: Path) -> Path:
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
+def parameter_unit(path: str, scenarios=()) -> str:
+    """The unit of a swept parameter (``friction.Fs`` -> ``N``), from its field's description
+    in the models: in the first of ``scenarios`` (built-in names) that has the field, else
+    in the default scenario; ``-`` when the field names none (a pure number)."""
+    from pydantic import BaseModel
+
+    from servogantry.controllers import CONTROLLERS
+    from servogantry.simulation.scenario import BUILTIN_SCENARIOS, Scenario
+
+    parts = path.split(".")
+    if parts[0] == "gains" and len(parts) >= 3 and parts[1] in CONTROLLERS:
+        roots, parts = [CONTROLLERS[parts[1]]()], parts[2:]
+    else:
+        roots = [BUILTIN_SCENARIOS[n] for n in scenarios if n in BUILTIN_SCENARIOS] + [Scenario()]
+    for obj in roots:
+        for name in parts[:-1]:
+            value = getattr(obj, name, None)
+            if value is None and name.startswith("nominal_"):
+                value = getattr(obj, name.removeprefix("nominal_"), None)
+            obj = value
+        field = type(obj).model_fields.get(parts[-1]) if isinstance(obj, BaseModel) else None
+        if field is not None:
+            found = re.search(r"\[([^\]]+)\]", field.description or "")
+            return found.group(1) if found else "-"
+    return "-"
 
 
 def distribution_figure(report: SweepReport, path: Path) -> Path:
-    """Box plot and points of the RMS error per controller (ok runs) [um]."""
-    ok = report.frame[report.frame["status"] == "ok"]
+    """Box plot of the RMS error per controller (ok runs) [µm], with every run as a point
+    in the controller's colour and marker."""
+    return _distribution(report, Path(path))
+
+
+@styled
+def _distribution(report: SweepReport, path: Path) -> Path:
+    ok = report.frame[report.frame["status"] == "OK"]
     groups = report.groups
-    labels, data = [], []
+    labels, data, names = [], [], []
     for key, group in ok.groupby(groups, sort=False):
         key = key if isinstance(key, tuple) else (key,)
         labels.append("\n".join(str(k) for k in reversed(key)))
         data.append(group["rms_error"].to_numpy() * UM)
-    fig, ax = plt.subplots(figsize=(max(5.0, 1.4 * len(labels) + 2), 4.2))
-    ax.boxplot(data, showfliers=False)
+        names.append(str(key[-1]))
+    fig = new_figure(max(5.0, 1.4 * len(labels) + 2), 4.2)
+    ax = fig.subplots()
+    ax.boxplot(data, showfliers=False, widths=0.5, medianprops={"color": "0.2"})
     ax.set_xticks(range(1, len(labels) + 1), labels)
     rng = np.random.default_rng(0)  # fixed jitter: the same figure every time
-    for i, values in enumerate(data, start=1):
-        ax.plot(i + rng.uniform(-0.15, 0.15, values.size), values, ".", alpha=0.5, ms=4)
+    for i, (values, name) in enumerate(zip(data, names, strict=True), start=1):
+        ax.plot(i + rng.uniform(-0.15, 0.15, values.size), values, ms=4, alpha=0.6,
+                **marker_style(name))  # fmt: skip
     if data and _log_scale(np.concatenate(data)):
         ax.set_yscale("log")
-    ax.set_ylabel("RMS error [um]")
-    ax.set_title(f"RMS error per controller ({len(ok)} ok runs of {len(report.frame)})")
-    ax.grid(True, alpha=0.3)
-    return _save(fig, path)
+        plain_log_axis(ax.yaxis)
+    ax.set_xlabel("controller" if groups == ["controller"] else "scenario / controller")
+    ax.set_ylabel("RMS error [µm]")
+    ax.set_title(f"RMS error per controller ({len(ok)} OK runs of {len(report.frame)})")
+    ax.grid(True, axis="y", alpha=0.3)
+    fig.tight_layout()
+    return save_png(fig, path)
 
 
 def influence_figure(report: SweepReport, path: Path) -> Path:
-    """RMS error against the most influential swept parameter, one colour per controller."""
+    """RMS error [µm] against the most influential swept parameter (in its unit), a colour
+    and marker per controller."""
+    return _influence(report, Path(path))
+
+
+@styled
+def _influence(report: SweepReport, path: Path) -> Path:
     p = report.influential
-    ok = report.frame[(report.frame["status"] == "ok") & report.frame[p].notna()]
-    fig, ax = plt.subplots(figsize=(6.4, 4.4))
+    ok = report.frame[(report.frame["status"] == "OK") & report.frame[p].notna()]
+    fig = new_figure(6.4, 4.4)
+    ax = fig.subplots()
     for controller, group in ok.groupby("controller", sort=False):
-        ax.plot(group[p], group["rms_error"] * UM, "o", ms=4, alpha=0.7, label=controller)
+        ax.plot(group[p], group["rms_error"] * UM, ms=4, alpha=0.7, label=controller,
+                **marker_style(controller))  # fmt: skip
     if _log_scale(ok[p].to_numpy(dtype=float)):
         ax.set_xscale("log")
+        plain_log_axis(ax.xaxis)
     if _log_scale(ok["rms_error"].to_numpy()):
         ax.set_yscale("log")
+        plain_log_axis(ax.yaxis)
     rho = report.sensitivity.loc[p, "mean_abs_rho"]
-    ax.set_xlabel(p)
-    ax.set_ylabel("RMS error [um]")
+    ax.set_xlabel(f"{p} [{parameter_unit(p, ok['scenario'].unique())}]")
+    ax.set_ylabel("RMS error [µm]")
     ax.set_title(f"RMS error against {p}\n(most influential swept parameter: "
                  f"mean |Spearman rho| = {rho:.2f})")  # fmt: skip
     ax.grid(True, alpha=0.3)
     ax.legend()
-    return _save(fig, path)
+    fig.tight_layout()
+    return save_png(fig, path)
 
 
 def _markdown(frame: pd.DataFrame, index: bool = False) -> str:
@@ -333,7 +382,7 @@ def write_report(report: SweepReport, out_dir: str | Path, figures: bool = True)
     )
     text = "\n".join([
         f"# Sweep report: {report.source.name}", "",
-        f"{len(report.frame)} runs, {int((report.frame['status'] == 'ok').sum())} ok. "
+        f"{len(report.frame)} runs, {int((report.frame['status'] == 'OK').sum())} OK. "
         "Errors in metres (SI); statistics over the ok runs.", "",
         "## Per controller", "", _markdown(report.summary),
         f"## Worst {len(report.worst)} runs by RMS error", "", _markdown(report.worst),
@@ -344,7 +393,7 @@ def write_report(report: SweepReport, out_dir: str | Path, figures: bool = True)
     path = out / "summary.md"
     path.write_text(text)
     written.append(path)
-    if figures and (report.frame["status"] == "ok").any():
+    if figures and (report.frame["status"] == "OK").any():
         written.append(distribution_figure(report, out / "rms_error_by_controller.png"))
         if report.influential:
             name = f"rms_error_vs_{report.influential}.png"

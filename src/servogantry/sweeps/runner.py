@@ -23,7 +23,7 @@ from pathlib import Path
 from servogantry.models.base import ParameterError
 from servogantry.simulation.batch import METRIC_NAMES, simulate_batch
 from servogantry.sweeps.spec import SweepSpec, build_run
-from servogantry.sweeps.store import ResultStore
+from servogantry.sweeps.store import ResultStore, StoreLock
 
 #: ``progress(runs_done, runs_total)``; ``runs_done`` may be fractional within a chunk.
 Progress = Callable[[float, int], None]
@@ -73,7 +73,7 @@ def _row(run: dict, result: dict) -> dict:
         "sample": run["sample"],
         **run["params"],
         **{name: result[name] for name in METRIC_NAMES},
-        "status": result["status"],
+        "status": str(result["status"]).upper(),  # the Status name, as in metrics.json
         "reason": result["reason"],
         "samples": result["samples"],
         "rhs_evaluations": result["rhs_evaluations"],
@@ -165,6 +165,71 @@ def _run_local(spec, store, threads, progress) -> None:
             progress(len(store.done), total)
 
 
+def _connect_timeout() -> float:
+    """Dask's ``distributed.comm.timeouts.connect`` [s] (default 30 s)."""
+    import dask
+    from dask.utils import parse_timedelta
+
+    return float(parse_timedelta(dask.config.get("distributed.comm.timeouts.connect"), "s"))
+
+
+def _check_scheduler(address: str, timeout: float) -> None:
+    """Check, on a raw socket, that ``address`` answers like a Dask scheduler.
+
+    A Dask listener sends its handshake first: an 8-byte little-endian
+    length, then a short message holding ``pickle-protocol``. A peer that
+    says nothing within ``timeout`` [s], sends an implausible length (what
+    makes ``distributed`` try to allocate exabytes) or anything else is
+    refused before ``distributed`` talks to it. Raises ``ValueError``.
+    """
+    import socket
+    import struct
+
+    from distributed.comm import parse_address, parse_host_port
+    from distributed.protocol import loads
+    from distributed.protocol.utils import unpack_frames
+
+    scheme, location = parse_address(address)
+    if scheme != "tcp":
+        return  # tls://, ws://, ...: left to distributed and its timeout
+    host, port = parse_host_port(location)
+    deadline = time.monotonic() + timeout
+    try:
+        sock = socket.create_connection((host, port), timeout=timeout)
+    except OSError as err:
+        raise ValueError(f"cannot connect: {err}") from None
+    with sock:
+
+        def recv(n: int) -> bytes:
+            data = b""
+            while len(data) < n:
+                left = deadline - time.monotonic()
+                if left <= 0:
+                    raise ValueError(f"no Dask handshake within {timeout:g} s")
+                sock.settimeout(left)
+                try:
+                    got = sock.recv(n - len(data))
+                except TimeoutError:
+                    raise ValueError(f"no Dask handshake within {timeout:g} s") from None
+                except OSError as err:
+                    raise ValueError(f"connection failed: {err}") from None
+                if not got:
+                    raise ValueError("the peer closed the connection without a Dask handshake")
+                data += got
+            return data
+
+        (size,) = struct.unpack("<Q", recv(8))
+        if not 8 <= size <= 1 << 16:
+            raise ValueError(f"the peer's first message announces {size} bytes, not a handshake")
+        body = recv(size)
+        try:
+            message = loads(unpack_frames(body), deserialize=False)
+        except Exception as err:
+            raise ValueError(f"unreadable handshake ({type(err).__name__}: {err})") from None
+        if not (isinstance(message, dict) and "pickle-protocol" in message):
+            raise ValueError("the peer's handshake is not Dask's")
+
+
 def _client(scheduler: str | None, workers: int | None):
     """A ``distributed.Client`` (and the LocalCluster it owns, or None)."""
     try:
@@ -188,39 +253,35 @@ def _client(scheduler: str | None, workers: int | None):
             ) from None
         return Client(cluster), cluster
     try:
-        # timeout: Dask's distributed.comm.timeouts.connect (default 30 s)
-        return Client(scheduler), None
-    except (OSError, TimeoutError, ValueError) as err:
-        raise ClusterError(f"--scheduler {scheduler}: cannot connect: {err}") from None
+        timeout = _connect_timeout()
+        _check_scheduler(scheduler, timeout)
+        return Client(scheduler, timeout=timeout), None
+    except Exception as err:  # MemoryError and protocol errors included: one message
+        reason = str(err) or type(err).__name__
+        raise ClusterError(f"not a Dask scheduler at {scheduler}: {reason}") from None
 
 
-def _run_dask(spec, store, scheduler, workers, threads, progress) -> None:
+def _run_dask(spec, store, client, threads, progress) -> None:
     from distributed import as_completed
 
-    client, cluster = _client(scheduler, workers)
-    try:
-        context = spec.context()
-        slots = max(2, 2 * sum(client.nthreads().values()))  # tasks in flight: bounded memory
-        pending = _chunks(spec, store.done)
-        tasks = as_completed()
+    context = spec.context()
+    slots = max(2, 2 * sum(client.nthreads().values()))  # tasks in flight: bounded memory
+    pending = _chunks(spec, store.done)
+    tasks = as_completed()
 
-        def submit() -> None:
-            chunk = next(pending, None)
-            if chunk is not None:
-                tasks.add(client.submit(run_chunk, context, chunk, threads, pure=False))
+    def submit() -> None:
+        chunk = next(pending, None)
+        if chunk is not None:
+            tasks.add(client.submit(run_chunk, context, chunk, threads, pure=False))
 
-        for _ in range(slots):
-            submit()
-        for future in tasks:
-            rows = future.result()
-            store.write(rows)
-            if progress is not None:
-                progress(len(store.done), store.total)
-            submit()
-    finally:
-        client.close()
-        if cluster is not None:
-            cluster.close()
+    for _ in range(slots):
+        submit()
+    for future in tasks:
+        rows = future.result()
+        store.write(rows)
+        if progress is not None:
+            progress(len(store.done), store.total)
+        submit()
 
 
 def run_sweep(
@@ -262,7 +323,8 @@ def run_sweep(
     ParameterError
         Both ``scheduler`` and ``workers``, or a bad count.
     StoreError
-        ``out`` holds another sweep's results (without ``overwrite``).
+        ``out`` holds another sweep's results (without ``overwrite``), or
+        another process is running a sweep into ``out`` (``<out>.lock``).
     ClusterError
         The cluster cannot be reached or started.
     """
@@ -275,16 +337,23 @@ def run_sweep(
     if workers is not None and threads is None:
         threads = max(1, (os.cpu_count() or 1) // workers)
     start = time.perf_counter()
-    store = ResultStore(Path(out), spec, overwrite=overwrite)
-    skipped = store.total - store.remaining
-    if progress is not None:
-        progress(skipped, store.total)
-    if store.remaining:
-        if scheduler is None and workers is None:
-            _run_local(spec, store, threads, progress)
-        else:
-            _run_dask(spec, store, scheduler, workers, threads, progress)
-    table = store.finish()
+    with StoreLock(Path(out)):  # StoreError at once if another sweep holds out
+        store = ResultStore(Path(out), spec, overwrite=overwrite)
+        skipped = store.total - store.remaining
+        if progress is not None:
+            progress(skipped, store.total)
+        if store.remaining:
+            if scheduler is None and workers is None:
+                _run_local(spec, store, threads, progress)
+            else:
+                client, cluster = _client(scheduler, workers)  # before anything is written
+                try:
+                    _run_dask(spec, store, client, threads, progress)
+                finally:
+                    client.close()
+                    if cluster is not None:
+                        cluster.close()
+        table = store.finish()
     statuses: dict[str, int] = {}
     for status in table.column("status").to_pylist():
         statuses[status] = statuses.get(status, 0) + 1

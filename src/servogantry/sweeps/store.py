@@ -122,6 +122,78 @@ def read_record(path: Path) -> dict | None:
     return json.loads(raw) if raw else None
 
 
+class StoreLock:
+    """Exclusive lock of a sweep output: ``fcntl.flock`` on ``<out>.lock`` beside it.
+
+    Held for a whole sweep (:func:`~servogantry.sweeps.runner.run_sweep`), so
+    that two sweeps never write, merge or delete the same ``<out>.parts``.
+    Non-blocking: a second process is refused at once (:class:`StoreError`
+    "another sweep holds <out> (pid N)"). The kernel releases the lock when
+    its holder dies, even by ``kill -9``; the file (holding the pid) is removed
+    on release.
+
+    Parameters
+    ----------
+    out : Path
+        The sweep's results file.
+    """
+
+    def __init__(self, out: Path) -> None:
+        self.out = Path(out)
+        self.path = self.out.with_name(self.out.name + ".lock")
+        self._fd: int | None = None
+
+    def _holder(self) -> str:
+        try:
+            pid = self.path.read_text().strip()
+        except OSError:
+            pid = ""
+        return f"pid {pid}" if pid.isdigit() else "pid unknown"
+
+    def acquire(self) -> None:
+        """Take the lock or raise :class:`StoreError` at once."""
+        import fcntl
+
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        for _ in range(100):  # the holder may remove the file between our open and flock
+            fd = os.open(self.path, os.O_RDWR | os.O_CREAT, 0o644)
+            try:
+                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except OSError:
+                os.close(fd)
+                raise StoreError(
+                    f"another sweep holds {self.out} ({self._holder()}); wait for it to "
+                    "finish, or use another --out"
+                ) from None
+            try:
+                same = os.stat(self.path).st_ino == os.fstat(fd).st_ino
+            except FileNotFoundError:
+                same = False
+            if same:
+                os.ftruncate(fd, 0)
+                os.write(fd, f"{os.getpid()}\n".encode())
+                self._fd = fd
+                return
+            os.close(fd)  # locked a file already removed by its last holder: retry
+        raise StoreError(f"{self.path}: cannot take the lock")  # pragma: no cover
+
+    def release(self) -> None:
+        """Remove the lock file and release the lock."""
+        if self._fd is None:
+            return
+        with contextlib.suppress(OSError):
+            self.path.unlink()
+        os.close(self._fd)
+        self._fd = None
+
+    def __enter__(self) -> StoreLock:
+        self.acquire()
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.release()
+
+
 class ResultStore:
     """The parts folder of one sweep output (see the module docstring).
 
@@ -170,17 +242,27 @@ class ResultStore:
             if not overwrite:
                 self._refuse(f"{self.out}")
             self.out.unlink()
+        if self.parts.is_dir() and not any(self.parts.iterdir()):
+            self.parts.rmdir()  # killed between creating the folder and its manifest
         if self.parts.exists():
             manifest = self._read_manifest()
             if manifest.get("digest") != self.digest:
                 if not overwrite:
                     self._refuse(f"{self.parts}")
                 shutil.rmtree(self.parts)
+        if self.parts.exists():
+            self._scan()
+
+    def begin(self) -> None:
+        """Create the parts folder and its manifest (done by the first :meth:`write`).
+
+        Nothing is created before: a sweep that fails before its first run
+        (e.g. an unreachable scheduler) leaves no ``<out>.parts`` behind.
+        """
         self.parts.mkdir(parents=True, exist_ok=True)
         if not (self.parts / MANIFEST).exists():
             text = json.dumps(self.record, indent=2).encode()
             _atomic_write(self.parts / MANIFEST, lambda f: f.write(text))
-        self._scan()
 
     def _read_manifest(self) -> dict:
         try:
@@ -214,6 +296,7 @@ class ResultStore:
         if not rows:
             return
         table = pa.Table.from_pylist(rows, schema=self.schema)
+        self.begin()
         first = rows[0]["run_id"]
         name = f"part-{first:09d}-{uuid.uuid4().hex[:8]}.parquet"
         _write_table(table, self.parts / name)
@@ -223,7 +306,8 @@ class ResultStore:
         """Merge the parts into ``out`` (sorted by run_id, each once) and remove the folder."""
         if self.finished:
             return pq.read_table(self.out)
-        tables = [pq.read_table(p, schema=self.schema) for p in self._part_files()]
+        parts = self._part_files() if self.parts.exists() else []
+        tables = [pq.read_table(p, schema=self.schema) for p in parts]
         table = pa.concat_tables(tables) if tables else self.schema.empty_table()
         table = table.sort_by("run_id")
         ids = table.column("run_id").to_numpy()

@@ -1,0 +1,91 @@
+"""What ``servogantry run`` writes, and how fast: simulation and writing timed apart.
+
+Run from anywhere::
+
+    python benchmarks/outputs.py [--scenario sine] [--repeat 5] [--traces full]
+
+Each repetition is a fresh process, as ``servogantry run`` is: it imports the
+package (not timed), warms the kernels up with a short run (so compilation is
+not counted), then times ``run_comparison`` of the scenario with its
+controllers and ``write_comparison`` into a fresh folder (metrics.json, Parquet
+traces, PNG figures, report.html, the folder swapped in place). Prints one JSON
+line with
+
+- ``simulate_s``: the simulations (best of ``--repeat``),
+- ``write_s``: writing every output (best of ``--repeat``; target <= 2 s for the
+  default run on the 2-core machine), ``write_s_all``: every repetition,
+- ``load_before``, ``load_after``: the 1-minute load average around the
+  measurement (the machine is shared: a write time means little without it),
+- ``bytes``: the folder's total size (target <= 25 MB = 25e6 bytes for the
+  default run), ``files``: each file's size.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+
+def once(scenario_name: str, traces: str) -> dict:
+    """One repetition in this process: simulate, then write, each timed."""
+    from servogantry.comparison import run_comparison, write_comparison
+    from servogantry.comparison.output import commit_folder, staging_folder
+    from servogantry.simulation.scenario import load_scenario
+
+    scenario = load_scenario(scenario_name)
+    run_comparison(scenario.model_copy(update={"duration": 0.05}))  # compile or load kernels
+    t0 = time.perf_counter()
+    comparison = run_comparison(scenario)
+    simulate_s = time.perf_counter() - t0
+    with tempfile.TemporaryDirectory() as tmp:
+        target = Path(tmp) / "run"
+        t0 = time.perf_counter()
+        staging = staging_folder(target)
+        write_comparison(comparison, staging, traces=traces)
+        commit_folder(staging, target)
+        write_s = time.perf_counter() - t0
+        files = {str(p.relative_to(target)): p.stat().st_size
+                 for p in sorted(target.rglob("*")) if p.is_file()}  # fmt: skip
+    return {"scenario": scenario.name, "controllers": list(comparison.results),
+            "simulate_s": simulate_s, "write_s": write_s, "files": files}  # fmt: skip
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--scenario", default="sine")
+    parser.add_argument("--repeat", type=int, default=5)
+    parser.add_argument("--traces", default="full", choices=("full", "decimated", "none"))
+    parser.add_argument("--once", action="store_true", help=argparse.SUPPRESS)
+    args = parser.parse_args()
+    if args.once:
+        print(json.dumps(once(args.scenario, args.traces)))
+        return
+    load_before = os.getloadavg()[0]
+    runs = []
+    for _ in range(args.repeat):
+        done = subprocess.run(
+            [sys.executable, __file__, "--once", "--scenario", args.scenario,
+             "--traces", args.traces],
+            capture_output=True, text=True, check=True,
+        )  # fmt: skip
+        runs.append(json.loads(done.stdout.strip().splitlines()[-1]))
+    files = runs[-1]["files"]
+    print(json.dumps({
+        "scenario": runs[-1]["scenario"], "controllers": runs[-1]["controllers"],
+        "traces": args.traces, "repeat": args.repeat,
+        "simulate_s": round(min(r["simulate_s"] for r in runs), 3),
+        "write_s": round(min(r["write_s"] for r in runs), 3),
+        "write_s_all": [round(r["write_s"], 3) for r in runs],
+        "load_before": round(load_before, 2), "load_after": round(os.getloadavg()[0], 2),
+        "bytes": sum(files.values()), "files": files,
+    }))  # fmt: skip
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,147 @@
+"""What every comparison figure shares: the reduction of dense traces to pixel resolution,
+steady-window scaling, the caption, the layout and the PNG writing (on reused figures)."""
+
+from __future__ import annotations
+
+import textwrap
+from pathlib import Path
+
+# matplotlib and PIL load with this package, as the figures' module always did: at start-up
+# of ``servogantry run``, not in the middle of writing its outputs
+import matplotlib.backends.backend_agg
+import matplotlib.figure  # noqa: F401
+import numpy as np
+import PIL.PngImagePlugin  # noqa: F401
+
+from servogantry.comparison.run import GAINS_SOURCE
+from servogantry.simulation.style import WINDOW_COLOUR, FigureCache, save_png
+
+#: Points kept per curve: a min/max pair per bucket (about 2 per pixel column).
+ENVELOPE_BUCKETS = 1000
+#: Width of the comparison figures [in] (900 pixels at 100 dpi).
+WIDTH = 9.0
+#: Height of one panel of a panel-per-controller figure [in].
+PANEL_HEIGHT = 1.6
+CAPTION_SIZE = 6.5
+
+
+def envelope(t: np.ndarray, y: np.ndarray, buckets: int = ENVELOPE_BUCKETS):
+    """``(t, y)`` reduced to the minimum and maximum of each of ``buckets`` spans, in time
+    order: the drawn curve covers exactly the range of the full one."""
+    n = t.size
+    if n <= 4 * buckets:
+        return t, y
+    k = n // buckets
+    m = k * buckets
+    block = y[:m].reshape(buckets, k)
+    base = np.arange(buckets) * k
+    lo, hi = base + block.argmin(axis=1), base + block.argmax(axis=1)
+    idx = np.sort(np.concatenate([lo, hi, np.arange(m, n)]))
+    return t[idx], y[idx]
+
+
+def steady_limits(t, ys, start: float, pad: float = 0.08):
+    """y limits covering every series of ``ys`` over ``t >= start`` (None: nothing finite)."""
+    m = t >= start
+    if not m.any():
+        m = np.ones_like(t, dtype=bool)
+    finite = [y[m][np.isfinite(y[m])] for y in ys]
+    finite = [f for f in finite if f.size]
+    if not finite:
+        return None
+    lo, hi = min(float(f.min()) for f in finite), max(float(f.max()) for f in finite)
+    span = hi - lo or max(abs(hi), 1e-12)
+    return lo - pad * span, hi + pad * span
+
+
+def caption(comparison, run) -> str:
+    """Scenario, Ts, encoder, where the gains came from and what the shading is."""
+    p = run.params
+    return (
+        f"{comparison.scenario.name}, Ts = {p['Ts'] * 1e6:g} µs, encoder resolution "
+        f"{p['sensor']['resolution'] * 1e9:g} nm, noise {p['sensor']['noise_rms'] * 1e9:g} nm "
+        f"RMS; gains: {GAINS_SOURCE[comparison.protocol]}; shaded: steady window "
+        f"t ≥ {comparison.scenario.steady_after:g} s"
+    )
+
+
+def reversal_instants(run) -> np.ndarray:
+    """Sample instants where the reference velocity changes sign."""
+    v = run["reference_velocity"]
+    k = np.flatnonzero(np.signbit(v[1:]) != np.signbit(v[:-1]))
+    return run.time[k + 1] if k.size else np.array([])
+
+
+def shade(ax, start: float, end: float) -> None:
+    """The steady window, behind the data."""
+    ax.axvspan(start, end, color=WINDOW_COLOUR, zorder=0, lw=0)
+
+
+def legend_right(ax, **kwargs) -> None:
+    """The legend beside the panel, off the data (the figure keeps a right margin)."""
+    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0), frameon=False, **kwargs)
+    ax.figure.legend_outside = True
+
+
+class Sheets:
+    """Figures of one comparison written into ``out_dir``: blank figures by layout from a
+    :class:`~servogantry.simulation.style.FigureCache` (the costly axes are made once per
+    layout), a fixed layout and the caption at the foot of each."""
+
+    def __init__(self, out_dir: Path, caption: str):
+        self.out_dir = Path(out_dir)
+        self.caption = caption
+        self.cache = FigureCache()
+
+    def figure(self, height, rows=1, cols=1, sharex=True, sharey=False, width=WIDTH):
+        """A blank figure and its ``(rows, cols)`` axes."""
+        return self.cache.subplots(width, height, rows, cols, sharex=sharex, sharey=sharey)
+
+    def panels(self, n: int):
+        """A blank figure of ``n`` stacked panels sharing the time axis, and the panels."""
+        return self.cache.stack(n, WIDTH, 0.6 + PANEL_HEIGHT * n)
+
+    def save(self, fig, name: str, note: str = "", wspace: float = 0.3) -> Path:
+        """Lay ``fig`` out (fixed margins: a tight layout costs more than the drawing), put
+        the caption (plus ``note``) at its foot, write ``name`` and hand the figure back."""
+        height, width = fig.get_figheight(), fig.get_figwidth()
+        legend = getattr(fig, "legend_outside", False)
+        fig.subplots_adjust(left=1.0 / width, right=1 - (1.8 if legend else 0.27) / width,
+                            bottom=0.75 / height, top=1 - 0.55 / height, hspace=0.55,
+                            wspace=wspace)  # fmt: skip
+        for ax in fig.axes:
+            _place_labels(ax)
+        text = self.caption + (f"; {note}" if note else "")
+        fig.text(0.01, 0.01, wrap(fig, text, CAPTION_SIZE), fontsize=CAPTION_SIZE, color="0.3",
+                 ha="left", va="bottom")  # fmt: skip
+        path = save_png(fig, self.out_dir / name)
+        self.cache.release(fig)
+        return path
+
+
+#: Distance of the axis labels from the spines [in]: fixed, so matplotlib need not measure
+#: every tick label of the panel and of the panels sharing its axis to place them (and the
+#: labels of stacked panels line up).
+YLABEL_OFFSET = 0.62
+XLABEL_OFFSET = 0.27
+
+
+def _place_labels(ax) -> None:
+    pos = ax.get_position()
+    fig = ax.figure
+    ax.yaxis.set_label_coords(-YLABEL_OFFSET / (pos.width * fig.get_figwidth()), 0.5)
+    ax.xaxis.set_label_coords(0.5, -XLABEL_OFFSET / (pos.height * fig.get_figheight()))
+
+
+def wrap(fig, text: str, size: float) -> str:
+    """``text`` in lines that fit the width of ``fig`` at ``size`` points, measured once
+    (matplotlib's ``wrap=True`` measures it word by word, which is slow)."""
+    from matplotlib.font_manager import FontProperties
+
+    renderer = fig.canvas.get_renderer()
+    width = renderer.get_text_width_height_descent(text, FontProperties(size=size), False)[0]
+    room = 0.95 * fig.bbox.width
+    if width <= room:
+        return text
+    chars = int(0.97 * len(text) * room / width)  # by the text's own mean glyph width
+    return "\n".join(textwrap.wrap(text, width=chars))

@@ -1,0 +1,18 @@
+"""The HTML report: one self-contained file from a run folder, a sweep result or an
+identification output (``servogantry report``); ``servogantry run`` writes one too."""
+
+from servogantry.comparison.report.sources import (
+    ReportSourceError,
+    write_identification_report,
+    write_report,
+    write_run_report,
+    write_sweep_report,
+)
+
+__all__ = [
+    "ReportSourceError",
+    "write_identification_report",
+    "write_report",
+    "write_run_report",
+    "write_sweep_report",
+]

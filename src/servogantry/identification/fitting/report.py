@@ -1,0 +1,182 @@
+"""Fit results: one estimate with its interval, and one fit's report.
+
+When an estimate counts as poorly identifiable is told in
+:mod:`servogantry.identification.fitting`; :func:`.least_squares_fit`
+applies those checks.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from servogantry.models.friction import FRICTION_MODELS, FrictionModel
+from servogantry.models.parameters import Axis
+
+__all__ = ["CONFIDENCE", "Estimate", "FitReport", "IdentifiabilityWarning"]
+
+#: Level of the reported confidence intervals.
+CONFIDENCE = 0.95
+
+
+class IdentifiabilityWarning(UserWarning):
+    """A parameter the data do not determine (named in the message)."""
+
+
+@dataclass(frozen=True)
+class Estimate:
+    """One fitted parameter.
+
+    Parameters
+    ----------
+    name : str
+        Parameter symbol of docs/theory.md (``M``, ``Fc``, ``beta1``, ...).
+    value : float
+        Estimate, SI unit ``unit``.
+    stderr : float
+        Standard error (inf when not determined).
+    low, high : float
+        95 % confidence interval.
+    unit : str
+        SI unit.
+    identified : bool
+        False when poorly identifiable (see module docstring).
+    note : str
+        Why not identified, or how the value was obtained.
+    nuisance : bool
+        A parameter fitted only to absorb an effect (offset, Coulomb term of
+        the plant fit); not checked for identifiability.
+    """
+
+    name: str
+    value: float
+    stderr: float
+    low: float
+    high: float
+    unit: str
+    identified: bool = True
+    note: str = ""
+    nuisance: bool = False
+
+    @property
+    def relative_halfwidth(self) -> float:
+        """``(high - low) / (2 |value|)`` (inf for a zero estimate)."""
+        return (self.high - self.low) / (2 * abs(self.value)) if self.value else math.inf
+
+    def record(self) -> dict[str, Any]:
+        """Plain-float mapping for the parameter file's ``identification`` section."""
+        out = {
+            "value": float(self.value),
+            "stderr": float(self.stderr),
+            "low": float(self.low),
+            "high": float(self.high),
+            "unit": self.unit,
+            "identified": bool(self.identified),
+        }
+        if self.note:
+            out["note"] = self.note
+        if self.nuisance:
+            out["nuisance"] = True
+        return out
+
+
+@dataclass
+class FitReport:
+    """Outcome of one identification.
+
+    Parameters
+    ----------
+    experiment : str
+        ``"plant"``, ``"static"`` or ``"dynamic"``.
+    estimates : dict of str to Estimate
+        Fitted (and derived) parameters in report order.
+    assumed : dict of str to float
+        Values taken as known (e.g. ``K_F``, ``K_u`` from a datasheet, the
+        static friction used by the dynamic fit).
+    warnings : list of str
+        Every identifiability and data caveat, as also issued with
+        :func:`warnings.warn`.
+    axis_fields : dict
+        What to write under ``axis:`` of the parameter file.
+    friction_fields : dict or None
+        What to write under ``friction:`` (with ``model``), or None.
+    residual_rms : float
+        RMS of the residuals at the solution (unit of the fitted signal).
+    residual_unit : str
+        ``"N"`` or ``"m"``.
+    n_used : int
+        Number of residuals (samples or plateaus) in the fit.
+    success : bool
+        ``least_squares`` converged.
+    message : str
+        Its message.
+    nfev : int
+        Residual evaluations.
+    source : str
+        Data source name.
+    curves : dict of str to array
+        Data for the figures (:mod:`.figures`).
+    """
+
+    experiment: str
+    estimates: dict[str, Estimate]
+    assumed: dict[str, float]
+    warnings: list[str]
+    axis_fields: dict[str, float]
+    friction_fields: dict[str, Any] | None
+    residual_rms: float
+    residual_unit: str
+    n_used: int
+    success: bool
+    message: str
+    nfev: int
+    source: str
+    curves: dict[str, np.ndarray] = field(default_factory=dict)
+
+    def __getitem__(self, name: str) -> Estimate:
+        return self.estimates[name]
+
+    @property
+    def axis(self) -> Axis | None:
+        """The identified stage (unset fields at ``Axis()`` defaults), or None."""
+        return Axis(**self.axis_fields) if self.axis_fields else None
+
+    @property
+    def friction(self) -> FrictionModel | None:
+        """The identified friction model, or None."""
+        if not self.friction_fields:
+            return None
+        fields = dict(self.friction_fields)
+        return FRICTION_MODELS[fields.pop("model")](**fields)
+
+    def not_identified(self) -> list[str]:
+        """Names of the non-nuisance parameters flagged poorly identifiable."""
+        return [e.name for e in self.estimates.values() if not e.identified and not e.nuisance]
+
+    def record(self) -> dict[str, Any]:
+        """The ``identification.<experiment>`` section of the parameter file."""
+        return {
+            "data": self.source,
+            "estimates": {k: e.record() for k, e in self.estimates.items()},
+            "assumed": {k: float(v) for k, v in self.assumed.items()},
+            "not_identified": self.not_identified(),
+            "warnings": list(self.warnings),
+            "residual_rms": float(self.residual_rms),
+            "residual_unit": self.residual_unit,
+            "n_used": int(self.n_used),
+            "converged": bool(self.success),
+        }
+
+    def summary(self) -> str:
+        """Plain-text table of the estimates and warnings."""
+        lines = [f"{self.experiment} fit of {self.source} ({self.n_used} residuals)"]
+        for e in self.estimates.values():
+            flag = "" if e.identified or e.nuisance else "  NOT IDENTIFIED"
+            lines.append(
+                f"  {e.name:8s} = {e.value:.6g} {e.unit}  95% [{e.low:.6g}, {e.high:.6g}]{flag}"
+            )
+        lines += [f"  warning: {w}" for w in self.warnings]
+        return "\n".join(lines)

@@ -1,0 +1,45 @@
+"""The fixed-rate real-time loop and its non-blocking log.
+
+- :mod:`~servogantry.realtime.loop.runner`: :class:`RealtimeLoop`, the loop
+  itself (release timing, deadline misses, stopping) and its compiled
+  per-sample step ``control_sample``;
+- :mod:`~servogantry.realtime.loop.result`: :class:`LoopResult` and
+  :class:`LoopStatus`, what a run did (jitter statistics, summary);
+- :mod:`~servogantry.realtime.loop.log`: the log's columns, the preallocated
+  ring of rows and the sinks (memory);
+- :mod:`~servogantry.realtime.loop.logfile`: the crash-safe Parquet/CSV log
+  file, :func:`read_log` and :func:`recover_log`;
+- :mod:`~servogantry.realtime.loop.writer`: the thread that drains the ring
+  into a sink.
+"""
+
+from servogantry.realtime.loop.log import (
+    INT_COLUMNS,
+    LOG_COLUMNS,
+    LogSink,
+    MemorySink,
+    RingLog,
+)
+from servogantry.realtime.loop.logfile import FLUSH_SECONDS, FileSink, read_log, recover_log
+from servogantry.realtime.loop.result import LoopResult, LoopStatus
+from servogantry.realtime.loop.runner import MAX_RATE, RealtimeLoop, check_loop_work, control_sample
+from servogantry.realtime.loop.writer import LogWriter
+
+__all__ = [
+    "FLUSH_SECONDS",
+    "INT_COLUMNS",
+    "LOG_COLUMNS",
+    "MAX_RATE",
+    "FileSink",
+    "LogSink",
+    "LogWriter",
+    "LoopResult",
+    "LoopStatus",
+    "MemorySink",
+    "RealtimeLoop",
+    "RingLog",
+    "check_loop_work",
+    "control_sample",
+    "read_log",
+    "recover_log",
+]

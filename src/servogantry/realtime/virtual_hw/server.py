@@ -1,0 +1,222 @@
+"""The virtual stage in wall-clock time behind the UDP protocol."""
+
+from __future__ import annotations
+
+import heapq
+import math
+import select
+import socket
+import time
+
+from servogantry.models.base import ParameterError
+from servogantry.realtime import protocol as wire
+from servogantry.realtime.faults import FaultInjector, FaultSchedule
+from servogantry.realtime.virtual_hw.stage import (
+    DEFAULT_COMMAND_TIMEOUT,
+    VirtualStage,
+    _check_timeout,
+)
+
+
+class VirtualHardwareServer:
+    """The UDP virtual hardware (``servogantry virtual-hw``).
+
+    Parameters
+    ----------
+    stage : VirtualStage
+        The simulated stage; its time is the server's clock (seconds since
+        the server was created).
+    host : str
+        Address to bind (default the loopback ``127.0.0.1``).
+    port : int
+        UDP port; 0 picks a free one (see ``address``).
+    rate : float
+        Encoder sample (and position packet) rate [Hz]; > 0.
+    faults : FaultSchedule, optional
+        Faults; the fault clock starts at the first command with ENABLE.
+    command_timeout : float
+        Drive-side watchdog [s]: the amplifier switches off when no command
+        has arrived for this long (the next command switches it on again);
+        0 disables it.
+    """
+
+    def __init__(
+        self,
+        stage: VirtualStage,
+        host: str = "127.0.0.1",
+        port: int = 0,
+        rate: float = 2000.0,
+        faults: FaultSchedule | None = None,
+        command_timeout: float = DEFAULT_COMMAND_TIMEOUT,
+    ) -> None:
+        if not (math.isfinite(rate) and rate > 0):
+            raise ParameterError(f"virtual-hw: rate = {rate!r}: must be a finite number > 0 Hz")
+        self.stage = stage
+        self.rate = float(rate)
+        self.command_timeout = _check_timeout(command_timeout)
+        self._last_command = -math.inf
+        self.schedule = faults or FaultSchedule()
+        self.faults = FaultInjector(self.schedule)
+        self._sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        try:
+            self._sock.bind((host, int(port)))
+        except OSError as err:
+            self._sock.close()
+            raise ParameterError(f"virtual-hw: cannot bind udp://{host}:{port} ({err})") from None
+        self._sock.setblocking(False)
+        self.address: tuple[str, int] = self._sock.getsockname()
+        self._origin = time.perf_counter()
+        self._stop = False
+        self._client = None
+        self._enabled = False
+        self._t_enable: float | None = None
+        self._last_cmd_seq = -1
+        self._seq = 0
+        self._pending: list[tuple[float, int, bytes]] = []
+        self._rx = bytearray(2048)
+        self.counts = {"samples": 0, "positions_sent": 0, "commands_received": 0,
+                       "commands_out_of_order": 0, "packets_malformed": 0, "clients": 0,
+                       "watchdog_trips": 0}  # fmt: skip
+
+    def now(self) -> float:
+        """The server's clock [s]."""
+        return time.perf_counter() - self._origin
+
+    def stop(self) -> None:
+        """Ask :meth:`serve` to return (safe from a signal handler)."""
+        self._stop = True
+
+    def _fault_time(self, t: float) -> float:
+        return t - self._t_enable if self._t_enable is not None else -math.inf
+
+    def _send(self, packet: bytes) -> None:
+        if self._client is None:
+            return
+        try:
+            self._sock.sendto(packet, self._client)
+            self.counts["positions_sent"] += 1
+        except OSError:
+            pass
+
+    def _drain(self, exit_on_bye: bool) -> None:
+        buf = self._rx
+        while True:
+            try:
+                n, addr = self._sock.recvfrom_into(buf)
+            except BlockingIOError:
+                return
+            except OSError:
+                return
+            try:
+                fields = wire.decode(memoryview(buf)[:n])
+            except wire.ProtocolError:
+                self.counts["packets_malformed"] += 1
+                continue
+            kind = fields[0]
+            if kind == wire.HELLO:
+                if addr != self._client:
+                    self.counts["clients"] += 1
+                    self._last_cmd_seq = -1
+                self._client = addr
+            elif kind == wire.BYE:
+                if addr == self._client:
+                    self._client = None
+                    self._enabled = False
+                    self.stage.advance(self.now())
+                    self.stage.apply(0.0)
+                    if exit_on_bye:
+                        self._stop = True
+            elif kind == wire.COMMAND:
+                self._command(addr, *fields[1:])
+
+    def _command(self, addr, seq: int, t_send: float, u: float, flags: int) -> None:
+        if addr != self._client:
+            self.counts["clients"] += 1
+            self._client = addr
+            self._last_cmd_seq = -1
+        if seq <= self._last_cmd_seq:
+            self.counts["commands_out_of_order"] += 1
+            return
+        self._last_cmd_seq = seq
+        self.counts["commands_received"] += 1
+        t = self.now()
+        enable = bool(flags & wire.FLAG_ENABLED)
+        if enable and self._t_enable is None:
+            self._t_enable = t
+        tf = self._fault_time(t)
+        if self.faults.command_lost(tf):
+            return
+        self._last_command = t
+        self.stage.advance(t)
+        self._enabled = enable
+        self.stage.apply(self.faults.applied_command(tf, u) if enable else 0.0)
+
+    def _sample(self, t: float) -> None:
+        stage = self.stage
+        stage.advance(t)
+        tf = self._fault_time(t)
+        t_sample, y = self.faults.sensor(tf, t, stage.measure())
+        self.counts["samples"] += 1
+        if self._client is None:
+            return
+        latency = self.faults.position_latency(tf)
+        flags = wire.FLAG_ENABLED if self._enabled else 0
+        packet = wire.encode_position(self._seq, t_sample, y, stage.u_applied, flags)
+        self._seq += 1
+        if latency is None:
+            return
+        if latency > 0.0:
+            heapq.heappush(self._pending, (t + latency, self._seq, packet))
+        else:
+            self._send(packet)
+
+    def serve(self, duration: float | None = None, exit_on_bye: bool = False) -> dict:
+        """Run until :meth:`stop`, ``duration`` or (with ``exit_on_bye``) a client's BYE.
+
+        Parameters
+        ----------
+        duration : float, optional
+            Return after this many seconds [s] of the server's clock.
+        exit_on_bye : bool
+            Return when the client says BYE.
+
+        Returns
+        -------
+        dict
+            Counters: samples, packets sent, commands received, fault effects.
+        """
+        period = 1.0 / self.rate
+        sock = self._sock
+        next_sample = self.now()
+        while not self._stop:
+            now = self.now()
+            if duration is not None and now >= duration:
+                break
+            wake = min(next_sample, self._pending[0][0]) if self._pending else next_sample
+            timeout = wake - now
+            if timeout > 0.0:
+                select.select([sock], [], [], timeout)
+            self._drain(exit_on_bye)
+            now = self.now()
+            t_off = self._last_command + self.command_timeout
+            if self._enabled and self.command_timeout > 0 and t_off < now:
+                self.stage.advance(t_off)  # the drive's watchdog: no command for too long
+                self.stage.apply(0.0)
+                self._enabled = False
+                self.counts["watchdog_trips"] += 1
+            while self._pending and self._pending[0][0] <= now:
+                self._send(heapq.heappop(self._pending)[2])
+            if now >= next_sample:
+                self._sample(now)
+                next_sample += period
+                if next_sample < now - period:  # stalled: no burst of catch-up samples
+                    next_sample = now + period
+        return self.stats()
+
+    def stats(self) -> dict:
+        """Counters of the server and of the injected faults."""
+        return {**self.counts, **self.faults.counts, "rhs_evaluations": self.stage.evaluations}
+
+    def close(self) -> None:
+        """Close the socket."""
+        self._sock.close()

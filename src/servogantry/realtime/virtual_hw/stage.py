@@ -1,0 +1,141 @@
+"""The true stage of a scenario, advanced with the command held.
+
+Also the drive-side command watchdog's default and check, shared by the two
+front ends (:mod:`~servogantry.realtime.virtual_hw.simulated`,
+:mod:`~servogantry.realtime.virtual_hw.server`).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba as nb
+import numpy as np
+
+from servogantry.models.base import ParameterError
+from servogantry.models.plant import N_STATES, WORK_ROWS, plant_step_rk4
+from servogantry.simulation.engine import minimum_substeps
+from servogantry.simulation.scenario import Scenario
+
+
+@nb.njit(cache=True)
+def advance_plant(t0, t1, x, force, ap, fp, dp, h_max, substeps, max_rate_step, work):
+    """Integrate the plant from ``t0`` to ``t1`` [s] at constant ``force`` [N].
+
+    Equal RK4 steps of at most ``h_max`` [s] (each sub-stepped as in
+    :func:`~servogantry.models.plant.plant_step_rk4`); ``x`` is updated in
+    place; returns the number of right-hand-side evaluations.
+    """
+    span = t1 - t0
+    if not span > 0.0:
+        return 0
+    n = int(math.ceil(span / h_max - 1e-9))
+    if n < 1:
+        n = 1
+    h = span / n
+    if n == 1 and abs(span - h_max) <= 1e-12 * h_max:
+        h = h_max  # one period: the exact step of the sampled-data engine, not t1 - t0 rounded
+    evals = 0
+    for i in range(n):
+        evals += plant_step_rk4(t0 + i * h, h, x, force, force, ap, fp, dp, substeps,
+                                max_rate_step, work)  # fmt: skip
+    return evals
+
+
+#: Default drive-side command watchdog [s].
+DEFAULT_COMMAND_TIMEOUT = 0.05
+
+
+def _check_timeout(value: float) -> float:
+    if not (math.isfinite(value) and value >= 0):
+        raise ParameterError(f"command_timeout = {value!r}: must be a finite number >= 0 s")
+    return float(value)
+
+
+class VirtualStage:
+    """The true stage of a scenario, advanced in time with the command held.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        A single-axis scenario: its ``axis``, ``friction``, ``disturbance``,
+        ``sensor`` (resolution, noise and seed) and ``integrator``.
+    step : float
+        Longest RK4 step [s] (each sub-stepped per ``scenario.integrator``); > 0.
+    initial_state : (float, float, float)
+        Position [m], velocity [m/s] and bristle deflection [m] at ``t = 0``.
+    """
+
+    def __init__(
+        self,
+        scenario: Scenario,
+        step: float = 1e-4,
+        initial_state: tuple[float, float, float] = (0.0, 0.0, 0.0),
+    ) -> None:
+        if scenario.is_gantry:
+            raise ParameterError(
+                f"scenario {scenario.name!r} has a 2-D trajectory: the virtual hardware "
+                "simulates one axis"
+            )
+        if not (math.isfinite(step) and step > 0):
+            raise ParameterError(f"VirtualStage: step = {step!r}: must be a finite number > 0 s")
+        if len(initial_state) != N_STATES or not all(map(math.isfinite, initial_state)):
+            raise ParameterError(
+                f"VirtualStage: initial_state = {initial_state!r}: 3 finite numbers"
+            )
+        self.scenario = scenario
+        self.ap = scenario.axis.to_array()
+        self.fp = scenario.friction.to_array()
+        self.dp = scenario.disturbance.to_array()
+        self.step = float(step)
+        self.substeps = minimum_substeps(scenario.integrator, scenario.axis, scenario.friction,
+                                          self.step)  # fmt: skip
+        self.max_rate_step = scenario.integrator.max_rate_step
+        self.x = np.array(initial_state, dtype=np.float64)
+        self.t = 0.0
+        self.force = 0.0
+        self.u_applied = 0.0
+        self.evaluations = 0
+        self._work = np.empty((WORK_ROWS, N_STATES))
+        self.resolution = scenario.sensor.resolution
+        self.noise_rms = scenario.sensor.noise_rms
+        self._rng = np.random.default_rng(scenario.sensor.seed)
+        # compile (or load from the cache) now, not when the first packet is due
+        advance_plant(0.0, 0.0, self.x, 0.0, self.ap, self.fp, self.dp, self.step, self.substeps,
+                      self.max_rate_step, self._work)  # fmt: skip
+
+    def advance(self, t: float) -> None:
+        """Integrate up to time ``t`` [s] (no-op if ``t`` is not later).
+
+        Parameters
+        ----------
+        t : float
+            Target time [s].
+        """
+        if t > self.t:
+            self.evaluations += advance_plant(
+                self.t, t, self.x, self.force, self.ap, self.fp, self.dp, self.step,
+                self.substeps, self.max_rate_step, self._work,
+            )  # fmt: skip
+            self.t = t
+
+    def apply(self, u: float) -> None:
+        """Hold command ``u`` [V] from now on (clipped at ``u_max``; NaN: zero).
+
+        Parameters
+        ----------
+        u : float
+            Command [V].
+        """
+        u_max = self.ap[4]
+        u = min(max(u, -u_max), u_max) if math.isfinite(u) else 0.0
+        self.u_applied = u
+        self.force = self.ap[3] * u
+
+    def measure(self) -> float:
+        """The encoder reading [m] now: true position + noise, quantised."""
+        y = self.x[0]
+        if self.noise_rms > 0.0:
+            y += self._rng.normal(0.0, self.noise_rms)
+        q = self.resolution
+        return q * math.floor(y / q + 0.5) if q > 0.0 else y
