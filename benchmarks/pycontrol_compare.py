@@ -11,10 +11,12 @@ plant as a discrete ``nlsys`` whose update is the sampled-data RK4 map, the
 controller as a discrete ``nlsys``, ``interconnect`` + ``input_output_response``)
 in a subprocess with this interpreter, then servogantry on the same horizon with
 the anchor's configuration, and prints one JSON line with both wall times
-(servogantry: best of ``--repeats`` after warm-up; python-control: one run,
-it takes seconds), ``speedup`` = python-control / servogantry (target >= 60),
-both RMS errors and their relative difference (should be <= 1e-3), and the
-shipped C loop (``benchmarks/reference/closed_loop.c``, ``anchors.C_FLAGS``,
+(servogantry: best of ``--repeats`` after warm-up, interleaved with the C
+runs; python-control: one run, it takes seconds), ``speedup`` =
+python-control / servogantry (target >= 60), both RMS errors and their
+relative difference (should be <= 1e-3; the shipped peer performs
+servogantry's operations, so it is at the print precision), and the shipped
+C loop (``benchmarks/reference/closed_loop.c``, ``anchors.C_FLAGS``,
 same horizon, best of ``--repeats``) with the ratios of both to it.
 ``--anchor-dir DIR`` (or ``$SERVOGANTRY_ANCHOR_DIR``) runs the
 ``pycontrol_peer.py`` and ``closed_loop.c`` of DIR instead.
@@ -30,10 +32,9 @@ from anchors import (
     anchor_dir,
     anchor_simulation,
     describe,
-    run_c_anchor,
     run_pycontrol_peer,
 )
-from closed_loop import best_of
+from closed_loop import interleaved_best
 
 import servogantry as sg
 
@@ -47,9 +48,12 @@ def main(argv: list[str] | None = None) -> None:
     args = parser.parse_args(argv)
 
     folder = anchor_dir(args.anchor_dir)
-    c = run_c_anchor(folder, args.controller, args.repeats, f"T={args.horizon:g}")
     peer = run_pycontrol_peer(folder, args.controller, args.horizon)
-    ours, result = best_of(anchor_simulation(args.controller, duration=args.horizon), args.repeats)
+    ours, result, c_best = interleaved_best(
+        anchor_simulation(args.controller, duration=args.horizon), args.controller,
+        args.repeats, {"c": (folder, (f"T={args.horizon:g}",))},
+    )  # fmt: skip
+    c = c_best["c"]
     rms = sg.tracking_metrics(result)["rms_error"]
     print(json.dumps({
         "benchmark": "pycontrol_compare",

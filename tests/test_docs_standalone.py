@@ -30,6 +30,9 @@ _PATTERNS = {
     "former design note": re.compile(re.escape(_DESIGN) + r"(?:asmc|scenarios)\.md"),
     "former style guide": re.compile(r"\bSTYLE" + r"\.md\b"),
     "shared folder outside the repository": re.compile(r"\.\./" + "shared" + r"\b"),
+    "files of the shared folder": re.compile(
+        r"(?<!\.\./)\b" + "shared" + r"/(?:bench|design|seed)\b"
+    ),
     "absolute path of a machine": re.compile(
         r"(?<![\w.~/-])/(?:" + "wo" + r"rk|home|Users|root)/[\w.-]+"
     ),
@@ -111,14 +114,15 @@ def test_the_checker_finds_each_kind_of_reference(tmp_path):
         "see " + _DESIGN + "asmc.md section 7",
         "defaults of " + _DESIGN + "scenarios.md",
         "as STYLE" + ".md says",
-        "the anchor in ../" + "shared/bench",
+        "the anchor in ../" + "shared" + "/bench",
         "a file at /" + "work/main/src",
         "[up](../../elsewhere.md)",
+        "figures of " + "shared" + "/bench/INTEGRATORS.md",
         "fine: docs/theory.md, https://example.org/work/x, [ok](docs/theory.md)",
     ]
     bad.write_text("\n".join(lines))
     hits = outside_references(bad, bad.read_text(), root=tmp_path)
-    assert [h.split(":")[1] for h in hits] == ["1", "2", "3", "4", "5", "6"], hits
+    assert [h.split(":")[1] for h in hits] == ["1", "2", "3", "4", "5", "6", "7"], hits
 
 
 def test_binary_files_are_skipped(tmp_path):

@@ -31,7 +31,7 @@ TWO_PI = 2.0 * math.pi
 # The requirement: max position difference below 1e-3 of the trace's range.
 REQUIRED_REL = 1e-3
 # Regression guard: RK4 with >= 10 sub-steps per sample is ~1e-10 relative here
-# (shared/bench/INTEGRATORS.md: 9.6e-11), and Radau at rtol 1e-10 itself scatters
+# (benchmarks/integrators.py: about 5e-10 against Radau), and Radau at rtol 1e-10 itself scatters
 # ~1e-9 relative, so 1e-7 only trips on a real loss of accuracy.
 GUARD_REL = 1e-7
 

@@ -101,7 +101,8 @@ def test_scheduler_that_is_not_dask_is_a_clear_error(tmp_path, garbage):
     assert "Traceback" not in output and "MemoryError" not in output, output
     assert sorted(p.name for p in tmp_path.iterdir()) == ["s.yaml"]  # no .parts, no .lock
     assert seconds < 60  # 2 s of handshake timeout plus the interpreter's start
-    assert rss_mb < 1000, f"peak RSS {rss_mb:.0f} MB"
+    # bound: far below the 3 EiB once asked for; a cold numba cache compiles here (~1.1 GB)
+    assert rss_mb < 1500, f"peak RSS {rss_mb:.0f} MB"
 
 
 def test_second_concurrent_sweep_is_refused_and_the_result_is_complete(tmp_path):
