@@ -297,17 +297,17 @@ def simulate_gantry(
 ) -> GantryResult:
     """Run the X-Y gantry on a 2-D trajectory.
 
+    Every parameter set (in ``axes``, ``frictions``, ..., ``coupling``,
+    ``integrator``) may also be given as a mapping of its fields, as in
+    :func:`~servogantry.simulate`; a wrong type is a ``ParameterError``
+    naming the argument.
+
     Parameters
     ----------
     controllers : (Controller, Controller)
         The X and Y controllers (independent instances, any built-in type).
     trajectory : Trajectory2D
         Desired path (``servogantry.simulation.paths``).
-
-    Every parameter set (in ``axes``, ``frictions``, ..., ``coupling``,
-    ``integrator``) may also be given as a mapping of its fields, as in
-    :func:`~servogantry.simulate`; a wrong type is a ``ParameterError``
-    naming the argument.
     duration : float
         Simulated time [s].
     Ts : float
