@@ -118,7 +118,7 @@ def test_the_checker_finds_each_kind_of_reference(tmp_path):
         "a file at /" + "work/main/src",
         "[up](../../elsewhere.md)",
         "figures of " + "shared" + "/bench/INTEGRATORS.md",
-        "fine: docs/theory.md, https://example.org/work/x, [ok](docs/theory.md)",
+        "fine: docs/theory.md, https://example.org/" + "wo" + "rk/x, [ok](docs/theory.md)",
     ]
     bad.write_text("\n".join(lines))
     hits = outside_references(bad, bad.read_text(), root=tmp_path)
