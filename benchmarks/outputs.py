@@ -14,6 +14,9 @@ line with
 - ``simulate_s``: the simulations (best of ``--repeat``),
 - ``write_s``: writing every output (best of ``--repeat``; target <= 2 s for the
   default run on the 2-core machine), ``write_s_all``: every repetition,
+- ``write_cpu_s``: the CPU time of that writing, all threads (best of ``--repeat``:
+  above ``write_s`` when the trace thread ran beside the figures, below it when
+  other work on the machine held the cores),
 - ``load_before``, ``load_after``: the 1-minute load average around the
   measurement (the machine is shared: a write time means little without it),
 - ``bytes``: the folder's total size (target <= 25 MB = 25e6 bytes for the
@@ -45,15 +48,16 @@ def once(scenario_name: str, traces: str) -> dict:
     simulate_s = time.perf_counter() - t0
     with tempfile.TemporaryDirectory() as tmp:
         target = Path(tmp) / "run"
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         staging = staging_folder(target)
         write_comparison(comparison, staging, traces=traces)
         commit_folder(staging, target)
-        write_s = time.perf_counter() - t0
+        write_s, write_cpu_s = time.perf_counter() - t0, time.process_time() - c0
         files = {str(p.relative_to(target)): p.stat().st_size
                  for p in sorted(target.rglob("*")) if p.is_file()}  # fmt: skip
     return {"scenario": scenario.name, "controllers": list(comparison.results),
-            "simulate_s": simulate_s, "write_s": write_s, "files": files}  # fmt: skip
+            "simulate_s": simulate_s, "write_s": write_s, "write_cpu_s": write_cpu_s,
+            "files": files}  # fmt: skip
 
 
 def main() -> None:
@@ -82,6 +86,7 @@ def main() -> None:
         "simulate_s": round(min(r["simulate_s"] for r in runs), 3),
         "write_s": round(min(r["write_s"] for r in runs), 3),
         "write_s_all": [round(r["write_s"], 3) for r in runs],
+        "write_cpu_s": round(min(r["write_cpu_s"] for r in runs), 3),
         "load_before": round(load_before, 2), "load_after": round(os.getloadavg()[0], 2),
         "bytes": sum(files.values()), "files": files,
     }))  # fmt: skip

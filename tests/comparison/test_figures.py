@@ -165,8 +165,8 @@ def _pixels(path) -> np.ndarray:
 
 
 def test_a_reused_figure_draws_what_a_fresh_one_does(drawn, tmp_path):
-    """The command figure drawn on its own (fresh axes) and after six other figures on the
-    same axes are the same picture."""
+    """The command figure drawn on its own (fresh axes) and after other figures (time
+    series, a log scale, bar charts with fixed ticks) on the same axes: the same picture."""
     comparison, _, _ = drawn
     fresh = plotting.Sheets(tmp_path, "caption")
     res = comparison.results
@@ -175,6 +175,8 @@ def test_a_reused_figure_draws_what_a_fresh_one_does(drawn, tmp_path):
     for signal in ("error", "friction_force", "reference"):  # other contents first
         figures._signal_panels(reused, res, signal, 1e6, "y [µm]", "other", 0.0, 1.5, "x.png")
     figures._friction_figure(reused, res, 0.5, 1.5, "other", "")
+    figures.summary_figure(comparison, tmp_path / "summary.png", reused)  # bars, fixed ticks
+    reused.caption = "caption"  # (the summary put the run's own)
     again = figures._signal_panels(reused, res, "command", 1.0, "u [V]", "t", 0.5, 1.5, "b.png")
     np.testing.assert_array_equal(_pixels(path), _pixels(again))
 
@@ -222,3 +224,61 @@ def test_figure_cache_hands_back_blank_panels():
     assert fig.get_suptitle() == "" and [t.get_text() for t in fig.texts] == [""]
     # the bottom visible panel carries the time axis' tick labels
     assert [ax.xaxis.get_tick_params()["labelbottom"] for ax in panels] == [False, True]
+    # a grid of other panels, fixed ticks and all, then panels again: default ticks
+    cache.release(again)
+    fig, grid = cache.grid(1, 3, 9, 3.4, width_ratios=(2, 1, 1))
+    assert fig is again and grid.shape == (1, 3) and all(ax.get_visible() for ax in grid[0])
+    grid[0, 0].bar([0, 1], [1, 2])
+    grid[0, 0].set_xticks([0, 1], ["a", "b"])
+    cache.release(fig)
+    _, panels = cache.stack(3, 9, 5.4)
+    assert all(type(ax.xaxis.get_major_locator()).__name__ == "AutoLocator" for ax in panels)
+    assert all(not ax.patches and not ax.containers for ax in panels)
+
+
+def test_figures_drawn_in_two_processes_are_the_figures_drawn_in_one(drawn, tmp_path, monkeypatch):
+    """draw_in_two: the second process draws every other figure, and the folder holds the
+    same files with the same pixels as one process drawing them all; a second process
+    that fails leaves nothing missing (this one draws everything)."""
+    import os
+
+    comparison, _, _ = drawn
+    one = tmp_path / "one"
+    one.mkdir()
+    expected = figures.write_figures(comparison, one)
+    original = plotting.save_png
+
+    def signed(fig, path):  # which process wrote it
+        path.with_suffix(".pid").write_text(str(os.getpid()))
+        return original(fig, path)
+
+    monkeypatch.setattr(plotting, "save_png", signed)
+    monkeypatch.setattr(plotting.threading, "active_count", lambda: 1)  # a fork is allowed here
+
+    def draw(out):
+        return plotting.draw_in_two(lambda sheets: figures.write_figures(comparison, out, sheets),
+                                    out)()  # fmt: skip
+
+    two = tmp_path / "two"
+    two.mkdir()
+    written = draw(two)
+    assert [p.name for p in written] == [p.name for p in expected]
+    writers = [(two / p.name).with_suffix(".pid").read_text() for p in expected]
+    assert set(writers[0::2]) == {str(os.getpid())} and str(os.getpid()) not in writers[1::2]
+    for p in expected:
+        np.testing.assert_array_equal(_pixels(two / p.name), _pixels(p), err_msg=p.name)
+
+    parent = os.getpid()
+
+    def fails_in_the_child(fig, path):
+        if os.getpid() != parent:
+            raise RuntimeError("the second process fails")
+        return signed(fig, path)
+
+    monkeypatch.setattr(plotting, "save_png", fails_in_the_child)
+    three = tmp_path / "three"
+    three.mkdir()
+    assert [p.name for p in draw(three)] == [p.name for p in expected]
+    for p in expected:
+        assert (three / p.name).with_suffix(".pid").read_text() == str(parent)
+        np.testing.assert_array_equal(_pixels(three / p.name), _pixels(p), err_msg=p.name)

@@ -9,13 +9,14 @@ resolution and where the gains came from.
 
 Drawing is most of the time ``servogantry run`` spends writing, so it is kept
 cheap without changing what is drawn: dense traces become a min/max envelope per
-pixel column (the same picture as every sample), figures of one layout are drawn
-in turn on the same axes, and texts are rasterised once per process
+pixel column (the same picture as every sample), every figure is drawn in turn on
+the same axes (laid out again), and texts are rasterised once per process
 (:mod:`servogantry.simulation.style`).
 """
 
 from __future__ import annotations
 
+from functools import partial
 from pathlib import Path
 
 import numpy as np
@@ -36,7 +37,6 @@ from servogantry.simulation.style import (
     TRUE_COLOUR,
     UM,
     line_style,
-    new_figure,
     plain_log_axis,
     styled,
 )
@@ -49,10 +49,10 @@ CONTOUR_METRICS = ("contour_rms", "contour_max", "reversal_peak")
 
 
 @styled
-def write_figures(comparison, out_dir: Path) -> list[Path]:
+def write_figures(comparison, out_dir: Path, sheets: Sheets | None = None) -> list[Path]:
     """Every figure of a comparison: :func:`comparison_figures`, and for a gantry
     :func:`gantry_figures` too (drawn on the same reused figures)."""
-    sheets = Sheets(out_dir, "")
+    sheets = sheets or Sheets(out_dir, "")
     written = comparison_figures(comparison, out_dir, sheets=sheets)
     if comparison.is_gantry:
         written += gantry_figures(comparison, out_dir, sheets=sheets)
@@ -75,7 +75,8 @@ def comparison_figures(comparison, out_dir: Path, sheets: Sheets | None = None) 
             sheets.caption = caption(comparison, next(iter(per_axis.values())))
             written += _axis_figures(comparison, per_axis, f"{title}, {axis} axis", sheets,
                                      f"_{axis}")  # fmt: skip
-    written.append(summary_figure(comparison, Path(out_dir) / "summary.png"))
+    summary = partial(summary_figure, comparison, Path(out_dir) / "summary.png", sheets)
+    written.append(sheets.draw("summary.png", summary))
     return written
 
 
@@ -89,23 +90,50 @@ def gantry_figures(comparison, out_dir: Path, sheets: Sheets | None = None) -> l
 
 
 def _axis_figures(comparison, res: dict, title: str, sheets: Sheets, suffix: str) -> list[Path]:
-    written = []
-    any_run = next(iter(res.values()))
     start = comparison.scenario.steady_after
     t_end = max(float(r.time[-1]) for r in res.values())
-    reversals = reversal_instants(any_run)
+    reversals = reversal_instants(next(iter(res.values())))
+    span = (start, t_end)
+    jobs = [(f"tracking{suffix}.png", partial(_tracking_figure, sheets, res, title, span,
+                                              reversals, suffix))]  # fmt: skip
+    panels = (("error", UM, "e [µm]", "tracking error", True),
+              ("command", 1.0, "u [V]", "command", False))  # fmt: skip
+    for signal, scale, ylabel, what, rms in panels:
+        name = f"{signal}{suffix}.png"
+        jobs.append((name, partial(_signal_panels, sheets, res, signal, scale, ylabel,
+                                   f"{title}: {what}", start, t_end, name, rms)))  # fmt: skip
+    if reversals.size:
+        jobs.append((f"reversal{suffix}.png", partial(_reversal_figure, sheets, res, reversals,
+                                                      start, title, suffix)))  # fmt: skip
+    jobs.append((f"friction{suffix}.png", partial(_friction_figure, sheets, res, start, t_end,
+                                                  title, suffix)))  # fmt: skip
+    adaptive = {n: r for n, r in res.items() if r.params["controller"].get("adapt")}
+    if adaptive:
+        jobs.append((f"estimates{suffix}.png", partial(_estimates_figure, sheets, adaptive,
+                                                       start, t_end, title, suffix)))  # fmt: skip
+    sliding = {n: r for n, r in res.items() if "s" in r.signal_names}
+    if sliding:
+        name = f"sliding{suffix}.png"
+        jobs.append((name, partial(_signal_panels, sheets, sliding, "s", MM, "s [mm/s]",
+                                   f"{title}: sliding variable", start, t_end, name)))  # fmt: skip
+    return [sheets.draw(name, job) for name, job in jobs]
 
-    # tracking: what the scenario asks (reference and velocity) and |e| of everyone, log scale
-    fig, (a, v, e) = sheets.panels(3)  # the layout of the panel figures: reused
+
+def _tracking_figure(sheets, res, title, span, reversals, suffix) -> Path:
+    """What the scenario asks (reference and its velocity) and |e| of every controller on a
+    log scale."""
+    any_run = next(iter(res.values()))
+    fig, (a, v, e) = sheets.panels(3)
     t = any_run.time
     a.plot(*envelope(t, any_run["reference"] * MM), color=TRUE_COLOUR, lw=1.0)
     a.set(ylabel="yd [mm]", title=f"{title}: reference yd, yd' and |tracking error e|")
     v.plot(*envelope(t, any_run["reference_velocity"] * MM), color=TRUE_COLOUR, lw=1.0)
     v.set(ylabel="yd' [mm/s]")
     for ax in (a, v, e):
-        shade(ax, start, t_end)
-        for tr in reversals:
-            ax.axvline(tr, color="0.6", lw=0.5, ls=":")
+        shade(ax, *span)
+        if reversals.size:  # one artist for all of them
+            ax.vlines(reversals, 0, 1, transform=ax.get_xaxis_transform(), colors="0.6",
+                      lw=0.5, linestyles=":")  # fmt: skip
     for name, r in res.items():
         ae = np.maximum(np.abs(r["error"]) * UM, 1e-4)  # floor 0.1 nm: log scale
         e.plot(*envelope(r.time, ae), lw=0.8, label=name, **line_style(name))
@@ -113,25 +141,7 @@ def _axis_figures(comparison, res: dict, title: str, sheets: Sheets, suffix: str
     plain_log_axis(e.yaxis)
     e.set(xlabel="time [s]", ylabel="|e| [µm] (log)")
     legend_right(e)
-    written.append(sheets.save(fig, f"tracking{suffix}.png", "dotted: reversals"))
-
-    panels = (("error", UM, "e [µm]", "tracking error", True),
-              ("command", 1.0, "u [V]", "command", False))  # fmt: skip
-    for signal, scale, ylabel, what, rms in panels:
-        written.append(_signal_panels(sheets, res, signal, scale, ylabel, f"{title}: {what}",
-                                      start, t_end, f"{signal}{suffix}.png", rms))  # fmt: skip
-    if reversals.size:
-        written.append(_reversal_figure(sheets, res, reversals, start, title, suffix))
-    written.append(_friction_figure(sheets, res, start, t_end, title, suffix))
-    adaptive = {n: r for n, r in res.items() if r.params["controller"].get("adapt")}
-    if adaptive:
-        written.append(_estimates_figure(sheets, adaptive, start, t_end, title, suffix))
-    sliding = {n: r for n, r in res.items() if "s" in r.signal_names}
-    if sliding:
-        written.append(_signal_panels(sheets, sliding, "s", MM, "s [mm/s]",
-                                      f"{title}: sliding variable", start, t_end,
-                                      f"sliding{suffix}.png"))  # fmt: skip
-    return written
+    return sheets.save(fig, f"tracking{suffix}.png", "dotted: reversals")
 
 
 def _signal_panels(sheets, res, signal, scale, ylabel, title, start, t_end, name, rms=False):
@@ -243,21 +253,28 @@ def _bars(ax, groups: list[str], values: dict[str, list[float]]) -> None:
 
 
 #: Summary labels of the error metrics (their names are in the table of the report).
-_SHORT = {"rms_error": "RMS", "max_error": "max", "mean_abs_error": "mean |e|",
-          "rms_error_steady": "RMS steady", "contour_rms": "RMS", "contour_max": "max",
-          "reversal_peak": "reversal peak"}  # fmt: skip
+_SHORT = {"rms_error": "RMS", "max_error": "max", "mean_abs_error": "mean\n|e|",
+          "rms_error_steady": "RMS\nsteady", "contour_rms": "RMS", "contour_max": "max",
+          "reversal_peak": "reversal\npeak"}  # fmt: skip
 
 
 @styled
-def summary_figure(comparison, path: Path) -> Path:
+def summary_figure(comparison, path: Path, sheets: Sheets | None = None) -> Path:
     """The metrics across controllers: the tracking errors side by side [µm], the RMS
     command [V] and its total variation per second [V/s]; a gantry has the errors of each
     axis, the contour error, and the command metrics of both axes side by side."""
     names = list(comparison.results)
     gantry = comparison.is_gantry
-    layout = [["x", "u", "tv"], ["y", "c", "c"]] if gantry else [["x", "u", "tv"]]
-    fig = new_figure(9, 0.9 + 2.5 * len(layout))
-    ax = fig.subplot_mosaic(layout, width_ratios=(2.2, 1, 1))
+    first = next(iter(comparison.results.values()))
+    sheets = sheets or Sheets(Path(path).parent, "")
+    sheets.caption = caption(comparison, first.x if gantry else first)
+    rows = 2 if gantry else 1
+    ratios = (2.1, 1.45, 1.45) if gantry else (2.2, 1, 1)
+    fig, grid = sheets.figure(0.9 + 2.5 * rows, rows, 3, width_ratios=ratios)
+    ax = {"x": grid[0, 0], "u": grid[0, 1], "tv": grid[0, 2]}
+    if gantry:
+        ax |= {"y": grid[1, 0], "c": grid[1, 1]}
+        grid[1, 2].set_visible(False)
 
     def metric(name, axis, key):
         return comparison.metrics[name][axis][key] if gantry else comparison.metrics[name][key]
@@ -284,6 +301,4 @@ def summary_figure(comparison, path: Path) -> Path:
         a.title.set_fontsize(9)
     fig.suptitle(f"{comparison.scenario.name} ({comparison.protocol} protocol): metrics",
                  fontsize=10)  # fmt: skip
-    first = next(iter(comparison.results.values()))
-    sheets = Sheets(Path(path).parent, caption(comparison, first.x if gantry else first))
     return sheets.save(fig, Path(path).name, wspace=0.45)

@@ -3,6 +3,7 @@ over time, and the quadrant glitches at the axes' velocity reversals."""
 
 from __future__ import annotations
 
+from functools import partial
 from pathlib import Path
 
 import numpy as np
@@ -35,9 +36,24 @@ def path_figures(comparison, sheets: Sheets) -> list[Path]:
     title = f"{scenario.name} ({comparison.protocol} protocol)"
     t = next(iter(res.values())).time
     contour = {name: r.contour_error for name, r in res.items()}  # a property: computed once
-    written = [_path_figure(comparison, contour, sheets, title)]
-
+    written = [sheets.draw("path.png", partial(_path_figure, comparison, contour, sheets, title))]
+    written.append(sheets.draw("contour.png", partial(_contour_figure, comparison, contour,
+                                                      sheets, title)))  # fmt: skip
     start = scenario.steady_after
+    reversals = np.asarray(scenario.trajectory.reversal_times(t))
+    steady = reversals[reversals >= start]
+    reversals = (steady if steady.size else reversals)[:4]
+    if reversals.size:
+        written.append(sheets.draw("reversals.png", partial(
+            _reversals_figure, comparison, contour, reversals, sheets, title)))  # fmt: skip
+    return written
+
+
+def _contour_figure(comparison, contour: dict, sheets: Sheets, title: str) -> Path:
+    """The contour error over time, a panel per controller."""
+    res = comparison.results
+    start = comparison.scenario.steady_after
+    t = next(iter(res.values())).time
     fig, axes = sheets.panels(len(res))
     for ax, (name, r) in zip(axes, res.items(), strict=True):
         ce = contour[name] * UM
@@ -54,14 +70,7 @@ def path_figures(comparison, sheets: Sheets) -> list[Path]:
     axes[-1].set_xlabel("time [s]")
     fig.suptitle(f"{title}: contour error e_c, the distance to the path (scaled on the "
                  "steady window)", fontsize=10)  # fmt: skip
-    written.append(sheets.save(fig, "contour.png"))
-
-    reversals = np.asarray(scenario.trajectory.reversal_times(t))
-    steady = reversals[reversals >= start]
-    reversals = (steady if steady.size else reversals)[:4]
-    if reversals.size:
-        written.append(_reversals_figure(comparison, contour, reversals, sheets, title))
-    return written
+    return sheets.save(fig, "contour.png")
 
 
 def _path_figure(comparison, contour: dict, sheets: Sheets, title: str) -> Path:
@@ -82,7 +91,7 @@ def _path_figure(comparison, contour: dict, sheets: Sheets, title: str) -> Path:
     factor = nice_factor(0.1 * size / worst) if worst > 0 else 1.0
     tree = cKDTree(dense)
     n = len(res)
-    fig, axes = sheets.figure(3.6 if n > 1 else 7.4, 1, n, sharex=True, sharey=True,
+    fig, axes = sheets.figure(3.6 if n > 1 else 7.4, 1, n, share="xy",
                               width=9.0 if n > 1 else 7.0)  # fmt: skip
     desired = dense[:: max(1, dense.shape[0] // PATH_POINTS)] * MM
     for ax, name in zip(axes[0], res, strict=True):
@@ -110,7 +119,7 @@ def _reversals_figure(comparison, contour: dict, reversals, sheets: Sheets, titl
     around = np.column_stack([reversals - delta, reversals + delta]).ravel()
     velocity = comparison.scenario.trajectory.sample(around)[:, :, 1]
     before, after = velocity[0::2], velocity[1::2]
-    fig, axes = sheets.figure(3.9, 1, reversals.size, sharex=False, sharey=True,
+    fig, axes = sheets.figure(3.9, 1, reversals.size, share="y",
                               width=max(9.0, 3.2 * reversals.size))  # fmt: skip
     for k, (ax, tr) in enumerate(zip(axes[0], reversals, strict=True)):
         ax.axvspan(0.0, window * 1e3, color=WINDOW_COLOUR, zorder=0, lw=0)

@@ -10,6 +10,7 @@ end, so a folder never mixes two runs' files.
 from __future__ import annotations
 
 import datetime
+import functools
 import json
 import math
 import os
@@ -21,6 +22,7 @@ from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 from servogantry.comparison.figures import write_figures
+from servogantry.comparison.plotting import draw_in_two
 from servogantry.comparison.run import Comparison
 from servogantry.simulation.results import package_version
 
@@ -148,20 +150,23 @@ def write_comparison(
     ``traces`` = ``"full"``, ``"decimated"`` or ``"none"``), PNG figures and
     ``report.html`` into ``out_dir``; returns the paths written.
 
-    The traces are written in a background thread while the figures are drawn.
+    The traces are written in a background thread while the figures are drawn, half of
+    them in a second process (:func:`~servogantry.comparison.plotting.draw_in_two`).
     ``progress(message)`` is called before each stage.
     """
     say = progress or (lambda _message: None)
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     pngs: list[Path] = []
+    if figures:  # forked first: a second process draws half the figures
+        say("drawing figures")
+        drawing = draw_in_two(functools.partial(write_figures, comparison, out_dir), out_dir)
     with ThreadPoolExecutor(max_workers=1) as pool:
         if traces != "none":
             say(f"writing traces ({traces}, {', '.join(formats)})")
         pending = pool.submit(write_traces, comparison, out_dir / "traces", traces, formats)
         if figures:
-            say("drawing figures")
-            pngs += write_figures(comparison, out_dir)
+            pngs += drawing()
         written = [write_metrics(comparison, out_dir / "metrics.json", command, pngs), *pngs]
         written += pending.result()
     if report:

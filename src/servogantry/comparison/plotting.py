@@ -3,7 +3,11 @@ steady-window scaling, the caption, the layout and the PNG writing (on reused fi
 
 from __future__ import annotations
 
+import multiprocessing
+import os
 import textwrap
+import threading
+from collections.abc import Callable
 from pathlib import Path
 
 # matplotlib and PIL load with this package, as the figures' module always did: at start-up
@@ -14,7 +18,7 @@ import numpy as np
 import PIL.PngImagePlugin  # noqa: F401
 
 from servogantry.comparison.run import GAINS_SOURCE
-from servogantry.simulation.style import WINDOW_COLOUR, FigureCache, save_png
+from servogantry.simulation.style import WINDOW_COLOUR, FigureCache, save_png, share_limits
 
 #: Points kept per curve: a min/max pair per bucket (about 2 per pixel column).
 ENVELOPE_BUCKETS = 1000
@@ -84,18 +88,29 @@ def legend_right(ax, **kwargs) -> None:
 
 
 class Sheets:
-    """Figures of one comparison written into ``out_dir``: blank figures by layout from a
-    :class:`~servogantry.simulation.style.FigureCache` (the costly axes are made once per
-    layout), a fixed layout and the caption at the foot of each."""
+    """Figures of one comparison written into ``out_dir``: blank figures from a
+    :class:`~servogantry.simulation.style.FigureCache` (the costly axes are made once and
+    laid out again for each figure), fixed margins and the caption at the foot of each.
 
-    def __init__(self, out_dir: Path, caption: str):
+    Figures go through :meth:`draw`; ``part = (k, n)`` makes only every n-th of them, from
+    the k-th on (another process makes the others: see :func:`draw_in_two`)."""
+
+    def __init__(self, out_dir: Path, caption: str, part: tuple[int, int] = (0, 1)):
         self.out_dir = Path(out_dir)
         self.caption = caption
         self.cache = FigureCache()
+        self.part = part
+        self._drawn = 0
 
-    def figure(self, height, rows=1, cols=1, sharex=True, sharey=False, width=WIDTH):
-        """A blank figure and its ``(rows, cols)`` axes."""
-        return self.cache.subplots(width, height, rows, cols, sharex=sharex, sharey=sharey)
+    def draw(self, name: str, build: Callable[[], Path]) -> Path:
+        """``build()`` (which saves the figure ``name``) if it is this part's, else nothing;
+        the figure's path either way."""
+        k, self._drawn = self._drawn, self._drawn + 1
+        return build() if k % self.part[1] == self.part[0] else self.out_dir / name
+
+    def figure(self, height, rows=1, cols=1, share="", width=WIDTH, width_ratios=None):
+        """A blank figure and its ``(rows, cols)`` axes (``share``: see FigureCache)."""
+        return self.cache.grid(rows, cols, width, height, share=share, width_ratios=width_ratios)
 
     def panels(self, n: int):
         """A blank figure of ``n`` stacked panels sharing the time axis, and the panels."""
@@ -109,6 +124,7 @@ class Sheets:
         fig.subplots_adjust(left=1.0 / width, right=1 - (1.8 if legend else 0.27) / width,
                             bottom=0.75 / height, top=1 - 0.55 / height, hspace=0.55,
                             wspace=wspace)  # fmt: skip
+        share_limits(fig)
         for ax in fig.axes:
             _place_labels(ax)
         text = self.caption + (f"; {note}" if note else "")
@@ -117,6 +133,50 @@ class Sheets:
         path = save_png(fig, self.out_dir / name)
         self.cache.release(fig)
         return path
+
+
+def draw_in_two(draw: Callable[[Sheets], list[Path]], out_dir: Path) -> Callable[[], list[Path]]:
+    """Start ``draw(sheets)`` (a function saving figures on ``sheets`` into ``out_dir``)
+    across two processes; returns ``finish()``, which draws this process's half and
+    returns every path written once the other half is done.
+
+    The second process is forked now, before the caller starts other work (the
+    comparison's traces); each process makes every other figure (:meth:`Sheets.draw`),
+    which about halves the drawing time on two cores. Without ``fork``, on one core or
+    with threads running (a fork would copy their locks), everything is drawn here, in
+    ``finish()``; so it is if the second process fails (its error is met again here).
+    """
+    out_dir = Path(out_dir)
+    methods = multiprocessing.get_all_start_methods()
+    if "fork" not in methods or (os.cpu_count() or 1) < 2 or threading.active_count() > 1:
+        return lambda: draw(Sheets(out_dir, ""))
+    context = multiprocessing.get_context("fork")
+    reader, writer = context.Pipe(duplex=False)
+    child = context.Process(target=_draw_part, args=(draw, out_dir, writer), daemon=True)
+    child.start()
+    writer.close()
+
+    def finish() -> list[Path]:
+        paths = draw(Sheets(out_dir, "", part=(0, 2)))
+        try:
+            done = reader.recv() == "done"
+        except EOFError:  # the process died
+            done = False
+        reader.close()
+        child.join()
+        return paths if done and child.exitcode == 0 else draw(Sheets(out_dir, ""))
+
+    return finish
+
+
+def _draw_part(draw, out_dir: Path, conn) -> None:
+    try:
+        draw(Sheets(out_dir, "", part=(1, 2)))
+        conn.send("done")
+    except BaseException as error:  # reported, then met again by the parent's own drawing
+        conn.send(repr(error))
+    finally:
+        conn.close()
 
 
 #: Distance of the axis labels from the spines [in]: fixed, so matplotlib need not measure

@@ -62,9 +62,23 @@ class Status(enum.IntEnum):
 PARQUET_OPTIONS = {"compression": "zstd", "compression_level": 3, "write_statistics": False}
 
 
+#: Evenly spaced samples of a column looked at first: when nearly all of them differ (a
+#: continuous signal), the column is taken to have many distinct values without counting
+#: them all (the choice decides the encoding only, never what is stored).
+DISTINCT_PROBE = 4096
+
+
 def parquet_options(columns: dict[str, np.ndarray]) -> dict:
-    """Writer options of :meth:`SimulationResult.to_parquet` for these columns."""
-    few = [c for c, v in columns.items() if v.size and np.unique(v).size * 4 < v.size]
+    """Writer options of :meth:`SimulationResult.to_parquet` for these columns: a dictionary
+    for a column with fewer distinct values than a quarter of its samples."""
+
+    def few_distinct(v: np.ndarray) -> bool:
+        probe = v[:: max(1, v.size // DISTINCT_PROBE)]
+        if not probe.size or np.unique(probe).size > 0.9 * probe.size:
+            return False
+        return np.unique(v).size * 4 < v.size
+
+    few = [c for c, v in columns.items() if few_distinct(v)]
     return {
         **PARQUET_OPTIONS,
         "use_dictionary": few,
@@ -188,8 +202,9 @@ class SimulationResult:
         import pyarrow.parquet as pq
 
         path = Path(path)
-        columns = {"time": self.time[::every]}
-        columns |= {name: self.signals[::every, j] for j, name in enumerate(self.signal_names)}
+        rows = np.ascontiguousarray(self.signals[::every].T)  # one contiguous row per signal
+        columns = {"time": np.ascontiguousarray(self.time[::every])}
+        columns |= {name: rows[j] for j, name in enumerate(self.signal_names)}
         table = pa.table(columns)
         meta = {b"servogantry": json.dumps({**self.metadata(), "every": every}).encode()}
         pq.write_table(table.replace_schema_metadata(meta), path, **parquet_options(columns))

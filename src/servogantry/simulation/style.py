@@ -6,9 +6,11 @@ ASMC is the same blue everywhere. Colours are the Okabe-Ito palette (readable
 with the common colour-vision deficiencies); unknown names get a stable pick.
 
 :func:`new_figure` and :func:`save_png` are the figure and the PNG writer of
-every command: a plain :class:`~matplotlib.figure.Figure` (no pyplot state, safe
-to draw in any process) on an Agg canvas that draws each text in one FreeType
-call, written as a palette PNG.
+every command: a plain :class:`~matplotlib.figure.Figure` (no pyplot state) on
+an Agg canvas that rasterises each distinct text once per process, written as a
+palette PNG; :class:`FigureCache` hands the same figure out again, so its axes and
+ticks are made once. Drawing is most of the time a command spends writing its
+outputs; these keep it short without drawing anything less.
 """
 
 from __future__ import annotations
@@ -43,8 +45,8 @@ WINDOW_COLOUR = "#e8e8e8"
 #: Resolution of every PNG [dots per inch].
 DPI = 100
 #: rcParams of every figure. Titles sit at a fixed height: matplotlib otherwise
-#: measures every tick label of the panel to lift the title clear of them, which is
-#: a third of the drawing time, and ours never collide (tick labels are below).
+#: measures every tick label of the panel to lift the title clear of them (a fifth of
+#: the drawing time), and ours never collide (tick labels are below the panel).
 RC = {"axes.titley": 1.0, "axes.titlesize": 10, "figure.titlesize": 11}
 
 
@@ -113,69 +115,77 @@ def new_figure(width: float, height: float, dpi: int = DPI):
 
 class FigureCache:
     """Blank figures handed out again once saved: making axes and their ticks is half
-    the time of a small line plot, so figures of one layout are drawn on the same axes
-    in turn.
+    the time of a small line plot, so every figure of a command is drawn in turn on the
+    same axes, laid out again for each.
 
-    ``stack(n, width, height)`` gives a figure of ``n`` panels stacked on a shared x axis
-    (every "one panel per controller" figure): one figure serves them all, its panels
-    laid out again for each ``n`` and the ones not needed hidden. ``subplots`` gives a
-    figure of any other ``(rows, cols)`` grid, by layout. ``release(fig)`` takes a figure
-    back after :func:`save_png` (do not use it after). Only what the figure functions
-    touch is reset: data artists, titles, labels, legends, scales, limits, aspect and
-    visibility; fixed tick positions (``set_xticks``) are not, so draw such figures on
-    :func:`new_figure`.
+    ``grid(rows, cols, width, height)`` gives a blank figure and its ``(rows, cols)``
+    axes (the axes of the last figure, moved onto a new grid; those not needed hidden,
+    more made when it has too few); ``stack(n, ...)`` is ``n`` panels over a common time
+    axis. Axes are never matplotlib-shared (that would tie the layouts together);
+    ``share="x"``/``"y"``/``"xy"`` instead shows those tick labels on the outer panels
+    only, and :func:`share_limits` (before drawing) gives the panels common limits.
+    ``release(fig)`` takes a figure back after :func:`save_png` (do not use it after):
+    data artists, titles, labels, legends, scales (and so tick locators and formatters),
+    margins, limits, aspect and visibility are reset.
     """
 
     def __init__(self):
-        self._free: dict[tuple, list] = {}
+        self._free: list = []
 
-    def subplots(self, width, height, rows=1, cols=1, sharex=True, sharey=False):
+    def grid(self, rows: int, cols: int, width: float, height: float, *, share: str = "",
+             width_ratios=None):  # fmt: skip
+        """A blank ``width`` x ``height`` figure and its ``(rows, cols)`` array of axes."""
         import numpy as np
 
-        key = (rows, cols, sharex, sharey)
-        free = self._free.get(key)
-        if free:
-            fig = free.pop()
+        n = rows * cols
+        if self._free:
+            fig = self._free.pop()
             fig.set_size_inches(width, height)
         else:
             fig = new_figure(width, height)
-            fig.subplots(rows, cols, sharex=sharex, sharey=sharey, squeeze=False)
-            fig.servogantry_layout = key
-        return fig, np.array(fig.axes, dtype=object).reshape(rows, cols)
-
-    def stack(self, n: int, width: float, height: float):
-        """A blank ``width`` x ``height`` figure and its ``n`` stacked panels (a 1-D array)."""
-        import numpy as np
-
-        free = self._free.get("stack", [])
-        fig = next((f for f in free if len(f.axes) >= n), None)
-        if fig is None:
-            fig = new_figure(width, height)
-            fig.subplots(n, 1, sharex=True, squeeze=False)
-            fig.servogantry_layout = "stack"
-        else:
-            free.remove(fig)
-            fig.set_size_inches(width, height)
-        grid = fig.add_gridspec(n, 1)
+        spec = fig.add_gridspec(rows, cols, width_ratios=width_ratios)
+        while len(fig.axes) < n:
+            k = len(fig.axes)
+            fig.add_subplot(spec[k // cols, k % cols])
         for i, ax in enumerate(fig.axes):
             if i < n:
-                ax.set_subplotspec(grid[i])
+                ax.set_subplotspec(spec[i // cols, i % cols])
             ax.set_visible(i < n)
-            ax.xaxis.set_tick_params(which="both", labelbottom=i == n - 1)
-        return fig, np.array(fig.axes[:n], dtype=object)
+            bottom, left = i // cols == rows - 1, i % cols == 0
+            ax.xaxis.set_tick_params(which="both", labelbottom=bottom or "x" not in share)
+            ax.yaxis.set_tick_params(which="both", labelleft=left or "y" not in share)
+        fig.servogantry_share = (share, fig.axes[:n])
+        return fig, np.array(fig.axes[:n], dtype=object).reshape(rows, cols)
+
+    def stack(self, n: int, width: float, height: float):
+        """A blank figure and its ``n`` panels, stacked over a common x axis (1-D array)."""
+        fig, axes = self.grid(n, 1, width, height, share="x")
+        return fig, axes[:, 0]
 
     def release(self, fig) -> None:
-        key = getattr(fig, "servogantry_layout", None)
-        if key is None:
-            return
+        if getattr(fig, "servogantry_share", None) is None:
+            return  # not one of ours
         _blank(fig)
-        self._free.setdefault(key, []).append(fig)
+        self._free.append(fig)
+
+
+def share_limits(fig) -> None:
+    """Give the panels of a :class:`FigureCache` figure common limits along the axes it
+    was asked to share (the union of their own)."""
+    share, axes = getattr(fig, "servogantry_share", ("", []))
+    for which in share:
+        limits = [getattr(ax, f"get_{which}lim")() for ax in axes]
+        lo, hi = min(min(lim) for lim in limits), max(max(lim) for lim in limits)
+        for ax in axes:
+            getattr(ax, f"set_{which}lim")(lo, hi)
 
 
 def _blank(fig) -> None:
-    """Back to the state of a figure fresh from ``subplots`` (as far as FigureCache says)."""
+    """Back to a blank figure (as far as :class:`FigureCache` says), its axes kept."""
     import matplotlib
 
+    fig.servogantry_share = ("", [])
+    ticks = ("majloc", "majfmt", "minloc", "minfmt")
     for ax in fig.axes:
         for artist in (*ax.lines, *ax.patches, *ax.collections, *ax.texts, *ax.images):
             artist.remove()
@@ -186,15 +196,15 @@ def _blank(fig) -> None:
             ax.set_title("", loc=loc)
         ax.set_xlabel("")
         ax.set_ylabel("")
-        if ax.get_xscale() != "linear":
-            ax.set_xscale("linear")
-        if ax.get_yscale() != "linear":
-            ax.set_yscale("linear")
+        for axis, set_scale in ((ax.xaxis, ax.set_xscale), (ax.yaxis, ax.set_yscale)):
+            if axis.get_scale() != "linear" or not all(
+                getattr(axis, f"isDefault_{t}", False) for t in ticks
+            ):
+                set_scale("linear")  # which also restores the default locators and formatters
         ax.margins(matplotlib.rcParams["axes.xmargin"], matplotlib.rcParams["axes.ymargin"])
         ax.set_aspect("auto")
         ax.relim()
         ax.set_autoscale_on(True)
-        ax.set_visible(True)
     title = fig.suptitle("")  # kept, blank: the next suptitle() reuses it
     for artist in (*fig.texts, *fig.legends):
         if artist is not title:
@@ -254,8 +264,8 @@ def _canvas_class():
     (non-math) text once per process, as one FreeType bitmap, and reuses it (colour and
     angle apply when it is blended in). matplotlib 3.11 lays out and renders every glyph
     of every text apart on every draw, which is most of the time of a line plot; the
-    pixels are the same to within a pixel's placement. Falls back to matplotlib's own
-    drawing where that path is not available."""
+    glyphs are the same, placed to within a pixel (whole-pixel advances). Math text, and
+    any matplotlib without FreeType's whole-string calls, take matplotlib's own path."""
     import matplotlib
     import numpy as np
     from matplotlib import ft2font
@@ -289,18 +299,9 @@ def _canvas_class():
                 w, h = font.get_width_height()
                 font.draw_glyphs_to_bitmap(antialiased=antialiased)
                 xo, yo = font.get_bitmap_offset()
-                found = remember(
-                    texts,
-                    key,
-                    (
-                        w / 64.0,
-                        h / 64.0,
-                        font.get_descent() / 64.0,
-                        np.array(font.get_image()),
-                        xo / 64.0,
-                        yo / 64.0,
-                    ),
-                )
+                bitmap = np.array(font.get_image())
+                found = (w / 64, h / 64, font.get_descent() / 64, bitmap, xo / 64, yo / 64)
+                remember(texts, key, found)
             return found
 
         def draw_text(self, gc, x, y, s, prop, angle, ismath=False, mtext=None):
@@ -331,7 +332,7 @@ def _canvas_class():
         def get_renderer(self):
             w, h = self.get_width_height(physical=True)
             key = w, h, self.figure.dpi
-            if self._lastKey != key:
+            if getattr(self, "_lastKey", None) != key:
                 self.renderer = Renderer(w, h, self.figure.dpi)
                 self._lastKey = key
             return self.renderer
