@@ -12,7 +12,7 @@ against other programs of the same command-line shape instead, pass
 ``closed_loop.c`` and/or ``pycontrol_peer.py``.
 
 The loop is scenario ``sine`` on the X axis: RK4 with 10 sub-steps of 10 us,
-a 0.1 um encoder without noise or delay, a backward difference with a 2 kHz
+a 0.1 µm encoder without noise or delay, a backward difference with a 2 kHz
 first-order low-pass, |u| <= 10 V, the PID's triple pole at 2 pi 40 rad/s
 and the ASMC's SI gains below.
 """

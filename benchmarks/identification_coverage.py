@@ -9,7 +9,7 @@ the LuGre stage (docs/theory.md eqs. (1), (4)-(6)) in a loop of its own
 the quantised loop's sensitivity to one count, not an integration error),
 under its own sampled-data PID (triple pole at 40 Hz, backward-difference
 velocity with a 1 kHz low-pass, acceleration feed-forward), zero-order-held
-command, encoder with 0.1 um quantisation and 0.02 um rms noise, one noise
+command, encoder with 0.1 µm quantisation and 0.02 µm rms noise, one noise
 seed per run. The reference is the default static experiment's velocity
 sweep (``StaticExperiment().reference()``), the stage ``Axis()`` with
 ``LuGre(sigma2=0.4)``.

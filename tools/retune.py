@@ -59,7 +59,7 @@ def main() -> None:
                 "evaluations": result.evaluations,
             }
             print(
-                f"{name:15s} {controller:11s} rms {result.metrics['rms_error'] * 1e6:.4f} um "
+                f"{name:15s} {controller:11s} rms {result.metrics['rms_error'] * 1e6:.4f} µm "
                 f"feasible {result.feasible} {time.perf_counter() - start:.0f} s {result.gains}",
                 flush=True,
             )
@@ -78,7 +78,7 @@ def refresh_metrics(doc: dict) -> None:
             details["feasible"] = budget.violation(metrics) == 0.0
             print(
                 f"{name:15s} {controller:11s} rms {old * 1e6:.5f} -> "
-                f"{metrics['rms_error'] * 1e6:.5f} um feasible {details['feasible']}",
+                f"{metrics['rms_error'] * 1e6:.5f} µm feasible {details['feasible']}",
                 flush=True,
             )
     TARGET.write_text(json.dumps(doc, indent=2) + "\n")

@@ -54,7 +54,7 @@ def test_float32_loop_metrics_close_to_float64(cc, name):
     expected, got = sg.tracking_metrics(python), sg.tracking_metrics(c)
     for key in ("rms_error", "max_error", "rms_u"):
         # float32 rounding (about 5e-4 of u) feeds back through a loop that the encoder
-        # makes chaotic at the 1e-3 level (bench/README.md); measured <= 1e-3 relative
+        # makes chaotic at the 1e-3 level (benchmarks/README.md); measured <= 1e-3 relative
         np.testing.assert_allclose(got[key], expected[key], rtol=1e-2, err_msg=key)
 
 

@@ -12,9 +12,9 @@ from servogantry.simulation.scenario import BUILTIN_SCENARIOS
 
 
 def test_pid_matches_independent_c_anchor():
-    """closed_loop.c PID, triple pole at 40 Hz (bench/README.md: RMS e 0.6208 um)."""
+    """closed_loop.c PID, triple pole at 40 Hz (benchmarks/README.md: RMS e 0.6208 µm)."""
     m = sg.tracking_metrics(sg.simulate(PID()))
-    # bench/README.md: implementations agree to about 1e-3 relative (quantiser floor)
+    # benchmarks/README.md: implementations agree to about 1e-3 relative (quantiser floor)
     np.testing.assert_allclose(m["rms_error"], 0.6208e-6, rtol=2e-3)
     np.testing.assert_allclose(m["rms_u"], 0.1090, rtol=2e-3)
     np.testing.assert_allclose(m["u_total_variation_per_s"], 222.4, rtol=5e-3)
@@ -37,12 +37,12 @@ def test_pid_integrator_freezes_while_clipped():
 def test_lugre_compensation_helps_the_pid():
     pid = sg.tracking_metrics(sg.simulate(PID(), duration=4.0))
     comp = sg.tracking_metrics(sg.simulate(PIDLuGre(), duration=4.0))
-    assert comp["rms_error"] < 0.5 * pid["rms_error"]  # measured 0.16 vs 0.62 um
+    assert comp["rms_error"] < 0.5 * pid["rms_error"]  # measured 0.16 vs 0.62 µm
 
 
 @pytest.mark.parametrize("scenario", ["sine", "mismatch"])
 def test_asmc_beats_pid_and_smc_at_equal_bandwidth(scenario):
     m = run_comparison(BUILTIN_SCENARIOS[scenario], ["pid", "smc", "asmc"]).metrics
-    # the issue's acceptance bounds, with a 0.1 um encoder and estimated velocity
+    # the issue's acceptance bounds, with a 0.1 µm encoder and estimated velocity
     assert m["asmc"]["rms_error"] <= 0.5 * m["pid"]["rms_error"], m
     assert m["asmc"]["rms_error"] < m["smc"]["rms_error"], m

@@ -63,20 +63,20 @@ def correct_rms():
 def test_flipping_any_sign_of_the_derivation_degrades_tracking(equation, correct_rms):
     result = run_compiled(SIGN_TEST, flip=FLIPS[equation])
     flipped = rms(result["error"]) if result.success else np.inf
-    # the encoder makes the loop chaotic at the 1e-3 level (bench/README.md); the
+    # the encoder makes the loop chaotic at the 1e-3 level (benchmarks/README.md); the
     # weakest flip measured, (15), is 10 % worse, so 5 % is clearly above the floor
     assert flipped > 1.05 * correct_rms, (equation, flipped / correct_rms)
 
 
 def test_matches_independent_c_anchor():
-    """closed_loop.c with its listed gains (bench/README.md: RMS e 0.1334 um)."""
+    """closed_loop.c with its listed gains (benchmarks/README.md: RMS e 0.1334 µm)."""
     anchor = ASMC(
         theta_init=0.5, leakage=0.0, adaptation="si",
         gamma1=1e14, gamma2=1e9, gamma3=1e19, gammaD=1e3,
     )  # fmt: skip
     result = sg.simulate(anchor)
     m = sg.tracking_metrics(result)
-    # bench/README.md: implementations agree to about 1e-3 relative (quantiser floor)
+    # benchmarks/README.md: implementations agree to about 1e-3 relative (quantiser floor)
     np.testing.assert_allclose(m["rms_error"], 0.1334e-6, rtol=3e-3)
     np.testing.assert_allclose(m["rms_u"], 0.1088, rtol=3e-3)
     # closed_loop.c prints final th1/true 1.9616, th2/true 0.1538, th3/true 1.3191
@@ -153,7 +153,7 @@ def test_dead_zone_stops_d_hat():
 def test_every_option_tracks_better_than_pid(options):
     pid = sg.tracking_metrics(sg.simulate(sg.controllers.PID(), duration=4.0))
     asmc = sg.tracking_metrics(sg.simulate(ASMC(**options), duration=4.0))
-    # every documented option must keep the defaults working (PID: 0.62 um)
+    # every documented option must keep the defaults working (PID: 0.62 µm)
     assert asmc["rms_error"] < 0.7 * pid["rms_error"], asmc
 
 
@@ -189,14 +189,14 @@ def test_long_run_does_not_drift():
 
 def test_coupling_theta3_to_theta2_stops_the_burst_at_speed():
     # point-to-point at 50 mm/s: (13) and (14) have collinear regressors while sliding;
-    # the independent estimates burst (RMS 1.2 um, max 17 um measured), the coupled ones not
+    # the independent estimates burst (RMS 1.2 µm, max 17 µm measured), the coupled ones not
     from servogantry.simulation.scenario import BUILTIN_SCENARIOS
 
     kwargs = BUILTIN_SCENARIOS["point-to-point"].simulate_kwargs()
     free = sg.tracking_metrics(sg.simulate(ASMC(), **kwargs))
     coupled = sg.tracking_metrics(sg.simulate(ASMC(couple_theta23=True), **kwargs))
     pid = sg.tracking_metrics(sg.simulate(sg.controllers.PID(), **kwargs))
-    assert coupled["max_error"] < 0.2 * free["max_error"]  # measured 0.96 vs 16.7 um
-    assert coupled["rms_error"] < 0.6 * pid["rms_error"]  # measured 0.28 vs 0.65 um
+    assert coupled["max_error"] < 0.2 * free["max_error"]  # measured 0.96 vs 16.7 µm
+    assert coupled["rms_error"] < 0.6 * pid["rms_error"]  # measured 0.28 vs 0.65 µm
     result = sg.simulate(ASMC(couple_theta23=True), duration=0.5)
     np.testing.assert_allclose(result["theta3_hat"], 1e5 * result["theta2_hat"], rtol=1e-15)

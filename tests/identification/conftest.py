@@ -1,7 +1,7 @@
 """Virtual experiments shared by the identification tests (run once per session).
 
 Each runs the default experiment design on the simulator with the realistic
-encoder ``EXPERIMENT_SENSOR`` (0.1 um quantisation, 0.02 um rms noise): about
+encoder ``EXPERIMENT_SENSOR`` (0.1 µm quantisation, 0.02 µm rms noise): about
 1 s of wall time for the plant and static experiments, 0.05 s for the dynamic.
 """
 

@@ -29,7 +29,7 @@ TS = 1e-4
 
 
 def _frame(**changes) -> pd.DataFrame:
-    """A valid record: 40 ms of a 50 Hz, 1 um motion at 10 kHz, SI units."""
+    """A valid record: 40 ms of a 50 Hz, 1 µm motion at 10 kHz, SI units."""
     t = np.arange(N) * TS
     df = pd.DataFrame(
         {
@@ -175,7 +175,7 @@ def test_position_in_millimetres():
     assert "position spans 25 over the record, more than 10 m: position must be in metres " in (
         flat(err.value)
     )
-    assert "(is it in mm or um?)" in flat(err.value)
+    assert "(is it in mm or µm?)" in flat(err.value)
 
 
 def test_unreadable_and_unknown_files(tmp_path):
@@ -203,7 +203,7 @@ def test_uneven_sampling_is_resampled_with_a_warning():
     assert "by linear interpolation" in flat(rec[0].message)
     # uniform now, at the median period; spacing exact to float rounding of the grid
     np.testing.assert_allclose(np.diff(data.time), data.Ts, rtol=1e-9)
-    # interpolating a 50 Hz sine sampled at 10 kHz: error below (pi f Ts)^2 / 2 of 1 um
+    # interpolating a 50 Hz sine sampled at 10 kHz: error below (pi f Ts)^2 / 2 of 1 µm
     t = data.time
     np.testing.assert_allclose(data.position, 1e-6 * np.sin(2 * np.pi * 50 * t), atol=2e-9)
     assert data.metadata["resampled_from"]["n"] == N

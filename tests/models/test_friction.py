@@ -238,9 +238,9 @@ def test_presliding_constant_force_below_coulomb(lugre):
     res = open_loop(lugre, [0.0, 1.0], [F_applied, F_applied], duration=1.0, Ts=1e-4)
     assert res.status == Status.OK
     x, v, z, t = res["position"], res["velocity"], res["z"], res.time
-    elastic = F_applied / SIGMA0  # 5 um
+    elastic = F_applied / SIGMA0  # 5 µm
 
-    # no gross sliding: the whole 1 s stays within 10 um (2 F/sigma0)
+    # no gross sliding: the whole 1 s stays within 10 µm (2 F/sigma0)
     assert np.max(np.abs(x)) < 1e-5
     # displacement after settling is of order F/sigma0: within a factor 2 (measured 1.47:
     # while moving z' = v (1 - sigma0 z / g) < v, so x exceeds z = F/beta0 a little)

@@ -136,7 +136,7 @@ def test_lugre_open_loop_sine_force_matches_radau(integrator):
 def test_lugre_open_loop_default_disturbance_matches_radau(integrator):
     """(b) zero force, default d(t) = 0.2 sin(2 pi t) + 0.1 sin(2 pi 5 t) N, 2 s.
 
-    |d| <= 0.3 N < Fc: the stage stays in presliding (range ~ 6 um) with
+    |d| <= 0.3 N < Fc: the stage stays in presliding (range ~ 6 µm) with
     many velocity reversals, the regime of the kink of eq. (4) at v = 0.
     """
     duration = 2.0

@@ -211,7 +211,7 @@ def test_end_to_end_10s_at_1khz_tracks_and_logs_every_sample(virtual_hw, e2e_sce
     assert rc == 0, rt.stdout + rt.stderr
     assert summary["status"] == "finished" and not summary["tripped"]
     assert summary["ticks"] == RATE * DURATION
-    # the stage tracks the 1 mm sine: PID at 20 Hz tracks it to about 20 um max in
+    # the stage tracks the 1 mm sine: PID at 20 Hz tracks it to about 20 µm max in
     # simulation; bounds 5x that for scheduling stalls on shared cores
     err = log["error"].to_numpy()
     if not _stalled(summary):  # the tracking bound holds for a loop that kept its deadlines

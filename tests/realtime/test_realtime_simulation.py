@@ -94,7 +94,7 @@ def test_no_fault_no_trip_at_1khz():
     assert r.status is LoopStatus.FINISHED
     assert not r.supervisor.tripped
     assert r.samples == 1000
-    # the sampled loop at 1 kHz tracks the 1 mm sine to a few um (engine: 4.0 um)
+    # the sampled loop at 1 kHz tracks the 1 mm sine to a few µm (engine: 4.0 µm)
     assert r.max_error < 1e-5
 
 
@@ -243,6 +243,6 @@ def test_random_loss_is_seeded_and_survivable():
     assert a.hardware["positions_lost"] == b.hardware["positions_lost"] > 20
     np.testing.assert_array_equal(a.log["command"], b.log["command"])
     # 10 % loss both ways: gaps of a sample or two, below the watchdog; tracking degrades
-    # from 4 um to about 20 um (30 % loss destabilises the 40 Hz PID)
+    # from 4 µm to about 20 µm (30 % loss destabilises the 40 Hz PID)
     assert not a.supervisor.tripped
     assert a.max_error < 1e-4

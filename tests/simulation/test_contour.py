@@ -53,7 +53,7 @@ def test_metrics_of_a_perfect_run_and_without_reversals():
     tl = np.arange(0.0, line.natural_duration, 1e-3)
     m = contour_metrics(line, tl, line.sample(tl)[:, :, 0] + [-0.6e-6, 0.8e-6])
     assert m["reversal_times"] == [] and np.isnan(m["reversal_peak"])
-    # 1 um along the normal (-0.6, 0.8): rounding of mm-scale coordinates
+    # 1 µm along the normal (-0.6, 0.8): rounding of mm-scale coordinates
     assert m["contour_max"] == pytest.approx(1e-6, abs=1e-17)
     assert m["contour_rms"] == pytest.approx(1e-6, abs=1e-17)
     # windows with no sample give NaN

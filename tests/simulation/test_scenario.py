@@ -275,7 +275,7 @@ def test_sine_scenario():
 def test_slow_sine_scenario():
     sc = BUILTIN_SCENARIOS["slow-sine"]
     assert type(sc.trajectory) is Sine
-    # rel 1e-12: 10 um may be written 10e-6 or 1e-5; only rounding may differ
+    # rel 1e-12: 10 µm may be written 10e-6 or 1e-5; only rounding may differ
     assert sc.trajectory.amplitude == pytest.approx(10e-6, rel=1e-12)
     assert sc.trajectory.frequency == 1.0
     assert (sc.trajectory.phase, sc.trajectory.offset) == (0.0, 0.0)
@@ -365,7 +365,7 @@ def test_point_to_point_reaches_every_waypoint_and_rests_there(p2p_samples):
     stops = [y[g] for g in groups]
     assert len(stops) == len(tr.waypoints)
     for target, positions in zip(tr.waypoints, stops, strict=True):
-        # atol 1e-12 m: ruckig's final state up to rounding, 1e-5 of the 0.1 um encoder step
+        # atol 1e-12 m: ruckig's final state up to rounding, 1e-5 of the 0.1 µm encoder step
         np.testing.assert_allclose(positions, target, rtol=0, atol=1e-12)
     # at rest before the first move, dwell at least ``dwell`` at intermediate waypoints
     assert t[groups[0][-1]] == pytest.approx(tr.start_time, abs=Ts)  # abs Ts: sample grid

@@ -130,7 +130,7 @@ def test_divergence_is_reported_not_raised(tmp_path, runner):
 
     limit = _write(tmp_path / "limit.yaml", {
         "scenario": "sine", "controllers": ["pid", "asmc"], "duration": 0.1,
-        "position_limit": 1e-5,  # the 1 mm sine leaves +-10 um within milliseconds
+        "position_limit": 1e-5,  # the 1 mm sine leaves +-10 µm within milliseconds
     })  # fmt: skip
     result = runner.invoke(app, ["sweep", str(limit), "--out", str(tmp_path / "limit.parquet")])
     assert result.exit_code == 1, result.output  # every run failed (the rows are written)

@@ -1,7 +1,7 @@
 """``servogantry experiment`` and ``servogantry identify``: thin commands over identification.
 
 ``servogantry experiment plant|static|dynamic --out data.csv`` runs a
-virtual experiment (encoder: 0.1 um quantisation, 0.02 um rms noise) and
+virtual experiment (encoder: 0.1 µm quantisation, 0.02 µm rms noise) and
 writes the data file. ``servogantry identify plant|static|dynamic DATA
 --out params.yaml`` fits, prints the estimates with their 95 % intervals,
 writes the parameter file (``servogantry run --params`` reads it) and a

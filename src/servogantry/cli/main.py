@@ -42,6 +42,16 @@ def _load(source: str):
         _fail(str(err))
 
 
+def _kernels_ready(sc) -> bool:
+    """Whether the scenario's compiled sample loop needs no compiling."""
+    from servogantry.simulation.engine import kernels_cached
+    from servogantry.simulation.gantry import gantry_kernels_cached
+
+    if sc.is_gantry:
+        return gantry_kernels_cached()
+    return kernels_cached(sc.integrator, sc.friction, sc.disturbance)
+
+
 def _table(comparison) -> Table:
     """The metrics per controller; fits 80 columns (SI values scaled to µm, V, V/s)."""
     table = Table(title=f"{comparison.scenario.name}: {comparison.protocol} protocol",
@@ -168,7 +178,7 @@ def run(
     diverged: list[str] = []
     try:
         for proto in protocols:
-            if not _SIMULATED:
+            if not _SIMULATED and not _kernels_ready(sc):
                 _say("compiling kernels, first run only (may take a few seconds; "
                      "later runs load them from the cache)")  # fmt: skip
             _say(f"simulating {sc.name} [{proto}]: {', '.join(names)}")

@@ -2,7 +2,7 @@
 the check of an output path before the work starts; the work limits' options.
 
 Messages are printed literally (rich markup escaped): error texts name
-ranges such as ``[0.1, 3]`` and units such as ``[um]``, which rich would
+ranges such as ``[0.1, 3]`` and units such as ``[µm]``, which rich would
 otherwise read as style tags and drop.
 """
 

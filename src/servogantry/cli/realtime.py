@@ -47,7 +47,7 @@ def _summary_table(summary: dict) -> Table:
         ("deadline misses", str(summary["deadline_misses"])),
         ("skipped releases", str(summary["skipped_ticks"])),
         ("log rows dropped", str(summary["log_dropped"])),
-        ("tracking error RMS / max [um]",
+        ("tracking error RMS / max [µm]",
          f"{summary['rms_error'] * _US:.3f} / {summary['max_error'] * _US:.3f}"),
         ("position packets received / lost",
          f"{hw.get('packets_received', 0)} / {hw.get('packets_lost', 0)}"),

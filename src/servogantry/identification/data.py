@@ -360,12 +360,12 @@ def validate_frame(
     if span > MAX_POSITION_SPAN:
         raise DataError(
             f"{source}: position spans {span:.6g} over the record, more than "
-            f"{MAX_POSITION_SPAN:g} m: position must be in metres (is it in mm or um?)"
+            f"{MAX_POSITION_SPAN:g} m: position must be in metres (is it in mm or µm?)"
         )
     if (experiment or meta.get("experiment")) == "dynamic" and span > MAX_PRESLIDING_SPAN:
         raise DataError(f"{source}: position spans {span:.6g} over the record, more than "
                         f"{MAX_PRESLIDING_SPAN * 1e3:g} mm in a dynamic (presliding) experiment: "
-                        "position must be in metres (is it in mm or um?)")  # fmt: skip
+                        "position must be in metres (is it in mm or µm?)")  # fmt: skip
 
     if np.ptp(dt) > PERIOD_JITTER * period:
         size = math.floor((t[-1] - t[0]) / period + 1e-9) + 1

@@ -123,6 +123,14 @@ def gantry_step_rk4(t0, Ts, xx, xy, fx, fy, apx, fpx, dpx, apy, fpy, dpy, cxy, c
     return 8 * n
 
 
+def gantry_kernels_cached() -> bool:
+    """Whether the gantry's compiled sample loop is ready without compiling (see
+    :func:`~servogantry.simulation.engine.single_axis.dispatcher_ready`)."""
+    from servogantry.simulation.engine.single_axis import dispatcher_ready
+
+    return dispatcher_ready(_run_gantry)
+
+
 @nb.njit(cache=True)
 def _run_gantry(
     k0, k1, Ts, cxy, cyx, method, max_rate_step, position_limit,
@@ -316,7 +324,7 @@ def simulate_gantry(
         True X and Y stages; default ``(Axis(), y_axis())`` (docs/scenarios.md:
         X carries the Y stage).
     frictions, sensors, disturbances : pairs, optional
-        Per axis; defaults LuGre, 0.1 um encoders (seeds 0 and 1), the default
+        Per axis; defaults LuGre, 0.1 µm encoders (seeds 0 and 1), the default
         disturbance.
     nominal_axes, nominal_frictions : pairs, optional
         The controllers' models (default: the true ones).

@@ -97,7 +97,7 @@ class Scenario(Params):
         Start of the "steady" window of the metrics [s]; >= 0.
     axis_y, friction_y, nominal_axis_y, nominal_friction_y, sensor_y, disturbance_y
         The Y axis of a gantry scenario (X uses the fields above); defaults:
-        the Y stage of docs/scenarios.md, LuGre, a 0.1 um encoder with seed 1.
+        the Y stage of docs/scenarios.md, LuGre, a 0.1 µm encoder with seed 1.
     coupling : Coupling
         Inertial cross-coupling of the gantry axes (default none).
     contour_window : float
@@ -256,7 +256,7 @@ def _builtin() -> dict[str, Scenario]:
             ),
             Scenario(
                 name="slow-sine",
-                description="presliding / low speed: 10 um, 1 Hz sine, 5 s",
+                description="presliding / low speed: 10 µm, 1 Hz sine, 5 s",
                 duration=5.0,
                 trajectory=Sine(amplitude=10e-6, frequency=1.0),
             ),

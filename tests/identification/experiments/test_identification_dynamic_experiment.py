@@ -21,7 +21,7 @@ def test_dynamic_experiment_records_what_a_machine_records():
     data = run_experiment("dynamic", exp)
     assert data.experiment == "dynamic" and data.metadata["virtual"]
     assert data.metadata["true"]["sensor"] == EXPERIMENT_SENSOR.model_dump(mode="json")
-    # encoder position: whole multiples of the 0.1 um resolution
+    # encoder position: whole multiples of the 0.1 µm resolution
     q = EXPERIMENT_SENSOR.resolution
     np.testing.assert_allclose(data.position / q, np.round(data.position / q), atol=1e-6)
     # the command is F / (K_F K_u)

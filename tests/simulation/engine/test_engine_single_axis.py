@@ -138,10 +138,32 @@ def test_pd_tracks_default_sine_scenario():
     assert result.success
     metrics = tracking_metrics(result)
     # PD stiffness M w^2 = 6.3e4 N/m at 40 Hz against friction <= Fs = 1.5 N plus |d| <= 0.3 N:
-    # quasi-static error <= 1.8 / 6.3e4 = 29 um, so 100 um is a safe bound (measured ~17 um)
+    # quasi-static error <= 1.8 / 6.3e4 = 29 µm, so 100 µm is a safe bound (measured ~17 µm)
     assert metrics["rms_error"] < 1e-4, metrics
     assert metrics["max_error"] < 1e-4, metrics
     assert np.max(np.abs(result["command"])) < 10.0  # never saturates
     # evaluation-count bound: the loop stays slow (rate Ts < 0.05, INTEGRATORS.md), so no
     # extra sub-steps beyond the anchor's RK4 x 10 = 40 evaluations per sample
     assert result.stats["rhs_evaluations"] <= 4 * 10 * len(result.time)
+
+
+def test_kernels_cached_tells_a_compiled_loop_from_one_to_compile(tmp_path, monkeypatch):
+    """What ``servogantry run`` decides its "compiling kernels" message on: a dispatcher
+    neither compiled nor in its cache is not ready; once compiled, it is; the loop of
+    a run just made is."""
+    import numba as nb
+
+    from servogantry import simulate
+    from servogantry.controllers import PID
+    from servogantry.simulation.engine import kernels_cached
+    from servogantry.simulation.engine.single_axis import dispatcher_ready
+
+    @nb.njit
+    def twice(x):
+        return 2.0 * x
+
+    assert not dispatcher_ready(twice)
+    twice(1.0)
+    assert dispatcher_ready(twice)
+    simulate(PID(), duration=0.01)
+    assert kernels_cached()

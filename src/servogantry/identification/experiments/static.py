@@ -26,7 +26,7 @@ class StaticExperiment(Params):
     stage moves forward then backward (so every plateau is bounded by
     velocity reversals). A plateau lasts ``max(min_duration, min_distance /
     |v|)``: slow plateaus are long enough for the bristles to reach steady
-    state (ten ``Fs / sigma0``, 150 um by default, are left out by the fit)
+    state (ten ``Fs / sigma0``, 150 µm by default, are left out by the fit)
     and still leave data to average.
 
     Parameters

@@ -16,7 +16,7 @@ from servogantry.simulation.trajectories import Hold
 
 __all__ = ["EXPERIMENT_SENSOR", "simulate_open_loop"]
 
-#: The encoder of the virtual experiments: 0.1 um quantisation and 0.02 um rms
+#: The encoder of the virtual experiments: 0.1 µm quantisation and 0.02 µm rms
 #: noise (docs/scenarios.md, "realistic" sensor option).
 EXPERIMENT_SENSOR = Sensor(resolution=1e-7, noise_rms=2e-8, seed=0)
 

@@ -53,7 +53,7 @@ class SupervisorConfig(Params):
         below the control rate. Default 10.
     stop_speed : float
         Speed [m/s] below which the controlled stop is complete; > 0.
-        Default 2 mm/s (above the one-count-per-sample speed of a 0.1 um
+        Default 2 mm/s (above the one-count-per-sample speed of a 0.1 µm
         encoder at 10 kHz, 1 mm/s).
     stop_timeout : float
         Longest controlled stop [s] before the command goes to zero anyway;

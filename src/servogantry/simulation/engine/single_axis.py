@@ -176,11 +176,16 @@ def kernels_cached(
     method = METHODS[(integrator or Integrator()).method]
     fp = (friction or LuGre()).to_array()
     dp = (disturbance if disturbance is not None else Disturbance()).to_array()
-    loop = _closed_loop_kernel(method, fp, dp) or _run_samples
-    if loop.signatures:
+    return dispatcher_ready(_closed_loop_kernel(method, fp, dp) or _run_samples)
+
+
+def dispatcher_ready(dispatcher) -> bool:
+    """Whether a numba dispatcher runs without compiling: compiled in this process or
+    listed in its on-disk cache's index (False when unsure)."""
+    if dispatcher.signatures:
         return True
     try:
-        return bool(loop._cache._cache_file._load_index())  # numba internals: be defensive
+        return bool(dispatcher._cache._cache_file._load_index())  # numba internals: be defensive
     except Exception:  # any failure: not known to be cached
         return False
 
