@@ -100,6 +100,7 @@ nav:
       - Outputs and the HTML report: report.md
       - The X-Y gantry and paths: gantry.md
       - Identification: identification.md
+      - Validation: validation.md
       - Sweeps: sweeps.md
       - Code generation: codegen.md
       - Real time: realtime.md

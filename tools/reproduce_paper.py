@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import shutil
 import subprocess
 from pathlib import Path
@@ -19,6 +20,9 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 DOCS = ROOT / "docs"
 SCENARIOS = ("sine", "slow-sine", "point-to-point", "mismatch", "circle")
+#: Scenarios of the error-activity frontier section, and its controllers.
+FRONTIER_SCENARIOS = ("sine", "point-to-point", "mismatch")
+FRONTIER_CONTROLLERS = "pid,smc,asmc,asmc-integral"
 PROTOCOL_TITLE = {
     "bandwidth": "Protocol 1: equal design bandwidth (PID triple pole, SMC and ASMC "
     "lambda = k1, all at 40 Hz)",
@@ -60,6 +64,31 @@ def table(doc: dict) -> list[str]:
             f"| {m['u_total_variation_per_s']:.1f} |"
         )
     return rows
+
+
+def frontier_section(work: Path, figures: Path) -> list[str]:
+    """`servogantry frontier` on each of FRONTIER_SCENARIOS: its figure and its verdicts."""
+    lines = [
+        "## The error-activity frontier",
+        "",
+        f"`servogantry frontier SCENARIO --controllers {FRONTIER_CONTROLLERS}` at the default",
+        "bandwidths (20 to 150 Hz): RMS error against the control's total variation.",
+        "",
+    ]
+    for scenario in FRONTIER_SCENARIOS:
+        out = work / f"{scenario}-frontier"
+        done = subprocess.run(
+            ["servogantry", "frontier", scenario, "--controllers", FRONTIER_CONTROLLERS,
+             "--out", str(out)],
+            check=True, capture_output=True, text=True, env={**os.environ, "COLUMNS": "200"},
+        )  # fmt: skip
+        skip = ("frontier of", "results written")
+        verdicts = [ln for ln in done.stdout.splitlines() if ln.strip() and not ln.startswith(skip)]
+        dst = figures / f"{scenario}-frontier.png"
+        shutil.copyfile(out / "frontier.png", dst)
+        lines += [f"### `{scenario}`", "", f"![{scenario} frontier](figures/{dst.name})", "",
+                  "```text", *verdicts, "```", ""]  # fmt: skip
+    return lines
 
 
 def main() -> None:
@@ -111,6 +140,7 @@ def main() -> None:
                 ),
                 "",
             ]
+    lines += frontier_section(args.work, figures)
     (DOCS / "reproduce.md").write_text("\n".join(lines) + "\n")
     print(f"wrote {DOCS / 'reproduce.md'}")
 

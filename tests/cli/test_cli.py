@@ -341,7 +341,7 @@ def test_default_run_sine_three_controllers(runner, tmp_path):
     expected = {".servogantry-run", "metrics.json", "report.html",
                 *(f"traces/{n}.parquet" for n in DEFAULT_CONTROLLERS),
                 *(f"{f}.png" for f in ("tracking", "error", "command", "reversal", "friction",
-                                       "estimates", "sliding", "summary"))}  # fmt: skip
+                                       "estimates", "sliding", "spectrum", "summary"))}  # fmt: skip
     assert names == expected
     assert doc["scenario"]["name"] == "sine"
     assert [run["controller"] for run in doc["runs"]] == DEFAULT_CONTROLLERS

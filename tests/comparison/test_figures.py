@@ -75,7 +75,8 @@ def gantry(tmp_path_factory):
 def test_the_figures_of_a_run(drawn):
     _, written, _ = drawn
     assert [p.stem for p in written] == ["tracking", "error", "command", "reversal", "friction",
-                                         "estimates", "sliding", "summary"]  # fmt: skip
+                                         "estimates", "sliding", "spectrum",
+                                         "summary"]  # fmt: skip
     for path in written:
         with Image.open(path) as image:
             assert image.format == "PNG" and image.mode == "P"  # palette PNG
@@ -142,7 +143,7 @@ def test_envelope_keeps_the_range_of_every_pixel_column():
 def test_gantry_figures(gantry):
     comparison, written, figs = gantry
     stems = [p.stem for p in written]
-    for base in ("tracking", "error", "command", "friction", "estimates", "sliding"):
+    for base in ("tracking", "error", "command", "friction", "estimates", "sliding", "spectrum"):
         assert f"{base}_x" in stems and f"{base}_y" in stems
     assert {"summary", "path", "contour", "reversals"} <= set(stems)
     # the path: a panel per controller, each with the desired path under its own

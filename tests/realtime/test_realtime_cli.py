@@ -271,7 +271,10 @@ def test_ctrl_c_stops_cleanly_and_keeps_every_sample(virtual_hw, tmp_path):
     rt.popen.send_signal(signal.SIGINT)
     rc = rt.finish(timeout=60)
     summary = summary_of(rt)
-    if _tripped_by_a_stall(rc, summary):  # tripped before the Ctrl-C reached it
+    # tripped by a stall before the Ctrl-C reached it: the Ctrl-C then finds the process
+    # finishing (its summary out) and ends it, or it has already exited with the trip
+    early = summary.get("tripped") and summary["trip_time"] < 1.0
+    if _tripped_by_a_stall(1 if early and rc == -signal.SIGINT else rc, summary):
         _check_log(pd.read_parquet(log_path), summary)
         return
     assert rc == 130, rt.stdout + rt.stderr

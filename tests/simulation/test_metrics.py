@@ -42,6 +42,7 @@ def test_tracking_metrics_closed_form():
         "max_error": c * 600,
         "mean_abs_error": c * abs_sum / n,
         "rms_error_steady": c * math.sqrt(sq_steady / steady.sum()),
+        "max_error_steady": c * 399,  # over j = -200..399
         "rms_u": a,
         # n - 1 jumps of 2a over a duration of n Ts
         "u_total_variation_per_s": 2 * a * (n - 1) / (n * Ts),

@@ -2,31 +2,27 @@
 
 from __future__ import annotations
 
-import json
-from importlib import resources
-
 import numpy as np
 import pytest
 
 import servogantry as sg
 from servogantry.comparison import protocol_controller, run_comparison
 from servogantry.simulation.scenario import BUILTIN_SCENARIOS, Scenario
-from servogantry.tuning import ActivityBudget, activity_budget, tune, tuned_gains
+from servogantry.tuning import ActivityBudget, activity_budget, stored_gains, tune, tuned_gains
 from servogantry.tuning.tuner import nominal_scenario
-
-STORED = json.loads(resources.files("servogantry.tuning").joinpath("tuned_gains.json").read_text())
 
 
 @pytest.mark.parametrize("scenario", ["sine", "slow-sine", "point-to-point"])
-@pytest.mark.parametrize("controller", ["pid", "smc", "asmc"])
+@pytest.mark.parametrize("controller", ["pid", "smc", "asmc", "asmc-integral"])
 def test_stored_gains_are_within_the_stored_budget(scenario, controller):
-    details = STORED["details"][scenario][controller]
-    budget = ActivityBudget(details["budget"]["rms_u"], details["budget"]["tv_u"])
-    assert details["feasible"]
+    stored = stored_gains(BUILTIN_SCENARIOS[scenario])
+    entry = stored.controllers[controller]
+    budget = ActivityBudget(stored.budget["rms_u"], stored.budget["tv_u"])
+    assert entry.feasible
     run = run_comparison(BUILTIN_SCENARIOS[scenario], [controller], "activity")
     m = run.metrics[controller]
     # the simulation is deterministic: the stored metrics are reproduced to round-off
-    np.testing.assert_allclose(m["rms_error"], details["metrics"]["rms_error"], rtol=1e-9)
+    np.testing.assert_allclose(m["rms_error"], entry.metrics["rms_error"], rtol=1e-9)
     assert budget.violation(m) == 0.0
 
 

@@ -5,8 +5,11 @@ virtual experiment (encoder: 0.1 µm quantisation, 0.02 µm rms noise) and
 writes the data file. ``servogantry identify plant|static|dynamic DATA
 --out params.yaml`` fits, prints the estimates with their 95 % intervals,
 writes the parameter file (``servogantry run --params`` reads it) and a
-PNG figure ``<out stem>-<experiment>.png`` next to it. Usage and data
-errors exit with code 2 and a message.
+PNG figure ``<out stem>-<experiment>.png`` next to it. ``DATA`` is CSV,
+Parquet or MATLAB ``.mat``; ``--columns time=t,position=pos,command=u`` maps
+the file's column names and ``--units time=ms,position=mm`` converts to SI
+(:mod:`servogantry.identification.columns`). Usage and data errors exit with
+code 2 and a message.
 """
 
 from __future__ import annotations
@@ -145,7 +148,9 @@ def _table(report) -> Table:
 
 def identify(
     kind: Annotated[str, typer.Argument(help="plant, static or dynamic")],
-    data: Annotated[Path, typer.Argument(help="data file, .csv or .parquet (SI columns)")],
+    data: Annotated[
+        Path, typer.Argument(help="data file, .csv, .parquet or .mat (SI unless --units)")
+    ],
     out: Annotated[Path, typer.Option(help="parameter file to write (YAML)")] = Path("params.yaml"),
     params: Annotated[
         Path | None,
@@ -156,6 +161,21 @@ def identify(
     ] = None,
     amplifier_gain: Annotated[
         float | None, typer.Option(help="K_u [A/V] from the datasheet (default: --params or 1)")
+    ] = None,
+    columns: Annotated[
+        str | None,
+        typer.Option(
+            help="the file's column (or .mat variable) for each documented one, "
+            "NAME=COLUMN,...: time=t,position=pos,command=u[,velocity=v][,force=f]; "
+            "unmapped names are looked up as they are"
+        ),
+    ] = None,
+    units: Annotated[
+        str | None,
+        typer.Option(
+            help="units of the file's columns, NAME=UNIT,... (others SI): time s|ms|us, "
+            "position m|mm|um|nm, command V|mV, velocity m/s|mm/s|um/s, force N|mN"
+        ),
     ] = None,
     figures: Annotated[bool, typer.Option(help="write the PNG figure")] = True,
     max_memory: Annotated[float | None, typer.Option(help=MAX_MEMORY_HELP)] = None,
@@ -170,8 +190,13 @@ def identify(
         save_fit_figure,
         write_parameter_file,
     )
+    from servogantry.identification.columns import column_spec
 
     kind = _kind(kind)
+    try:
+        spec = column_spec(columns, units, what=("--columns", "--units"))
+    except DataError as err:
+        _fail(str(err))
     check_output_path(out, "file")
     if figures:
         check_output_path(out.with_name(f"{out.stem}-{kind}.png"), "file")
@@ -202,7 +227,7 @@ def identify(
         warnings.simplefilter("always")
         try:
             with limits(max_memory):
-                measured = load_data(data, experiment=kind)
+                measured = load_data(data, experiment=kind, columns=spec.columns, units=spec.units)
             if kind == "plant":
                 report = fit_plant(measured, axis=axis)
             elif kind == "static":

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 from typing import Annotated
 
@@ -22,6 +21,7 @@ from servogantry.cli.output import (
     write_errors,
 )
 from servogantry.cli.output import fail as _fail
+from servogantry.cli.scenarios import gains_for_run, load_scenario_argument, load_scenario_source
 from servogantry.models.base import ParameterError
 
 app = typer.Typer(
@@ -31,15 +31,6 @@ app = typer.Typer(
 )
 
 _UM = 1e6
-
-
-def _load(source: str):
-    from servogantry.simulation.scenario import load_scenario
-
-    try:
-        return load_scenario(source)
-    except ParameterError as err:
-        _fail(str(err))
 
 
 def _kernels_ready(sc) -> bool:
@@ -117,8 +108,19 @@ def run(
     ] = None,
     out: Annotated[Path | None, typer.Option(help="output folder (default: runs/SCENARIO)")] = None,
     protocol: Annotated[
-        str, typer.Option(help="bandwidth (equal design bandwidth), activity (tuned), both")
-    ] = "bandwidth",
+        str | None,
+        typer.Option(
+            help="bandwidth (equal design bandwidth), activity (tuned), both (default: "
+            "bandwidth; activity with --gains)"
+        ),
+    ] = None,
+    gains: Annotated[
+        Path | None,
+        typer.Option(help="gains file of `servogantry tune --out` (protocol 2's gains)"),
+    ] = None,
+    force_gains: Annotated[
+        bool, typer.Option(help="use --gains even if tuned on another stage (with a warning)")
+    ] = False,
     figures: Annotated[bool, typer.Option(help="write PNG figures")] = True,
     traces: Annotated[
         str, typer.Option(help="traces at every sample (full), 1 in 10 (decimated) or none")
@@ -144,14 +146,7 @@ def run(
     )
     from servogantry.simulation.results import Status
 
-    sc = _load(scenario)
-    if params is not None:
-        from servogantry.simulation.scenario import apply_parameter_file
-
-        try:
-            sc = apply_parameter_file(sc, params)
-        except ParameterError as err:
-            _fail(str(err))
+    sc = load_scenario_argument(scenario, params)
     names = sc.controllers if controllers is None else [c.strip() for c in controllers.split(",")]
     if not any(names):
         _fail(f"--controllers: at least one controller is needed, from {_CONTROLLER_NAMES}")
@@ -162,9 +157,11 @@ def run(
             controller_class(name, "--controllers")
         except ParameterError as err:
             _fail(str(err))
+    protocol = protocol or ("activity" if gains is not None else "bandwidth")
     protocols = PROTOCOLS if protocol == "both" else (protocol,)
     if protocol != "both" and protocol not in PROTOCOLS:
         _fail(f"--protocol = {protocol!r}: must be bandwidth, activity or both")
+    gains_file = gains_for_run(gains, sc, names, scenario, params, protocol, force_gains)
     if traces not in TRACE_MODES:
         _fail(f"--traces = {traces!r}: must be one of {', '.join(TRACE_MODES)}")
     formats = ("parquet", *(["csv"] if csv else []), *(["mat"] if mat else []))
@@ -187,12 +184,18 @@ def run(
                 try:
                     with limits(max_memory, max_evaluations):
                         comparison = run_comparison(
-                            sc, names, proto, on_done=lambda *_, t=task: bar.advance(t)
+                            sc,
+                            names,
+                            proto,
+                            on_done=lambda *_, t=task: bar.advance(t),
+                            gains=gains_file if proto == "activity" else None,
+                            force_gains=True,  # checked by gains_for_run (its warning shown)
                         )
                 except (KeyError, ParameterError) as err:
                     _fail(str(err).strip('"'))
             _SIMULATED = True
             console.print(_table(comparison))
+            console.print(f"gains: {comparison.gains_source}", highlight=False, markup=False)
             if comparison.is_gantry:
                 console.print(_contour_table(comparison))
             for text in comparison.warnings:
@@ -284,44 +287,7 @@ def scenarios() -> None:
 @app.command("show-scenario")
 def show_scenario(name: Annotated[str, typer.Argument(help="built-in scenario name")]) -> None:
     """Print a scenario as YAML, to start a file of your own from."""
-    typer.echo(_load(name).to_yaml(), nl=False)
-
-
-@app.command()
-def tune(
-    scenario: Annotated[str, typer.Argument(help="built-in name or FILE.yaml")],
-    controller: Annotated[str, typer.Option(help="controller to tune")],
-    max_evaluations: Annotated[int, typer.Option(min=1, help="simulation budget")] = 60,
-    out: Annotated[Path | None, typer.Option(help="write the result as JSON here")] = None,
-) -> None:
-    """Tune a controller's gains to equal-activity caps (comparison protocol 2)."""
-    from servogantry.tuning import TUNABLE
-    from servogantry.tuning import tune as run_tune
-
-    if controller not in TUNABLE:
-        _fail(f"--controller: {controller!r} is not one of {', '.join(sorted(TUNABLE))}")
-    sc = _load(scenario)
-    if out is not None:
-        check_output_path(out, "file")
-    with Progress(console=console, transient=True) as bar:
-        task = bar.add_task(f"tuning {controller} on {sc.name}", total=max_evaluations)
-        result = run_tune(
-            sc,
-            controller,
-            max_evaluations=max_evaluations,
-            progress=lambda n, cost: bar.update(task, completed=n),
-        )
-    doc = {
-        "scenario": result.scenario, "controller": result.controller, "gains": result.gains,
-        "metrics": result.metrics, "feasible": result.feasible,
-        "budget": {"rms_u": result.budget.rms_u, "tv_u": result.budget.tv_u},
-        "evaluations": result.evaluations,
-    }  # fmt: skip
-    text = json.dumps(doc, indent=2)
-    typer.echo(text)
-    if out is not None:
-        with write_errors("--out", out):
-            out.write_text(text + "\n")
+    typer.echo(load_scenario_source(name).to_yaml(), nl=False)
 
 
 def main() -> None:  # pragma: no cover
@@ -329,9 +295,17 @@ def main() -> None:  # pragma: no cover
 
 
 from servogantry.cli.identify import experiment, identify  # noqa: E402
+from servogantry.cli.tuning import frontier, tune  # noqa: E402
+
+app.command()(tune)
+app.command()(frontier)
 
 app.command()(experiment)
 app.command()(identify)
+
+from servogantry.cli.validate import validate  # noqa: E402
+
+app.command()(validate)
 
 from servogantry.cli.codegen import codegen  # noqa: E402
 

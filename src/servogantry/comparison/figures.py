@@ -32,6 +32,7 @@ from servogantry.comparison.plotting import (
     steady_limits,
 )
 from servogantry.simulation.metrics import METRIC_NAMES
+from servogantry.simulation.motion_metrics import cumulative_spectrum
 from servogantry.simulation.style import (
     MM,
     TRUE_COLOUR,
@@ -116,7 +117,30 @@ def _axis_figures(comparison, res: dict, title: str, sheets: Sheets, suffix: str
         name = f"sliding{suffix}.png"
         jobs.append((name, partial(_signal_panels, sheets, sliding, "s", MM, "s [mm/s]",
                                    f"{title}: sliding variable", start, t_end, name)))  # fmt: skip
+    jobs.append((f"spectrum{suffix}.png", partial(_spectrum_figure, sheets, res, start, title,
+                                                  suffix)))  # fmt: skip
     return [sheets.draw(name, job) for name, job in jobs]
+
+
+def _spectrum_figure(sheets, res, start, title, suffix) -> Path:
+    """Cumulative power spectrum of e over the steady window: the RMS [µm] of e up to each
+    frequency [Hz, log]; one line per controller (they end at their steady RMS)."""
+    fig, grid = sheets.figure(3.6)
+    ax = grid[0, 0]
+    for name, r in res.items():
+        f, rms = cumulative_spectrum(r, start)
+        if f.size > 1:
+            ax.plot(f[1:], rms[1:] * UM, lw=1.0, label=name, **line_style(name))
+    ax.set_xscale("log")
+    plain_log_axis(ax.xaxis)
+    ax.set(xlabel="frequency [Hz] (log)", ylabel="RMS of e below f [µm]",
+           title=f"{title}: cumulative power spectrum of e (t ≥ {start:g} s)")  # fmt: skip
+    legend_right(ax)
+    note = (
+        "periodogram; the lowest frequency includes the mean of e (0 Hz); each curve "
+        "ends at the steady RMS e; a step marks a frequency carrying error"
+    )
+    return sheets.save(fig, f"spectrum{suffix}.png", note)
 
 
 def _tracking_figure(sheets, res, title, span, reversals, suffix) -> Path:
@@ -254,7 +278,8 @@ def _bars(ax, groups: list[str], values: dict[str, list[float]]) -> None:
 
 #: Summary labels of the error metrics (their names are in the table of the report).
 _SHORT = {"rms_error": "RMS", "max_error": "max", "mean_abs_error": "mean\n|e|",
-          "rms_error_steady": "RMS\nsteady", "contour_rms": "RMS", "contour_max": "max",
+          "rms_error_steady": "RMS\nsteady", "max_error_steady": "max\nsteady",
+          "contour_rms": "RMS", "contour_max": "max",
           "reversal_peak": "reversal\npeak"}  # fmt: skip
 
 

@@ -17,7 +17,6 @@ import matplotlib.figure  # noqa: F401
 import numpy as np
 import PIL.PngImagePlugin  # noqa: F401
 
-from servogantry.comparison.run import GAINS_SOURCE
 from servogantry.simulation.style import WINDOW_COLOUR, FigureCache, save_png, share_limits
 
 #: Points kept per curve: a min/max pair per bucket (about 2 per pixel column).
@@ -64,7 +63,7 @@ def caption(comparison, run) -> str:
     return (
         f"{comparison.scenario.name}, Ts = {p['Ts'] * 1e6:g} µs, encoder resolution "
         f"{p['sensor']['resolution'] * 1e9:g} nm, noise {p['sensor']['noise_rms'] * 1e9:g} nm "
-        f"RMS; gains: {GAINS_SOURCE[comparison.protocol]}; shaded: steady window "
+        f"RMS; gains: {comparison.gains_source}; shaded: steady window "
         f"t ≥ {comparison.scenario.steady_after:g} s"
     )
 

@@ -17,16 +17,40 @@ from servogantry.controllers import Controller
 from servogantry.simulation.engine import simulate
 from servogantry.simulation.gantry import GantryResult, simulate_gantry
 from servogantry.simulation.metrics import METRIC_UNITS, tracking_metrics
+from servogantry.simulation.motion_metrics import (
+    MOTION_METRIC_UNITS,
+    MOVING_WINDOW,
+    SETTLE_FRACTION,
+    default_settle_floor,
+    motion_metrics,
+)
 from servogantry.simulation.results import SimulationResult, package_version
 from servogantry.simulation.scenario import Scenario
-from servogantry.tuning import tuned_gains
+from servogantry.tuning import GainsFile, GainsFileError, check_gains_apply, stored_gains
 
 PROTOCOLS = ("bandwidth", "activity")
-#: Where each protocol's gains come from (figure captions, metrics.json, the report).
+#: Where each protocol's gains come from (figure captions, metrics.json, the report); the
+#: activity protocol names its gains file after this.
 GAINS_SOURCE = {
     "bandwidth": "protocol 1: equal design bandwidth, gains from each controller's bandwidth_hz",
-    "activity": "protocol 2: tuned to equal control activity (servogantry tuning/tuned_gains.json)",
+    "activity": "protocol 2: tuned to equal control activity",
 }
+
+
+class NoGainsError(GainsFileError):
+    """Protocol 2 on a scenario with no stored gains and no gains file given."""
+
+    def __init__(self, scenario: Scenario, controllers: list[str]):
+        self.scenario, self.controllers = scenario, list(controllers)
+        super().__init__(
+            f"no protocol-2 gains for scenario {scenario.name!r} (stored gains belong to the "
+            "built-in scenarios, unchanged): tune it with `servogantry tune FILE.yaml "
+            f"--controllers {','.join(controllers)} --out tuned.yaml`, then run "
+            f"`servogantry run FILE.yaml --controllers {','.join(controllers)} --protocol "
+            "activity --gains tuned.yaml`"
+        )
+
+
 #: Version of the metrics.json layout (servogantry/comparison/metrics.schema.json).
 SCHEMA_VERSION = 2
 #: Units of the contour metrics of a gantry run.
@@ -55,6 +79,20 @@ class Comparison:
     results: dict[str, SimulationResult | GantryResult]
     metrics: dict[str, dict]
     warnings: list[str] = field(default_factory=list)
+    gains: GainsFile | None = None
+
+    @property
+    def gains_source(self) -> str:
+        """Where the gains came from: the protocol, and for protocol 2 the gains file (or
+        the stored gains) and the scenario it was tuned on; explicit ``gains:`` of the
+        scenario are named under protocol 1."""
+        text = GAINS_SOURCE[self.protocol]
+        if self.gains is not None:
+            return f"{text}, {self.gains.source} (tuned on {self.gains.scenario_name!r})"
+        explicit = sorted(n for n in self.results if self.scenario.gains.get(n))
+        if explicit:
+            text += f"; the scenario's gains: for {', '.join(explicit)}"
+        return text
 
     @property
     def is_gantry(self) -> bool:
@@ -65,11 +103,14 @@ class Comparison:
         under ``units``). ``command``: the command line to record (default ``sys.argv``)."""
         text = self.scenario.to_yaml()
         runs, contour = [], []
+        steady = self.scenario.steady_after
+        trajectory = None if self.is_gantry else self.scenario.trajectory
         for name, result in self.results.items():
             axes = {"x": result.x, "y": result.y} if self.is_gantry else {"x": result}
             for axis, run in axes.items():
                 p = run.params
                 metrics = self.metrics[name][axis] if self.is_gantry else self.metrics[name]
+                motion, moves = motion_metrics(run, trajectory, steady)
                 runs.append({
                     "controller": name, "axis": axis, "protocol": self.protocol,
                     "status": run.status.name, "message": run.status.message,
@@ -77,7 +118,11 @@ class Comparison:
                     "samples": int(run.time.size),
                     "steady_window": [self.scenario.steady_after, p["duration"]],
                     "controller_parameters": p["controller"],
-                    "metrics": metrics,
+                    "metrics": {**metrics, **motion},
+                    "motion_parameters": {
+                        "moving_window": MOVING_WINDOW, "settle_fraction": SETTLE_FRACTION,
+                        "settle_floor": default_settle_floor(run)},
+                    "moves": moves,
                 })  # fmt: skip
             if self.is_gantry:
                 contour.append({"controller": name, "status": result.status.name,
@@ -95,8 +140,13 @@ class Comparison:
                 "definition": text,
             },
             "protocol": self.protocol,
-            "gains_source": GAINS_SOURCE[self.protocol],
-            "units": {"time": "s", **METRIC_UNITS, **(CONTOUR_UNITS if self.is_gantry else {})},
+            "gains_source": self.gains_source,
+            "units": {
+                "time": "s",
+                **METRIC_UNITS,
+                **MOTION_METRIC_UNITS,
+                **(CONTOUR_UNITS if self.is_gantry else {}),
+            },
             "runs": runs,
             "warnings": list(self.warnings),
         }
@@ -105,14 +155,20 @@ class Comparison:
         return doc
 
 
-def protocol_controller(scenario: Scenario, name: str, protocol: str) -> Controller:
-    """The controller ``name`` as configured for a comparison protocol."""
+def protocol_controller(
+    scenario: Scenario, name: str, protocol: str, gains: GainsFile | None = None
+) -> Controller:
+    """The controller ``name`` as configured for a comparison protocol: protocol 2 takes
+    the gains of ``gains`` (default: the scenario's stored gains, see
+    :func:`~servogantry.tuning.stored_gains`) over the scenario's."""
     if protocol not in PROTOCOLS:
         raise ValueError(f"protocol = {protocol!r}: must be one of {PROTOCOLS}")
     controller = scenario.controller(name)
     if protocol == "activity":
-        gains = tuned_gains(scenario.name, name)
-        controller = type(controller)(**{**controller.model_dump(), **gains})
+        gains = gains or stored_gains(scenario)
+        if gains is None:
+            raise NoGainsError(scenario, [name])
+        controller = type(controller)(**{**controller.model_dump(), **gains.gains(name)})
     return controller
 
 
@@ -131,26 +187,53 @@ def run_comparison(
     controllers: list[str] | None = None,
     protocol: str = "bandwidth",
     on_done: Callable[[str, SimulationResult | GantryResult], None] | None = None,
+    gains: GainsFile | None = None,
+    force_gains: bool = False,
 ) -> Comparison:
-    """Simulate each controller on ``scenario`` (default: ``scenario.controllers``)."""
-    names = controllers or scenario.controllers
+    """Simulate each controller on ``scenario`` (default: ``scenario.controllers``).
+
+    Protocol 2 (``"activity"``) takes its gains from ``gains`` (a gains file, which must
+    have been tuned on this scenario unless ``force_gains``: a warning then) or else the
+    scenario's stored gains; :class:`NoGainsError` when there are none, before any
+    simulation. ``gains`` is for protocol 2 only.
+    """
+    names = list(controllers or scenario.controllers)
+    warnings: list[str] = []
+    if protocol not in PROTOCOLS:
+        raise ValueError(f"protocol = {protocol!r}: must be one of {PROTOCOLS}")
+    if gains is not None and protocol != "activity":
+        raise ValueError("gains: a gains file holds protocol-2 gains: use protocol='activity'")
+    if protocol == "activity":
+        if gains is not None:
+            warnings += check_gains_apply(gains, scenario, force_gains)
+        else:
+            gains = stored_gains(scenario)
+        if gains is None:
+            raise NoGainsError(scenario, names)
+        missing = [n for n in names if n not in gains.controllers]
+        if missing:
+            raise GainsFileError(
+                f"{gains.source}: no gains for {', '.join(missing)} (it has "
+                f"{', '.join(gains.controllers)}): tune them, or leave them out of the "
+                "controllers"
+            )
     results, metrics = {}, {}
     for name in names:
         if scenario.is_gantry:
-            pair = tuple(protocol_controller(scenario, name, protocol) for _ in "xy")
+            pair = tuple(protocol_controller(scenario, name, protocol, gains) for _ in "xy")
             result = simulate_gantry(pair, **scenario.gantry_kwargs())
             metrics[name] = gantry_metrics(scenario, result)
         else:
             result = simulate(
-                protocol_controller(scenario, name, protocol), **scenario.simulate_kwargs()
+                protocol_controller(scenario, name, protocol, gains), **scenario.simulate_kwargs()
             )
             metrics[name] = tracking_metrics(result, steady_after=scenario.steady_after)
         results[name] = result
         if on_done is not None:
             on_done(name, result)
-    warnings = [
+    warnings += [
         f"{name}: {r.status.message} (metrics cover the {r.time[-1]:.6g} s that ran)"
         for name, r in results.items()
         if not r.success
     ]
-    return Comparison(scenario, protocol, results, metrics, warnings)
+    return Comparison(scenario, protocol, results, metrics, warnings, gains)

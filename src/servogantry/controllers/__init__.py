@@ -1,6 +1,7 @@
 """Controllers: one law per module, each a compiled step kernel plus a parameter set."""
 
-from servogantry.controllers.asmc import ASMC, SMC, ASMCFixed
+from servogantry.controllers.asmc import ASMC, SMC
+from servogantry.controllers.asmc_variants import ASMCFixed, ASMCIntegral
 from servogantry.controllers.base import (
     CompiledController,
     ControlContext,
@@ -22,6 +23,7 @@ __all__ = [
     "PID",
     "SMC",
     "ASMCFixed",
+    "ASMCIntegral",
     "CompiledController",
     "ControlContext",
     "Controller",

@@ -431,10 +431,3 @@ class SMC(_SlidingMode):
         state = np.zeros(STATE_SIZE)
         state[_D] = self.switching_gain
         return _pack_layout(values), state, SIGNALS
-
-
-class ASMCFixed(ASMC):
-    """ASMC ablation: adaptation off, estimates fixed at the nominal values."""
-
-    name = "asmc-fixed"
-    adapt: bool = False

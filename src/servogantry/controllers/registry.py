@@ -20,7 +20,8 @@ import numba as nb
 
 from servogantry.compiled import INLINE
 from servogantry.controllers import asmc, openloop, pd, pid, pid_lugre
-from servogantry.controllers.asmc import ASMC, SMC, ASMCFixed
+from servogantry.controllers.asmc import ASMC, SMC
+from servogantry.controllers.asmc_variants import ASMCFixed, ASMCIntegral
 from servogantry.controllers.base import Controller
 from servogantry.controllers.openloop import OpenLoopCommand
 from servogantry.controllers.pd import PD
@@ -30,13 +31,15 @@ from servogantry.models.base import ParameterError
 
 #: Controllers by the name used on the command line and in scenario files.
 CONTROLLERS: dict[str, type[Controller]] = {
-    cls.name: cls for cls in (ASMC, SMC, PID, PD, PIDLuGre, ASMCFixed)
+    cls.name: cls for cls in (ASMC, SMC, PID, PD, PIDLuGre, ASMCIntegral, ASMCFixed)
 }
 
-#: Law module of each kernel kind: it holds the step kernel and its ``LAYOUT``,
-#: ``STATE_LAYOUT``, ``SIGNALS`` and ``FIELD_DOCS``.
+#: Law module of each kernel kind: the module of its step kernel, which holds its
+#: ``LAYOUT``, ``STATE_LAYOUT``, ``SIGNALS`` and ``FIELD_DOCS`` (named configurations of a
+#: law, such as :mod:`~servogantry.controllers.asmc_variants`, live elsewhere).
 LAW_MODULES: dict[int, ModuleType] = {
-    cls.kind: sys.modules[cls.__module__] for cls in (OpenLoopCommand, *CONTROLLERS.values())
+    cls.kind: sys.modules[cls.kernel.py_func.__module__]
+    for cls in (OpenLoopCommand, *CONTROLLERS.values())
 }
 
 #: Every id :func:`controller_step` knows.

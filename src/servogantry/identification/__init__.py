@@ -62,6 +62,12 @@ from servogantry.identification.fitting import (
     steady_state_levels,
     write_parameter_file,
 )
+from servogantry.identification.validation import (
+    ValidationResult,
+    fit_percent,
+    plot_validation,
+    validate_model,
+)
 
 #: The fit for each experiment name.
 FITS = {"plant": fit_plant, "static": fit_static, "dynamic": fit_dynamic}
@@ -83,14 +89,17 @@ __all__ = [
     "Multisine",
     "PlantExperiment",
     "StaticExperiment",
+    "ValidationResult",
     "VelocitySweep",
     "fit_dynamic",
+    "fit_percent",
     "fit_plant",
     "fit_static",
     "least_squares_fit",
     "load_data",
     "parameter_file",
     "plot_fit",
+    "plot_validation",
     "read_parameter_file",
     "run_dynamic_experiment",
     "run_experiment",
@@ -100,5 +109,6 @@ __all__ = [
     "simulate_open_loop",
     "steady_state_levels",
     "validate_frame",
+    "validate_model",
     "write_parameter_file",
 ]

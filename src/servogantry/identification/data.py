@@ -1,7 +1,8 @@
 """Measured data for identification: columns, loading, validation.
 
-A data file is CSV or Parquet with one row per sample and these columns, SI
-units (docs/identification.md):
+A data file is CSV, Parquet or MATLAB ``.mat`` (:mod:`~.matfile`) with one row
+per sample and these columns, SI units unless a column map and units say
+otherwise (:mod:`~.columns`; docs/identification.md):
 
 ========== ====== ========= ==========================================
 column     unit   required  meaning
@@ -38,6 +39,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from servogantry.identification.columns import ColumnSpec, column_spec
+from servogantry.identification.schema import COLUMNS, OPTIONAL_COLUMNS, REQUIRED_COLUMNS, DataError
 from servogantry.models.base import ParameterError
 from servogantry.models.files import check_data_file
 from servogantry.simulation.engine.checks import check_work
@@ -53,17 +56,6 @@ __all__ = [
     "validate_frame",
 ]
 
-#: Documented columns and their SI units.
-COLUMNS: dict[str, str] = {
-    "time": "s",
-    "position": "m",
-    "command": "V",
-    "velocity": "m/s",
-    "force": "N",
-}
-REQUIRED_COLUMNS: tuple[str, ...] = ("time", "position", "command")
-OPTIONAL_COLUMNS: tuple[str, ...] = ("velocity", "force")
-
 MIN_ROWS = 10
 #: Plausible sample periods [s]: 1 MHz to 100 Hz.
 PERIOD_RANGE = (1e-6, 1e-2)
@@ -77,10 +69,6 @@ MAX_COMMAND = 100.0
 MAX_FORCE = 1e4
 #: Relative spread of the sample period tolerated before resampling.
 PERIOD_JITTER = 1e-3
-
-
-class DataError(ValueError):
-    """Unusable data; the message names column, row and remedy."""
 
 
 class DataWarning(UserWarning):
@@ -195,7 +183,7 @@ def _metadata(raw: str | bytes) -> dict:
         return {}
 
 
-def _read(path: Path) -> tuple[pd.DataFrame, dict]:
+def _read(path: Path, spec: ColumnSpec) -> tuple[pd.DataFrame, dict]:
     suffix = path.suffix.lower()
     if not path.exists():
         raise DataError(f"{path}: no such file")
@@ -221,19 +209,32 @@ def _read(path: Path) -> tuple[pd.DataFrame, dict]:
         except (pd.errors.ParserError, pd.errors.EmptyDataError, ValueError) as err:
             raise DataError(f"{path}: cannot read as CSV ({str(err)[:300]})") from None
         return df, meta
-    raise DataError(f"{path}: unknown data format {suffix!r}; use .csv or .parquet")
+    if suffix == ".mat":
+        from servogantry.identification.matfile import read_mat
+
+        return read_mat(path, spec.sources()), {}
+    raise DataError(f"{path}: unknown data format {suffix!r}; use .csv or .parquet, or .mat")
 
 
-def load_data(path: str | Path, *, experiment: str | None = None) -> ExperimentData:
-    """Read and validate a CSV or Parquet data file.
+def load_data(
+    path: str | Path, *, experiment: str | None = None, columns: str | dict | None = None,
+    units: str | dict | None = None,
+) -> ExperimentData:  # fmt: skip
+    """Read and validate a CSV, Parquet or MATLAB data file.
 
     Parameters
     ----------
     path : str or Path
-        ``.csv`` or ``.parquet`` file with the documented columns (module
-        docstring).
+        ``.csv``, ``.parquet`` or ``.mat`` file with the documented columns
+        (module docstring), or the columns that ``columns`` names.
     experiment : str, optional
         What the data is fitted as, for its unit checks (default: metadata).
+    columns : str or dict, optional
+        Column map, documented name -> file column (or ``.mat`` variable):
+        ``"time=t,position=pos,command=u"`` (:func:`~.columns.parse_columns`).
+    units : str or dict, optional
+        Units of the file's columns, converted to SI: ``"time=ms,position=mm"``
+        (:data:`~.columns.UNITS`); default SI.
 
     Returns
     -------
@@ -243,16 +244,18 @@ def load_data(path: str | Path, *, experiment: str | None = None) -> ExperimentD
     Raises
     ------
     DataError
-        Unreadable file or data that fails a check; the message names the
-        column (and row) and the remedy.
+        Unreadable file, bad column map or units, or data that fails a
+        check; the message names the column (and row) and the remedy.
 
     Warns
     -----
     DataWarning
         Uneven sampling (resampled), suspicious units or values.
     """
+    spec = column_spec(columns, units)  # bad maps fail before the file is read
     path = Path(path)
-    df, meta = _read(path)
+    df, meta = _read(path, spec)
+    df = spec.apply(df, source=path.name)
     return validate_frame(df, source=path.name, metadata=meta, experiment=experiment)
 
 

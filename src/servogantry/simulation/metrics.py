@@ -15,12 +15,13 @@ import numpy as np
 from servogantry.compiled import HOT
 from servogantry.simulation.results import SimulationResult
 
-#: Metric names, in SI units (m, m, m, m, V, V/s); see :func:`tracking_metrics`.
+#: Metric names, in SI units (m, m, m, m, m, V, V/s); see :func:`tracking_metrics`.
 METRIC_NAMES = (
     "rms_error",
     "max_error",
     "mean_abs_error",
     "rms_error_steady",
+    "max_error_steady",
     "rms_u",
     "u_total_variation_per_s",
 )
@@ -30,6 +31,7 @@ METRIC_UNITS = {
     "max_error": "m",
     "mean_abs_error": "m",
     "rms_error_steady": "m",
+    "max_error_steady": "m",
     "rms_u": "V",
     "u_total_variation_per_s": "V/s",
 }
@@ -39,18 +41,19 @@ METRIC_DESCRIPTIONS = {
     "max_error": "largest |e| over the whole run",
     "mean_abs_error": "mean |e| over the whole run",
     "rms_error_steady": "RMS e over the steady window t >= steady_after",
+    "max_error_steady": "largest |e| over the steady window t >= steady_after",
     "rms_u": "RMS of the applied command u",
     "u_total_variation_per_s": "sum |u_k - u_(k-1)| divided by the duration",
 }
 #: Length of the accumulator array of :func:`accumulate_metrics`.
-ACCUMULATOR_SIZE = 7
+ACCUMULATOR_SIZE = 8
 
 
 @nb.njit(**HOT)
 def accumulate_metrics(acc, k, e, u, u_prev, steady_start):
     """Add sample ``k`` (error ``e`` [m], command ``u`` [V]) to ``acc``:
     ``[sum e^2, max |e|, sum |e|, sum e^2 (k >= steady_start), n steady,
-    sum u^2, sum |u_k - u_(k-1)|]``."""
+    sum u^2, sum |u_k - u_(k-1)|, max |e| (k >= steady_start)]``."""
     ae = abs(e)
     acc[0] += e * e
     if ae > acc[1]:
@@ -59,6 +62,8 @@ def accumulate_metrics(acc, k, e, u, u_prev, steady_start):
     if k >= steady_start:
         acc[3] += e * e
         acc[4] += 1.0
+        if ae > acc[7]:
+            acc[7] = ae
     acc[5] += u * u
     if k > 0:
         acc[6] += abs(u - u_prev)
@@ -79,6 +84,7 @@ def finish_metrics(acc: np.ndarray, samples: int, Ts: float) -> dict[str, float]
         "max_error": float(acc[1]),
         "mean_abs_error": float(acc[2] / samples),
         "rms_error_steady": math.sqrt(acc[3] / acc[4]) if acc[4] > 0 else math.nan,
+        "max_error_steady": float(acc[7]) if acc[4] > 0 else math.nan,
         "rms_u": math.sqrt(acc[5] / samples),
         "u_total_variation_per_s": float(acc[6] / (samples * Ts)),
     }
@@ -103,7 +109,7 @@ def tracking_metrics(result: SimulationResult, steady_after: float = 1.0) -> dic
     -------
     dict
         ``rms_error``, ``max_error``, ``mean_abs_error``,
-        ``rms_error_steady`` (t >= ``steady_after`` s), ``rms_u`` and
+        ``rms_error_steady`` and ``max_error_steady`` (t >= ``steady_after`` s), ``rms_u`` and
         ``u_total_variation_per_s`` (sum |u_k - u_{k-1}| / duration).
         Error is true position minus reference.
     """

@@ -19,11 +19,9 @@ Procedure, identical for each controller:
 
 from __future__ import annotations
 
-import json
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from importlib import resources
 from typing import Any
 
 import numpy as np
@@ -32,7 +30,7 @@ from scipy.optimize import minimize
 from servogantry.controllers import CONTROLLERS, PID
 from servogantry.simulation.engine import simulate
 from servogantry.simulation.metrics import tracking_metrics
-from servogantry.simulation.scenario import BUILTIN_SCENARIOS, Scenario
+from servogantry.simulation.scenario import Scenario
 
 #: Gains searched per controller, and discrete variants tried in turn.
 TUNABLE: dict[str, dict[str, Any]] = {
@@ -49,6 +47,7 @@ TUNABLE: dict[str, dict[str, Any]] = {
             {"surface": "integral", "compensation": "desired"},
         ],
     },
+    "asmc-integral": {"gains": ("lam", "k1", "phi"), "variants": [{}]},
     "asmc-fixed": {
         "gains": ("lam", "k1", "phi"),
         "variants": [{"surface": "first-order"}, {"surface": "integral"}],
@@ -178,32 +177,7 @@ def tune(
     )  # fmt: skip
 
 
-def _tuned_table() -> dict[str, dict[str, dict[str, Any]]]:
-    text = resources.files("servogantry.tuning").joinpath("tuned_gains.json").read_text()
-    return json.loads(text)["gains"]
-
-
-def tuned_gains(scenario: str, controller: str) -> dict[str, Any]:
-    """Stored protocol-2 gains of ``controller`` for a built-in scenario.
-
-    Scenarios tuned on the same nominal plant share gains (``mismatch`` uses
-    ``sine``'s). Raises ``KeyError`` naming what is missing.
-    """
-    table = _tuned_table()
-    key = scenario
-    if key not in table and key in BUILTIN_SCENARIOS:
-        key = TUNED_ON.get(key, key)
-    try:
-        return dict(table[key][controller])
-    except KeyError:
-        raise KeyError(
-            f"no stored protocol-2 gains for controller {controller!r} on scenario "
-            f"{scenario!r}; run `servogantry tune {scenario} --controller {controller}`"
-        ) from None
-
-
-#: Built-in scenarios that use another's protocol-2 gains: ``mismatch`` has
-#: the nominal plant and reference of ``sine``; ``circle`` runs each gantry
-#: axis on a 0.5 Hz sinusoid like ``sine`` (its Y axis is lighter; the
-#: controllers' own nominal model accounts for that).
-TUNED_ON = {"mismatch": "sine", "circle": "sine"}
+def total_evaluations(controller: str, max_evaluations: int = 60) -> int:
+    """Simulations :func:`tune` spends on ``controller`` at most: ``max_evaluations`` per
+    discrete variant (the ASMC has 4), plus one for the activity budget."""
+    return len(TUNABLE[controller]["variants"]) * max_evaluations + 1

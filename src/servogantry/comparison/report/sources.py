@@ -14,9 +14,11 @@ from servogantry.comparison.report.html import esc, figure, number, page, table,
 from servogantry.models.base import ParameterError
 from servogantry.models.files import load_yaml_text, read_text_file
 from servogantry.simulation.metrics import METRIC_DESCRIPTIONS, METRIC_NAMES
+from servogantry.simulation.motion_metrics import MOTION_METRIC_DESCRIPTIONS, MOTION_METRIC_NAMES
 
 #: Display scale and unit of each metric (metrics.json stays SI).
-DISPLAY = {"m": (1e6, "µm"), "V": (1.0, "V"), "V/s": (1.0, "V/s")}
+DISPLAY = {"m": (1e6, "µm"), "V": (1.0, "V"), "V/s": (1.0, "V/s"), "s": (1e3, "ms"),
+           "%": (1.0, "%")}  # fmt: skip
 
 
 class ReportSourceError(Exception):
@@ -34,24 +36,50 @@ def _command_line(argv: list[str]) -> str:
     return shlex.join(words)
 
 
-def _metrics_table(doc: dict) -> str:
+def _metrics_table(doc: dict, keys=METRIC_NAMES, descriptions=METRIC_DESCRIPTIONS,
+                   name: str = "metrics") -> str:  # fmt: skip
+    """One row per run, one column per metric of ``keys`` present in ``doc["units"]``."""
     units = doc["units"]
+    keys = [k for k in keys if k in units]
+    if not keys:
+        return ""
     headers = ["controller", "axis", "status"]
-    for key in METRIC_NAMES:
+    for key in keys:
         scale, unit = DISPLAY.get(units[key], (1.0, units[key]))
         headers.append(f"{key} [{unit}]")
     rows = []
     for run in doc["runs"]:
         cells = [text_cell(run["controller"]), text_cell(run["axis"]), text_cell(run["status"])]
-        for key in METRIC_NAMES:
+        for key in keys:
             scale, _ = DISPLAY.get(units[key], (1.0, units[key]))
             cells.append(number(run["metrics"].get(key), scale))
         rows.append(cells)
     legend = "".join(
-        f"<li><code>{esc(k)}</code> [{esc(units[k])}]: {esc(v)}</li>"
-        for k, v in METRIC_DESCRIPTIONS.items()
+        f"<li><code>{esc(k)}</code> [{esc(units[k])}]: {esc(descriptions[k])}</li>" for k in keys
     )
-    return table(headers, rows, "metrics") + f"<ul class='meta'>{legend}</ul>"
+    return table(headers, rows, name) + f"<ul class='meta'>{legend}</ul>"
+
+
+def _moves_table(doc: dict) -> str:
+    """Each move of each run: targets, settling band, settling time and overshoot."""
+    rows = []
+    for run in doc["runs"]:
+        for i, m in enumerate(run.get("moves", [])):
+            rows.append([
+                text_cell(run["controller"]), text_cell(run["axis"]), text_cell(str(i + 1)),
+                number(m["end"], 1.0), number(m["from"], 1e3), number(m["to"], 1e3),
+                number(m["band"], 1e6), number(m["settling_time"], 1e3),
+                number(m["overshoot"], 1e6), number(m["overshoot_percent"], 1.0),
+            ])  # fmt: skip
+    if not rows:
+        return ""
+    headers = ["controller", "axis", "move", "end [s]", "from [mm]", "to [mm]", "band [µm]",
+               "settling time [ms]", "overshoot [µm]", "overshoot [%]"]  # fmt: skip
+    return table(headers, rows, "moves") + (
+        "<p class='meta'>settling time: from the end of the reference's move until |x1 - to| "
+        "stays within the band (n/a: not settled before the next move); overshoot: the "
+        "largest excursion past the target.</p>"
+    )
 
 
 def _contour_table(doc: dict) -> str:
@@ -113,6 +141,9 @@ def write_run_report(folder: Path, out: Path | None = None) -> Path:
             "</p>" + _metrics_table(doc),
         )
     ]
+    motion = _metrics_table(doc, MOTION_METRIC_NAMES, MOTION_METRIC_DESCRIPTIONS, "motion")
+    if motion:
+        sections.append(("Motion", motion + _moves_table(doc)))
     if "contour" in doc:
         sections.append(("Contour", _contour_table(doc)))
     figures = doc.get("figures")

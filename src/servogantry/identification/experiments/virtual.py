@@ -42,6 +42,7 @@ def _data_from(
             "sensor": sensor.model_dump(mode="json"),
             "disturbance": disturbance.model_dump(mode="json"),
         },
+        "replay": _replay_record(result, sensor),
     }
     return ExperimentData(
         time=result.time.copy(),
@@ -50,6 +51,29 @@ def _data_from(
         metadata=meta,
         source=f"virtual {experiment} experiment",
     )
+
+
+def _replay_record(result: SimulationResult, sensor: Sensor) -> dict:
+    """What replaying the run needs (``servogantry validate``, docs/validation.md).
+
+    ``loop``: ``"open"`` (the logged command is the excitation) or
+    ``"closed"`` (the ``trajectory`` went through ``controller``, designed
+    on ``nominal_axis``); ``Ts`` [s]; the run's ``start_time`` [s] and
+    ``initial_state`` ``(x1 [m], x2 [m/s], z [m])`` there; the encoder.
+    """
+    p = result.params
+    closed = p["controller"]["name"] != OpenLoopCommand.name
+    return {
+        "loop": "closed" if closed else "open",
+        "Ts": p["Ts"],
+        "start_time": 0.0,
+        "initial_state": list(p["initial_state"]),
+        "sensor": sensor.model_dump(mode="json"),
+        "controller": p["controller"] if closed else None,
+        "trajectory": p["trajectory"] if closed else None,
+        "nominal_axis": p["nominal_axis"] if closed else None,
+        "nominal_friction": p["nominal_friction"] if closed else None,
+    }
 
 
 def _defaults(axis, friction, sensor, disturbance):

@@ -184,11 +184,26 @@ def fit_csv(path: str, columns: tuple[str, ...], lam: float | None = None) -> Cs
 class CsvTrajectory(Trajectory):
     """Sampled positions from a CSV file, smoothed by a spline.
 
-    The file has a header row with a time column ``t`` [s] and a position
-    column (``x`` by default) [m]; see :func:`fit_csv` for the checks, run
-    at construction. Velocity and acceleration are the derivatives of the
-    cubic smoothing spline. Outside the file's time range the end
-    positions are held with zero velocity and acceleration (so velocity
+    The file (UTF-8 text, at most 1 GiB; lines starting with ``#`` are
+    comments) has a header row and one row per set-point:
+
+    ========== ====== ======== ==========================================
+    column     unit   required meaning
+    ========== ====== ======== ==========================================
+    ``t``      s      yes      time stamps, strictly increasing; any
+                               spacing (uniform not needed)
+    ``x``      m      yes      reference position; another name with
+                               ``column`` (e.g. ``y``)
+    ========== ====== ======== ==========================================
+
+    Header names are matched case-insensitively (surrounding spaces
+    ignored); other columns are ignored. At least 5 rows, every value a
+    finite number; units are SI, no conversion (see :func:`fit_csv` for
+    the checks, run at construction, and their messages). Between the
+    samples the reference is the cubic smoothing spline through them
+    (``lam = 0``: it passes through every sample); velocity and
+    acceleration are its derivatives. Outside the file's time range the
+    end positions are held with zero velocity and acceleration (so velocity
     steps there unless the data start and end at rest).
 
     Parameters

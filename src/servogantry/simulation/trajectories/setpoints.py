@@ -6,6 +6,7 @@ waypoints with jerk-limited rest-to-rest moves planned by ruckig.
 
 from __future__ import annotations
 
+import math
 from typing import ClassVar
 
 import numpy as np
@@ -58,13 +59,24 @@ class PointToPoint(Trajectory):
         ndarray, shape (n, 3)
             ``[yd, yd', yd'']`` [m, m/s, m/s^2].
         """
-        from ruckig import InputParameter, Result, Ruckig
-        from ruckig import Trajectory as RuckigTrajectory
-
         t = np.asarray(t, dtype=np.float64)
         out = np.zeros((t.size, 3))
         out[:, 0] = self.waypoints[0]
-        t_start = self.start_time
+        for t_start, t_end, _, p1, segment in self._schedule():
+            inside = (t >= t_start) & (t < t_end)
+            for i in np.flatnonzero(inside):
+                pos, vel, acc = segment.at_time(t[i] - t_start)
+                out[i] = (pos[0], vel[0], acc[0])
+            out[t >= t_end, 0] = p1
+            out[t >= t_end, 1:] = 0.0
+        return out
+
+    def _schedule(self) -> list[tuple]:
+        """One ``(start [s], end [s], from [m], to [m], ruckig trajectory)`` per move."""
+        from ruckig import InputParameter, Result, Ruckig
+        from ruckig import Trajectory as RuckigTrajectory
+
+        plans, t_start = [], self.start_time
         for p0, p1 in zip(self.waypoints[:-1], self.waypoints[1:], strict=True):
             inp = InputParameter(1)
             inp.current_position = [p0]
@@ -75,14 +87,23 @@ class PointToPoint(Trajectory):
             segment = RuckigTrajectory(1)
             if Ruckig(1).calculate(inp, segment) not in (Result.Working, Result.Finished):
                 raise ValueError(f"ruckig could not plan the move {p0} -> {p1} m")
-            inside = (t >= t_start) & (t < t_start + segment.duration)
-            for i in np.flatnonzero(inside):
-                pos, vel, acc = segment.at_time(t[i] - t_start)
-                out[i] = (pos[0], vel[0], acc[0])
-            t_start += segment.duration
-            out[t >= t_start, 0] = p1
-            out[t >= t_start, 1:] = 0.0
-            t_start += self.dwell
+            t_end = t_start + segment.duration
+            plans.append((t_start, t_end, p0, p1, segment))
+            t_start = t_end + self.dwell
+        return plans
+
+    def moves(self) -> list[tuple[float, float, float, float]]:
+        """The moves, in order: ``(start [s], end [s], from [m], to [m])``; the reference
+        reaches ``to`` at ``end`` and rests there ``dwell`` s (the last one for good)."""
+        return [move[:4] for move in self._schedule()]
+
+    def holds(self) -> list[tuple[float, float, float]]:
+        """Where the reference rests: ``(start [s], end [s], position [m])``, the first
+        before the first move, the last ending at ``inf``."""
+        moves = self.moves()
+        out = [(0.0, moves[0][0], self.waypoints[0])]
+        for (_, end, _, p1), nxt in zip(moves, [*moves[1:], None], strict=True):
+            out.append((end, math.inf if nxt is None else nxt[0], p1))
         return out
 
 
@@ -114,3 +135,11 @@ class Hold(Trajectory):
         out = np.zeros((np.size(t), 3))
         out[:, 0] = self.position
         return out
+
+    def moves(self) -> list[tuple[float, float, float, float]]:
+        """No move (see :meth:`PointToPoint.moves`)."""
+        return []
+
+    def holds(self) -> list[tuple[float, float, float]]:
+        """One hold, for good: ``[(0 [s], inf [s], position [m])]``."""
+        return [(0.0, math.inf, self.position)]

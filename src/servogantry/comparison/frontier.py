@@ -1,0 +1,170 @@
+"""The error-activity frontier: every controller at every design bandwidth of protocol 1,
+RMS tracking error against the control activity it costs.
+
+One operating point per controller says little; the trade-off curve says which
+controller is better at equal activity. All runs go through one
+:func:`~servogantry.simulation.batch.simulate_batch` call (compiled, parallel across the
+cores), and each row equals the single run of the same configuration.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from servogantry.controllers import Controller
+from servogantry.models.base import ParameterError
+from servogantry.simulation.batch import simulate_batch
+from servogantry.simulation.scenario import Scenario
+from servogantry.simulation.style import UM, controller_style, new_figure, save_png, styled
+
+#: Design bandwidths of the frontier by default [Hz].
+DEFAULT_BANDWIDTHS = (20.0, 30.0, 40.0, 60.0, 80.0, 100.0, 120.0, 150.0)
+#: Columns of ``frontier.csv`` (SI units: m, V, V/s).
+COLUMNS = ("controller", "bandwidth_hz", "rms_error", "max_error_steady", "rms_u", "tv_u",
+           "status")  # fmt: skip
+#: Gains that override the bandwidth rule: cleared so that ``bandwidth_hz`` sets them.
+BANDWIDTH_GAINS = ("kp", "ki", "kd", "lam", "k1")
+
+
+def at_bandwidth(scenario: Scenario, name: str, bandwidth_hz: float) -> Controller:
+    """Controller ``name`` as the scenario configures it, at design bandwidth
+    ``bandwidth_hz`` [Hz] (explicit ``kp, ki, kd, lam, k1`` cleared)."""
+    base = scenario.controller(name)
+    if "bandwidth_hz" not in type(base).model_fields:
+        raise ParameterError(f"frontier: controller {name!r} has no design bandwidth")
+    fields = base.model_dump()
+    for key in BANDWIDTH_GAINS:
+        if key in fields:
+            fields[key] = None
+    return type(base)(**{**fields, "bandwidth_hz": float(bandwidth_hz)})
+
+
+def check_bandwidths(bandwidths: Sequence[float]) -> tuple[float, ...]:
+    """The bandwidths as floats: each finite and in (0, 2000] Hz, at least one."""
+    values = tuple(float(b) for b in bandwidths)
+    bad = [b for b in values if not (np.isfinite(b) and 0.0 < b <= 2000.0)]
+    if not values or bad:
+        raise ParameterError(
+            f"bandwidths: {', '.join(f'{b:g}' for b in bad) or 'none given'}: each must be "
+            "a design bandwidth in (0, 2000] Hz"
+        )
+    return values
+
+
+def run_frontier(
+    scenario: Scenario,
+    controllers: Sequence[str] | None = None,
+    bandwidths: Sequence[float] = DEFAULT_BANDWIDTHS,
+    progress: Callable[[float], None] | None = None,
+    threads: int | None = None,
+) -> pd.DataFrame:
+    """Run every controller (default: the scenario's) at every bandwidth [Hz] on a
+    single-axis ``scenario``; one row per run with :data:`COLUMNS` (a diverged run keeps
+    its row, with its status)."""
+    if scenario.is_gantry:
+        raise ParameterError(
+            f"frontier: scenario {scenario.name!r} is a gantry (2-D trajectory): the "
+            "frontier runs single-axis scenarios"
+        )
+    names = list(controllers or scenario.controllers)
+    values = check_bandwidths(bandwidths)
+    configs = [(name, b) for name in names for b in values]
+    common = scenario.simulate_kwargs()
+    runs = [{**common, "controller": at_bandwidth(scenario, n, b)} for n, b in configs]
+    rows = simulate_batch(runs, steady_after=scenario.steady_after, threads=threads,
+                          progress=progress)  # fmt: skip
+    table = [{
+        "controller": name, "bandwidth_hz": b, "rms_error": row["rms_error"],
+        "max_error_steady": row.get("max_error_steady", np.nan), "rms_u": row["rms_u"],
+        "tv_u": row["u_total_variation_per_s"], "status": row["status"].upper(),
+    } for (name, b), row in zip(configs, rows, strict=True)]  # fmt: skip
+    return pd.DataFrame(table, columns=list(COLUMNS))
+
+
+def pareto_points(frame: pd.DataFrame) -> pd.Series:
+    """Whether each finished run is on the frontier of all of them: no other run has both
+    a lower-or-equal RMS error and a lower-or-equal TV u (one strictly)."""
+    ok = frame["status"] == "OK"
+    e, tv = frame["rms_error"].to_numpy(), frame["tv_u"].to_numpy()
+    front = np.zeros(len(frame), dtype=bool)
+    for i in np.flatnonzero(ok.to_numpy()):
+        others = ok.to_numpy() & (np.arange(len(frame)) != i)
+        better = others & (e <= e[i]) & (tv <= tv[i]) & ((e < e[i]) | (tv < tv[i]))
+        front[i] = not better.any()
+    return pd.Series(front, index=frame.index)
+
+
+def below(frame: pd.DataFrame, name: str, reference: str) -> pd.Series:
+    """For each bandwidth of ``name``: whether its RMS error lies below ``reference``'s
+    frontier at the same TV u (log-log interpolation between ``reference``'s points;
+    NaN where its TV u is outside their range or a run did not finish)."""
+    own = frame[frame["controller"] == name]
+    ref = frame[(frame["controller"] == reference) & (frame["status"] == "OK")]
+    ref = ref.sort_values("tv_u")
+    result = {}
+    for _, row in own.iterrows():
+        tv = row["tv_u"]
+        if row["status"] != "OK" or ref.empty or not ref["tv_u"].min() <= tv <= ref["tv_u"].max():
+            result[row["bandwidth_hz"]] = np.nan
+            continue
+        log_e = np.interp(np.log(tv), np.log(ref["tv_u"]), np.log(ref["rms_error"]))
+        result[row["bandwidth_hz"]] = float(row["rms_error"] < np.exp(log_e))
+    return pd.Series(result, name=f"{name} below {reference}", dtype=float)
+
+
+def dominance_lines(frame: pd.DataFrame) -> list[str]:
+    """Plain sentences: where each controller is on the frontier of all the runs."""
+    front = pareto_points(frame)
+    lines = []
+    for name, group in frame.groupby("controller", sort=False):
+        on = group[front[group.index]]["bandwidth_hz"].tolist()
+        failed = group[group["status"] != "OK"]["bandwidth_hz"].tolist()
+        text = (f"{name}: on the frontier at {', '.join(f'{b:g}' for b in on)} Hz" if on
+                else f"{name}: dominated at every bandwidth")  # fmt: skip
+        if failed:
+            text += f" (did not finish at {', '.join(f'{b:g}' for b in failed)} Hz)"
+        lines.append(text)
+    return lines
+
+
+@styled
+def frontier_figure(frame: pd.DataFrame, path: Path, title: str) -> Path:
+    """RMS error [µm] against control total variation [V/s], log-log, one line per
+    controller (its bandwidths marked), the frontier of all the runs circled."""
+    fig = new_figure(7.5, 5.2)
+    ax = fig.add_subplot()
+    front = pareto_points(frame)
+    for name, group in frame.groupby("controller", sort=False):
+        done = group[group["status"] == "OK"]
+        style = controller_style(name)
+        ax.plot(done["tv_u"], done["rms_error"] * UM, lw=1.2, label=name, ms=4, **style)
+        for _, row in done.iterrows():
+            ax.annotate(f"{row['bandwidth_hz']:g}", (row["tv_u"], row["rms_error"] * UM),
+                        textcoords="offset points", xytext=(3, 3), fontsize=6,
+                        color=style["color"])  # fmt: skip
+    on = frame[front]
+    ax.scatter(on["tv_u"], on["rms_error"] * UM, s=70, facecolors="none", edgecolors="0.3",
+               lw=0.8, label="frontier of all runs", zorder=3)  # fmt: skip
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.set(xlabel="control total variation TV u [V/s]", ylabel="RMS tracking error [µm]",
+           title=title)  # fmt: skip
+    ax.grid(True, which="both", lw=0.3, color="0.85")
+    ax.legend(fontsize=7, frameon=False)
+    fig.text(0.01, 0.01, "labels: design bandwidth [Hz]; lower left is better", fontsize=6.5,
+             color="0.3")  # fmt: skip
+    fig.subplots_adjust(left=0.12, right=0.97, bottom=0.13, top=0.92)
+    return save_png(fig, Path(path))
+
+
+def write_frontier(frame: pd.DataFrame, out_dir: Path, title: str) -> list[Path]:
+    """``frontier.csv`` (:data:`COLUMNS`, SI units) and ``frontier.png`` into ``out_dir``."""
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    csv = out_dir / "frontier.csv"
+    frame.to_csv(csv, index=False, float_format="%.17g")
+    return [csv, frontier_figure(frame, out_dir / "frontier.png", title)]

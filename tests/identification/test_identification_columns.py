@@ -1,0 +1,354 @@
+"""Measured data in the user's layout (identification/columns.py, matfile.py).
+
+Spec (docs/identification.md, "Your own measurements"): ``columns`` /
+``--columns`` maps each documented column to the file's column, ``units`` /
+``--units`` converts from a documented set of units to SI; unknown names
+and units, and mapped columns missing from the file, are errors naming the
+allowed values. MATLAB ``.mat`` files (v4-v7 with scipy.io; v7.3 with h5py
+where installed, else refused with a message) hold one vector per column.
+"""
+
+from __future__ import annotations
+
+import sys
+
+import numpy as np
+import pandas as pd
+import pytest
+import yaml
+from scipy.io import savemat
+from text import flat
+
+from servogantry.cli.main import app
+from servogantry.identification import COLUMNS, DataError, fit_plant, load_data
+from servogantry.identification.columns import UNITS, column_spec, parse_units
+
+#: The SI and mapped files differ by a unit conversion and back (a rounding
+#: of at most 1 ulp per value), so the estimates agree to far better than this
+#: (measured: 5e-11 relative at worst; ``abs`` covers the offset F0, about 0).
+REL = 1e-9
+
+N = 400
+TS = 1e-4
+
+
+def _record() -> pd.DataFrame:
+    """40 ms of a 50 Hz, 1 µm motion at 10 kHz with velocity and force, SI."""
+    t = np.arange(N) * TS
+    w = 2 * np.pi * 50
+    return pd.DataFrame(
+        {
+            "time": t,
+            "position": 1e-6 * np.sin(w * t),
+            "command": 0.1 * np.cos(w * t),
+            "velocity": 1e-6 * w * np.cos(w * t),
+            "force": 1.0 * np.cos(w * t),
+        }
+    )
+
+
+def _write_csv(path, frame: pd.DataFrame):
+    frame.to_csv(path, index=False, float_format="%.17g")
+    return path
+
+
+def _mapped(frame: pd.DataFrame) -> pd.DataFrame:
+    """The same samples in ms, mm, mV, mm/s and mN under other names, plus a stray column."""
+    out = pd.DataFrame({"t": frame["time"] * 1e3, "pos": frame["position"] * 1e3})
+    out["u"] = frame["command"] * 1e3
+    if "velocity" in frame:
+        out["v"] = frame["velocity"] * 1e3
+        out["f"] = frame["force"] * 1e3
+    out["other"] = 1.0
+    return out
+
+
+MAP = "time=t,position=pos,command=u"
+UNITS_TEXT = "time=ms,position=mm,command=mV"
+
+
+def _estimates(report) -> dict[str, float]:
+    return {name: e.value for name, e in report.estimates.items()}
+
+
+def _assert_same_estimates(a, b):
+    assert a.keys() == b.keys()
+    for name in a:
+        assert b[name] == pytest.approx(a[name], rel=REL, abs=1e-12), name
+
+
+# --- parsing -------------------------------------------------------------------------
+
+
+def test_every_documented_column_has_units_with_si_first():
+    # the unit table covers exactly the documented columns, each with its SI unit at factor 1
+    assert set(UNITS) == set(COLUMNS)
+    for name, si in COLUMNS.items():
+        assert UNITS[name][si] == 1.0
+
+
+def test_text_and_mapping_forms_parse_alike_and_micro_signs_are_u():
+    text = column_spec(" Time = t , position=pos,command=u", "position=µm,time=μs")
+    mapping = column_spec({"time": "t", "position": "pos", "command": "u"},
+                          {"position": "um", "time": "us"})  # fmt: skip
+    assert text == mapping
+    assert text.units == {"position": "um", "time": "us"}
+    assert parse_units("velocity=µm/s") == {"velocity": "um/s"}
+
+
+@pytest.mark.parametrize(
+    ("units", "known"),
+    [
+        ("time=min", "s, ms, us (µs)"),
+        ("position=inch", "m, mm, um (µm), nm"),
+        ("force=kN", "N, mN"),
+        ("command=kV", "V, mV"),
+        ("velocity=km/h", "m/s, mm/s, um/s (µm/s)"),
+        ("position=MM", "m, mm, um (µm), nm"),  # units are case-sensitive
+    ],
+)
+def test_unknown_unit_is_an_error_listing_the_known_ones(units, known):
+    name, unit = units.split("=")
+    with pytest.raises(DataError) as err:
+        parse_units(units)
+    assert f"{name}='{unit}': unknown unit for {name}; the known units are {known}" in str(
+        err.value
+    )
+
+
+@pytest.mark.parametrize(
+    ("columns", "units", "message"),
+    [
+        ("tme=t", None, "'tme' is not a documented column; the columns are time, position, "
+                        "command, velocity, force"),
+        (None, "length=mm", "'length' is not a documented column"),
+        ("time=t,time=s", None, "'time' is given twice ('t' and 's')"),
+        ("time=t,position=t", None, "'time' and 'position' are both mapped to 't'"),
+        ("time:t", None, "entry 1 ('time:t') is not name=column"),
+        ("time=", None, "'time' has an empty value"),
+        (None, 3, "must be text like"),
+    ],
+)  # fmt: skip
+def test_bad_column_map_or_units_is_an_error_naming_it(columns, units, message):
+    with pytest.raises(DataError) as err:
+        column_spec(columns, units)
+    assert message in str(err.value)
+
+
+# --- CSV --------------------------------------------------------------------------------
+
+
+def test_mapped_columns_and_units_load_as_the_si_values(tmp_path):
+    si = _record()
+    _write_csv(tmp_path / "si.csv", si)
+    _write_csv(tmp_path / "mapped.csv", _mapped(si))
+    ref = load_data(tmp_path / "si.csv")
+    got = load_data(
+        tmp_path / "mapped.csv",
+        columns=MAP + ",velocity=v,force=f",
+        units=UNITS_TEXT + ",velocity=mm/s,force=mN",
+    )
+    for name in COLUMNS:
+        # x * 1e3 printed with 17 digits, read and divided by 1e3: within 1 ulp
+        np.testing.assert_allclose(getattr(got, name), getattr(ref, name), rtol=3e-16, atol=0,
+                                   err_msg=name)  # fmt: skip
+
+
+def test_units_without_a_map_convert_the_documented_columns(tmp_path):
+    si = _record()[["time", "position", "command"]]
+    scaled = si.assign(time=si["time"] * 1e6, position=si["position"] * 1e9)
+    got = load_data(_write_csv(tmp_path / "d.csv", scaled), units="time=us,position=nm")
+    np.testing.assert_allclose(got.time, si["time"], rtol=3e-16, atol=0)
+    np.testing.assert_allclose(got.position, si["position"], rtol=3e-16, atol=0)
+    # unconverted, and unmapped names are looked up as they are
+    np.testing.assert_array_equal(got.command, si["command"])
+
+
+def test_plant_fit_of_the_mapped_mm_ms_file_equals_the_si_file(plant_data, tmp_path):
+    si = plant_data.to_frame()
+    plant_data.to_csv(tmp_path / "si.csv")
+    _write_csv(tmp_path / "mapped.csv", _mapped(si))
+    ref = fit_plant(load_data(tmp_path / "si.csv"))
+    got = fit_plant(load_data(tmp_path / "mapped.csv", experiment="plant", columns=MAP,
+                              units=UNITS_TEXT))  # fmt: skip
+    _assert_same_estimates(_estimates(ref), _estimates(got))
+    # and the fit is a fit: the true inertia of the virtual stage, to 0.1 %
+    assert got["M"].value == pytest.approx(plant_data.metadata["true"]["axis"]["M"], rel=1e-3)
+
+
+def test_mapped_column_missing_from_the_file_is_an_error_listing_its_columns(tmp_path):
+    path = _write_csv(tmp_path / "d.csv", _mapped(_record()))
+    with pytest.raises(DataError) as err:
+        load_data(path, columns="time=t,position=x,command=u", units=UNITS_TEXT)
+    assert flat(str(err.value)) == flat(
+        "d.csv: column map position='x': no such column in the file (found: t, pos, u, v, f, "
+        "other); map each documented column to one of the file's columns"
+    )
+
+
+def test_unmapped_required_column_missing_is_the_usual_missing_column_error(tmp_path):
+    path = _write_csv(tmp_path / "d.csv", _mapped(_record()))
+    with pytest.raises(DataError, match=r"missing column\(s\) 'command'; required columns"):
+        load_data(path, columns="time=t,position=pos", units="time=ms,position=mm")
+
+
+def test_unit_for_a_column_the_file_lacks_is_an_error(tmp_path):
+    path = _write_csv(tmp_path / "d.csv", _record()[["time", "position", "command"]])
+    with pytest.raises(
+        DataError, match="units given for force, but the file has no column 'force'"
+    ):
+        load_data(path, units="force=mN")
+
+
+def test_non_numeric_value_in_a_converted_column_keeps_its_row_message(tmp_path):
+    frame = _mapped(_record()).astype({"pos": object})
+    frame.loc[5, "pos"] = "abc"
+    path = _write_csv(tmp_path / "d.csv", frame)
+    with pytest.raises(DataError, match=r"column 'position' row 5 is not a number \('abc'\)"):
+        load_data(path, columns=MAP, units=UNITS_TEXT)
+
+
+def test_bad_map_fails_before_the_file_is_read(tmp_path):
+    # the file does not exist: the map's error comes first
+    with pytest.raises(DataError, match="unknown unit for time"):
+        load_data(tmp_path / "absent.csv", units="time=h")
+
+
+# --- MATLAB ------------------------------------------------------------------------------
+
+
+def test_mat_file_gives_the_same_estimates_as_the_csv(plant_data, tmp_path):
+    plant_data.to_csv(tmp_path / "plant.csv")
+    si = plant_data.to_frame()
+    # MATLAB-style: column vectors, other names, a scalar and a text variable beside them
+    savemat(tmp_path / "plant.mat", {
+        "t": si["time"].to_numpy()[:, None], "y": si["position"].to_numpy(),
+        "u": si["command"].to_numpy(), "Ts": 1e-4, "note": "run 1",
+    })  # fmt: skip
+    ref = load_data(tmp_path / "plant.csv")
+    got = load_data(
+        tmp_path / "plant.mat", experiment="plant", columns="time=t,position=y,command=u"
+    )
+    for name in ("time", "position", "command"):
+        np.testing.assert_array_equal(getattr(got, name), getattr(ref, name), err_msg=name)
+    assert got.source == "plant.mat"
+    # float64 stored exactly in both files: identical data, identical fit
+    _assert_same_estimates(_estimates(fit_plant(ref)), _estimates(fit_plant(got)))
+
+
+def test_mat_file_with_documented_names_and_units_needs_no_map(tmp_path):
+    si = _record()
+    savemat(tmp_path / "d.mat", {"time": si["time"].to_numpy() * 1e3,
+                                 "position": si["position"].to_numpy().astype(np.float32),
+                                 "command": si["command"].to_numpy()})  # fmt: skip
+    got = load_data(tmp_path / "d.mat", units="time=ms")
+    np.testing.assert_allclose(got.time, si["time"], rtol=3e-16, atol=0)
+    # single precision is read, to its precision
+    np.testing.assert_allclose(got.position, si["position"], rtol=1e-7, atol=0)
+    assert got.velocity is None
+
+
+@pytest.mark.parametrize(
+    ("variables", "message"),
+    [
+        ({"time": np.arange(20.0), "position": np.zeros(20)},
+         "no variable 'command' for column 'command' (variables: time (1x20 double), "
+         "position (1x20 double))"),
+        ({"time": np.arange(20.0), "position": np.zeros((20, 2)), "command": np.zeros(20)},
+         "variable 'position' (column 'position') is 20x2 double: must be a real numeric vector"),
+        ({"time": np.arange(20.0), "position": "abc", "command": np.zeros(20)},
+         "variable 'position' (column 'position') is text: must be a real numeric vector"),
+        ({"time": np.arange(20.0), "position": np.zeros(19), "command": np.zeros(20)},
+         "the column vectors differ in length (time: 20, position: 19, command: 20)"),
+    ],
+)  # fmt: skip
+def test_bad_mat_variables_are_errors_naming_them(tmp_path, variables, message):
+    savemat(tmp_path / "d.mat", variables)
+    with pytest.raises(DataError) as err:
+        load_data(tmp_path / "d.mat")
+    assert message in str(err.value)
+    assert str(err.value).startswith("d.mat: ")
+
+
+def test_a_file_that_is_not_mat_is_refused(tmp_path):
+    path = tmp_path / "d.mat"
+    path.write_text("time,position,command\n" + "0,0,0\n" * 50)
+    with pytest.raises(DataError, match=r"^d\.mat: (not a MATLAB \.mat file|cannot read as a)"):
+        load_data(path)
+
+
+def _fake_v73(path):
+    """The 128-byte header MATLAB writes before the HDF5 data of a v7.3 file."""
+    text = b"MATLAB 7.3 MAT-file, Platform: GLNXA64, Created on: Mon Jan  1 00:00:00 2024 HDF5"
+    path.write_bytes(text.ljust(116, b" ") + b"\0" * 8 + b"\x00\x02IM" + b"\0" * 384)
+    return path
+
+
+def test_v73_mat_without_h5py_is_refused_clearly(tmp_path, monkeypatch):
+    monkeypatch.setitem(sys.modules, "h5py", None)  # import h5py fails, installed or not
+    path = _fake_v73(tmp_path / "run.mat")
+    with pytest.raises(DataError) as err:
+        load_data(path)
+    assert flat(str(err.value)) == flat(
+        "run.mat: a MATLAB v7.3 (HDF5) .mat file, which needs the optional package h5py: "
+        "install it (pip install h5py), or save the file as v7 in MATLAB (save(..., '-v7'))"
+    )
+
+
+def test_v73_mat_is_read_with_h5py(tmp_path):
+    import h5py  # a test dependency (pyproject: test extras)
+
+    si = _record()
+    path = tmp_path / "run.mat"
+    with h5py.File(path, "w", userblock_size=512) as f:
+        for name in ("time", "position", "command"):
+            ds = f.create_dataset(name, data=si[name].to_numpy()[None, :])  # MATLAB: 1 x n
+            ds.attrs["MATLAB_class"] = np.bytes_("double")
+    with path.open("r+b") as fh:  # the MATLAB header in the user block
+        fh.write(_fake_v73(tmp_path / "hdr").read_bytes()[:128])
+    got = load_data(path)
+    for name in ("time", "position", "command"):
+        np.testing.assert_array_equal(getattr(got, name), si[name].to_numpy(), err_msg=name)
+
+
+# --- command line ------------------------------------------------------------------------
+
+
+def _axis(path) -> dict:
+    return yaml.safe_load(path.read_text())["axis"]
+
+
+def test_cli_identify_with_columns_and_units_writes_the_si_parameters(runner, plant_data,
+                                                                      tmp_path):  # fmt: skip
+    plant_data.to_csv(tmp_path / "si.csv")
+    _write_csv(tmp_path / "mapped.csv", _mapped(plant_data.to_frame()))
+    done = runner.invoke(app, ["identify", "plant", str(tmp_path / "si.csv"), "--no-figures",
+                               "--out", str(tmp_path / "si.yaml")])  # fmt: skip
+    assert done.exit_code == 0, done.output
+    done = runner.invoke(app, ["identify", "plant", str(tmp_path / "mapped.csv"), "--no-figures",
+                               "--columns", MAP, "--units", UNITS_TEXT,
+                               "--out", str(tmp_path / "mapped.yaml")])  # fmt: skip
+    assert done.exit_code == 0, done.output
+    ref, got = _axis(tmp_path / "si.yaml"), _axis(tmp_path / "mapped.yaml")
+    assert set(got) >= {"M", "C", "K"}
+    for key in ("M", "C", "K"):
+        assert got[key] == pytest.approx(ref[key], rel=REL), key
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["--units", "time=h"],
+         "--units: time='h': unknown unit for time; the known units are s, ms, us (µs)"),
+        (["--columns", "tim=t"], "--columns: 'tim' is not a documented column"),
+        (["--columns", "time=t,position=x,command=u", "--units", "time=ms"],
+         "column map position='x': no such column in the file"),
+    ],
+)  # fmt: skip
+def test_cli_bad_columns_or_units_exit_2_with_the_message(runner, tmp_path, args, message):
+    path = _write_csv(tmp_path / "d.csv", _mapped(_record()))
+    done = runner.invoke(app, ["identify", "plant", str(path), "--no-figures",
+                               "--out", str(tmp_path / "p.yaml"), *args])  # fmt: skip
+    assert done.exit_code == 2, done.output
+    assert message in flat(done.output)
+    assert not (tmp_path / "p.yaml").exists()
