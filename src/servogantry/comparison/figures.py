@@ -23,6 +23,7 @@ import numpy as np
 
 from servogantry.comparison.gantry_figures import path_figures
 from servogantry.comparison.plotting import (
+    ENVELOPE_BUCKETS,
     Sheets,
     caption,
     envelope,
@@ -130,7 +131,10 @@ def _spectrum_figure(sheets, res, start, title, suffix) -> Path:
     for name, r in res.items():
         f, rms = cumulative_spectrum(r, start)
         if f.size > 1:
-            ax.plot(f[1:], rms[1:] * UM, lw=1.0, label=name, **line_style(name))
+            # a rising curve on a log axis: points evenly spaced in log f, about two per pixel
+            # column, draw what every point would (the curve between them does not fall)
+            keep = np.unique(np.geomspace(1, f.size - 1, 2 * ENVELOPE_BUCKETS).astype(int))
+            ax.plot(f[keep], rms[keep] * UM, lw=1.0, label=name, **line_style(name))
     ax.set_xscale("log")
     plain_log_axis(ax.xaxis)
     ax.set(xlabel="frequency [Hz] (log)", ylabel="RMS of e below f [µm]",

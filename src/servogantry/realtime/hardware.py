@@ -214,6 +214,7 @@ class UdpHardware(HardwareInterface):
         self.out_of_order = 0
         self.malformed = 0
         self.send_errors = 0
+        self.refusal: str | None = None  # the hardware's REFUSE message, if any
 
     @property
     def url(self) -> str:
@@ -221,13 +222,15 @@ class UdpHardware(HardwareInterface):
         return f"udp://{self.host}:{self.port}"
 
     def open(self) -> None:
-        """Connect, say HELLO and wait for the first position packet.
+        """Connect, say HELLO (start a session) and wait for the first position packet.
 
         Raises
         ------
         HardwareError
-            The host cannot be resolved or no position packet arrives within
-            ``connect_timeout``.
+            The host cannot be resolved, the hardware refuses the session
+            (another client holds it, or it speaks another protocol version:
+            the message names both versions) or no position packet arrives
+            within ``connect_timeout``.
         """
         try:
             infos = socket.getaddrinfo(self.host, self.port, socket.AF_INET, socket.SOCK_DGRAM)
@@ -252,6 +255,25 @@ class UdpHardware(HardwareInterface):
                 next_hello = now + 0.1
             time.sleep(0.005)
             self.read_position()
+            if self.refusal is not None:
+                message = self.refusal
+                self.close()
+                raise HardwareError(f"{self.url} refused the session: {message}")
+
+    def _check_other(self, data: bytearray, n: int) -> None:
+        """A datagram that is not a position packet: a refusal, another version, or junk."""
+        self.malformed += 1
+        version = wire.peek_version(memoryview(data)[:n])
+        if version is not None and version != wire.VERSION:
+            self.refusal = (f"it speaks protocol version {version}, this client speaks version "
+                            f"{wire.VERSION}: update one side")  # fmt: skip
+            return
+        try:
+            fields = wire.decode(memoryview(data)[:n])
+        except wire.ProtocolError:
+            return
+        if fields[0] == wire.REFUSE:
+            self.refusal = wire.refuse_message(fields[3])
 
     def _send(self, packet: bytes) -> None:
         try:
@@ -276,7 +298,7 @@ class UdpHardware(HardwareInterface):
                 self.send_errors += 1
                 break
             if n != size or buf[:4] != _POSITION_HEADER:
-                self.malformed += 1
+                self._check_other(buf, n)
                 continue
             seq = seq_of(buf, 4)[0]
             if seq <= best:
@@ -345,4 +367,5 @@ class UdpHardware(HardwareInterface):
             "reads_without_new_packet": self.stale_reads,
             "send_errors": self.send_errors,
             "commands_sent": self._cmd_seq,
+            "refusal": self.refusal,
         }

@@ -1,4 +1,4 @@
-"""The UDP wire format between a control loop and (virtual) hardware, version 1.
+"""The UDP wire format between a control loop and (virtual) hardware, version 2.
 
 Every datagram is one packet, little-endian, fixed size, and starts with a
 4-byte header ``magic (2 bytes "SG"), version (u8), type (u8)``. A receiver
@@ -7,14 +7,31 @@ drops a datagram of the wrong size, magic, version or type.
 ========  =========  ======  ====================================================
 type      direction  bytes   body after the header
 ========  =========  ======  ====================================================
-HELLO     loop -> hw 12      ``seq`` u64 (0): send position packets to my address
+HELLO     loop -> hw 12      ``seq`` u64 (0): start a session, send position
+                             packets to my address
 COMMAND   loop -> hw 32      ``seq`` u64, ``t_send`` f64 [s], ``u`` f64 [V],
                              ``flags`` u32 (bit 0 ENABLE: amplifier on)
 POSITION  hw -> loop 40      ``seq`` u64, ``t_sample`` f64 [s], ``position`` f64
                              [m], ``u_applied`` f64 [V], ``flags`` u32 (bit 0
                              ENABLED)
-BYE       loop -> hw 12      ``seq`` u64 (0): stop sending to me
+BYE       loop -> hw 12      ``seq`` u64 (0): end my session, stop sending to me
+REFUSE    hw -> loop 140     ``code`` u32, ``version`` u32 (the version the
+                             hardware speaks), ``message`` 128 bytes UTF-8,
+                             NUL-padded: why the hardware will not serve you
 ========  =========  ======  ====================================================
+
+Sessions (new in version 2). The hardware serves one client at a time. A
+HELLO from a new address while no session is active starts a session: the
+hardware resets its state (a simulated stage: its initial state, its clock
+at zero, its faults' clock not started, ``seq`` of its position packets
+from 0) and sends position packets to that address. A HELLO or COMMAND from
+another address while a session is active (the client was heard from
+within the hardware's session timeout) is answered with REFUSE
+(``REFUSE_BUSY``); a session ends on BYE, or when its client has been silent
+for longer than the session timeout (the next client then takes over). A
+packet with the right magic but another version is answered with REFUSE
+(``REFUSE_VERSION``) in this version, and a client that receives a packet of
+another version names both versions (:func:`peek_version`).
 
 ``seq`` counts the sender's packets of that type from 0, so a receiver can
 spot loss (gaps), duplicates and reordering (``seq`` not above the last one).
@@ -22,9 +39,13 @@ spot loss (gaps), duplicates and reordering (``seq`` not above the last one).
 differences and order matter: it need not agree with the loop's clock);
 ``t_send`` is the loop's clock when the command left. ``u_applied`` is the
 command the amplifier actually applies (0 while disabled). A position packet
-is sent at the hardware's sample rate to the address of the last HELLO or
-COMMAND; a command takes effect on arrival and is held until the next one
-(zero-order hold). Commands with ENABLE clear switch the amplifier off.
+is sent at the hardware's sample rate to the session's client; a command
+takes effect on arrival and is held until the next one (zero-order hold).
+Commands with ENABLE clear switch the amplifier off.
+
+Version history: 1, no sessions (the hardware kept its state from one client
+to the next and served whichever address sent last); 2, sessions with a
+reset, REFUSE.
 """
 
 from __future__ import annotations
@@ -32,12 +53,20 @@ from __future__ import annotations
 import struct
 
 MAGIC = b"SG"
-VERSION = 1
+VERSION = 2
 
 HELLO = 1
 COMMAND = 2
 POSITION = 3
 BYE = 4
+REFUSE = 5
+
+#: REFUSE ``code``: another client holds the session.
+REFUSE_BUSY = 1
+#: REFUSE ``code``: the packet was of another protocol version.
+REFUSE_VERSION = 2
+#: Bytes of the REFUSE message field.
+REFUSE_MESSAGE_BYTES = 128
 
 #: ``flags`` bit 0: amplifier enabled (POSITION) / enable requested (COMMAND).
 FLAG_ENABLED = 1
@@ -46,8 +75,9 @@ HEADER = struct.Struct("<2sBB")
 HELLO_PACKET = struct.Struct("<2sBBQ")
 COMMAND_PACKET = struct.Struct("<2sBBQddI")
 POSITION_PACKET = struct.Struct("<2sBBQdddI")
+REFUSE_PACKET = struct.Struct(f"<2sBBII{REFUSE_MESSAGE_BYTES}s")
 _BY_TYPE = {HELLO: HELLO_PACKET, COMMAND: COMMAND_PACKET, POSITION: POSITION_PACKET,
-            BYE: HELLO_PACKET}  # fmt: skip
+            BYE: HELLO_PACKET, REFUSE: REFUSE_PACKET}  # fmt: skip
 
 
 class ProtocolError(ValueError):
@@ -103,6 +133,44 @@ def encode_position(seq: int, t_sample: float, position: float, u_applied: float
                                 flags)  # fmt: skip
 
 
+def encode_refuse(code: int, message: str) -> bytes:
+    """A REFUSE packet (the message is cut to 128 bytes of UTF-8).
+
+    Parameters
+    ----------
+    code : int
+        ``REFUSE_BUSY`` or ``REFUSE_VERSION``.
+    message : str
+        Why, in one line.
+    """
+    text = message.encode("utf-8")[:REFUSE_MESSAGE_BYTES]
+    return REFUSE_PACKET.pack(MAGIC, VERSION, REFUSE, code, VERSION, text)
+
+
+def refuse_message(raw: bytes) -> str:
+    """The text of a REFUSE packet's message field (NUL padding removed).
+
+    Parameters
+    ----------
+    raw : bytes
+        The ``message`` field as :func:`decode` returns it.
+    """
+    return raw.rstrip(b"\0").decode("utf-8", errors="replace")
+
+
+def peek_version(data: bytes | bytearray | memoryview) -> int | None:
+    """The version byte of a datagram that carries this protocol's magic (else None).
+
+    Parameters
+    ----------
+    data : bytes-like
+        One datagram.
+    """
+    if len(data) < HEADER.size or bytes(data[:2]) != MAGIC:
+        return None
+    return data[2]
+
+
 def decode(data: bytes | bytearray | memoryview) -> tuple:
     """Check and unpack one packet.
 
@@ -117,7 +185,8 @@ def decode(data: bytes | bytearray | memoryview) -> tuple:
         ``(type, seq, ...)``: the packet's fields after magic and version
         (``HELLO``/``BYE``: ``(type, seq)``; ``COMMAND``: ``(type, seq,
         t_send, u, flags)``; ``POSITION``: ``(type, seq, t_sample, position,
-        u_applied, flags)``).
+        u_applied, flags)``; ``REFUSE``: ``(type, code, version, message)``,
+        ``message`` raw bytes, see :func:`refuse_message`).
 
     Raises
     ------
@@ -130,7 +199,9 @@ def decode(data: bytes | bytearray | memoryview) -> tuple:
     if magic != MAGIC:
         raise ProtocolError(f"bad magic {magic!r} (expected {MAGIC!r})")
     if version != VERSION:
-        raise ProtocolError(f"protocol version {version} (this side speaks {VERSION})")
+        raise ProtocolError(
+            f"protocol version {version}: this side speaks version {VERSION}"
+        )
     layout = _BY_TYPE.get(kind)
     if layout is None:
         raise ProtocolError(f"unknown packet type {kind}")

@@ -168,12 +168,18 @@ def cumulative_spectrum(
     frequency, rms : ndarray
         [Hz] from 0 to the Nyquist frequency; cumulative RMS [m] of ``e`` up to each.
     """
-    from scipy.signal import periodogram
-
     e = np.asarray(result["error"][steady_start_index(result.time, steady_after) :])
-    if e.size < 2:
+    n = e.size
+    if n < 2:
         return np.zeros(0), np.zeros(0)
-    f, psd = periodogram(e, fs=1.0 / result.params["Ts"], window="boxcar", detrend=False)
+    Ts = result.params["Ts"]
+    # one-sided periodogram (scipy.signal.periodogram's, boxcar, no detrending) by the FFT
+    # alone: scipy.signal costs a second to import, more than the spectrum itself
+    psd = np.abs(np.fft.rfft(e)) ** 2 * (2.0 * Ts / n)
+    psd[0] /= 2.0
+    if n % 2 == 0:
+        psd[-1] /= 2.0
+    f = np.fft.rfftfreq(n, Ts)
     return f, np.sqrt(np.cumsum(psd) * (f[1] - f[0]))
 
 

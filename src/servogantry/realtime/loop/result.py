@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import enum
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -45,10 +46,18 @@ class LoopResult:
         Samples whose command left after the next release.
     skipped_ticks : int
         Releases skipped because the loop was more than a period late.
+    longest_miss_streak : int
+        Most consecutive missed releases (late samples and skipped releases).
+    max_consecutive_misses : int
+        The overrun limit: consecutive missed releases that trip ``OVERRUN``
+        (0: never).
     log_dropped : int
         Rows lost to a full ring (0 unless the writer starved).
     rms_error, max_error : float
         Tracking error ``position - reference`` [m] over the samples before a trip.
+
+    A figure that cannot be computed (no sample before a trip, a single
+    sample) is NaN here and None (JSON ``null``) in :meth:`summary`.
     hardware : dict
         The hardware's counters (``HardwareInterface.stats``).
     log : pandas.DataFrame or None
@@ -77,14 +86,19 @@ class LoopResult:
     rms_error: float
     max_error: float
     hardware: dict = field(default_factory=dict)
+    longest_miss_streak: int = 0
+    max_consecutive_misses: int = 0
     log: pd.DataFrame | None = None
     log_path: Path | None = None
     truth: pd.DataFrame | None = None
 
     def summary(self) -> dict:
-        """The figures as a JSON-ready dict (times in seconds, SI)."""
+        """The figures as a JSON-ready dict (times in seconds, SI).
+
+        Never NaN nor infinite: a figure that cannot be computed is None.
+        """
         sup = self.supervisor
-        return {
+        return _finite({
             "status": self.status.value,
             "tripped": sup.tripped,
             "trip_reason": sup.reason.name if sup.tripped else None,
@@ -102,9 +116,22 @@ class LoopResult:
             "compute_max": self.compute_max,
             "deadline_misses": self.deadline_misses,
             "skipped_ticks": self.skipped_ticks,
+            "longest_miss_streak": self.longest_miss_streak,
+            "max_consecutive_misses": self.max_consecutive_misses,
             "log_dropped": self.log_dropped,
             "rms_error": self.rms_error,
             "max_error": self.max_error,
             "log_path": str(self.log_path) if self.log_path else None,
             "hardware": self.hardware,
-        }
+        })
+
+
+def _finite(value):
+    """``value`` with every NaN or infinite float (in dicts and lists too) replaced by None."""
+    if isinstance(value, dict):
+        return {k: _finite(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_finite(v) for v in value]
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    return value

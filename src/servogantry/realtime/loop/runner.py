@@ -15,10 +15,18 @@ Each period ``T = 1 / rate`` the loop
 
 Timing: the *jitter* of a sample is its wake-up lateness ``t_wake - r_k``;
 a *deadline miss* is a sample whose command left after the next release
-``r_(k+1)``. A miss is counted, never fatal; when the loop is late by more
-than a whole period it skips the releases already past (``skipped_ticks``)
-instead of bursting to catch up, so ``tick`` (the release index, which
-selects the reference) can jump while ``seq`` (the sample index) never does.
+``r_(k+1)``. The overrun policy, on a miss:
+
+- the last command is held (the hardware keeps it: zero-order hold); no
+  command is sent for a release the loop missed;
+- the releases already past are skipped (``skipped_ticks``) instead of
+  bursting to catch up, so ``tick`` (the release index, which selects the
+  reference) can jump while ``seq`` (the sample index) never does;
+- a release is *missed* when no command left for it before the next
+  release: a late sample, or a skipped release. After
+  ``max_consecutive_misses`` consecutive missed releases (default
+  :data:`DEFAULT_MAX_CONSECUTIVE_MISSES`; 0: never) the supervisor trips
+  with ``OVERRUN`` (safe state ``"zero"``); fewer are counted, never fatal.
 
 The loop ends after the last release, on a supervisor trip once the
 command has reached the safe state (plus ``after_trip`` seconds of log), or
@@ -54,11 +62,19 @@ from servogantry.realtime.loop.logfile import FLUSH_SECONDS, FileSink
 from servogantry.realtime.loop.result import LoopResult, LoopStatus
 from servogantry.realtime.loop.writer import LogWriter
 from servogantry.realtime.supervisor import STATE_LAYOUT, Supervisor, TripReason, supervisor_step
+from servogantry.realtime.supervisor.kernel import supervisor_trip
 from servogantry.simulation.engine import check_work
 
 #: Highest loop rate [Hz]: a period under 10 us is below what the loop (a
 #: Python thread: read, compiled step, write, log) can hold on any machine.
 MAX_RATE = 100_000.0
+
+#: Consecutive missed releases that trip ``OVERRUN`` by default: 10 periods of the
+#: last command held open loop (10 ms at 1 kHz), see docs/realtime.md.
+DEFAULT_MAX_CONSECUTIVE_MISSES = 10
+#: Largest ``max_consecutive_misses`` accepted.
+MAX_CONSECUTIVE_MISSES = 1_000_000
+_OVERRUN = int(TripReason.OVERRUN)
 
 # supervisor state entries the loop reads every sample
 _TRIPPED = STATE_LAYOUT.index("tripped")
@@ -141,6 +157,9 @@ class RealtimeLoop:
         Interpreter thread switch interval while running [s].
     metadata : dict, optional
         JSON-ready description stored in a Parquet log.
+    max_consecutive_misses : int
+        Trip ``OVERRUN`` after this many consecutive missed releases; 0: never
+        (misses are only counted); 0 to 1 000 000.
     """
 
     def __init__(
@@ -157,7 +176,17 @@ class RealtimeLoop:
         lead: float = 0.02,
         switch_interval: float = 5e-5,
         metadata: dict | None = None,
+        max_consecutive_misses: int = DEFAULT_MAX_CONSECUTIVE_MISSES,
     ) -> None:
+        n_max = max_consecutive_misses
+        if isinstance(n_max, bool) or not isinstance(n_max, int | np.integer) or not (
+            0 <= n_max <= MAX_CONSECUTIVE_MISSES
+        ):
+            raise ParameterError(
+                f"realtime: max_consecutive_misses = {n_max!r}: must be an integer in "
+                f"0-{MAX_CONSECUTIVE_MISSES} (0: never trip on missed deadlines)"
+            )
+        self.max_consecutive_misses = int(n_max)
         if not (isinstance(rate, int | float) and math.isfinite(rate) and rate > 0):
             raise ParameterError(f"realtime: rate = {rate!r}: must be a finite number > 0 Hz")
         if not (math.isfinite(spin) and spin >= 0):
@@ -289,7 +318,8 @@ class RealtimeLoop:
         isfinite = math.isfinite
         jitter = np.empty(n)
         compute = np.empty(n)
-        tick = seq = misses = skipped = 0
+        tick = seq = misses = skipped = streak = longest = 0
+        n_trip = self.max_consecutive_misses or math.inf
         last_ty = -math.inf
         e_sq = 0.0
         e_max = 0.0
@@ -336,8 +366,11 @@ class RealtimeLoop:
                 ring.dropped += 1
             jitter[seq] = now - r
             compute[seq] = done - now
-            if done > r + T:
+            if done > r + T:  # the command for release r left after the next release
                 misses += 1
+                streak += 1
+            else:
+                streak = 0
             if ss[_TRIPPED] == 0.0:
                 if isfinite(e):
                     e_sq += e * e
@@ -352,19 +385,24 @@ class RealtimeLoop:
             if t >= end_at or self._abort:
                 break
             late = done - (t0 + tick * T)
-            if late > T:
+            if late > T:  # skip the releases already past: no catch-up burst
                 j = int(late / T)
                 skipped += j
                 tick += j
+                streak += j  # each a release without a command: the last one is held
+            if streak > longest:
+                longest = streak
+                if streak >= n_trip:
+                    supervisor_trip(sp, ss, _OVERRUN, done - t0)
         first = jitter[0] if seq else math.nan
         span = (last_tick * T + jitter[seq - 1]) - first if seq > 1 else math.nan
         rate_achieved = (seq - 1) / span if seq > 1 and span > 0 else math.nan
         rms = math.sqrt(e_sq / e_n) if e_n else math.nan
-        return (seq, min(tick, n), jitter[:seq], compute[:seq], misses, skipped,
+        return (seq, min(tick, n), jitter[:seq], compute[:seq], misses, skipped, longest,
                 float(rate_achieved), rms, float(e_max) if e_n else math.nan)  # fmt: skip
 
-    def _result(self, samples, ticks, jitter, compute, misses, skipped, rate_achieved, rms,
-                e_max) -> LoopResult:  # fmt: skip
+    def _result(self, samples, ticks, jitter, compute, misses, skipped, longest, rate_achieved,
+                rms, e_max) -> LoopResult:  # fmt: skip
         status_sup = self.supervisor.status()
         if status_sup.tripped:
             stop = status_sup.reason == TripReason.STOP_REQUESTED
@@ -391,6 +429,8 @@ class RealtimeLoop:
             compute_max=cmax,
             deadline_misses=misses,
             skipped_ticks=skipped,
+            longest_miss_streak=longest,
+            max_consecutive_misses=self.max_consecutive_misses,
             log_dropped=self.ring.dropped,
             rms_error=rms,
             max_error=e_max,

@@ -37,6 +37,8 @@ STATE_LAYOUT = (
 APPLIED_WINDOW = 8
 #: Reason code of ``AMPLIFIER_MISMATCH`` (``TripReason``), whose safe state is ``"zero"``.
 AMPLIFIER_MISMATCH = 9
+#: Reason code of ``OVERRUN`` (the loop missed its deadlines), whose safe state is ``"zero"``.
+OVERRUN = 10
 STATE_SIZE = len(STATE_LAYOUT)
 
 
@@ -58,6 +60,7 @@ def supervisor_trip(p, s, reason, t):
     s[_TTRIP] = t
     sensor = reason == 1 or reason == 2 or reason == 3
     amplifier = reason == AMPLIFIER_MISMATCH  # a brake through a failed amplifier is moot
+    amplifier = amplifier or reason == OVERRUN  # nor is a brake run by a loop that runs late
     s[_MODE] = MODE_ZERO if (sensor or amplifier or p[_SAFE] == MODE_ZERO) else MODE_STOP
 
 

@@ -18,6 +18,7 @@ class TripReason(enum.IntEnum):
     NON_FINITE_COMMAND = 7
     STOP_REQUESTED = 8
     AMPLIFIER_MISMATCH = 9
+    OVERRUN = 10
 
     @property
     def message(self) -> str:
@@ -38,6 +39,10 @@ _MESSAGES = {
     TripReason.AMPLIFIER_MISMATCH: (
         "the command the amplifier reports applying differs from the commands sent "
         "by more than amplifier_tolerance"
+    ),
+    TripReason.OVERRUN: (
+        "the loop missed max_consecutive_misses consecutive deadlines (its releases "
+        "passed without a command)"
     ),
 }
 

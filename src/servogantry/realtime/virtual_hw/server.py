@@ -18,14 +18,24 @@ from servogantry.realtime.virtual_hw.stage import (
 )
 
 
+#: Default session timeout [s]: a client silent for this long loses its session.
+DEFAULT_SESSION_TIMEOUT = 1.0
+
+
 class VirtualHardwareServer:
-    """The UDP virtual hardware (``servogantry virtual-hw``).
+    """The UDP virtual hardware (``servogantry virtual-hw``), one client session at a time.
+
+    Each session (a HELLO from a new address while none is active) starts
+    from the stage's initial state: the stage, the server's clock, the fault
+    clock and the position ``seq`` are reset. Another client is refused
+    (REFUSE packet) while the session is active; the session ends on BYE or
+    after ``session_timeout`` of silence from its client.
 
     Parameters
     ----------
     stage : VirtualStage
         The simulated stage; its time is the server's clock (seconds since
-        the server was created).
+        the current session started, or since the server was created).
     host : str
         Address to bind (default the loopback ``127.0.0.1``).
     port : int
@@ -38,6 +48,9 @@ class VirtualHardwareServer:
         Drive-side watchdog [s]: the amplifier switches off when no command
         has arrived for this long (the next command switches it on again);
         0 disables it.
+    session_timeout : float
+        A session ends when its client has sent nothing for this long [s];
+        > 0 (default 1 s).
     """
 
     def __init__(
@@ -48,15 +61,19 @@ class VirtualHardwareServer:
         rate: float = 2000.0,
         faults: FaultSchedule | None = None,
         command_timeout: float = DEFAULT_COMMAND_TIMEOUT,
+        session_timeout: float = DEFAULT_SESSION_TIMEOUT,
     ) -> None:
         if not (math.isfinite(rate) and rate > 0):
             raise ParameterError(f"virtual-hw: rate = {rate!r}: must be a finite number > 0 Hz")
+        if not (math.isfinite(session_timeout) and session_timeout > 0):
+            raise ParameterError(
+                f"virtual-hw: session_timeout = {session_timeout!r}: must be a finite number > 0 s"
+            )
+        self.session_timeout = float(session_timeout)
         self.stage = stage
         self.rate = float(rate)
         self.command_timeout = _check_timeout(command_timeout)
-        self._last_command = -math.inf
         self.schedule = faults or FaultSchedule()
-        self.faults = FaultInjector(self.schedule)
         self._sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         try:
             self._sock.bind((host, int(port)))
@@ -65,18 +82,28 @@ class VirtualHardwareServer:
             raise ParameterError(f"virtual-hw: cannot bind udp://{host}:{port} ({err})") from None
         self._sock.setblocking(False)
         self.address: tuple[str, int] = self._sock.getsockname()
-        self._origin = time.perf_counter()
         self._stop = False
         self._client = None
-        self._enabled = False
-        self._t_enable: float | None = None
-        self._last_cmd_seq = -1
-        self._seq = 0
-        self._pending: list[tuple[float, int, bytes]] = []
+        self._heard = -math.inf  # perf_counter of the session client's last packet
         self._rx = bytearray(2048)
         self.counts = {"samples": 0, "positions_sent": 0, "commands_received": 0,
                        "commands_out_of_order": 0, "packets_malformed": 0, "clients": 0,
+                       "clients_refused": 0, "packets_wrong_version": 0, "sessions_expired": 0,
                        "watchdog_trips": 0}  # fmt: skip
+        self._reset()
+
+    def _reset(self) -> None:
+        """A fresh session: the stage's initial state, clock, faults and ``seq`` from zero."""
+        self._origin = time.perf_counter()
+        self.stage.reset()
+        self.faults = FaultInjector(self.schedule)
+        self._enabled = False
+        self._t_enable: float | None = None
+        self._last_command = -math.inf
+        self._last_cmd_seq = -1
+        self._seq = 0
+        self._pending: list[tuple[float, int, bytes]] = []
+        self._next_sample = 0.0
 
     def now(self) -> float:
         """The server's clock [s]."""
@@ -98,6 +125,43 @@ class VirtualHardwareServer:
         except OSError:
             pass
 
+    def _refuse(self, addr, code: int, message: str) -> None:
+        try:
+            self._sock.sendto(wire.encode_refuse(code, message), addr)
+        except OSError:
+            pass
+
+    def _admit(self, addr, hello: bool) -> bool:
+        """Whether a packet from ``addr`` belongs to the session (a HELLO may start one)."""
+        wall = time.perf_counter()
+        if addr == self._client:
+            self._heard = wall
+            return True
+        if self._client is not None:
+            silent = wall - self._heard
+            host, port = self._client[:2]
+            self.counts["clients_refused"] += 1
+            self._refuse(addr, wire.REFUSE_BUSY,
+                         f"busy: another client (udp://{host}:{port}) holds the session, heard "
+                         f"{silent:.2f} s ago; a session ends on BYE or after "
+                         f"{self.session_timeout:g} s of silence")  # fmt: skip
+            return False
+        if not hello:
+            self._refuse(addr, wire.REFUSE_BUSY, "no session: send HELLO first (a session "
+                         f"ends on BYE or after {self.session_timeout:g} s of silence)")  # fmt: skip
+            return False
+        self._reset()
+        self._client = addr
+        self._heard = wall
+        self.counts["clients"] += 1
+        return True
+
+    def _end_session(self) -> None:
+        self._client = None
+        self._enabled = False
+        self.stage.advance(self.now())
+        self.stage.apply(0.0)
+
     def _drain(self, exit_on_bye: bool) -> None:
         buf = self._rx
         while True:
@@ -107,33 +171,30 @@ class VirtualHardwareServer:
                 return
             except OSError:
                 return
+            data = memoryview(buf)[:n]
             try:
-                fields = wire.decode(memoryview(buf)[:n])
+                fields = wire.decode(data)
             except wire.ProtocolError:
                 self.counts["packets_malformed"] += 1
+                version = wire.peek_version(data)
+                if version is not None and version != wire.VERSION:
+                    self.counts["packets_wrong_version"] += 1
+                    self._refuse(addr, wire.REFUSE_VERSION, f"protocol version {version} not "
+                                 f"supported: this virtual-hw speaks version {wire.VERSION}")  # fmt: skip
                 continue
             kind = fields[0]
             if kind == wire.HELLO:
-                if addr != self._client:
-                    self.counts["clients"] += 1
-                    self._last_cmd_seq = -1
-                self._client = addr
+                self._admit(addr, hello=True)
             elif kind == wire.BYE:
                 if addr == self._client:
-                    self._client = None
-                    self._enabled = False
-                    self.stage.advance(self.now())
-                    self.stage.apply(0.0)
+                    self._end_session()
                     if exit_on_bye:
                         self._stop = True
             elif kind == wire.COMMAND:
-                self._command(addr, *fields[1:])
+                if self._admit(addr, hello=False):
+                    self._command(*fields[1:])
 
-    def _command(self, addr, seq: int, t_send: float, u: float, flags: int) -> None:
-        if addr != self._client:
-            self.counts["clients"] += 1
-            self._client = addr
-            self._last_cmd_seq = -1
+    def _command(self, seq: int, t_send: float, u: float, flags: int) -> None:
         if seq <= self._last_cmd_seq:
             self.counts["commands_out_of_order"] += 1
             return
@@ -176,7 +237,7 @@ class VirtualHardwareServer:
         Parameters
         ----------
         duration : float, optional
-            Return after this many seconds [s] of the server's clock.
+            Return after this many seconds [s] (wall clock, from this call).
         exit_on_bye : bool
             Return when the client says BYE.
 
@@ -187,16 +248,21 @@ class VirtualHardwareServer:
         """
         period = 1.0 / self.rate
         sock = self._sock
-        next_sample = self.now()
+        end = time.perf_counter() + duration if duration is not None else math.inf
+        self._next_sample = self.now()
         while not self._stop:
-            now = self.now()
-            if duration is not None and now >= duration:
+            if time.perf_counter() >= end:
                 break
+            now = self.now()
+            next_sample = self._next_sample
             wake = min(next_sample, self._pending[0][0]) if self._pending else next_sample
-            timeout = wake - now
+            timeout = min(wake - now, self.session_timeout)
             if timeout > 0.0:
                 select.select([sock], [], [], timeout)
-            self._drain(exit_on_bye)
+            self._drain(exit_on_bye)  # may start a session: the clock restarts at zero
+            if self._client is not None and time.perf_counter() - self._heard > self.session_timeout:
+                self._end_session()  # the client went silent (killed, unplugged)
+                self.counts["sessions_expired"] += 1
             now = self.now()
             t_off = self._last_command + self.command_timeout
             if self._enabled and self.command_timeout > 0 and t_off < now:
@@ -206,11 +272,11 @@ class VirtualHardwareServer:
                 self.counts["watchdog_trips"] += 1
             while self._pending and self._pending[0][0] <= now:
                 self._send(heapq.heappop(self._pending)[2])
-            if now >= next_sample:
+            if now >= self._next_sample:
                 self._sample(now)
-                next_sample += period
-                if next_sample < now - period:  # stalled: no burst of catch-up samples
-                    next_sample = now + period
+                self._next_sample += period
+                if self._next_sample < now - period:  # stalled: no burst of catch-up samples
+                    self._next_sample = now + period
         return self.stats()
 
     def stats(self) -> dict:

@@ -91,18 +91,23 @@ class VirtualStage:
         self.substeps = minimum_substeps(scenario.integrator, scenario.axis, scenario.friction,
                                           self.step)  # fmt: skip
         self.max_rate_step = scenario.integrator.max_rate_step
-        self.x = np.array(initial_state, dtype=np.float64)
-        self.t = 0.0
-        self.force = 0.0
-        self.u_applied = 0.0
+        self.initial_state = tuple(float(v) for v in initial_state)
         self.evaluations = 0
         self._work = np.empty((WORK_ROWS, N_STATES))
         self.resolution = scenario.sensor.resolution
         self.noise_rms = scenario.sensor.noise_rms
-        self._rng = np.random.default_rng(scenario.sensor.seed)
+        self.reset()
         # compile (or load from the cache) now, not when the first packet is due
         advance_plant(0.0, 0.0, self.x, 0.0, self.ap, self.fp, self.dp, self.step, self.substeps,
                       self.max_rate_step, self._work)  # fmt: skip
+
+    def reset(self) -> None:
+        """Back to ``initial_state`` at ``t = 0``, command zero, encoder noise reseeded."""
+        self.x = np.array(self.initial_state, dtype=np.float64)
+        self.t = 0.0
+        self.force = 0.0
+        self.u_applied = 0.0
+        self._rng = np.random.default_rng(self.scenario.sensor.seed)
 
     def advance(self, t: float) -> None:
         """Integrate up to time ``t`` [s] (no-op if ``t`` is not later).

@@ -20,6 +20,7 @@ controllers:
       max_error: 1.373946512568669e-07
       mean_abs_error: 2.1468569765411198e-08
       rms_error_steady: 2.5639688365355677e-08
+      max_error_steady: 5.5413575614184605e-08
       rms_u: 0.1040246265771127
       u_total_variation_per_s: 251.3232183843271
     feasible: true
@@ -34,6 +35,7 @@ controllers:
       max_error: 2.3895940749838612e-06
       mean_abs_error: 1.3490737681196185e-06
       rms_error_steady: 1.187763364984951e-06
+      max_error_steady: 2.0535778240314454e-06
       rms_u: 0.10307268434021176
       u_total_variation_per_s: 444.9698416151407
     feasible: true
@@ -49,6 +51,7 @@ controllers:
       max_error: 6.168810963219293e-08
       mean_abs_error: 2.2248673429927905e-08
       rms_error_steady: 2.6031796630284848e-08
+      max_error_steady: 5.352997140775462e-08
       rms_u: 0.10882210960122339
       u_total_variation_per_s: 300.9360516543336
     feasible: true

@@ -20,6 +20,7 @@ controllers:
       max_error: 1.2447664443297569e-06
       mean_abs_error: 1.3769877643974845e-08
       rms_error_steady: 1.9251625305353977e-08
+      max_error_steady: 8.281098899480793e-08
       rms_u: 0.11346006709093803
       u_total_variation_per_s: 440.44347403644844
     feasible: true
@@ -34,6 +35,7 @@ controllers:
       max_error: 2.8218385894590147e-06
       mean_abs_error: 1.9154493318799336e-06
       rms_error_steady: 1.9930636541528065e-06
+      max_error_steady: 2.8218385894590147e-06
       rms_u: 0.11375086359556733
       u_total_variation_per_s: 444.98703271240254
     feasible: true
@@ -50,6 +52,7 @@ controllers:
       max_error: 9.927710221879077e-07
       mean_abs_error: 1.0590377328316669e-08
       rms_error_steady: 1.4765404136333822e-08
+      max_error_steady: 7.541424671645303e-08
       rms_u: 0.11360713637096859
       u_total_variation_per_s: 444.5747356429474
     feasible: true

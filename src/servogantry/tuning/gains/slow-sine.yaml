@@ -20,6 +20,7 @@ controllers:
       max_error: 7.110213309481269e-08
       mean_abs_error: 2.1583434028910887e-08
       rms_error_steady: 2.4899942905705744e-08
+      max_error_steady: 7.110213309481269e-08
       rms_u: 0.050650543700413636
       u_total_variation_per_s: 63.71815724672215
     feasible: true
@@ -34,6 +35,7 @@ controllers:
       max_error: 1.9329485891354106e-06
       mean_abs_error: 1.0048914700520365e-06
       rms_error_steady: 1.129129464857252e-06
+      max_error_steady: 1.8062316812456275e-06
       rms_u: 0.04787147267056808
       u_total_variation_per_s: 141.43270021112735
     feasible: true
@@ -50,6 +52,7 @@ controllers:
       max_error: 7.285606200737749e-08
       mean_abs_error: 1.6529914208649032e-08
       rms_error_steady: 2.0684170866346056e-08
+      max_error_steady: 7.285606200737749e-08
       rms_u: 0.050708056083394445
       u_total_variation_per_s: 74.7309552269354
     feasible: true
