@@ -63,6 +63,19 @@ def identified(runner, tmp_path_factory):
 
 
 @pytest.fixture(scope="session")
+def frontier_folder(runner, tmp_path_factory):
+    """What ``servogantry frontier`` writes, for a 0.5 s sine: two controllers, two
+    bandwidths (report.html among it)."""
+    d = tmp_path_factory.mktemp("frontier")
+    (d / "short.yaml").write_text("name: short\nduration: 0.5\nsteady_after: 0.2\n")
+    out = d / "out"
+    done = runner.invoke(app, ["frontier", str(d / "short.yaml"), "--controllers", "pid,asmc",
+                               "--bandwidths", "30,60", "--out", str(out)])  # fmt: skip
+    assert done.exit_code == 0, done.output
+    return out
+
+
+@pytest.fixture(scope="session")
 def browser(tmp_path_factory):
     """Headless Chromium (Debian's) through Playwright; the tests skip without either."""
     sync_api = pytest.importorskip("playwright.sync_api")

@@ -107,3 +107,19 @@ def test_identification_report_without_figures(browser, identified, tmp_path):
     shutil.copy(identified, lone)  # no lone-*.png beside it
     found = check_report(browser, write_identification_report(lone))
     assert found["problems"] == [] and found["figures"] == []
+
+
+def test_frontier_report_in_the_browser(browser, frontier_folder):
+    import pandas as pd
+
+    found = check_report(browser, frontier_folder / "report.html")
+    assert found["problems"] == []
+    assert {f["name"] for f in found["figures"]} == {"frontier"}
+    frame = pd.read_csv(frontier_folder / "frontier.csv")
+    rows = found["tables"]["frontier"]["rows"]
+    assert len(rows) == len(frame) == 4
+    for row, (_, expected) in zip(rows, frame.iterrows(), strict=True):
+        assert row[0] == expected["controller"] and row[-1] == expected["status"]
+        assert [float(v) for v in row[1:-1]] == [float(v) for v in expected.iloc[1:-1]]
+    text = (frontier_folder / "report.html").read_text()
+    assert "vs pid&#x27;s frontier" in text or "vs pid's frontier" in text

@@ -3,6 +3,7 @@ error-activity trade-off across design bandwidths), on any scenario."""
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 from typing import Annotated
 
@@ -96,8 +97,6 @@ def tune(
     console.print(f"{spent} simulations; budget RMS u <= {budget.rms_u:.4g} V, TV u <= "
                   f"{budget.tv_u:.4g} V/s", highlight=False, markup=False)  # fmt: skip
     if out is not None:
-        import json
-
         doc = gains_file(sc, results)
         with write_errors("--out", out):
             if out.suffix.lower() == ".json":
@@ -128,13 +127,8 @@ def frontier(
 ) -> None:
     """Every controller at every design bandwidth: frontier.csv and frontier.png (RMS error
     against control total variation), and where each controller is on the frontier."""
-    from servogantry.comparison.frontier import (
-        below,
-        check_bandwidths,
-        dominance_lines,
-        run_frontier,
-        write_frontier,
-    )
+    from servogantry.comparison.frontier import check_bandwidths, run_frontier, write_frontier
+    from servogantry.comparison.report import write_frontier_report
     from servogantry.controllers import CONTROLLERS
 
     sc = load_scenario_argument(scenario, params)
@@ -156,19 +150,8 @@ def frontier(
         except ParameterError as err:
             _fail(str(err))
     with write_errors("--out", out_dir):
-        write_frontier(frame, out_dir, f"{sc.name}: error against control activity")
-    for line in dominance_lines(frame):
+        written = write_frontier(frame, out_dir, sc)
+        write_frontier_report(out_dir)
+    for line in json.loads(written[-1].read_text())["verdicts"]:
         console.print(line, highlight=False, markup=False)
-    if "pid" in names:
-        for name in (n for n in names if n != "pid"):
-            flags = below(frame, name, "pid")
-            yes = [f"{b:g}" for b, v in flags.items() if v == 1.0]
-            no = [f"{b:g}" for b, v in flags.items() if v == 0.0]
-            outside = [f"{b:g}" for b, v in flags.items() if v != v]  # NaN
-            console.print(
-                f"{name} vs pid's frontier: below at {', '.join(yes) or 'no'} Hz"
-                + (f"; above at {', '.join(no)} Hz" if no else "")
-                + (f"; outside pid's TV u range at {', '.join(outside)} Hz" if outside else ""),
-                highlight=False, markup=False,
-            )  # fmt: skip
     console.print(f"results written to {out_dir.resolve()}", highlight=False, markup=False)

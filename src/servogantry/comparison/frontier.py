@@ -161,10 +161,56 @@ def frontier_figure(frame: pd.DataFrame, path: Path, title: str) -> Path:
     return save_png(fig, Path(path))
 
 
-def write_frontier(frame: pd.DataFrame, out_dir: Path, title: str) -> list[Path]:
-    """``frontier.csv`` (:data:`COLUMNS`, SI units) and ``frontier.png`` into ``out_dir``."""
+def verdicts(frame: pd.DataFrame, reference: str = "pid") -> list[str]:
+    """:func:`dominance_lines`, then for each other controller where it lies against
+    ``reference``'s frontier (:func:`below`), as plain sentences."""
+    lines = dominance_lines(frame)
+    names = list(dict.fromkeys(frame["controller"]))
+    if reference not in names:
+        return lines
+    for name in (n for n in names if n != reference):
+        flags = below(frame, name, reference)
+        yes = [f"{b:g}" for b, v in flags.items() if v == 1.0]
+        no = [f"{b:g}" for b, v in flags.items() if v == 0.0]
+        outside = [f"{b:g}" for b, v in flags.items() if np.isnan(v)]
+        lines.append(
+            f"{name} vs {reference}'s frontier: below at {', '.join(yes) or 'no'} Hz"
+            + (f"; above at {', '.join(no)} Hz" if no else "")
+            + (f"; outside {reference}'s TV u range at {', '.join(outside)} Hz" if outside else "")
+        )
+    return lines
+
+
+def write_frontier(
+    frame: pd.DataFrame, out_dir: Path, scenario: Scenario, command: list[str] | None = None
+) -> list[Path]:
+    """``frontier.csv`` (:data:`COLUMNS`, SI units), ``frontier.png`` and ``frontier.json``
+    (scenario, its stage hash, bandwidths, the command, the version and the
+    :func:`verdicts`) into ``out_dir``."""
+    import datetime
+    import json
+    import sys
+
+    from servogantry.simulation.results import package_version
+    from servogantry.tuning import stage_hash
+
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     csv = out_dir / "frontier.csv"
     frame.to_csv(csv, index=False, float_format="%.17g")
-    return [csv, frontier_figure(frame, out_dir / "frontier.png", title)]
+    png = frontier_figure(frame, out_dir / "frontier.png",
+                          f"{scenario.name}: error against control activity")  # fmt: skip
+    meta = {
+        "schema": "servogantry-frontier", "servogantry_version": package_version(),
+        "created": datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds"),
+        "command": list(sys.argv if command is None else command),
+        "scenario": {"name": scenario.name, "sha256": stage_hash(scenario)},
+        "controllers": list(dict.fromkeys(frame["controller"])),
+        "bandwidths_hz": sorted(set(frame["bandwidth_hz"].tolist())),
+        "units": {"rms_error": "m", "max_error_steady": "m", "rms_u": "V", "tv_u": "V/s",
+                  "bandwidth_hz": "Hz"},
+        "verdicts": verdicts(frame),
+    }  # fmt: skip
+    info = out_dir / "frontier.json"
+    info.write_text(json.dumps(meta, indent=2) + "\n")
+    return [csv, png, info]

@@ -319,16 +319,51 @@ def write_identification_report(params: Path, out: Path | None = None) -> Path:
     return out
 
 
+def write_frontier_report(folder: Path, out: Path | None = None) -> Path:
+    """``report.html`` of a ``servogantry frontier`` folder (frontier.csv, .json, .png)."""
+    import pandas as pd
+
+    folder = Path(folder)
+    try:
+        frame = pd.read_csv(folder / "frontier.csv")
+        meta = json.loads(read_text_file(folder / "frontier.json", "frontier.json"))
+    except (OSError, ValueError, ParameterError) as err:
+        raise ReportSourceError(f"{folder}: not a readable frontier folder ({err})") from None
+    verdicts = "".join(f"<li>{esc(v)}</li>" for v in meta.get("verdicts", []))
+    sections = [
+        ("Verdicts", f"<ul>{verdicts}</ul>"),
+        ("Figure", figure(folder / "frontier.png")),
+        ("Runs (errors in µm; SI in each cell's data-value)", _frame_table(frame, "frontier")),
+    ]
+    failed = frame[frame["status"] != "OK"]
+    warnings = [f"{r.controller} at {r.bandwidth_hz:g} Hz: {r.status}" for r in failed.itertuples()]
+    scenario = meta.get("scenario", {})
+    html_text = page(
+        f"servogantry frontier: {scenario.get('name', folder.name)}",
+        f"{len(frame)} runs: {', '.join(meta.get('controllers', []))} at "
+        f"{', '.join(f'{b:g}' for b in meta.get('bandwidths_hz', []))} Hz; servogantry "
+        f"{meta.get('servogantry_version', '?')}",
+        sections,
+        warnings,
+        _command_line(meta.get("command") or ["servogantry", "frontier", str(folder)]),
+    )
+    out = Path(out) if out is not None else folder / "report.html"
+    out.write_text(html_text, encoding="utf-8")
+    return out
+
+
 def write_report(source: Path, out: Path | None = None) -> Path:
-    """The report of whatever ``source`` is: a run folder (``metrics.json``), a sweep
-    result (``.parquet``, or a folder holding one) or an identification parameter file
-    (``.yaml``, or a folder holding one)."""
+    """The report of whatever ``source`` is: a run folder (``metrics.json``), a frontier
+    folder (``frontier.csv``), a sweep result (``.parquet``, or a folder holding one) or an
+    identification parameter file (``.yaml``, or a folder holding one)."""
     source = Path(source)
     if not source.exists():
         raise ReportSourceError(f"{source}: no such file or folder")
     if source.is_dir():
         if (source / "metrics.json").is_file():
             return write_run_report(source, out)
+        if (source / "frontier.csv").is_file():
+            return write_frontier_report(source, out)
         found = sorted(source.glob("*.parquet")) or sorted(source.glob("*.yaml"))
         if len(found) != 1:
             raise ReportSourceError(
