@@ -46,6 +46,7 @@ def _kernels_ready(sc) -> bool:
 def _table(comparison) -> Table:
     """The metrics per controller; fits 80 columns (SI values scaled to µm, V, V/s)."""
     table = Table(title=f"{comparison.scenario.name}: {comparison.protocol} protocol",
+                  caption=escape(f"gains: {comparison.gains_source}"), caption_justify="left",
                   box=box.SIMPLE_HEAD, pad_edge=False, padding=(0, 1))  # fmt: skip
     for col in ("controller", "RMS e [µm]", "max|e| [µm]", "mean|e| [µm]", "steady RMS e [µm]",
                 "RMS u [V]", "TV u [V/s]", "status"):  # fmt: skip
@@ -195,7 +196,6 @@ def run(
                     _fail(str(err).strip('"'))
             _SIMULATED = True
             console.print(_table(comparison))
-            console.print(f"gains: {comparison.gains_source}", highlight=False, markup=False)
             if comparison.is_gantry:
                 console.print(_contour_table(comparison))
             for text in comparison.warnings:
@@ -308,8 +308,10 @@ from servogantry.cli.validate import validate  # noqa: E402
 app.command()(validate)
 
 from servogantry.cli.codegen import codegen  # noqa: E402
+from servogantry.cli.fmu import fmu  # noqa: E402
 
 app.command()(codegen)
+app.command()(fmu)
 
 from servogantry.cli.realtime import realtime, recover_log, virtual_hw  # noqa: E402
 
