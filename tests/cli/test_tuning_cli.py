@@ -56,6 +56,8 @@ def test_run_with_the_tuned_gains_is_within_budget_and_labelled(runner, mine, tu
     doc = json.loads((out / "metrics.json").read_text())
     assert doc["protocol"] == "activity"
     assert str(gains_path) in doc["gains_source"] and "'my-stage'" in doc["gains_source"]
+    assert doc["gains_file"]["source"] == str(gains_path)
+    assert doc["gains_file"]["tuned_on"] == "my-stage"
     assert str(gains_path) in flat(result.output)  # the printed label
     gains = read_gains_file(gains_path)
     budget = ActivityBudget(gains.budget["rms_u"], gains.budget["tv_u"])

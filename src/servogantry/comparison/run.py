@@ -141,6 +141,14 @@ class Comparison:
             },
             "protocol": self.protocol,
             "gains_source": self.gains_source,
+            "gains_file": None
+            if self.gains is None
+            else {
+                "source": self.gains.source,
+                "tuned_on": self.gains.scenario_name,
+                "sha256": self.gains.scenario_sha256,
+                "servogantry_version": self.gains.servogantry_version,
+            },
             "units": {
                 "time": "s",
                 **METRIC_UNITS,
