@@ -18,6 +18,30 @@ from servogantry.cli.output import fail as _fail
 from servogantry.models.base import ParameterError
 
 
+def _scenario_context(scenario: str, params: Path | None, axis: str):
+    """``(scenario, ControlContext, source record)`` of ``--scenario``, ``--params``, ``--axis``."""
+    from servogantry.controllers import ControlContext
+    from servogantry.simulation.scenario import apply_parameter_file, load_scenario
+
+    sc = load_scenario(scenario)
+    if params is not None:
+        sc = apply_parameter_file(sc, params)
+    suffix = "_y" if axis == "y" else ""
+    if suffix and not sc.is_gantry:
+        raise ParameterError(f"--axis y: scenario {sc.name!r} has one axis (x)")
+    stage = getattr(sc, f"axis{suffix}")
+    friction = getattr(sc, f"friction{suffix}")
+    ctx = ControlContext(
+        Ts=sc.Ts,
+        axis=getattr(sc, f"nominal_axis{suffix}") or stage,
+        friction=getattr(sc, f"nominal_friction{suffix}") or friction,
+    )
+    source = {"scenario": sc.name, "axis": axis}
+    if params is not None:
+        source["parameter_file"] = str(params)
+    return sc, ctx, source
+
+
 def codegen(
     controller: Annotated[
         str, typer.Argument(help="pid, smc, asmc (also pd, pid-lugre, asmc-fixed)")
@@ -36,8 +60,7 @@ def codegen(
     """Generate C99 code of a controller (with its velocity estimator) for deployment."""
     from servogantry.codegen.generate import generate
     from servogantry.codegen.translate import TranslationError
-    from servogantry.controllers import ControlContext, controller_class
-    from servogantry.simulation.scenario import apply_parameter_file, load_scenario
+    from servogantry.controllers import controller_class
 
     try:
         controller_class(controller, "CONTROLLER")
@@ -47,22 +70,7 @@ def codegen(
         _fail(f"--axis = {axis!r}: must be x or y")
     check_output_path(out, "dir")
     try:
-        sc = load_scenario(scenario)
-        if params is not None:
-            sc = apply_parameter_file(sc, params)
-        suffix = "_y" if axis == "y" else ""
-        if suffix and not sc.is_gantry:
-            raise ParameterError(f"--axis y: scenario {sc.name!r} has one axis (x)")
-        stage = getattr(sc, f"axis{suffix}")
-        friction = getattr(sc, f"friction{suffix}")
-        ctx = ControlContext(
-            Ts=sc.Ts,
-            axis=getattr(sc, f"nominal_axis{suffix}") or stage,
-            friction=getattr(sc, f"nominal_friction{suffix}") or friction,
-        )
-        source = {"scenario": sc.name, "axis": axis}
-        if params is not None:
-            source["parameter_file"] = str(params)
+        sc, ctx, source = _scenario_context(scenario, params, axis)
         code = generate(sc.controller(controller), ctx, float32=float32, name=name, source=source)
     except (ParameterError, TranslationError) as err:
         _fail(str(err))

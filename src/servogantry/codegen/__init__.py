@@ -6,11 +6,14 @@
   (:mod:`servogantry.codegen.translate`).
 - :func:`build`: compile with the machine's C compiler and load it (ctypes).
 - :func:`simulate_with_c`: the simulator with the compiled C controller in the loop.
+- :func:`controller_fmu`, :func:`plant_fmu`: FMI 2.0 co-simulation FMUs of a
+  controller and of the plant (:mod:`servogantry.codegen.fmu`).
 
 See docs/codegen.md.
 """
 
 from servogantry.codegen.build import STRICT_FLAGS, CController, CompilerError, build
+from servogantry.codegen.fmu import controller_fmu, plant_fmu
 from servogantry.codegen.generate import KERNEL_MODULES, GeneratedCode, generate
 from servogantry.codegen.loop import simulate_with_c
 from servogantry.codegen.translate import TranslationError, Translator
@@ -24,6 +27,8 @@ __all__ = [
     "TranslationError",
     "Translator",
     "build",
+    "controller_fmu",
     "generate",
+    "plant_fmu",
     "simulate_with_c",
 ]

@@ -37,7 +37,9 @@ def _settable(model: FmuModel) -> str:
         cases.append(f"    case {vr}: return {rule};\n")
     return (
         "static int sg_settable(fmi2ValueReference vr, int phase)\n{\n"
-        "    (void)phase;\n    switch (vr) {\n" + "".join(cases) + "    default: return 0;\n    }\n}\n"
+        "    (void)phase;\n    switch (vr) {\n"
+        + "".join(cases)
+        + "    default: return 0;\n    }\n}\n"
     )
 
 

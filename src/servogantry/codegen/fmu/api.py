@@ -1,0 +1,110 @@
+"""Build the FMU of a controller or of the plant in one call."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from servogantry.codegen.fmu.build import build_fmu
+from servogantry.codegen.fmu.controller import controller_model
+from servogantry.codegen.fmu.plant import plant_model
+from servogantry.codegen.generate import generate, resolve_controller
+from servogantry.controllers.base import ControlContext, Controller
+from servogantry.models.base import ParameterError
+
+#: FMI versions ``servogantry fmu --fmi`` accepts, and the ones it can build.
+FMI_VERSIONS = (2, 3)
+SUPPORTED_FMI_VERSIONS = (2,)
+
+
+def check_fmi_version(fmi, option: str = "fmi") -> int:
+    """``fmi`` as an int if this version can be built; else a :class:`ParameterError`.
+
+    Parameters
+    ----------
+    fmi : int or str
+        Requested FMI major version.
+    option : str
+        Name of the option, for the message.
+
+    Returns
+    -------
+    int
+    """
+    try:
+        version = int(fmi)
+    except (TypeError, ValueError):
+        version = None
+    if version not in FMI_VERSIONS:
+        raise ParameterError(
+            f"{option} = {fmi!r}: must be 2 or 3 (FMI 2.0; FMI 3.0 is not supported yet)"
+        )
+    if version not in SUPPORTED_FMI_VERSIONS:
+        raise ParameterError(
+            f"{option} = {version}: FMI {version}.0 is not supported yet; use 2 (FMI 2.0 "
+            "co-simulation)"
+        )
+    return version
+
+
+def controller_fmu(
+    controller: Controller | str,
+    ctx: ControlContext | None = None,
+    out_dir: str | Path = ".",
+    *,
+    fmi: int = 2,
+    name: str | None = None,
+    source: dict | None = None,
+    cc: str = "cc",
+) -> Path:
+    """Generate the C of a controller and build its co-simulation FMU.
+
+    Parameters
+    ----------
+    controller : Controller or str
+        The controller, or a name of ``CONTROLLERS`` (defaults).
+    ctx : ControlContext, optional
+        Control period [s] and nominal model; default ``ControlContext(Ts=1e-4)``.
+    out_dir : str or Path
+        Folder of ``<name>.fmu``.
+    fmi : int
+        FMI version (2).
+    name : str, optional
+        C prefix and ``modelIdentifier``; default the controller name.
+    source : dict, optional
+        Where the parameters came from (recorded in the header).
+    cc : str
+        C compiler command.
+
+    Returns
+    -------
+    Path
+        The ``.fmu`` file.
+    """
+    check_fmi_version(fmi)
+    ctrl = resolve_controller(controller)
+    ctx = ctx or ControlContext(Ts=1e-4)
+    code = generate(ctrl, ctx, name=name, source=source)
+    return build_fmu(controller_model(code, ctrl, ctx.Ts), out_dir, cc=cc)
+
+
+def plant_fmu(out_dir: str | Path = ".", *, fmi: int = 2, cc: str = "cc", **plant) -> Path:
+    """Build the co-simulation FMU of one axis with friction.
+
+    Parameters
+    ----------
+    out_dir : str or Path
+        Folder of ``<identifier>.fmu``.
+    fmi : int
+        FMI version (2).
+    cc : str
+        C compiler command.
+    **plant
+        Keyword arguments of :func:`~servogantry.codegen.fmu.plant.plant_model`
+        (``axis``, ``friction``, ``Ts``, ``integrator``, ``initial_state``, ``identifier``).
+
+    Returns
+    -------
+    Path
+    """
+    check_fmi_version(fmi)
+    return build_fmu(plant_model(**plant), out_dir, cc=cc)
