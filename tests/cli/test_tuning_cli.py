@@ -47,6 +47,13 @@ def test_tune_states_its_budget_and_keeps_to_it(tuned):
     assert spent == 1 + sum(c.evaluations for c in gains.controllers.values()) <= stated
 
 
+def test_the_command_tune_suggests_works(runner, tuned, tmp_path):
+    result, _ = tuned
+    (command,) = _suggested(result.output)
+    done = runner.invoke(app, [*command, "--no-figures", "--out", str(tmp_path / "run")])
+    assert done.exit_code == 0, (command, done.output)
+
+
 def test_run_with_the_tuned_gains_is_within_budget_and_labelled(runner, mine, tuned, tmp_path):
     _, gains_path = tuned
     out = tmp_path / "run"

@@ -105,8 +105,8 @@ def tune(
                 write_gains_file(out, doc)
         args = same_stage_args(scenario, params)
         console.print(
-            f"gains written to {out}; use them with `servogantry run {args} "
-            f"--protocol activity --gains {out}`",
+            f"gains written to {out}; use them with `servogantry run {args} --controllers "
+            f"{','.join(names)} --protocol activity --gains {out}`",
             highlight=False,
             markup=False,
         )
