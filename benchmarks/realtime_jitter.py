@@ -50,7 +50,8 @@ def run_rate(rate: float, duration: float, scenario: Path) -> dict:
             raise RuntimeError(f"virtual-hw did not start: {line}")
         out = subprocess.run(
             [*CLI, "realtime", str(scenario), "--hw", f"udp://127.0.0.1:{m.group(1)}",
-             "--rate", str(rate), "--duration", str(duration), "--json"],
+             "--rate", str(rate), "--duration", str(duration), "--json",
+             "--max-consecutive-misses", "0"],  # measure the timing: no OVERRUN trip
             capture_output=True, text=True, timeout=duration + 300,
         )  # fmt: skip
         lines = [x for x in out.stdout.splitlines() if x.startswith("{")]
@@ -82,6 +83,7 @@ def run_rate(rate: float, duration: float, scenario: Path) -> dict:
         "compute_p99_us": s["compute_p99"] * 1e6,
         "deadline_misses": s["deadline_misses"],
         "skipped_ticks": s["skipped_ticks"],
+        "longest_miss_streak": s["longest_miss_streak"],
         "max_error_um": s["max_error"] * 1e6,
         "sustained": sustained,
     }

@@ -145,11 +145,12 @@ def test_udp_loop_in_process():
         assert r.supervisor.reason.name in STALL_TRIPS, r.supervisor.message
     else:
         assert r.hardware["packets_received"] > 0.5 * n  # 2 kHz for 0.5 s (sanity bound)
+        # the server in a thread of this process shares its GIL: tracking only bounded
+        # loosely, and only promised by a loop that kept its deadlines to the end
+        assert r.max_error < 1e-3
     assert r.hardware["packets_malformed"] == 0
     np.testing.assert_array_equal(r.log["seq"], np.arange(r.samples))
     assert (r.log["applied_command"].dropna().abs() <= sc.axis.u_max).all()
-    # the server in a thread of this process shares its GIL: tracking only bounded loosely
-    assert r.max_error < 1e-3
 
 
 # --- end to end: two processes on loopback ------------------------------------------------------
@@ -180,7 +181,9 @@ def _check_jitter(summary: dict) -> None:
 
 #: Trips a stalled loop may cause on a busy machine: the held command runs the stage
 #: open loop until the late samples arrive.
-STALL_TRIPS = ("FOLLOWING_ERROR", "ENCODER_JUMP", "SOFT_LIMIT")
+#: Trips a late loop can cause: a physical rule broken while the command was held, or the
+#: overrun policy's own (too many consecutive misses).
+STALL_TRIPS = ("FOLLOWING_ERROR", "ENCODER_JUMP", "SOFT_LIMIT", "OVERRUN")
 
 
 def _stalled(summary: dict) -> bool:

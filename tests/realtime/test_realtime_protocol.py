@@ -38,8 +38,8 @@ def test_packets_round_trip_with_fixed_sizes():
     [
         (b"SG", "shorter"),
         (b"XX" + bytes([1, 3]) + bytes(36), "magic"),
-        (b"SG" + bytes([2, 3]) + bytes(36), "version 2"),
-        (b"SG" + bytes([1, 9]) + bytes(36), "unknown packet type 9"),
+        (b"SG" + bytes([1, 3]) + bytes(36), "version 1"),
+        (b"SG" + bytes([2, 9]) + bytes(36), "unknown packet type 9"),
         (wire.encode_position(1, 0.0, 0.0, 0.0, 0)[:-1], "39 bytes, expected 40"),
     ],
 )

@@ -29,26 +29,34 @@ _EXIT = {"finished": 0, "tripped": 1, "interrupted": 130}
 _US = 1e6
 
 
+def _num(value, scale: float = 1.0, spec: str = ".1f") -> str:
+    """A figure of the summary, or ``n/a`` when it could not be computed (None)."""
+    return "n/a" if value is None else format(value * scale, spec)
+
+
+def _triple(summary: dict, key: str) -> str:
+    return " / ".join(_num(summary[f"{key}_{q}"], _US) for q in ("p50", "p99", "max"))
+
+
 def _summary_table(summary: dict) -> Table:
     table = Table(title=f"realtime: {summary['status']}")
     table.add_column("figure")
     table.add_column("value", justify="right")
     hw = summary["hardware"]
+    limit = summary["max_consecutive_misses"]
     rows = [
         ("samples / releases", f"{summary['samples']} / {summary['ticks']}"),
         ("rate requested / achieved [Hz]",
-         f"{summary['rate']:g} / {summary['rate_achieved']:.2f}"),
-        ("jitter p50 / p99 / max [us]",
-         f"{summary['jitter_p50'] * _US:.1f} / {summary['jitter_p99'] * _US:.1f} / "
-         f"{summary['jitter_max'] * _US:.1f}"),
-        ("compute p50 / p99 / max [us]",
-         f"{summary['compute_p50'] * _US:.1f} / {summary['compute_p99'] * _US:.1f} / "
-         f"{summary['compute_max'] * _US:.1f}"),
+         f"{summary['rate']:g} / {_num(summary['rate_achieved'], spec='.2f')}"),
+        ("jitter p50 / p99 / max [us]", _triple(summary, "jitter")),
+        ("compute p50 / p99 / max [us]", _triple(summary, "compute")),
         ("deadline misses", str(summary["deadline_misses"])),
         ("skipped releases", str(summary["skipped_ticks"])),
+        ("longest miss streak / trip at",
+         f"{summary['longest_miss_streak']} / {limit if limit else 'never'}"),
         ("log rows dropped", str(summary["log_dropped"])),
         ("tracking error RMS / max [µm]",
-         f"{summary['rms_error'] * _US:.3f} / {summary['max_error'] * _US:.3f}"),
+         f"{_num(summary['rms_error'], _US, '.3f')} / {_num(summary['max_error'], _US, '.3f')}"),
         ("position packets received / lost",
          f"{hw.get('packets_received', 0)} / {hw.get('packets_lost', 0)}"),
         ("supervisor", summary["trip_message"]),
@@ -84,11 +92,42 @@ def realtime(
         float, typer.Option(help="wait this long for the hardware's first position (s)")
     ] = 3.0,
     max_memory: Annotated[float | None, typer.Option(help=MAX_MEMORY_HELP)] = None,
+    max_consecutive_misses: Annotated[
+        int,
+        typer.Option(
+            help="trip OVERRUN after this many consecutive missed releases (count; 0: never; "
+            "0-1000000)"
+        ),
+    ] = 10,
+    priority: Annotated[
+        int | None,
+        typer.Option(help="run the loop at real-time priority SCHED_FIFO (1-99; Linux)"),
+    ] = None,
+    cpu: Annotated[
+        str | None, typer.Option(help="pin the loop to these CPUs (e.g. 1, 0,1 or 0-1)")
+    ] = None,
+    lock_memory: Annotated[
+        bool, typer.Option("--lock-memory", help="lock the process's memory in RAM (mlockall)")
+    ] = False,
+    if_refused: Annotated[
+        str,
+        typer.Option(
+            help="when the OS refuses --priority, --cpu or --lock-memory: fail (exit 2) or "
+            "warn (and run without it)"
+        ),
+    ] = "fail",
 ) -> None:
     """Run a controller at a fixed rate against hardware, behind the safety supervisor."""
     from servogantry.controllers import controller_class
     from servogantry.realtime.hardware import HardwareError, UdpHardware, parse_hw_url
     from servogantry.realtime.loop import MAX_RATE, FileSink, RealtimeLoop, check_loop_work
+    from servogantry.realtime.loop.runner import MAX_CONSECUTIVE_MISSES
+    from servogantry.realtime.scheduling import (
+        RealtimeSetupError,
+        apply_realtime_setup,
+        parse_cpus,
+        priority_range,
+    )
     from servogantry.realtime.simulate import compile_for, load_supervised_scenario
     from servogantry.realtime.supervisor import Supervisor
     from servogantry.simulation.results import package_version
@@ -110,6 +149,18 @@ def realtime(
     if not (math.isfinite(spin) and spin >= 0):
         _fail(f"--spin = {spin!r}: must be a finite number >= 0 s")
     _finite_positive("--connect-timeout", connect_timeout)
+    if not 0 <= max_consecutive_misses <= MAX_CONSECUTIVE_MISSES:
+        _fail(f"--max-consecutive-misses = {max_consecutive_misses}: must be an integer in "
+              f"0-{MAX_CONSECUTIVE_MISSES} (0: never trip on missed deadlines)")  # fmt: skip
+    lo, hi = priority_range()
+    if priority is not None and not lo <= priority <= hi:
+        _fail(f"--priority = {priority}: must be an integer in {lo}-{hi} (SCHED_FIFO)")
+    if if_refused not in ("fail", "warn"):
+        _fail(f"--if-refused = {if_refused!r}: must be fail or warn")
+    try:
+        cpus = parse_cpus(cpu) if cpu is not None else None
+    except ParameterError as err:
+        _fail(str(err))
     if log is not None and log.suffix.lower() not in FileSink.SUFFIXES:
         _fail(f"--log {str(log)!r}: the file must end in .parquet or .csv")
     if log is not None:
@@ -141,12 +192,22 @@ def realtime(
         hardware = UdpHardware(host, port, connect_timeout=connect_timeout)
         with limits(max_memory), write_errors("--log", log or ""):
             loop = RealtimeLoop(hardware, compiled, supervisor, reference, rate, log=log,
-                                spin=spin, metadata=metadata)  # fmt: skip
+                                spin=spin, metadata=metadata,
+                                max_consecutive_misses=max_consecutive_misses)  # fmt: skip
     except ParameterError as err:
         _fail(str(err))
+    try:  # before connecting: a refusal fails without holding the hardware's session
+        setup = apply_realtime_setup(priority, cpus, lock_memory, strict=if_refused == "fail")
+    except RealtimeSetupError as err:
+        _fail(f"{err} (give --if-refused warn to run without it)")
+    for warning in setup.warnings:
+        typer.echo(f"warning: {warning}; running without it", err=True)
+    if setup.applied:
+        typer.echo(f"realtime: {', '.join(setup.applied)}", err=True)
     try:
         hardware.open()
     except HardwareError as err:
+        setup.restore()
         _fail(str(err))
     typer.echo(
         f"realtime: running {sc.name} with {controller} at {rate:g} Hz for {n * T:g} s "
@@ -157,9 +218,10 @@ def realtime(
         result = loop.run()
     finally:
         hardware.close()
+        setup.restore()
     summary = result.summary()
     if json_output:
-        typer.echo(json.dumps(summary, allow_nan=True))
+        typer.echo(json.dumps(summary, allow_nan=False))
     else:
         console.print(_summary_table(summary))
         if result.log_path is not None:
@@ -235,6 +297,12 @@ def virtual_hw(
     command_timeout: Annotated[
         float, typer.Option(help="amplifier off after this long without a command (s; 0: never)")
     ] = 0.05,
+    session_timeout: Annotated[
+        float,
+        typer.Option(
+            help="a client silent this long loses its session; another may then connect (s; > 0)"
+        ),
+    ] = 1.0,
 ) -> None:
     """Simulate the stage in wall-clock time behind the UDP protocol, with faults."""
     from servogantry.realtime.faults import FaultSchedule, load_faults, parse_fault
@@ -247,6 +315,7 @@ def virtual_hw(
     if rate > MAX_RATE:
         _fail(f"--rate = {rate:g} Hz: the virtual stage serves at most {MAX_RATE:g} Hz")
     _finite_positive("--step", step)
+    _finite_positive("--session-timeout", session_timeout)
     if duration is not None:
         _finite_positive("--duration", duration)
     try:
@@ -258,7 +327,8 @@ def virtual_hw(
         sc, _ = load_supervised_scenario(scenario)
         stage = VirtualStage(sc, step=step)
         server = VirtualHardwareServer(stage, host=host, port=port, rate=rate, faults=schedule,
-                                       command_timeout=command_timeout)  # fmt: skip
+                                       command_timeout=command_timeout,
+                                       session_timeout=session_timeout)  # fmt: skip
     except ParameterError as err:
         _fail(str(err))
     bound_host, bound_port = server.address

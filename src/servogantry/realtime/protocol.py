@@ -15,8 +15,8 @@ POSITION  hw -> loop 40      ``seq`` u64, ``t_sample`` f64 [s], ``position`` f64
                              [m], ``u_applied`` f64 [V], ``flags`` u32 (bit 0
                              ENABLED)
 BYE       loop -> hw 12      ``seq`` u64 (0): end my session, stop sending to me
-REFUSE    hw -> loop 140     ``code`` u32, ``version`` u32 (the version the
-                             hardware speaks), ``message`` 128 bytes UTF-8,
+REFUSE    hw -> loop 204     ``code`` u32, ``version`` u32 (the version the
+                             hardware speaks), ``message`` 192 bytes UTF-8,
                              NUL-padded: why the hardware will not serve you
 ========  =========  ======  ====================================================
 
@@ -66,7 +66,7 @@ REFUSE_BUSY = 1
 #: REFUSE ``code``: the packet was of another protocol version.
 REFUSE_VERSION = 2
 #: Bytes of the REFUSE message field.
-REFUSE_MESSAGE_BYTES = 128
+REFUSE_MESSAGE_BYTES = 192
 
 #: ``flags`` bit 0: amplifier enabled (POSITION) / enable requested (COMMAND).
 FLAG_ENABLED = 1
@@ -134,7 +134,7 @@ def encode_position(seq: int, t_sample: float, position: float, u_applied: float
 
 
 def encode_refuse(code: int, message: str) -> bytes:
-    """A REFUSE packet (the message is cut to 128 bytes of UTF-8).
+    """A REFUSE packet (the message is cut to 192 bytes of UTF-8).
 
     Parameters
     ----------
@@ -199,9 +199,7 @@ def decode(data: bytes | bytearray | memoryview) -> tuple:
     if magic != MAGIC:
         raise ProtocolError(f"bad magic {magic!r} (expected {MAGIC!r})")
     if version != VERSION:
-        raise ProtocolError(
-            f"protocol version {version}: this side speaks version {VERSION}"
-        )
+        raise ProtocolError(f"protocol version {version}: this side speaks version {VERSION}")
     layout = _BY_TYPE.get(kind)
     if layout is None:
         raise ProtocolError(f"unknown packet type {kind}")

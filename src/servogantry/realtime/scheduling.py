@@ -20,6 +20,7 @@ what to do; :func:`apply_realtime_setup` either fails with it
 
 from __future__ import annotations
 
+import contextlib
 import ctypes
 import ctypes.util
 import errno
@@ -99,10 +100,8 @@ def restore_priority(old: tuple[int, int]) -> None:
     old : (int, int)
         Policy and priority.
     """
-    try:
+    with contextlib.suppress(OSError):
         os.sched_setscheduler(0, old[0], os.sched_param(old[1]))
-    except OSError:
-        pass
 
 
 def parse_cpus(text: str, option: str = "--cpu") -> set[int]:
@@ -223,10 +222,8 @@ class RealtimeSetup:
             restore_priority(self._old_priority)
             self._old_priority = None
         if self._old_cpus is not None:
-            try:
+            with contextlib.suppress(OSError):
                 os.sched_setaffinity(0, self._old_cpus)
-            except OSError:
-                pass
             self._old_cpus = None
         if self._locked:
             unlock_memory()

@@ -98,32 +98,34 @@ class LoopResult:
         Never NaN nor infinite: a figure that cannot be computed is None.
         """
         sup = self.supervisor
-        return _finite({
-            "status": self.status.value,
-            "tripped": sup.tripped,
-            "trip_reason": sup.reason.name if sup.tripped else None,
-            "trip_time": sup.time if sup.tripped else None,
-            "trip_message": sup.message,
-            "rate": self.rate,
-            "samples": self.samples,
-            "ticks": self.ticks,
-            "rate_achieved": self.rate_achieved,
-            "jitter_p50": self.jitter_p50,
-            "jitter_p99": self.jitter_p99,
-            "jitter_max": self.jitter_max,
-            "compute_p50": self.compute_p50,
-            "compute_p99": self.compute_p99,
-            "compute_max": self.compute_max,
-            "deadline_misses": self.deadline_misses,
-            "skipped_ticks": self.skipped_ticks,
-            "longest_miss_streak": self.longest_miss_streak,
-            "max_consecutive_misses": self.max_consecutive_misses,
-            "log_dropped": self.log_dropped,
-            "rms_error": self.rms_error,
-            "max_error": self.max_error,
-            "log_path": str(self.log_path) if self.log_path else None,
-            "hardware": self.hardware,
-        })
+        return _finite(
+            {
+                "status": self.status.value,
+                "tripped": sup.tripped,
+                "trip_reason": sup.reason.name if sup.tripped else None,
+                "trip_time": sup.time if sup.tripped else None,
+                "trip_message": sup.message,
+                "rate": self.rate,
+                "samples": self.samples,
+                "ticks": self.ticks,
+                "rate_achieved": self.rate_achieved,
+                "jitter_p50": self.jitter_p50,
+                "jitter_p99": self.jitter_p99,
+                "jitter_max": self.jitter_max,
+                "compute_p50": self.compute_p50,
+                "compute_p99": self.compute_p99,
+                "compute_max": self.compute_max,
+                "deadline_misses": self.deadline_misses,
+                "skipped_ticks": self.skipped_ticks,
+                "longest_miss_streak": self.longest_miss_streak,
+                "max_consecutive_misses": self.max_consecutive_misses,
+                "log_dropped": self.log_dropped,
+                "rms_error": self.rms_error,
+                "max_error": self.max_error,
+                "log_path": str(self.log_path) if self.log_path else None,
+                "hardware": self.hardware,
+            }
+        )
 
 
 def _finite(value):

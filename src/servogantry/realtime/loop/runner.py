@@ -179,8 +179,10 @@ class RealtimeLoop:
         max_consecutive_misses: int = DEFAULT_MAX_CONSECUTIVE_MISSES,
     ) -> None:
         n_max = max_consecutive_misses
-        if isinstance(n_max, bool) or not isinstance(n_max, int | np.integer) or not (
-            0 <= n_max <= MAX_CONSECUTIVE_MISSES
+        if (
+            isinstance(n_max, bool)
+            or not isinstance(n_max, int | np.integer)
+            or not (0 <= n_max <= MAX_CONSECUTIVE_MISSES)
         ):
             raise ParameterError(
                 f"realtime: max_consecutive_misses = {n_max!r}: must be an integer in "
@@ -386,7 +388,7 @@ class RealtimeLoop:
                 break
             late = done - (t0 + tick * T)
             if late > T:  # skip the releases already past: no catch-up burst
-                j = int(late / T)
+                j = min(int(late / T), n - tick)  # releases past the end are not run
                 skipped += j
                 tick += j
                 streak += j  # each a release without a command: the last one is held

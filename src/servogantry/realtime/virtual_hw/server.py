@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import heapq
 import math
 import select
@@ -16,7 +17,6 @@ from servogantry.realtime.virtual_hw.stage import (
     VirtualStage,
     _check_timeout,
 )
-
 
 #: Default session timeout [s]: a client silent for this long loses its session.
 DEFAULT_SESSION_TIMEOUT = 1.0
@@ -126,10 +126,8 @@ class VirtualHardwareServer:
             pass
 
     def _refuse(self, addr, code: int, message: str) -> None:
-        try:
+        with contextlib.suppress(OSError):
             self._sock.sendto(wire.encode_refuse(code, message), addr)
-        except OSError:
-            pass
 
     def _admit(self, addr, hello: bool) -> bool:
         """Whether a packet from ``addr`` belongs to the session (a HELLO may start one)."""
@@ -147,8 +145,8 @@ class VirtualHardwareServer:
                          f"{self.session_timeout:g} s of silence")  # fmt: skip
             return False
         if not hello:
-            self._refuse(addr, wire.REFUSE_BUSY, "no session: send HELLO first (a session "
-                         f"ends on BYE or after {self.session_timeout:g} s of silence)")  # fmt: skip
+            ends = f"a session ends on BYE or after {self.session_timeout:g} s of silence"
+            self._refuse(addr, wire.REFUSE_BUSY, f"no session: send HELLO first ({ends})")
             return False
         self._reset()
         self._client = addr
@@ -179,8 +177,9 @@ class VirtualHardwareServer:
                 version = wire.peek_version(data)
                 if version is not None and version != wire.VERSION:
                     self.counts["packets_wrong_version"] += 1
-                    self._refuse(addr, wire.REFUSE_VERSION, f"protocol version {version} not "
-                                 f"supported: this virtual-hw speaks version {wire.VERSION}")  # fmt: skip
+                    why = (f"protocol version {version} not supported: this virtual-hw "
+                           f"speaks version {wire.VERSION}")  # fmt: skip
+                    self._refuse(addr, wire.REFUSE_VERSION, why)
                 continue
             kind = fields[0]
             if kind == wire.HELLO:
@@ -190,9 +189,8 @@ class VirtualHardwareServer:
                     self._end_session()
                     if exit_on_bye:
                         self._stop = True
-            elif kind == wire.COMMAND:
-                if self._admit(addr, hello=False):
-                    self._command(*fields[1:])
+            elif kind == wire.COMMAND and self._admit(addr, hello=False):
+                self._command(*fields[1:])
 
     def _command(self, seq: int, t_send: float, u: float, flags: int) -> None:
         if seq <= self._last_cmd_seq:
@@ -260,7 +258,10 @@ class VirtualHardwareServer:
             if timeout > 0.0:
                 select.select([sock], [], [], timeout)
             self._drain(exit_on_bye)  # may start a session: the clock restarts at zero
-            if self._client is not None and time.perf_counter() - self._heard > self.session_timeout:
+            if (
+                self._client is not None
+                and time.perf_counter() - self._heard > self.session_timeout
+            ):
                 self._end_session()  # the client went silent (killed, unplugged)
                 self.counts["sessions_expired"] += 1
             now = self.now()
