@@ -2,7 +2,7 @@
 
 Run from anywhere::
 
-    python benchmarks/simulator.py [--repeats 5] [--anchor-dir DIR] [--exact-sine]
+    python benchmarks/simulator.py [--repeats 5] [--anchor-dir DIR] [--exact-sine] [--cold-only]
 
 Prints one JSON object per line:
 
@@ -18,8 +18,12 @@ Prints one JSON object per line:
 3. ``cold_start``: a fresh ``python -c "import servogantry;
    servogantry.simulate(servogantry.PD())"`` timed end to end, twice with
    one fresh, empty numba cache directory (first: compiles and fills the
-   cache; second: loads it).
-4. ``anchor``: builds the shipped C loop ``benchmarks/reference/closed_loop.c``
+   cache; second: loads it), wall and CPU seconds.
+4. ``cold_start_cli``: the same for the default command-line run
+   ``servogantry run sine --no-figures --traces none`` (its controllers and
+   integrator); ``compile_cpu_s`` (first run's CPU less the second's) is what
+   compiling costs.
+5. ``anchor``: builds the shipped C loop ``benchmarks/reference/closed_loop.c``
    (or the ``closed_loop.c`` of ``--anchor-dir`` / ``$SERVOGANTRY_ANCHOR_DIR``)
    with ``anchors.C_FLAGS`` (gcc -O2 -march=native), runs ``closed_loop pid 3`` and reports the
    ratio of our PD wall time to its PID wall time (different controllers,
@@ -32,6 +36,7 @@ import argparse
 import json
 import math
 import os
+import resource
 import subprocess
 import sys
 import tempfile
@@ -166,22 +171,59 @@ def closed_loop(repeats: int) -> dict:
     }
 
 
-def cold_start() -> dict:
-    code = "import servogantry; servogantry.simulate(servogantry.PD())"
-    times = []
+def _timed_twice(argv: list[str]) -> list[dict]:
+    """Run ``argv`` twice with one fresh, empty ``NUMBA_CACHE_DIR`` (first: compiles
+    and fills it; second: loads it); wall and CPU seconds (user + system) of each."""
+    runs = []
     with tempfile.TemporaryDirectory(prefix="numba-cache-") as cache:
         env = {**os.environ, "NUMBA_CACHE_DIR": cache}
         for _ in range(2):
+            cpu0 = resource.getrusage(resource.RUSAGE_CHILDREN)
             start = time.perf_counter()
-            subprocess.run([sys.executable, "-c", code], env=env, check=True)
-            times.append(time.perf_counter() - start)
+            subprocess.run(argv, env=env, check=True, stdout=subprocess.DEVNULL)
+            wall = time.perf_counter() - start
+            cpu1 = resource.getrusage(resource.RUSAGE_CHILDREN)
+            cpu = cpu1.ru_utime - cpu0.ru_utime + cpu1.ru_stime - cpu0.ru_stime
+            runs.append({"wall_s": wall, "cpu_s": cpu})
+    return runs
+
+
+def cold_start() -> dict:
+    code = "import servogantry; servogantry.simulate(servogantry.PD())"
+    first, second = _timed_twice([sys.executable, "-c", code])
     return {
         "benchmark": "cold_start",
         "command": f'python -c "{code}"',
-        "first_s": times[0],
-        "second_s": times[1],
+        "first_s": first["wall_s"],
+        "second_s": second["wall_s"],
+        "first_cpu_s": first["cpu_s"],
+        "second_cpu_s": second["cpu_s"],
+        "compile_cpu_s": first["cpu_s"] - second["cpu_s"],
         "note": "one fresh NUMBA_CACHE_DIR: the first run compiles and fills it, "
-        "the second loads it",
+        "the second loads it; compile_cpu_s = first_cpu_s - second_cpu_s",
+    }
+
+
+#: The default command-line run, as a user's first ``servogantry run`` after install.
+CLI_ARGS = ["run", "sine", "--no-figures", "--traces", "none"]
+
+
+def cold_start_cli() -> dict:
+    """``servogantry run sine`` (its default controllers and integrator) on an empty
+    numba cache, then again on the cache it filled: what the first run compiles."""
+    code = "import sys; from servogantry.cli.main import app; sys.argv[0] = 'servogantry'; app()"
+    with tempfile.TemporaryDirectory(prefix="servogantry-run-") as out:
+        first, second = _timed_twice([sys.executable, "-c", code, *CLI_ARGS, "--out", out])
+    return {
+        "benchmark": "cold_start_cli",
+        "command": "servogantry " + " ".join(CLI_ARGS) + " --out TMP",
+        "first_s": first["wall_s"],
+        "second_s": second["wall_s"],
+        "first_cpu_s": first["cpu_s"],
+        "second_cpu_s": second["cpu_s"],
+        "compile_cpu_s": first["cpu_s"] - second["cpu_s"],
+        "note": "one fresh NUMBA_CACHE_DIR; compile_cpu_s = first_cpu_s - second_cpu_s "
+        "(the CPU the first run spends compiling, less noisy than wall time on a shared machine)",
     }
 
 
@@ -207,13 +249,21 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument(
         "--exact-sine", action="store_true", help="reference with the exact sine force"
     )
+    parser.add_argument(
+        "--cold-only", action="store_true", help="only the cold-start benchmarks (3 and 4)"
+    )
     args = parser.parse_args(argv)
+    if args.cold_only:
+        emit(cold_start())
+        emit(cold_start_cli())
+        return
 
     emit({"benchmark": "environment", "servogantry": sg.__version__, "python": sys.version})
     emit(accuracy(args.exact_sine))
     loop = closed_loop(args.repeats)
     emit(loop)
     emit(cold_start())
+    emit(cold_start_cli())
     emit(anchor(anchor_dir(args.anchor_dir), loop["best_wall_s"]))
 
 

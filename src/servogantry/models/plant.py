@@ -236,7 +236,7 @@ def lugre_sine_terms(t, x1, x2, z, force, ap, fp, dp):
 # order (a zero weight adds an exact zero), so the results are those of the
 # loop over the tableau. Two copies, one per right-hand side (see the RK4
 # loops above).
-@nb.njit(**INLINE)
+@nb.njit(**HOT)
 def _dp5_stages_lugre_sines(t, h, x1, x2, z, a1, a2, a3, ft, fs, ap, fp, dp):
     """One step of size ``h`` from ``(t, x)`` with slope ``a`` there; force
     ``ft + fs (s - t)``; :func:`lugre_sine_slopes`. Returns the new state."""

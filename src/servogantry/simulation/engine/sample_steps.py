@@ -17,6 +17,7 @@ from servogantry.controllers.velocity import estimate_velocity
 from servogantry.models.friction import friction_force, friction_state_rate
 from servogantry.models.plant import (
     MAX_SUBSTEPS,
+    _rk4_lugre_sines,
     disturbance_force,
     dp5_lugre_sines,
     lugre_sine_terms,
@@ -106,18 +107,16 @@ def advance(k, Ts, x, f0, f1, ap, fp, dp, method, substeps, max_rate_step, posit
 
 
 @nb.njit(**INLINE)
-def lugre_dp5_sample(k, Ts, x, u, y, v_est, ap, fp, dp, ref, log, substeps, max_rate_step,
-                     position_limit, counters):  # fmt: skip
-    """Steps 1 and 5 for LuGre friction and a sine disturbance with
-    Dormand-Prince 5 (:func:`~servogantry.models.plant.dp5_lugre_sines`), the
-    command ``u`` held: the first stage's evaluation at ``t_k`` also gives the
-    logged friction force and disturbance and the sub-step count. The same
-    numbers as :func:`log_state` then :func:`advance` (``method = DP5``), one
-    evaluation of the right-hand side fewer. ``log`` may have no rows (no log).
-    Returns a ``Status`` code."""
-    t = k * Ts
+def lugre_sample_start(k, Ts, x, u, y, v_est, ap, fp, dp, ref, log, substeps, max_rate_step):
+    """Step 1 and the sub-step count for LuGre friction and a sine disturbance,
+    the command ``u`` held: one :func:`~servogantry.models.plant.lugre_sine_terms`
+    at ``t_k`` gives the logged friction force and disturbance and ``g(x2)``.
+    The same numbers as :func:`log_state` and
+    :func:`~servogantry.models.plant.substep_count`, without their model
+    branches (less to compile). ``log`` may have no rows (no log). Returns
+    ``(force f0, sub-steps n, x1', x2', z' at t_k)``."""
     f0 = ap[3] * u
-    a1, a2, a3, ff, d, g = lugre_sine_terms(t, x[0], x[1], x[2], f0, ap, fp, dp)
+    a1, a2, a3, ff, d, g = lugre_sine_terms(k * Ts, x[0], x[1], x[2], f0, ap, fp, dp)
     if log.shape[0] > 0:
         log_row(k, x, u, y, v_est, ff, d, ref, log)
     n = substeps
@@ -128,7 +127,35 @@ def lugre_dp5_sample(k, Ts, x, u, y, v_est, ap, fp, dp, ref, log, substeps, max_
         need = int(math.ceil(steps))
         if need > n:
             n = need
-    x[0], x[1], x[2], evals = dp5_lugre_sines(t, Ts / n, n, x[0], x[1], x[2], a1, a2, a3, f0,
-                                              0.0, ap, fp, dp)  # fmt: skip
+    return f0, n, a1, a2, a3
+
+
+@nb.njit(**INLINE)
+def lugre_dp5_sample(k, Ts, x, u, y, v_est, ap, fp, dp, ref, log, substeps, max_rate_step,
+                     position_limit, counters):  # fmt: skip
+    """Steps 1 and 5 for LuGre friction and a sine disturbance with
+    Dormand-Prince 5 (:func:`~servogantry.models.plant.dp5_lugre_sines`), the
+    command ``u`` held: the first stage is the evaluation at ``t_k`` of
+    :func:`lugre_sample_start`. The same numbers as :func:`log_state` then
+    :func:`advance` (``method = DP5``), one evaluation of the right-hand side
+    fewer. ``log`` may have no rows (no log). Returns a ``Status`` code."""
+    f0, n, a1, a2, a3 = lugre_sample_start(k, Ts, x, u, y, v_est, ap, fp, dp, ref, log,
+                                           substeps, max_rate_step)  # fmt: skip
+    x[0], x[1], x[2], evals = dp5_lugre_sines(k * Ts, Ts / n, n, x[0], x[1], x[2], a1, a2, a3,
+                                              f0, 0.0, ap, fp, dp)  # fmt: skip
     counters[0] += evals + 1
+    return state_status(x, position_limit)
+
+
+@nb.njit(**INLINE)
+def lugre_rk4_sample(k, Ts, x, u, y, v_est, ap, fp, dp, ref, log, substeps, max_rate_step,
+                     position_limit, counters):  # fmt: skip
+    """:func:`lugre_dp5_sample` with RK4 (``_rk4_lugre_sines`` of
+    :mod:`~servogantry.models.plant`): the same numbers as :func:`log_state`
+    then :func:`advance` (``method = RK4``). Returns a ``Status`` code."""
+    f0, n, _, _, _ = lugre_sample_start(k, Ts, x, u, y, v_est, ap, fp, dp, ref, log, substeps,
+                                        max_rate_step)  # fmt: skip
+    x[0], x[1], x[2] = _rk4_lugre_sines(k * Ts, Ts / n, n, x[0], x[1], x[2], f0, (f0 - f0) / Ts,
+                                        ap, fp, dp)  # fmt: skip
+    counters[0] += 4 * n
     return state_status(x, position_limit)

@@ -20,9 +20,7 @@ from servogantry.models.plant import (
     DP5,
     N_STATES,
     WORK_ROWS,
-    _rk4_lugre_sines,
     is_lugre_with_sines,
-    substep_count,
 )
 from servogantry.simulation.engine.arguments import check_arguments, describe
 from servogantry.simulation.engine.axis_run import prepare_axis
@@ -34,8 +32,8 @@ from servogantry.simulation.engine.sample_steps import (
     control_sample,
     log_state,
     lugre_dp5_sample,
+    lugre_rk4_sample,
     sense_encoder,
-    state_status,
 )
 from servogantry.simulation.results import SimulationResult, Status
 from servogantry.simulation.trajectories import Hold, Sine, Trajectory
@@ -113,13 +111,8 @@ def _run_closed_rk4_lugre(
                                            command_limit)  # fmt: skip
         if code != 0:
             return k - k0, code
-        log_state(k, Ts, x, u, y, v_est, fp, dp, ref, log)
-        f0 = ap[3] * u
-        n = substep_count(x, fp, Ts, substeps, max_rate_step)
-        x[0], x[1], x[2] = _rk4_lugre_sines(k * Ts, Ts / n, n, x[0], x[1], x[2], f0,
-                                            (f0 - f0) / Ts, ap, fp, dp)  # fmt: skip
-        counters[0] += 4 * n
-        code = state_status(x, position_limit)
+        code = lugre_rk4_sample(k, Ts, x, u, y, v_est, ap, fp, dp, ref, log, substeps,
+                                max_rate_step, position_limit, counters)  # fmt: skip
         if code != 0:
             return k + 1 - k0, code
     return k1 - k0, 0
