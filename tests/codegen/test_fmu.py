@@ -300,8 +300,8 @@ def test_plant_fmu_reproduces_the_open_loop_simulation(cc, tmp_path):
     ("args", "message"),
     [
         (["fmu", "nonsense"], "CONTROLLER: 'nonsense' is not one of"),
-        (["fmu", "pid", "--fmi", "3"], "--fmi = 3: FMI 3.0 is not supported yet"),
         (["fmu", "pid", "--fmi", "4"], "--fmi = '4': must be 2 or 3"),
+        (["fmu", "pid", "--fmi", "2.0"], "--fmi = '2.0': must be 2 or 3"),
         (["fmu", "pid", "--axis", "z"], "must be x or y"),
     ],
 )

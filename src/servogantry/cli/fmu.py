@@ -1,4 +1,4 @@
-"""``servogantry fmu``: an FMI 2.0 co-simulation FMU of a controller or of the plant.
+"""``servogantry fmu``: an FMI 2.0 or 3.0 co-simulation FMU of a controller or of the plant.
 
 Registered on the ``servogantry`` app by :mod:`servogantry.cli.main`. The
 controller's C is generated as by ``servogantry codegen`` (same ``--scenario``,
@@ -34,7 +34,7 @@ def fmu(
     scenario: Annotated[
         str, typer.Option(help="built-in name or FILE.yaml: Ts, model, gains")
     ] = "sine",
-    fmi: Annotated[str, typer.Option(help="FMI version: 2 (3: not supported yet)")] = "2",
+    fmi: Annotated[str, typer.Option(help="FMI version: 2 or 3")] = "2",
     axis: Annotated[str, typer.Option(help="axis of a gantry scenario: x or y")] = "x",
     name: Annotated[str | None, typer.Option(help="modelIdentifier and C prefix")] = None,
 ) -> None:

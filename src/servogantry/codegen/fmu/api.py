@@ -13,7 +13,7 @@ from servogantry.models.base import ParameterError
 
 #: FMI versions ``servogantry fmu --fmi`` accepts, and the ones it can build.
 FMI_VERSIONS = (2, 3)
-SUPPORTED_FMI_VERSIONS = (2,)
+SUPPORTED_FMI_VERSIONS = (2, 3)
 
 
 def check_fmi_version(fmi, option: str = "fmi") -> int:
@@ -30,13 +30,11 @@ def check_fmi_version(fmi, option: str = "fmi") -> int:
     -------
     int
     """
-    try:
-        version = int(fmi)
-    except (TypeError, ValueError):
-        version = None
+    # "2", 2 or "3", 3 only (not 2.5, True, "02")
+    version = int(fmi) if str(fmi).strip() in {str(v) for v in FMI_VERSIONS} else None
     if version not in FMI_VERSIONS:
         raise ParameterError(
-            f"{option} = {fmi!r}: must be 2 or 3 (FMI 2.0; FMI 3.0 is not supported yet)"
+            f"{option} = {fmi!r}: must be 2 or 3 (FMI 2.0 or FMI 3.0 co-simulation)"
         )
     if version not in SUPPORTED_FMI_VERSIONS:
         raise ParameterError(
@@ -67,7 +65,7 @@ def controller_fmu(
     out_dir : str or Path
         Folder of ``<name>.fmu``.
     fmi : int
-        FMI version (2).
+        FMI version: 2 or 3.
     name : str, optional
         C prefix and ``modelIdentifier``; default the controller name.
     source : dict, optional
@@ -80,11 +78,11 @@ def controller_fmu(
     Path
         The ``.fmu`` file.
     """
-    check_fmi_version(fmi)
+    fmi = check_fmi_version(fmi)
     ctrl = resolve_controller(controller)
     ctx = ctx or ControlContext(Ts=1e-4)
     code = generate(ctrl, ctx, name=name, source=source)
-    return build_fmu(controller_model(code, ctrl, ctx.Ts), out_dir, cc=cc)
+    return build_fmu(controller_model(code, ctrl, ctx.Ts), out_dir, cc=cc, fmi=fmi)
 
 
 def plant_fmu(out_dir: str | Path = ".", *, fmi: int = 2, cc: str = "cc", **plant) -> Path:
@@ -95,7 +93,7 @@ def plant_fmu(out_dir: str | Path = ".", *, fmi: int = 2, cc: str = "cc", **plan
     out_dir : str or Path
         Folder of ``<identifier>.fmu``.
     fmi : int
-        FMI version (2).
+        FMI version: 2 or 3.
     cc : str
         C compiler command.
     **plant
@@ -106,5 +104,5 @@ def plant_fmu(out_dir: str | Path = ".", *, fmi: int = 2, cc: str = "cc", **plan
     -------
     Path
     """
-    check_fmi_version(fmi)
-    return build_fmu(plant_model(**plant), out_dir, cc=cc)
+    fmi = check_fmi_version(fmi)
+    return build_fmu(plant_model(**plant), out_dir, cc=cc, fmi=fmi)

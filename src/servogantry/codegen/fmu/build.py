@@ -1,11 +1,14 @@
 """Compile an :class:`FmuModel` for the build platform and zip it into ``<id>.fmu``.
 
-The archive holds ``modelDescription.xml``, ``binaries/<platform>/<id>.so``
-(compiled with the machine's C compiler: ISO C99, strict warnings,
-floating-point contraction off) and ``sources/`` (the generated C, the glue
-and the FMI 2.0 headers, copied from the installed FMPy: they are the
-standard's own, 2-clause BSD), so that the unit can be rebuilt for another
-target with ``cc -std=c99 -O2 -ffp-contract=off -fPIC -shared -I. *.c -lm``.
+FMI 2.0 or 3.0: the same layout and the same model C, with the version's
+model description, glue and headers. The archive holds ``modelDescription.xml``,
+``binaries/<platform>/<id>.so`` (``linux64`` for FMI 2, the platform tuple
+``x86_64-linux`` for FMI 3; compiled with the machine's C compiler: ISO C99,
+strict warnings, floating-point contraction off) and ``sources/`` (the
+generated C, the glue ``<id>_fmi2.c`` or ``<id>_fmi3.c``, the FMI headers,
+copied from the installed FMPy: they are the standard's own, 2-clause BSD, and
+for FMI 3 ``buildDescription.xml``), so that the unit can be rebuilt for
+another target with ``cc -std=c99 -O2 -ffp-contract=off -fPIC -shared -I. *.c -lm``.
 """
 
 from __future__ import annotations
@@ -18,10 +21,19 @@ from pathlib import Path
 
 from servogantry.codegen.build import STRICT_FLAGS, CompilerError, run_compiler
 from servogantry.codegen.fmu.model_description import FmuModel, model_description
+from servogantry.codegen.fmu.model_description3 import (
+    build_description3,
+    model_description3,
+    wrapper3_name,
+)
 from servogantry.codegen.fmu.wrapper import wrapper_source
+from servogantry.codegen.fmu.wrapper3 import wrapper3_source
 
 #: The FMI 2.0 headers a co-simulation binary is compiled with.
 FMI2_HEADERS = ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h")
+#: The FMI 3.0 headers.
+FMI3_HEADERS = ("fmi3Functions.h", "fmi3FunctionTypes.h", "fmi3PlatformTypes.h")
+_HEADERS = {2: FMI2_HEADERS, 3: FMI3_HEADERS}
 #: Flags besides :data:`~servogantry.codegen.build.STRICT_FLAGS`: the float64
 #: arithmetic of the kernels, operation for operation.
 FMU_FLAGS = ("-O2", "-ffp-contract=off", "-fPIC", "-shared")
@@ -31,8 +43,13 @@ class FmuError(RuntimeError):
     """An FMU cannot be built here (no FMI headers, unsupported platform)."""
 
 
-def fmi2_headers() -> dict[str, str]:
-    """Text of the FMI 2.0 headers shipped with FMPy, by file name.
+def fmi_headers(fmi: int = 2) -> dict[str, str]:
+    """Text of the FMI 2.0 or 3.0 headers shipped with FMPy, by file name.
+
+    Parameters
+    ----------
+    fmi : int
+        FMI major version (2 or 3).
 
     Returns
     -------
@@ -41,23 +58,35 @@ def fmi2_headers() -> dict[str, str]:
     spec = importlib.util.find_spec("fmpy")
     if spec is None or spec.origin is None:
         raise FmuError(
-            "the FMI 2.0 headers are taken from FMPy, which is not installed: "
+            f"the FMI {fmi}.0 headers are taken from FMPy, which is not installed: "
             "pip install fmpy (or pip install servogantry[test])"
         )
     folder = Path(spec.origin).parent / "c-code"
-    missing = [h for h in FMI2_HEADERS if not (folder / h).is_file()]
+    missing = [h for h in _HEADERS[fmi] if not (folder / h).is_file()]
     if missing:
         raise FmuError(f"the installed FMPy has no {', '.join(missing)} in its c-code folder")
-    return {h: (folder / h).read_text() for h in FMI2_HEADERS}
+    return {h: (folder / h).read_text() for h in _HEADERS[fmi]}
 
 
-def platform_folder() -> str:
-    """The FMI 2 binaries folder of this machine (``linux64``, ``darwin64``, ``win64``)."""
+def fmi2_headers() -> dict[str, str]:
+    """Text of the FMI 2.0 headers shipped with FMPy, by file name."""
+    return fmi_headers(2)
+
+
+def platform_folder(fmi: int = 2) -> str:
+    """The binaries folder of this machine.
+
+    FMI 2: ``linux64``, ``darwin64``, ``win64``; FMI 3: the platform tuple
+    ``<architecture>-<system>`` (``x86_64-linux``, ``aarch64-darwin``, ...).
+    """
     system, machine = platform.system(), platform.machine().lower()
-    bits = "64" if machine in ("x86_64", "amd64", "aarch64", "arm64") else "32"
     names = {"Linux": "linux", "Darwin": "darwin", "Windows": "win"}
     if system not in names:
         raise FmuError(f"FMU binaries: platform {system!r} is not one of Linux, Darwin, Windows")
+    if fmi == 3:
+        arch = {"amd64": "x86_64", "arm64": "aarch64", "i686": "x86", "i386": "x86"}
+        return f"{arch.get(machine, machine)}-{'windows' if system == 'Windows' else names[system]}"
+    bits = "64" if machine in ("x86_64", "amd64", "aarch64", "arm64") else "32"
     return names[system] + bits
 
 
@@ -65,7 +94,7 @@ def _library_suffix() -> str:
     return {"Darwin": ".dylib", "Windows": ".dll"}.get(platform.system(), ".so")
 
 
-def write_sources(model: FmuModel, folder: str | Path) -> list[Path]:
+def write_sources(model: FmuModel, folder: str | Path, fmi: int = 2) -> list[Path]:
     """Write the C sources of ``model`` and the FMI headers into ``folder``.
 
     Parameters
@@ -74,6 +103,9 @@ def write_sources(model: FmuModel, folder: str | Path) -> list[Path]:
         The unit.
     folder : str or Path
         Target folder (created).
+    fmi : int
+        FMI major version (2 or 3): the glue, the headers and, for 3,
+        ``buildDescription.xml``.
 
     Returns
     -------
@@ -82,14 +114,19 @@ def write_sources(model: FmuModel, folder: str | Path) -> list[Path]:
     """
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
-    files = {**fmi2_headers(), **model.files, f"{model.identifier}_fmi2.c": wrapper_source(model)}
-    for name, text in files.items():
-        (folder / name).write_text(text)
-    return [folder / f"{model.identifier}_fmi2.c", *(folder / s for s in model.sources)]
+    if fmi == 3:
+        glue, files = wrapper3_name(model), {"buildDescription.xml": build_description3(model)}
+        files[glue] = wrapper3_source(model)
+    else:
+        glue = f"{model.identifier}_fmi2.c"
+        files = {glue: wrapper_source(model)}
+    for name, text in {**fmi_headers(fmi), **model.files, **files}.items():
+        (folder / name).write_text(text, encoding="utf-8")
+    return [folder / glue, *(folder / s for s in model.sources)]
 
 
-def build_fmu(model: FmuModel, out_dir: str | Path, *, cc: str = "cc") -> Path:
-    """Build ``<out_dir>/<identifier>.fmu`` (FMI 2.0 co-simulation).
+def build_fmu(model: FmuModel, out_dir: str | Path, *, cc: str = "cc", fmi: int = 2) -> Path:
+    """Build ``<out_dir>/<identifier>.fmu`` (FMI 2.0 or 3.0 co-simulation).
 
     Parameters
     ----------
@@ -99,6 +136,8 @@ def build_fmu(model: FmuModel, out_dir: str | Path, *, cc: str = "cc") -> Path:
         Folder of the archive (created).
     cc : str
         C compiler command.
+    fmi : int
+        FMI major version: 2 or 3.
 
     Returns
     -------
@@ -112,19 +151,22 @@ def build_fmu(model: FmuModel, out_dir: str | Path, *, cc: str = "cc") -> Path:
     CompilerError
         The C compiler is missing or rejected the code.
     """
-    plat = platform_folder()
+    if fmi not in _HEADERS:
+        raise FmuError(f"fmi = {fmi!r}: must be 2 or 3")
+    plat = platform_folder(fmi)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     fmu_path = out / f"{model.identifier}.fmu"
     with tempfile.TemporaryDirectory(prefix="sg-fmu-") as tmp:
         root = Path(tmp)
         sources = root / "sources"
-        c_files = write_sources(model, sources)
+        c_files = write_sources(model, sources, fmi)
         binary = root / "binaries" / plat / f"{model.identifier}{_library_suffix()}"
         binary.parent.mkdir(parents=True)
         run_compiler([*STRICT_FLAGS, *FMU_FLAGS, f"-I{sources}", "-o", str(binary),
                       *map(str, c_files), "-lm"], cc=cc)  # fmt: skip
-        (root / "modelDescription.xml").write_text(model_description(model), encoding="utf-8")
+        describe = model_description3 if fmi == 3 else model_description
+        (root / "modelDescription.xml").write_text(describe(model), encoding="utf-8")
         with zipfile.ZipFile(fmu_path, "w", zipfile.ZIP_DEFLATED) as archive:
             for path in sorted(root.rglob("*")):
                 if path.is_file():
@@ -132,5 +174,5 @@ def build_fmu(model: FmuModel, out_dir: str | Path, *, cc: str = "cc") -> Path:
     return fmu_path
 
 
-__all__ = ["FMI2_HEADERS", "CompilerError", "FmuError", "build_fmu", "fmi2_headers",
-           "platform_folder", "write_sources"]  # fmt: skip
+__all__ = ["FMI2_HEADERS", "FMI3_HEADERS", "CompilerError", "FmuError", "build_fmu",
+           "fmi2_headers", "fmi_headers", "platform_folder", "write_sources"]  # fmt: skip

@@ -24,8 +24,8 @@ STEP_TOLERANCE = 1e-9
 _PHASES = "SG_INSTANTIATED, SG_INITIALIZATION, SG_STEPPING, SG_TERMINATED"
 
 
-def _settable(model: FmuModel) -> str:
-    """C switch: may variable ``vr`` be set in ``phase``? (FMI 2 table of set calls)."""
+def settable_switch(model: FmuModel, vr_type: str = "fmi2ValueReference") -> str:
+    """C switch: may variable ``vr`` be set in ``phase``? (the FMI 2 and 3 tables of set calls)."""
     cases = []
     for vr, v in enumerate(model.variables):
         if v.causality == "input" or (v.causality == "parameter" and v.variability == "tunable"):
@@ -36,18 +36,18 @@ def _settable(model: FmuModel) -> str:
             rule = "0"
         cases.append(f"    case {vr}: return {rule};\n")
     return (
-        "static int sg_settable(fmi2ValueReference vr, int phase)\n{\n"
+        f"static int sg_settable({vr_type} vr, int phase)\n{{\n"
         "    (void)phase;\n    switch (vr) {\n"
         + "".join(cases)
         + "    default: return 0;\n    }\n}\n"
     )
 
 
-def _reference(model: FmuModel) -> str:
+def reference_switch(model: FmuModel, vr_type: str = "fmi2ValueReference") -> str:
     """C switch: the address of variable ``vr`` in the model struct."""
     cases = "".join(f"    case {vr}: return &{v.c_ref};\n" for vr, v in enumerate(model.variables))
     return (
-        "static double *sg_ref(sg_model *m, fmi2ValueReference vr)\n{\n"
+        f"static double *sg_ref(sg_model *m, {vr_type} vr)\n{{\n"
         "    switch (vr) {\n" + cases + "    default: return 0;\n    }\n}\n"
     )
 
@@ -85,8 +85,8 @@ def wrapper_source(model: FmuModel) -> str:
 enum {{ {_PHASES} }};
 
 {model.c_model}
-{_reference(model)}
-{_settable(model)}
+{reference_switch(model)}
+{settable_switch(model)}
 typedef struct {{
     fmi2CallbackFunctions functions;
     fmi2String name;
