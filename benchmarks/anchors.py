@@ -70,7 +70,8 @@ def anchor_simulation(name: str, duration: float = DURATION, integrator=None) ->
         "friction": sg.LuGre(),
         "sensor": sg.Sensor(resolution=1e-7, noise_rms=0.0, delay_samples=0),
         "disturbance": sg.Disturbance(),
-        "integrator": integrator or sg.Integrator(substeps=10, max_rate_step=0.0),
+        # the reference loop's scheme, spelled out: it stays RK4 x 10 whatever the default
+        "integrator": integrator or sg.Integrator(method="rk4", substeps=10, max_rate_step=0.0),
     }
 
 

@@ -3,7 +3,7 @@
 Run from anywhere::
 
     python benchmarks/batch.py [--runs 1000] [--duration 10] [--controller asmc|pid]
-        [--anchor-dir DIR]
+        [--integrator rk4|dp5] [--anchor-dir DIR]
 
 Draws ``--runs`` perturbed versions of the anchor loop (``anchors.py``):
 encoder noise seed, stage mass +-10 %, Stribeck force Fs +-20 %, uniform
@@ -19,7 +19,8 @@ every core, and prints one JSON line with
   resident memory;
 - ``c_seconds_per_run``: the C loop's unperturbed run (the shipped
   ``benchmarks/reference/closed_loop.c``, or that of ``--anchor-dir`` /
-  ``$SERVOGANTRY_ANCHOR_DIR``; best of 3, same invocation) and
+  ``$SERVOGANTRY_ANCHOR_DIR``; best of 3, same invocation; with ``--integrator
+  dp5`` the shipped C loop's Dormand-Prince scheme, one step per sample) and
   ``batch_per_run_ratio_to_c``: the batch's wall time per run times the
   cores, over it.
 """
@@ -34,15 +35,27 @@ import resource
 import time
 
 import numpy as np
-from anchors import add_anchor_dir_option, anchor_dir, anchor_simulation, run_c_anchor
+from anchors import (
+    REFERENCE_DIR,
+    add_anchor_dir_option,
+    anchor_dir,
+    anchor_simulation,
+    run_c_anchor,
+)
 
 import servogantry as sg
 from servogantry.simulation.batch import simulate_batch
 
+#: ``--integrator``: the anchor's RK4 x 10, or Dormand-Prince 5 with one step per sample.
+SCHEMES = {
+    "rk4": sg.Integrator(method="rk4", substeps=10, max_rate_step=0.0),
+    "dp5": sg.Integrator(method="dp5", substeps=1, max_rate_step=0.0),
+}
 
-def perturbed_runs(controller: str, runs: int, duration: float) -> list[dict]:
+
+def perturbed_runs(controller: str, runs: int, duration: float, scheme: str = "rk4") -> list[dict]:
     rng = np.random.default_rng(2026)
-    base = anchor_simulation(controller, duration=duration)
+    base = anchor_simulation(controller, duration=duration, integrator=SCHEMES[scheme])
     out = []
     for i in range(runs):
         out.append({
@@ -61,11 +74,16 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--runs", type=int, default=1000)
     parser.add_argument("--duration", type=float, default=10.0, help="simulated seconds per run")
     parser.add_argument("--controller", choices=("asmc", "pid"), default="asmc")
+    parser.add_argument("--integrator", choices=tuple(SCHEMES), default="rk4")
     add_anchor_dir_option(parser)
     args = parser.parse_args(argv)
-    c = run_c_anchor(anchor_dir(args.anchor_dir), args.controller, 3, f"T={args.duration:g}")
+    if args.integrator == "dp5":
+        c = run_c_anchor(REFERENCE_DIR, args.controller, 3, f"T={args.duration:g}",
+                         "integrator=dp5", "nsub=1")  # fmt: skip
+    else:
+        c = run_c_anchor(anchor_dir(args.anchor_dir), args.controller, 3, f"T={args.duration:g}")
 
-    runs = perturbed_runs(args.controller, args.runs, args.duration)
+    runs = perturbed_runs(args.controller, args.runs, args.duration, args.integrator)
     simulate_batch(runs[:2], threads=None)  # compile or load the cache
     sg.simulate(**runs[0])
     single = []
@@ -81,6 +99,7 @@ def main(argv: list[str] | None = None) -> None:
     print(json.dumps({
         "benchmark": "batch",
         "controller": args.controller,
+        "integrator": args.integrator,
         "runs": args.runs,
         "duration_s": args.duration,
         "cores": cores,
