@@ -156,3 +156,30 @@ def test_max_error_steady_of_a_ramp():
     metrics = sg.tracking_metrics(result, steady_after=0.4)  # t >= 0.4 s: k - 600 = -200..399
     assert metrics["max_error_steady"] == pytest.approx(c * 399, rel=1e-15)
     assert metrics["max_error"] == pytest.approx(c * 600, rel=1e-15)
+
+
+def test_the_scenario_sets_how_motion_metrics_are_taken(tmp_path):
+    """``motion:`` in a scenario file: its settings reach metrics.json; a bad value or an
+    unknown key is refused naming the field; the stage hash does not see them."""
+    from servogantry.comparison import run_comparison
+    from servogantry.models.base import ParameterError
+    from servogantry.simulation.scenario import load_scenario
+    from servogantry.tuning import stage_hash
+
+    base = "name: p2p\nduration: 0.4\nsteady_after: 0.1\ntrajectory: {kind: point-to-point}\n"
+    path = tmp_path / "p2p.yaml"
+    path.write_text(base + "motion: {moving_window: 0.02, settle_fraction: 0.02, "
+                    "settle_floor: 1.0e-6}\n")  # fmt: skip
+    sc = load_scenario(path)
+    doc = run_comparison(sc, ["pid"]).to_json([])
+    assert doc["runs"][0]["motion_parameters"] == {
+        "moving_window": 0.02, "settle_fraction": 0.02, "settle_floor": 1e-6}  # fmt: skip
+    plain = tmp_path / "plain.yaml"
+    plain.write_text(base)
+    assert stage_hash(load_scenario(plain)) == stage_hash(sc)
+    for bad, field in (("motion: {moving_window: -1}\n", "moving_window"),
+                       ("motion: {settle_fraction: 1.5}\n", "settle_fraction"),
+                       ("motion: {window: 0.01}\n", "window")):  # fmt: skip
+        path.write_text(base + bad)
+        with pytest.raises(ParameterError, match=field):
+            load_scenario(path)

@@ -19,8 +19,6 @@ from servogantry.simulation.gantry import GantryResult, simulate_gantry
 from servogantry.simulation.metrics import METRIC_UNITS, tracking_metrics
 from servogantry.simulation.motion_metrics import (
     MOTION_METRIC_UNITS,
-    MOVING_WINDOW,
-    SETTLE_FRACTION,
     default_settle_floor,
     motion_metrics,
 )
@@ -110,7 +108,11 @@ class Comparison:
             for axis, run in axes.items():
                 p = run.params
                 metrics = self.metrics[name][axis] if self.is_gantry else self.metrics[name]
-                motion, moves = motion_metrics(run, trajectory, steady)
+                settings = self.scenario.motion
+                floor = (default_settle_floor(run) if settings.settle_floor is None
+                         else settings.settle_floor)  # fmt: skip
+                motion, moves = motion_metrics(run, trajectory, steady, settings.moving_window,
+                                               settings.settle_fraction, floor)  # fmt: skip
                 runs.append({
                     "controller": name, "axis": axis, "protocol": self.protocol,
                     "status": run.status.name, "message": run.status.message,
@@ -120,8 +122,8 @@ class Comparison:
                     "controller_parameters": p["controller"],
                     "metrics": {**metrics, **motion},
                     "motion_parameters": {
-                        "moving_window": MOVING_WINDOW, "settle_fraction": SETTLE_FRACTION,
-                        "settle_floor": default_settle_floor(run)},
+                        "moving_window": settings.moving_window,
+                        "settle_fraction": settings.settle_fraction, "settle_floor": floor},
                     "moves": moves,
                 })  # fmt: skip
             if self.is_gantry:

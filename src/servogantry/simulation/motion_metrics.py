@@ -31,7 +31,9 @@ import math
 from collections.abc import Sequence
 
 import numpy as np
+from pydantic import Field
 
+from servogantry.models.base import Params
 from servogantry.simulation.metrics import steady_start_index
 from servogantry.simulation.results import SimulationResult
 
@@ -41,6 +43,25 @@ MOVING_WINDOW = 0.01
 SETTLE_FRACTION = 1e-4
 #: Default floor of the settling band, in encoder counts [-].
 SETTLE_COUNTS = 10
+
+
+class MotionSettings(Params):
+    """How a run's motion metrics are taken (scenario key ``motion``).
+
+    Parameters
+    ----------
+    moving_window : float
+        Window of the moving mean and standard deviation of ``e`` [s]; > 0.
+    settle_fraction : float
+        Settling band as a fraction of the move distance [-]; in [0, 1).
+    settle_floor : float or None
+        Smallest settling band [m]; >= 0. None: ``SETTLE_COUNTS`` encoder counts.
+    """
+
+    moving_window: float = Field(MOVING_WINDOW, gt=0, le=1e3, description="moving window [s]")
+    settle_fraction: float = Field(SETTLE_FRACTION, ge=0, lt=1, description="band / move [-]")
+    settle_floor: float | None = Field(None, ge=0, description="smallest band [m]")
+
 
 #: Scalar motion metrics written beside :data:`~.metrics.METRIC_NAMES` in metrics.json.
 MOTION_METRIC_NAMES = (

@@ -23,6 +23,7 @@ from servogantry.models.friction import FRICTION_MODELS, FrictionModel, LuGre
 from servogantry.models.parameters import Axis, Disturbance, Sensor, y_axis
 from servogantry.simulation.engine import Integrator
 from servogantry.simulation.gantry import Coupling
+from servogantry.simulation.motion_metrics import MotionSettings
 from servogantry.simulation.paths import TRAJECTORIES_2D, Circle, Trajectory2D
 from servogantry.simulation.trajectories import TRAJECTORIES, PointToPoint, Sine, Trajectory
 
@@ -51,6 +52,7 @@ _PARAM_FIELDS: dict[str, type[Params]] = {
     "sensor_y": Sensor,
     "disturbance_y": Disturbance,
     "coupling": Coupling,
+    "motion": MotionSettings,
 }
 
 #: Fields that only matter for a 2-D (gantry) trajectory.
@@ -102,6 +104,8 @@ class Scenario(Params):
         Inertial cross-coupling of the gantry axes (default none).
     contour_window : float
         Window after each velocity reversal for ``reversal_peak`` [s]; > 0.
+    motion : MotionSettings
+        How the motion metrics are taken: moving window [s], settling band [-, m].
     """
 
     name: str = "custom"
@@ -127,6 +131,7 @@ class Scenario(Params):
     disturbance_y: Disturbance = Field(default_factory=Disturbance)
     coupling: Coupling = Field(default_factory=Coupling)
     contour_window: float = Field(0.1, gt=0, description="reversal window [s]")
+    motion: MotionSettings = Field(default_factory=MotionSettings)
 
     @field_validator("trajectory", mode="before")
     @classmethod
@@ -236,12 +241,12 @@ class Scenario(Params):
             "metadata": {"scenario": self.name},
         }
 
-    def to_yaml(self) -> str:
-        """The scenario as YAML (readable by :func:`load_scenario`)."""
+    def to_yaml(self, exclude: tuple[str, ...] = ()) -> str:
+        """The scenario as YAML (readable by :func:`load_scenario`), without the top-level
+        keys ``exclude``."""
         data = self.model_dump(mode="json", exclude_none=True)
-        if not self.is_gantry:
-            for key in GANTRY_FIELDS:
-                data.pop(key, None)
+        for key in (*exclude, *(() if self.is_gantry else GANTRY_FIELDS)):
+            data.pop(key, None)
         return yaml.safe_dump(data, sort_keys=False)
 
 

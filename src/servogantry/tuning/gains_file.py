@@ -106,11 +106,11 @@ class GainsFile:
 def stage_hash(scenario: Scenario) -> str:
     """SHA-256 of what the tuner sees of ``scenario``: its nominal stage (the controllers'
     model), reference, sensor, disturbance, integrator and timing, as YAML; the name,
-    description, controllers and gains do not count."""
+    description, controllers, gains and motion-metric settings do not count."""
     seen = nominal_scenario(scenario).model_copy(
         update={"name": "", "description": "", "controllers": ("pid",), "gains": {}}
     )
-    return hashlib.sha256(seen.to_yaml().encode()).hexdigest()
+    return hashlib.sha256(seen.to_yaml(exclude=("motion",)).encode()).hexdigest()
 
 
 def gains_file(scenario: Scenario, results: dict, created: str | None = None) -> GainsFile:
