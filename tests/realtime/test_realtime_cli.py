@@ -181,9 +181,10 @@ def _check_jitter(summary: dict) -> None:
 
 #: Trips a stalled loop may cause on a busy machine: the held command runs the stage
 #: open loop until the late samples arrive.
-#: Trips a late loop can cause: a physical rule broken while the command was held, or the
-#: overrun policy's own (too many consecutive misses).
-STALL_TRIPS = ("FOLLOWING_ERROR", "ENCODER_JUMP", "SOFT_LIMIT", "OVERRUN")
+#: Trips a late loop can cause: a physical rule broken while the command was held, the
+#: overrun policy's own (too many consecutive misses), or a stage process that was held up
+#: as well and sent no fresh position within the watchdog's time.
+STALL_TRIPS = ("FOLLOWING_ERROR", "ENCODER_JUMP", "SOFT_LIMIT", "OVERRUN", "STALE_SENSOR")
 
 
 def _stalled(summary: dict) -> bool:
