@@ -19,19 +19,20 @@ sub-step rule takes about 120 sub-steps per sample).
 from __future__ import annotations
 
 import dataclasses
-import shutil
 import subprocess
 import zipfile
 
 import numpy as np
 import pytest
+from fmpy import read_model_description, simulate_fmu
+from fmpy.validation import validate_fmu
+from fmu_helpers import INPUTS, N_SAMPLES, REQUIRED, Slave, drive, fmu_cache, scenario_run
 from typer.testing import CliRunner
 
 import servogantry as sg
 from servogantry.cli.main import app
 from servogantry.codegen.build import STRICT_FLAGS
 from servogantry.codegen.fmu import (
-    CONTROLLER_INPUTS,
     FmuError,
     base_exponents,
     controller_fmu,
@@ -43,81 +44,12 @@ from servogantry.controllers.openloop import OpenLoopCommand
 from servogantry.models.friction import LuGre
 from servogantry.models.parameters import Axis
 from servogantry.simulation.engine.integrator import Integrator
-from servogantry.simulation.scenario import load_scenario
-
-fmpy = pytest.importorskip("fmpy")
-from fmpy import extract, read_model_description, simulate_fmu  # noqa: E402
-from fmpy.fmi2 import FMU2Slave  # noqa: E402
-from fmpy.validation import validate_fmu  # noqa: E402
-
-REQUIRED = ("pid", "smc", "asmc", "asmc-integral")
-N_SAMPLES = 2000
-INPUTS = tuple(name for name, _, _ in CONTROLLER_INPUTS)
-
-
-def _scenario_run(name: str, controller=None):
-    sc = load_scenario("sine")
-    ctrl = controller if controller is not None else sc.controller(name)
-    kwargs = sc.simulate_kwargs()
-    kwargs["duration"] = N_SAMPLES * sc.Ts
-    ctx = ControlContext(Ts=sc.Ts, axis=sc.nominal_axis or sc.axis,
-                         friction=sc.nominal_friction or sc.friction)  # fmt: skip
-    return sc, ctrl, ctx, sg.simulate(ctrl, **kwargs)
 
 
 @pytest.fixture(scope="module")
 def controller_fmus(cc, tmp_path_factory):
-    """``(fmu path, simulator run, controller)`` by name, built once."""
-    cache = {}
-
-    def get(name):
-        if name not in cache:
-            _, ctrl, ctx, run = _scenario_run(name)
-            path = controller_fmu(ctrl, ctx, tmp_path_factory.mktemp(f"fmu-{name}"))
-            cache[name] = (path, run, ctrl)
-        return cache[name]
-
-    return get
-
-
-class Slave:
-    """An instantiated, initialised FMU (FMPy ``FMU2Slave``) with names for value references."""
-
-    def __init__(self, path, tmp_path, start: dict | None = None):
-        self.md = read_model_description(str(path))
-        self.folder = extract(str(path), unzipdir=str(tmp_path / "unzipped"))
-        self.vr = {v.name: v.valueReference for v in self.md.modelVariables}
-        self.fmu = FMU2Slave(guid=self.md.guid, unzipDirectory=self.folder,
-                             modelIdentifier=self.md.coSimulation.modelIdentifier,
-                             instanceName="test")  # fmt: skip
-        self.fmu.instantiate()
-        self.fmu.setupExperiment(startTime=0.0)
-        self.fmu.enterInitializationMode()
-        for name, value in (start or {}).items():
-            self.set({name: value})
-        self.fmu.exitInitializationMode()
-
-    def set(self, values: dict) -> None:
-        self.fmu.setReal([self.vr[n] for n in values], list(map(float, values.values())))
-
-    def get(self, names) -> list[float]:
-        return self.fmu.getReal([self.vr[n] for n in names])
-
-    def close(self) -> None:
-        self.fmu.terminate()
-        self.fmu.freeInstance()
-        shutil.rmtree(self.folder, ignore_errors=True)
-
-
-def _drive(slave: Slave, run, outputs, Ts: float) -> np.ndarray:
-    """Commands and outputs after each doStep on the run's recorded inputs."""
-    x = np.column_stack([run[n] for n in INPUTS])
-    out = np.empty((x.shape[0], len(outputs)))
-    for k in range(x.shape[0]):
-        slave.set(dict(zip(INPUTS, x[k], strict=True)))
-        slave.fmu.doStep(currentCommunicationPoint=k * Ts, communicationStepSize=Ts)
-        out[k] = slave.get(outputs)
-    return out
+    """``(fmu path, simulator run, controller)`` by name (FMI 2), built once."""
+    return fmu_cache(tmp_path_factory, 2)
 
 
 @pytest.mark.parametrize("name", REQUIRED)
@@ -129,7 +61,7 @@ def test_controller_fmu_is_valid_and_gives_the_python_commands(name, controller_
     outputs = ["command", "velocity_estimate", *signals]
     slave = Slave(path, tmp_path)
     try:
-        out = _drive(slave, run, outputs, run.params["Ts"])
+        out = drive(slave, run, outputs, run.params["Ts"])
     finally:
         slave.close()
     # the issue's bound (float64); measured: identical, max |du| = 0.0
@@ -156,7 +88,7 @@ def test_simulate_fmu_holds_u_k_over_the_next_step(controller_fmus):
 
 def test_parameters_carry_values_units_and_descriptions(controller_fmus):
     path, _, ctrl = controller_fmus("asmc")
-    _, _, ctx, _ = _scenario_run("asmc")
+    _, _, ctx, _ = scenario_run("asmc")
     compiled = ctrl.compile(ctx)
     md = read_model_description(str(path))
     units = {u.name: u for u in md.unitDefinitions}
@@ -190,15 +122,15 @@ def test_unit_exponents():
 def test_tunable_parameter_set_before_initialisation(controller_fmus, tmp_path):
     """Setting law.lam and law.l0 equals simulating with those packed values."""
     path, _, ctrl = controller_fmus("asmc")
-    sc, _, ctx, _ = _scenario_run("asmc")
+    sc, _, ctx, _ = scenario_run("asmc")
     compiled = ctrl.compile(ctx)
     params = compiled.params.copy()
     params[LAYOUT.index("lam")] *= 1.5
     params[LAYOUT.index("l0")] = 20.0
-    _, _, _, run = _scenario_run("asmc", dataclasses.replace(compiled, params=params))
+    _, _, _, run = scenario_run("asmc", dataclasses.replace(compiled, params=params))
     slave = Slave(path, tmp_path, {"law.lam": params[LAYOUT.index("lam")], "law.l0": 20.0})
     try:
-        out = _drive(slave, run, ["command"], sc.Ts)
+        out = drive(slave, run, ["command"], sc.Ts)
     finally:
         slave.close()
     np.testing.assert_allclose(out[:, 0], run["command"], rtol=1e-12, atol=0.0)

@@ -12,19 +12,21 @@ with RK4 (``1e-12`` of the trace's maximum; measured 0.0).
 
 from __future__ import annotations
 
-import shutil
 import subprocess
 import zipfile
 
 import numpy as np
 import pytest
+from fmpy import read_model_description, simulate_fmu
+from fmpy.model_description import read_build_description
+from fmpy.validation import validate_fmu
+from fmu_helpers import INPUTS, N_SAMPLES, REQUIRED, Slave, drive, fmu_cache, scenario_run
 from typer.testing import CliRunner
 
 import servogantry as sg
 from servogantry.cli.main import app
 from servogantry.codegen.build import STRICT_FLAGS
 from servogantry.codegen.fmu import (
-    CONTROLLER_INPUTS,
     FmuError,
     build_fmu,
     controller_fmu,
@@ -37,93 +39,14 @@ from servogantry.models.base import ParameterError
 from servogantry.models.friction import LuGre
 from servogantry.models.parameters import Axis
 from servogantry.simulation.engine.integrator import Integrator
-from servogantry.simulation.scenario import load_scenario
 
-fmpy = pytest.importorskip("fmpy")
-from fmpy import extract, read_model_description, simulate_fmu  # noqa: E402
-from fmpy.fmi2 import FMU2Slave  # noqa: E402
-from fmpy.fmi3 import FMU3Slave  # noqa: E402
-from fmpy.validation import validate_fmu  # noqa: E402
-
-REQUIRED = ("pid", "smc", "asmc", "asmc-integral")
-N_SAMPLES = 2000
-INPUTS = tuple(name for name, _, _ in CONTROLLER_INPUTS)
 ERROR = r"status 3 \(error\)"
-
-
-def _scenario_run(name: str):
-    sc = load_scenario("sine")
-    ctrl = sc.controller(name)
-    kwargs = sc.simulate_kwargs()
-    kwargs["duration"] = N_SAMPLES * sc.Ts
-    ctx = ControlContext(Ts=sc.Ts, axis=sc.nominal_axis or sc.axis,
-                         friction=sc.nominal_friction or sc.friction)  # fmt: skip
-    return ctrl, ctx, sg.simulate(ctrl, **kwargs)
 
 
 @pytest.fixture(scope="module")
 def controller_fmus3(cc, tmp_path_factory):
-    """``(FMI 3 fmu path, simulator run, controller)`` by name, built once."""
-    cache = {}
-
-    def get(name):
-        if name not in cache:
-            ctrl, ctx, run = _scenario_run(name)
-            path = controller_fmu(ctrl, ctx, tmp_path_factory.mktemp(f"fmu3-{name}"), fmi=3)
-            cache[name] = (path, run, ctrl)
-        return cache[name]
-
-    return get
-
-
-class Slave:
-    """An instantiated, initialised FMU (FMPy ``FMU3Slave`` or ``FMU2Slave``), names for refs."""
-
-    def __init__(self, path, tmp_path, start: dict | None = None):
-        self.md = read_model_description(str(path))
-        self.fmi3 = self.md.fmiVersion.startswith("3")
-        self.folder = extract(str(path), unzipdir=str(tmp_path / f"unzipped-{path.stem}"))
-        self.vr = {v.name: v.valueReference for v in self.md.modelVariables}
-        cls = FMU3Slave if self.fmi3 else FMU2Slave
-        self.fmu = cls(guid=self.md.guid, unzipDirectory=self.folder,
-                       modelIdentifier=self.md.coSimulation.modelIdentifier,
-                       instanceName="test")  # fmt: skip
-        self.fmu.instantiate()
-        if self.fmi3:
-            self.fmu.enterInitializationMode(startTime=0.0)
-        else:
-            self.fmu.setupExperiment(startTime=0.0)
-            self.fmu.enterInitializationMode()
-        for name, value in (start or {}).items():
-            self.set({name: value})
-        self.fmu.exitInitializationMode()
-
-    def set(self, values: dict) -> None:
-        setter = self.fmu.setFloat64 if self.fmi3 else self.fmu.setReal
-        setter([self.vr[n] for n in values], list(map(float, values.values())))
-
-    def get(self, names) -> list[float]:
-        getter = self.fmu.getFloat64 if self.fmi3 else self.fmu.getReal
-        return getter([self.vr[n] for n in names])
-
-    def step(self, t: float, h: float) -> None:
-        self.fmu.doStep(currentCommunicationPoint=t, communicationStepSize=h)
-
-    def close(self) -> None:
-        self.fmu.terminate()
-        self.fmu.freeInstance()
-        shutil.rmtree(self.folder, ignore_errors=True)
-
-
-def _drive(slave: Slave, run, outputs, Ts: float) -> np.ndarray:
-    """Commands and outputs after each doStep on the run's recorded inputs."""
-    x = np.column_stack([run[n] for n in INPUTS])
-    out = np.empty((x.shape[0], len(outputs)))
-    for k in range(x.shape[0]):
-        slave.set(dict(zip(INPUTS, x[k], strict=True)))
-        slave.step(k * Ts, Ts)
-        out[k] = slave.get(outputs)
-    return out
+    """``(fmu path, simulator run, controller)`` by name (FMI 3), built once."""
+    return fmu_cache(tmp_path_factory, 3)
 
 
 @pytest.mark.parametrize("name", REQUIRED)
@@ -137,7 +60,7 @@ def test_fmu3_is_valid_and_gives_the_python_commands(name, controller_fmus3, tmp
     outputs = ["command", "velocity_estimate", *signals]
     slave = Slave(path, tmp_path)
     try:
-        out = _drive(slave, run, outputs, run.params["Ts"])
+        out = drive(slave, run, outputs, run.params["Ts"])
         # the independent variable is the last communication point
         assert slave.get(["time"])[0] == pytest.approx(N_SAMPLES * run.params["Ts"], rel=1e-12)
     finally:
@@ -152,7 +75,7 @@ def test_fmu3_is_valid_and_gives_the_python_commands(name, controller_fmus3, tmp
 def test_fmu3_variables_match_the_fmi2_unit(controller_fmus3, cc, tmp_path):
     """Same names, value references, causality, variability, start, unit, description."""
     path3, _, ctrl = controller_fmus3("asmc")
-    _, ctx, _ = _scenario_run("asmc")
+    _, _, ctx, _ = scenario_run("asmc")
     path2 = controller_fmu(ctrl, ctx, tmp_path, fmi=2)
     md2, md3 = read_model_description(str(path2)), read_model_description(str(path3))
 
@@ -230,7 +153,7 @@ def test_fmu3_archive_and_sources_rebuild(controller_fmus3, cc, tmp_path):
     for header in ("fmi3Functions.h", "fmi3FunctionTypes.h", "fmi3PlatformTypes.h"):
         assert (tmp_path / "sources" / header).is_file()
     assert not any("fmi2" in n for n in names)
-    build = fmpy.model_description.read_build_description(str(path))  # schema-validated
+    build = read_build_description(str(path))  # schema-validated
     assert build[0].sourceFileSets[0].sourceFiles == ["smc_fmi3.c", "smc.c"]
     cmd = [cc, *STRICT_FLAGS, "-O2", "-ffp-contract=off", "-fPIC", "-shared", "-I.",
            *(p.name for p in sources), "-o", "rebuilt.so", "-lm"]  # fmt: skip
