@@ -25,6 +25,13 @@ class ReportSourceError(Exception):
     """The given path is not a run folder, a sweep result or an identification output."""
 
 
+def _save(out: Path | None, default: Path, html_text: str) -> Path:
+    """Write a report's page to ``out`` (default ``default``); its path."""
+    out = Path(out) if out is not None else default
+    out.write_text(html_text, encoding="utf-8")
+    return out
+
+
 def _command_line(argv: list[str]) -> str:
     if not argv:
         return "servogantry run"
@@ -167,16 +174,17 @@ def write_run_report(folder: Path, out: Path | None = None) -> Path:
     sections.append(
         ("Files", "<p class='meta'>" + esc(", ".join(["metrics.json", *traces])) + "</p>")
     )
-    html_text = page(
-        f"servogantry run: {sc['name']} ({doc['protocol']} protocol)",
-        f"servogantry {doc['servogantry_version']}, written {doc['created']}",
-        sections,
-        doc.get("warnings", []),
-        _command_line(doc.get("command", [])),
+    return _save(
+        out,
+        folder / "report.html",
+        page(
+            f"servogantry run: {sc['name']} ({doc['protocol']} protocol)",
+            f"servogantry {doc['servogantry_version']}, written {doc['created']}",
+            sections,
+            doc.get("warnings", []),
+            _command_line(doc.get("command", [])),
+        ),
     )
-    out = Path(out) if out is not None else folder / "report.html"
-    out.write_text(html_text, encoding="utf-8")
-    return out
 
 
 #: Columns of a sweep's tables that hold a tracking error [m], shown in µm.
@@ -227,16 +235,17 @@ def write_sweep_report(results: Path, out: Path | None = None) -> Path:
     frame = report.frame
     n_ok = int((frame["status"] == "OK").sum())
     warnings = [] if n_ok == len(frame) else [f"{len(frame) - n_ok} runs did not finish"]
-    html_text = page(
-        f"servogantry sweep: {results.name}",
-        f"{len(frame)} runs, {n_ok} OK",
-        sections,
-        warnings,
-        f"servogantry report {shlex.quote(str(results))}",
+    return _save(
+        out,
+        results.with_name(f"{results.stem}-report.html"),
+        page(
+            f"servogantry sweep: {results.name}",
+            f"{len(frame)} runs, {n_ok} OK",
+            sections,
+            warnings,
+            f"servogantry report {shlex.quote(str(results))}",
+        ),
     )
-    out = Path(out) if out is not None else results.with_name(f"{results.stem}-report.html")
-    out.write_text(html_text, encoding="utf-8")
-    return out
 
 
 def _is_number(value) -> bool:
@@ -307,16 +316,17 @@ def write_identification_report(params: Path, out: Path | None = None) -> Path:
     warnings += (
         [str(w) for w in doc.get("warnings", [])] if isinstance(doc.get("warnings"), list) else []
     )
-    html_text = page(
-        f"servogantry identify: {params.name}",
-        "identified parameters",
-        sections,
-        warnings,
-        f"servogantry report {shlex.quote(str(params))}",
+    return _save(
+        out,
+        params.with_name(f"{params.stem}-report.html"),
+        page(
+            f"servogantry identify: {params.name}",
+            "identified parameters",
+            sections,
+            warnings,
+            f"servogantry report {shlex.quote(str(params))}",
+        ),
     )
-    out = Path(out) if out is not None else params.with_name(f"{params.stem}-report.html")
-    out.write_text(html_text, encoding="utf-8")
-    return out
 
 
 def write_frontier_report(folder: Path, out: Path | None = None) -> Path:
@@ -338,18 +348,19 @@ def write_frontier_report(folder: Path, out: Path | None = None) -> Path:
     failed = frame[frame["status"] != "OK"]
     warnings = [f"{r.controller} at {r.bandwidth_hz:g} Hz: {r.status}" for r in failed.itertuples()]
     scenario = meta.get("scenario", {})
-    html_text = page(
-        f"servogantry frontier: {scenario.get('name', folder.name)}",
-        f"{len(frame)} runs: {', '.join(meta.get('controllers', []))} at "
-        f"{', '.join(f'{b:g}' for b in meta.get('bandwidths_hz', []))} Hz; servogantry "
-        f"{meta.get('servogantry_version', '?')}",
-        sections,
-        warnings,
-        _command_line(meta.get("command") or ["servogantry", "frontier", str(folder)]),
+    return _save(
+        out,
+        folder / "report.html",
+        page(
+            f"servogantry frontier: {scenario.get('name', folder.name)}",
+            f"{len(frame)} runs: {', '.join(meta.get('controllers', []))} at "
+            f"{', '.join(f'{b:g}' for b in meta.get('bandwidths_hz', []))} Hz; servogantry "
+            f"{meta.get('servogantry_version', '?')}",
+            sections,
+            warnings,
+            _command_line(meta.get("command") or ["servogantry", "frontier", str(folder)]),
+        ),
     )
-    out = Path(out) if out is not None else folder / "report.html"
-    out.write_text(html_text, encoding="utf-8")
-    return out
 
 
 def write_report(source: Path, out: Path | None = None) -> Path:
