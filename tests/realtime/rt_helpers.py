@@ -109,3 +109,9 @@ def summary_of(proc: Process) -> dict:
     lines = [line for line in proc.out if line.startswith("{")]
     assert lines, f"no JSON summary: {proc.stdout}{proc.stderr}"
     return json.loads(lines[-1])
+
+
+#: Trips a late loop can cause: a physical rule broken while the command was held, the
+#: overrun policy's own (too many consecutive misses), or a stage process that was held up
+#: as well and sent no fresh position within the watchdog's time.
+STALL_TRIPS = ("FOLLOWING_ERROR", "ENCODER_JUMP", "SOFT_LIMIT", "OVERRUN", "STALE_SENSOR")

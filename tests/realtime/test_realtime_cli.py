@@ -18,7 +18,7 @@ import time
 import numpy as np
 import pandas as pd
 import pytest
-from rt_helpers import LOOPBACK, Process, summary_of
+from rt_helpers import LOOPBACK, STALL_TRIPS, Process, summary_of
 from text import flat
 from typer.testing import CliRunner
 
@@ -177,14 +177,6 @@ def _check_jitter(summary: dict) -> None:
     assert 0.0 < summary["rate_achieved"] <= 1.01 * RATE
     assert 0 <= summary["deadline_misses"] <= summary["samples"]
     # timing itself depends on the machine's load: benchmarks/realtime_jitter.py measures it
-
-
-#: Trips a stalled loop may cause on a busy machine: the held command runs the stage
-#: open loop until the late samples arrive.
-#: Trips a late loop can cause: a physical rule broken while the command was held, the
-#: overrun policy's own (too many consecutive misses), or a stage process that was held up
-#: as well and sent no fresh position within the watchdog's time.
-STALL_TRIPS = ("FOLLOWING_ERROR", "ENCODER_JUMP", "SOFT_LIMIT", "OVERRUN", "STALE_SENSOR")
 
 
 def _stalled(summary: dict) -> bool:

@@ -23,7 +23,7 @@ import time
 import numpy as np
 import pandas as pd
 import pytest
-from rt_helpers import LOOPBACK, Process, summary_of
+from rt_helpers import LOOPBACK, STALL_TRIPS, Process, summary_of
 
 from servogantry.models.base import ParameterError
 from servogantry.realtime import (
@@ -47,8 +47,6 @@ from servogantry.realtime.simulate import compile_for
 
 RATE = 1000.0
 T = 1.0 / RATE
-#: Trips a loaded machine may cause (the held command runs the stage open loop).
-STALL_TRIPS = ("FOLLOWING_ERROR", "ENCODER_JUMP", "SOFT_LIMIT", "OVERRUN")
 
 
 # --- helpers ------------------------------------------------------------------------------------
