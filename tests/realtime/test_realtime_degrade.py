@@ -463,8 +463,10 @@ def test_end_to_end_promises_hold_under_load(virtual_hw, e2e_scenario, tmp_path,
     check_log(log, summary)
     check_overrun_policy(log, summary, T)
     assert summary["max_consecutive_misses"] == DEFAULT_MAX_CONSECUTIVE_MISSES
-    if summary["tripped"] and summary["trip_reason"] != "STALE_SENSOR":
-        # the load tripped it (before the fault's watchdog could): the loop's figures say so
+    fault_trip = fault and summary["trip_reason"] == "STALE_SENSOR" and summary["trip_time"] > 1.5
+    if summary["tripped"] and not fault_trip:
+        # the load tripped it (a stale sensor included, before any fault's watchdog could):
+        # the loop's figures say so
         assert rc == 1 and summary["trip_reason"] in STALL_TRIPS and stalled(summary), summary
         assert fault is None or summary["trip_time"] < 1.6 + 0.05
     elif fault is None:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import enum
+import functools
 import json
 from dataclasses import dataclass, field
 from importlib.metadata import PackageNotFoundError, version
@@ -86,6 +87,7 @@ def parquet_options(columns: dict[str, np.ndarray]) -> dict:
     }
 
 
+@functools.cache
 def package_version() -> str:
     try:
         return version("servogantry")

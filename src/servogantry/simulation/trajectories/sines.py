@@ -47,10 +47,11 @@ class Sine(Trajectory):
         """
         w = 2.0 * np.pi * self.frequency
         arg = w * np.asarray(t, dtype=np.float64) + self.phase
+        sin = np.sin(arg)
         out = np.empty((arg.size, 3))
-        out[:, 0] = self.offset + self.amplitude * np.sin(arg)
+        out[:, 0] = self.offset + self.amplitude * sin
         out[:, 1] = self.amplitude * w * np.cos(arg)
-        out[:, 2] = -self.amplitude * w * w * np.sin(arg)
+        out[:, 2] = -self.amplitude * w * w * sin
         return out
 
 
