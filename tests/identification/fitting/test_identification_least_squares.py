@@ -104,3 +104,16 @@ def test_core_log_parameters_get_positive_intervals():
     # noise 0.01 on 100 samples: the estimate is within 2 % of the truth
     assert est["tau"].value == pytest.approx(0.2, rel=0.02)
     assert 0 < est["tau"].low < est["tau"].value < est["tau"].high
+
+
+def test_a_trial_step_beyond_the_float_range_is_rejected_not_raised():
+    # a log-searched parameter whose optimum sits near the largest double: the first
+    # trust-region step (about |x0| = 700 in log) overshoots exp's range; the search
+    # must reject it (non-finite residuals) and converge, not raise OverflowError
+    def residuals(p):
+        return np.array([p["a"] / 1.7e308 - 1.0, 0.0])
+
+    (est, _, res), _ = _quiet(least_squares_fit, residuals, {"a": math.exp(700.0)},
+                              units={"a": "N"}, positive=["a"], x_scale=1.0)  # fmt: skip
+    assert res.success
+    assert est["a"].value == pytest.approx(1.7e308, rel=1e-9)

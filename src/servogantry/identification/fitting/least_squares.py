@@ -138,8 +138,22 @@ def least_squares_fit(
     if not residual_scale > 0:
         raise ParameterError(f"{context}: residual_scale = {residual_scale!r}: must be > 0")
     f_scale = f_scale / residual_scale
+    size = []  # the residuals' length, from the first evaluation (at the finite x0)
+
+    def scaled_residuals(x: np.ndarray) -> np.ndarray:
+        try:
+            p = to_p(x)
+        except OverflowError:
+            # a trial step took a log-parameter beyond the float range: non-finite
+            # residuals make the trust-region search reject the step and shrink
+            return np.full(size[0], np.inf)
+        r = residuals(p) / residual_scale
+        if not size:
+            size.append(np.size(r))
+        return r
+
     res = optimize.least_squares(
-        lambda x: residuals(to_p(x)) / residual_scale,
+        scaled_residuals,
         x0,
         bounds=(lo, hi),
         loss=loss,
