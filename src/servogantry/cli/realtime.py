@@ -253,6 +253,29 @@ def _check_host(host: str, allow_remote: bool) -> None:
                "port can drive the stage (no authentication)", err=True)  # fmt: skip
 
 
+#: The ``virtual-hw --backend`` choices.
+_BACKENDS = ("python", "c")
+
+
+def _virtual_hw_c(stage, schedule, host, port, rate, out, command_timeout, session_timeout,
+                  duration, exit_on_bye) -> int:  # fmt: skip
+    """``virtual-hw --backend c``: build the C stage, run it on a socket bound here."""
+    from servogantry.codegen.build import CompilerError
+    from servogantry.realtime.virtual_hw import c_backend
+
+    c_backend.check_supported(stage, schedule)  # ParameterError: the caller fails with it
+    if out is not None:
+        check_output_path(out, "folder", "--out")
+    try:
+        program = c_backend.build_stage(stage, out=out, command_timeout=command_timeout)
+    except (CompilerError, OSError) as err:
+        _fail(f"--backend c: cannot build the C stage: {err}")
+    sock = c_backend.bind_socket(host, port)
+    return c_backend.run_stage(program, sock, rate, command_timeout=command_timeout,
+                               session_timeout=session_timeout, duration=duration,
+                               exit_on_bye=exit_on_bye)  # fmt: skip
+
+
 def virtual_hw(
     port: Annotated[
         int, typer.Option(min=0, max=65535, help="UDP port (0: a free one, printed at start)")
@@ -303,14 +326,33 @@ def virtual_hw(
             help="a client silent this long loses its session; another may then connect (s; > 0)"
         ),
     ] = 1.0,
+    backend: Annotated[
+        str,
+        typer.Option(
+            help="python (faults, encoder noise) or c (the stage generated in C and built with "
+            "gcc: answers within a period at 10 kHz; no faults, no noise)"
+        ),
+    ] = "python",
+    out: Annotated[
+        Path | None,
+        typer.Option(
+            help="--backend c: write virtual_stage.c and the program to DIR (default: a cache "
+            "folder)"
+        ),
+    ] = None,
 ) -> None:
-    """Simulate the stage in wall-clock time behind the UDP protocol, with faults."""
+    """Simulate the stage in wall-clock time behind the UDP protocol (faults: Python backend)."""
     from servogantry.realtime.faults import FaultSchedule, load_faults, parse_fault
     from servogantry.realtime.loop import MAX_RATE
     from servogantry.realtime.simulate import load_supervised_scenario
     from servogantry.realtime.virtual_hw import VirtualHardwareServer, VirtualStage
+    from servogantry.realtime.virtual_hw.stage import _check_timeout
 
     _check_host(host, allow_remote)
+    if backend not in _BACKENDS:
+        _fail(f"--backend = {backend!r}: must be one of {', '.join(_BACKENDS)}")
+    if out is not None and backend != "c":
+        _fail("--out is the build folder of --backend c")
     _finite_positive("--rate", rate)
     if rate > MAX_RATE:
         _fail(f"--rate = {rate:g} Hz: the virtual stage serves at most {MAX_RATE:g} Hz")
@@ -326,6 +368,11 @@ def virtual_hw(
         )
         sc, _ = load_supervised_scenario(scenario)
         stage = VirtualStage(sc, step=step)
+        if backend == "c":
+            _check_timeout(command_timeout)
+            raise typer.Exit(_virtual_hw_c(stage, schedule, host, port, rate, out,
+                                           command_timeout, session_timeout, duration,
+                                           exit_on_bye))  # fmt: skip
         server = VirtualHardwareServer(stage, host=host, port=port, rate=rate, faults=schedule,
                                        command_timeout=command_timeout,
                                        session_timeout=session_timeout)  # fmt: skip

@@ -1,13 +1,10 @@
 """The FMU model of the plant: one axis, eqs. (1)-(6), with its friction model.
 
-The friction rate and force (``friction_state_rate``, ``friction_force`` of
-:mod:`servogantry.models.friction`, LuGre and the other packed models) are
-translated from the simulator's numba source. The integration loop is
-written here in C because the translator refuses loops: the simulator's
-classic RK4 (``Integrator(method="rk4")``, :func:`~servogantry.models.plant.
-plant_step_rk4`) with the same sub-step rule (:func:`~servogantry.simulation.
-engine.integrator.minimum_substeps`, then more at speed as
-:func:`~servogantry.models.plant.substep_count`), operation for operation.
+The plant C (types, friction translated from the simulator's numba source,
+right-hand side and the RK4 step with the simulator's sub-step rule) is
+:func:`servogantry.codegen.plant_c.plant_c`, shared with the C virtual
+stage (:mod:`servogantry.realtime.virtual_hw.c_backend`); this module wraps
+it as the ``sg_model`` of the FMI glue: one sample of ``Ts`` per step.
 
 Inputs ``command`` u [V] (clipped at ``axis.u_max`` as the amplifier) and
 ``disturbance`` d [N], held over each sample (zero-order hold); outputs the
@@ -17,26 +14,12 @@ true ``position``, ``velocity``, bristle deflection ``z`` and ``friction_force``
 from __future__ import annotations
 
 from servogantry.codegen.fmu.model_description import FmuModel, Variable, unit_of
-from servogantry.codegen.translate import REAL, Scalar, Struct, Translator
+from servogantry.codegen.plant_c import AXIS_FIELDS, FRICTION_FIELDS, plant_c
 from servogantry.models import friction as friction_module
 from servogantry.models.friction import DYNAMIC, FrictionModel
 from servogantry.models.parameters import Axis
-from servogantry.models.plant import MAX_SUBSTEPS
 from servogantry.simulation.engine.integrator import Integrator
-from servogantry.simulation.results import package_version
 
-#: The packed friction layout of :mod:`servogantry.models.friction`, documented.
-FRICTION_FIELDS = (
-    ("kind", "model family: 0 dynamic (LuGre, Dahl), 1 static map [-]"),
-    ("sigma0", "bristle stiffness, state eq. [N/m], eq. (4)"),
-    ("beta0", "bristle stiffness, force [N/m], eq. (5)"),
-    ("beta1", "bristle damping [N s/m], eq. (5)"),
-    ("Fc", "Coulomb level [N], eq. (6)"),
-    ("Fs", "stiction level [N], eq. (6)"),
-    ("vs", "Stribeck velocity [m/s], eq. (6)"),
-    ("sigma2", "viscous friction [N s/m], eq. (5)"),
-)
-AXIS_FIELDS = ("M", "C", "K", "K_F", "K_u", "u_max")
 INITIAL_FIELDS = (
     ("x1", "initial position [m]"),
     ("x2", "initial velocity [m/s]"),
@@ -44,48 +27,10 @@ INITIAL_FIELDS = (
 )
 
 
-def _translate_friction() -> tuple[str, str, str, str]:
-    """C of the friction functions; the calls of rate, force and g."""
-    t = Translator("plant")
-    fp = Struct("plant_friction_params", tuple(n for n, _ in FRICTION_FIELDS))
-    real = Scalar(REAL)
-    rate = t.function(friction_module.friction_state_rate, {"v": real, "z": real, "fp": fp})
-    force = t.function(friction_module.friction_force,
-                       {"v": real, "z": real, "zdot": real, "fp": fp})  # fmt: skip
-    g = t.function(friction_module.stribeck_g, {"v": real, "fp": fp})
-    text = "\n".join([
-        *(f"#define {k} {v}" for k, v in t.defines.items()),
-        *t.helper_definitions(),
-        *(f.code for f in t.functions.values()),
-    ])  # fmt: skip
-    fpc = "&m->friction"
-    return (
-        text,
-        rate.call({"v": "x2", "z": "z", "fp": fpc}),
-        force.call({"v": "x2", "z": "z", "zdot": "zdot", "fp": fpc}),
-        g.call({"v": "m->x[1]", "fp": fpc}),
-    )
-
-
 def _c_model(defaults: list[Variable]) -> str:
-    friction_c, rate, force, g = _translate_friction()
-    axis_fields = "".join(f"    double {n};\n" for n in AXIS_FIELDS)
-    friction_fields = "".join(f"    double {n};\n" for n, _ in FRICTION_FIELDS)
-    slope = "m->axis.K_F * m->axis.K_u"
-    return f"""/* the plant (servogantry {package_version()}): eqs. (1)-(2), friction (4)-(6) */
+    return f"""{plant_c("input")}
 typedef struct {{
-{axis_fields}}} plant_axis_params;
-
-typedef struct {{
-{friction_fields}}} plant_friction_params;
-
-#define SG_MAX_SUBSTEPS {MAX_SUBSTEPS}.0
-
-typedef struct {{
-    plant_axis_params axis;
-    plant_friction_params friction;
-    double substeps;      /* RK4 sub-steps per sample (minimum) [1] */
-    double max_rate_step; /* bound on the LuGre rate times the sub-step [1] */
+    plant_params plant;
     double initial[3];    /* x1 [m], x2 [m/s], z [m] at the start */
     double command;       /* u [V], held over the sample */
     double disturbance;   /* d [N], held over the sample */
@@ -95,43 +40,9 @@ typedef struct {{
     double Ts;            /* sample period [s] */
 }} sg_model;
 
-/* translated from servogantry.models.friction */
-{friction_c}
-/* eqs. (2), (4): (x1', x2', z') as servogantry.models.plant.plant_slopes, d held */
-static void plant_slopes(const sg_model *m, double x1, double x2, double z, double force,
-                         double *d1, double *d2, double *d3)
-{{
-    double zdot = {rate};
-    double ff = {force};
-    *d1 = x2;
-    *d2 = (force - m->axis.C * x2 - m->axis.K * x1 - ff + m->disturbance) / m->axis.M;
-    *d3 = zdot;
-}}
-
 static void plant_outputs(sg_model *m)
 {{
-    double x2 = m->x[1];
-    double z = m->x[2];
-    double zdot = {rate};
-    m->friction_force = {force};
-}}
-
-/* simulation.engine.integrator.minimum_substeps: the sticking bristle mode */
-static double plant_minimum_substeps(const sg_model *m)
-{{
-    double rate, steps;
-    if (m->friction.kind != PLANT_FRICTION_DYNAMIC || m->max_rate_step == 0.0) {{
-        return m->substeps;
-    }}
-    rate = sqrt(m->friction.beta0 / m->axis.M);
-    steps = (m->friction.beta1 + m->friction.sigma2 + m->axis.C) / m->axis.M;
-    rate = steps > rate ? steps : rate;
-    steps = rate * SG_TS / m->max_rate_step;
-    if (!(steps <= SG_MAX_SUBSTEPS)) {{
-        steps = SG_MAX_SUBSTEPS;
-    }}
-    steps = ceil(steps);
-    return steps > m->substeps ? steps : m->substeps;
+    m->friction_force = plant_friction_output(&m->plant, m->x[1], m->x[2]);
 }}
 
 static void sg_model_defaults(sg_model *m)
@@ -151,7 +62,7 @@ static void sg_model_start(sg_model *m)
     m->x[0] = m->initial[0];
     m->x[1] = m->initial[1];
     m->x[2] = m->initial[2];
-    m->n_min = plant_minimum_substeps(m);
+    m->n_min = plant_minimum_substeps(&m->plant, SG_TS);
     plant_outputs(m);
 }}
 
@@ -159,40 +70,13 @@ static void sg_model_start(sg_model *m)
 static int sg_model_sample(sg_model *m)
 {{
     double u = m->command;
-    double force, h, n, steps;
-    double x1 = m->x[0], x2 = m->x[1], z = m->x[2];
-    long j, count;
-    u = u < -m->axis.u_max ? -m->axis.u_max : u;
-    u = u > m->axis.u_max ? m->axis.u_max : u;
-    force = ({slope}) * u;
-    n = m->n_min;
-    if (m->friction.kind == PLANT_FRICTION_DYNAMIC && m->max_rate_step > 0.0) {{
-        steps = m->friction.sigma0 * fabs(m->x[1]) / {g} * SG_TS / m->max_rate_step;
-        if (!(steps <= SG_MAX_SUBSTEPS)) {{
-            steps = SG_MAX_SUBSTEPS;
-        }}
-        steps = ceil(steps);
-        n = steps > n ? steps : n;
-    }}
-    count = (long)n;
-    h = SG_TS / (double)count;
-    for (j = 0; j < count; ++j) {{
-        double a1, a2, a3, b1, b2, b3, c1, c2, c3, d1, d2, d3;
-        plant_slopes(m, x1, x2, z, force, &a1, &a2, &a3);
-        plant_slopes(m, x1 + 0.5 * h * a1, x2 + 0.5 * h * a2, z + 0.5 * h * a3, force,
-                     &b1, &b2, &b3);
-        plant_slopes(m, x1 + 0.5 * h * b1, x2 + 0.5 * h * b2, z + 0.5 * h * b3, force,
-                     &c1, &c2, &c3);
-        plant_slopes(m, x1 + h * c1, x2 + h * c2, z + h * c3, force, &d1, &d2, &d3);
-        x1 = x1 + h / 6.0 * (a1 + 2.0 * b1 + 2.0 * c1 + d1);
-        x2 = x2 + h / 6.0 * (a2 + 2.0 * b2 + 2.0 * c2 + d2);
-        z = z + h / 6.0 * (a3 + 2.0 * b3 + 2.0 * c3 + d3);
-    }}
-    m->x[0] = x1;
-    m->x[1] = x2;
-    m->x[2] = z;
+    double force;
+    u = u < -m->plant.axis.u_max ? -m->plant.axis.u_max : u;
+    u = u > m->plant.axis.u_max ? m->plant.axis.u_max : u;
+    force = (m->plant.axis.K_F * m->plant.axis.K_u) * u;
+    plant_rk4_step(&m->plant, m->n_min, SG_TS, m->x, force, m->disturbance);
     plant_outputs(m);
-    return isfinite(x1) && isfinite(x2) && isfinite(z) ? 0 : 1;
+    return isfinite(m->x[0]) && isfinite(m->x[1]) && isfinite(m->x[2]) ? 0 : 1;
 }}
 """
 
@@ -257,18 +141,18 @@ def plant_model(
     for name in AXIS_FIELDS:
         doc = Axis.model_fields[name].description
         variables.append(Variable(f"axis.{name}", "parameter", "fixed", unit_of(doc), doc,
-                                  float(getattr(axis, name)), f"m->axis.{name}"))  # fmt: skip
+                                  float(getattr(axis, name)), f"m->plant.axis.{name}"))  # fmt: skip
     for (name, doc), value in zip(FRICTION_FIELDS, packed, strict=True):
         variables.append(Variable(f"friction.{name}", "parameter", "fixed", unit_of(doc), doc,
-                                  float(value), f"m->friction.{name}"))  # fmt: skip
+                                  float(value), f"m->plant.friction.{name}"))  # fmt: skip
     variables += [
         Variable("integrator.substeps", "parameter", "fixed", "1",
                  "RK4 sub-steps per sample, minimum (whole number) [1]",
-                 float(integrator.substeps), "m->substeps"),
+                 float(integrator.substeps), "m->plant.substeps"),
         Variable("integrator.max_rate_step", "parameter", "fixed", "1",
                  "more sub-steps when the LuGre rate sigma0 |x2| / g(x2) times the sub-step "
                  "exceeds this; 0 disables [1]", float(integrator.max_rate_step),
-                 "m->max_rate_step"),
+                 "m->plant.max_rate_step"),
     ]  # fmt: skip
     for i, (name, doc) in enumerate(INITIAL_FIELDS):
         variables.append(Variable(f"initial.{name}", "parameter", "fixed", unit_of(doc), doc,

@@ -23,12 +23,18 @@ Two front ends:
 
 Both inject the faults of a :class:`~servogantry.realtime.faults.FaultSchedule`.
 
+A third, ``servogantry virtual-hw --backend c``, is the same stage and
+protocol generated in C (no faults, no encoder noise): it keeps up at
+10 kHz, where the Python server cannot answer within a period.
+
 Where each part lives:
 
 - :mod:`~servogantry.realtime.virtual_hw.stage`: :class:`VirtualStage` and
   its compiled integrator ``advance_plant``;
 - :mod:`~servogantry.realtime.virtual_hw.simulated`: :class:`SimulatedHardware`;
-- :mod:`~servogantry.realtime.virtual_hw.server`: :class:`VirtualHardwareServer`.
+- :mod:`~servogantry.realtime.virtual_hw.server`: :class:`VirtualHardwareServer`;
+- :mod:`~servogantry.realtime.virtual_hw.c_backend`: the C stage (generate,
+  build, run), its C template in :mod:`~servogantry.realtime.virtual_hw.c_stage`.
 """
 
 from servogantry.realtime.virtual_hw.server import VirtualHardwareServer

@@ -1,0 +1,339 @@
+"""``servogantry virtual-hw --backend c``: the virtual stage generated in C.
+
+Checked: the generated C builds warning-free (``-Werror``); its deterministic
+replay mode gives the positions of the Python :class:`VirtualStage` for the
+same command sequence; protocol version 2 on loopback (sessions, REFUSE busy
+and version, ENABLE, ``u_applied``, the command watchdog, a new session from
+the initial state); clear CLI errors; the Python real-time loop against it.
+Loopback only; no timing assertions (shared cores): timeouts bound waits only.
+"""
+
+from __future__ import annotations
+
+import itertools
+import json
+import re
+import socket
+import subprocess
+import time
+
+import numpy as np
+import pytest
+from rt_helpers import LOOPBACK, STALL_TRIPS, Process
+from text import flat
+from typer.testing import CliRunner
+
+from servogantry.cli.main import app
+from servogantry.codegen.build import STRICT_FLAGS
+from servogantry.models.friction import Stribeck
+from servogantry.models.parameters import Disturbance
+from servogantry.realtime import (
+    LoopStatus,
+    RealtimeLoop,
+    Supervisor,
+    SupervisorConfig,
+    UdpHardware,
+    VirtualStage,
+    load_supervised_scenario,
+)
+from servogantry.realtime import protocol as wire
+from servogantry.realtime.loop import MemorySink
+from servogantry.realtime.simulate import compile_for
+from servogantry.realtime.virtual_hw import c_backend
+
+#: Generous bound of every wait for a packet [s] (never a timing assertion).
+WAIT = 10.0
+
+
+@pytest.fixture(scope="module")
+def sine():
+    return load_supervised_scenario("sine")[0]
+
+
+@pytest.fixture(scope="module")
+def program(sine, tmp_path_factory):
+    return c_backend.build_stage(VirtualStage(sine), out=tmp_path_factory.mktemp("c_stage"))
+
+
+# --- build ----------------------------------------------------------------------------------------
+
+
+def test_generated_c_builds_warning_free(program):
+    source = program.parent / c_backend.SOURCE_NAME
+    proc = subprocess.run(
+        ["gcc", *STRICT_FLAGS, *c_backend.C_FLAGS, "-fsyntax-only", str(source)],
+        capture_output=True,
+        text=True,
+    )
+    assert proc.returncode == 0 and proc.stderr == "", proc.stderr
+    text = source.read_text()
+    assert "plant_friction_state_rate" in text  # the friction translated from numba
+    assert "clock_nanosleep" in text and "TIMER_ABSTIME" in text
+
+
+def test_plant_c_is_shared_with_the_fmu():
+    from servogantry.codegen.fmu import plant_model
+    from servogantry.codegen.plant_c import plant_c
+
+    assert plant_c("input") in plant_model().c_model
+
+
+# --- numerics: replay mode against VirtualStage ---------------------------------------------------
+
+
+def _events(seed: int, n: int = 1500, period: float = 5e-4):
+    """Samples on a grid; commands at random instants between them (some disabled)."""
+    rng = np.random.default_rng(seed)
+    events = []
+    for k in range(n):
+        events.append(("S", k * period))
+        if rng.random() < 0.6:
+            t = (k + 0.999 * rng.random()) * period
+            events.append(("C", t, float(rng.normal(0.0, 3.0)), int(rng.random() < 0.9)))
+    return events
+
+
+def _replay(program, events) -> np.ndarray:
+    lines = [f"C {e[1]!r} {e[2]!r} {e[3]}" if e[0] == "C" else f"S {e[1]!r}" for e in events]
+    out = subprocess.run([str(program), "--replay", "--command-timeout", "0"],
+                         input="\n".join(lines) + "\n", capture_output=True, text=True,
+                         check=True, timeout=60).stdout  # fmt: skip
+    return np.array([[float(v) for v in line.split()] for line in out.splitlines()])
+
+
+def _python(stage: VirtualStage, events) -> np.ndarray:
+    rows = []
+    for e in events:
+        stage.advance(e[1])
+        if e[0] == "C":
+            stage.apply(e[2] if e[3] else 0.0)
+        else:
+            rows.append((e[1], stage.measure(), stage.u_applied, *stage.x))
+    return np.array(rows)
+
+
+def _variant(sine):
+    """Static friction, steps and ripple: the general right-hand side, not LuGre + sines."""
+    dist = Disturbance(step_times=(0.1, 0.4), step_forces=(0.5, -1.0), ripple_amplitude=0.3,
+                       ripple_period=2e-3, ripple_phase=0.2)  # fmt: skip
+    return sine.model_copy(update={"friction": Stribeck(), "disturbance": dist})
+
+
+@pytest.mark.parametrize("which", ["sine", "static-friction-steps-ripple"])
+def test_replay_matches_the_python_stage(sine, program, tmp_path, which):
+    # The C performs the float64 operations of the numba kernels in the same order
+    # (-ffp-contract=off, numba without fastmath, exp and sin from the same libm): the
+    # result is bit-exact here; the assertion allows 1e-12 relative for another libm.
+    sc = sine if which == "sine" else _variant(sine)
+    exe = program if which == "sine" else c_backend.build_stage(VirtualStage(sc), out=tmp_path)
+    events = _events(seed=3 if which == "sine" else 4)
+    c = _replay(exe, events)
+    py = _python(VirtualStage(sc), events)
+    assert c.shape == (len(py), 8)
+    np.testing.assert_array_equal(c[:, 0], py[:, 0])  # sample instants
+    np.testing.assert_array_equal(c[:, 2], py[:, 2])  # u_applied (clipped, disabled = 0)
+    np.testing.assert_allclose(c[:, 3:6], py[:, 3:6], rtol=1e-12, atol=1e-18)
+    # the encoder: the same quantisation (a 1e-12 difference may flip one count at most)
+    assert np.max(np.abs(c[:, 1] - py[:, 1])) <= 1.0001 * sc.sensor.resolution
+    assert np.ptp(py[:, 3]) > 100 * sc.sensor.resolution  # the stage did move
+
+
+# --- protocol on loopback -------------------------------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def c_server(tmp_path_factory):
+    out = tmp_path_factory.mktemp("c_cli")
+    proc = Process(["virtual-hw", "--host", LOOPBACK, "--port", "0", "--backend", "c",
+                    "--out", str(out), "--session-timeout", "2"])  # fmt: skip
+    try:
+        m = proc.wait_for(r"listening on udp://127\.0\.0\.1:(\d+) .*backend c")
+        yield proc, (LOOPBACK, int(m.group(1)))
+    finally:
+        proc.stop()
+
+
+def _client() -> socket.socket:
+    sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    sock.bind((LOOPBACK, 0))
+    sock.settimeout(WAIT)
+    return sock
+
+
+def _recv(sock: socket.socket, kind: int) -> tuple:
+    """The next packet of type ``kind`` (others skipped), within WAIT."""
+    end = time.monotonic() + WAIT
+    while time.monotonic() < end:
+        fields = wire.decode(sock.recv(2048))
+        if fields[0] == kind:
+            return fields
+    raise AssertionError(f"no packet of type {kind} within {WAIT} s")
+
+
+def _until(sock: socket.socket, address, check, command=None) -> tuple:
+    """POSITION packets until ``check(fields)``; sends ``command(i)`` (packet bytes) between."""
+    end = time.monotonic() + WAIT
+    i = 0
+    while time.monotonic() < end:
+        if command is not None:
+            sock.sendto(command(i), address)
+            i += 1
+        fields = _recv(sock, wire.POSITION)
+        if check(fields):
+            return fields
+    raise AssertionError(f"condition not met within {WAIT} s")
+
+
+def _hello(address) -> tuple[socket.socket, list[tuple]]:
+    sock = _client()
+    sock.sendto(wire.encode_hello(), address)
+    return sock, [_recv(sock, wire.POSITION) for _ in range(20)]
+
+
+def _bye(sock, address) -> None:
+    sock.sendto(wire.encode_hello(wire.BYE), address)
+    sock.close()
+
+
+def test_protocol_sessions_refusals_and_commands(c_server, sine):
+    proc, address = c_server
+    a, first = _hello(address)
+    seqs = [f[1] for f in first]
+    assert seqs[0] == 0 and all(b > s for s, b in itertools.pairwise(seqs))
+    _, _, t_sample, position, u_applied, flags = first[0]
+    assert (t_sample, position, u_applied, flags) == (0.0, 0.0, 0.0, 0)
+    assert all(f[2] < g[2] for f, g in itertools.pairwise(first))  # t_sample rises
+
+    b = _client()  # another client while A's session is active: REFUSE busy
+    for packet in (wire.encode_hello(), wire.encode_command(0, 0.0, 1.0, wire.FLAG_ENABLED)):
+        b.sendto(packet, address)
+        _, code, version, message = _recv(b, wire.REFUSE)
+        assert (code, version) == (wire.REFUSE_BUSY, wire.VERSION)
+        assert "busy" in wire.refuse_message(message)
+    b.sendto(b"SG\x01" + bytes([wire.HELLO]) + bytes(8), address)  # version 1
+    _, code, version, message = _recv(b, wire.REFUSE)
+    assert (code, version) == (wire.REFUSE_VERSION, wire.VERSION)
+    assert "version 1 not supported" in wire.refuse_message(message)
+
+    # COMMAND with ENABLE: the amplifier applies it and the stage moves
+    def command(u):
+        return lambda i: wire.encode_command(i, 0.0, u, wire.FLAG_ENABLED)
+
+    moved = _until(a, address, lambda f: f[4] == 1.0 and f[5] == 1 and f[3] > 1e-5, command(1.0))
+    assert moved[3] > 1e-5
+    clipped = _until(a, address, lambda f: f[4] == sine.axis.u_max, command(1e9))
+    assert clipped[5] == wire.FLAG_ENABLED
+    # ENABLE clear: switched off, u_applied 0
+    seq0 = 10**6
+    off = _until(a, address, lambda f: f[5] == 0,
+                 lambda i: wire.encode_command(seq0 + i, 0.0, 1.0, 0))  # fmt: skip
+    assert off[4] == 0.0
+    # silence after an enabled command: the drive's watchdog switches the amplifier off
+    a.sendto(wire.encode_command(2 * seq0, 0.0, 1.0, wire.FLAG_ENABLED), address)
+    _until(a, address, lambda f: f[5] == 1)
+    tripped = _until(a, address, lambda f: f[5] == 0)
+    assert tripped[4] == 0.0
+
+    # BYE: the next client starts a fresh session from the initial state
+    _bye(a, address)
+    c, fresh = _hello(address)
+    assert fresh[0][1:] == (0, 0.0, 0.0, 0.0, 0)
+    # the session of a silent client expires (2 s): another may then take over
+    d = _client()
+    end = time.monotonic() + WAIT + 5.0
+    while True:
+        d.sendto(wire.encode_hello(), address)
+        fields = wire.decode(d.recv(2048))
+        if fields[0] == wire.POSITION:
+            break
+        assert time.monotonic() < end, "the silent session never expired"
+        time.sleep(0.3)
+    assert fields[1] == 0 and fields[3] == 0.0
+    _bye(d, address)
+    c.close()
+    b.close()
+    # a COMMAND without a session is refused
+    e = _client()
+    e.sendto(wire.encode_command(0, 0.0, 1.0, wire.FLAG_ENABLED), address)
+    assert "no session" in wire.refuse_message(_recv(e, wire.REFUSE)[3])
+    e.close()
+
+    proc.popen.send_signal(2)  # Ctrl-C: a clean stop with the counters
+    assert proc.finish(timeout=30) == 0, proc.stderr
+    stats = re.search(r"virtual-hw stopped: (\{.*\})", proc.stdout)
+    assert stats, proc.stdout
+    counts = json.loads(stats.group(1))
+    assert counts["backend"] == "c" and counts["clients"] == 3
+    assert counts["clients_refused"] >= 2 and counts["watchdog_trips"] >= 1
+    assert counts["packets_wrong_version"] == 1 and counts["sessions_expired"] == 1
+
+
+# --- bad input ------------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    ("args", "words"),
+    [
+        (["--backend", "c", "--fault", "stale@1"], "--backend c injects no faults"),
+        (["--backend", "rust"], "--backend = 'rust': must be one of python, c"),
+        (["--out", "x"], "--out is the build folder of --backend c"),
+        (["--backend", "c", "--scenario", "circle"], "2-D trajectory"),
+    ],
+)
+def test_cli_errors(args, words):
+    res = CliRunner().invoke(app, ["virtual-hw", "--host", LOOPBACK, "--port", "0", *args],
+                             terminal_width=200)  # fmt: skip
+    assert res.exit_code == 2, res.output
+    assert words in flat(res.output)
+
+
+def test_encoder_noise_is_refused(tmp_path):
+    path = tmp_path / "noisy.yaml"
+    path.write_text("sensor: {noise_rms: 1.0e-8}\n")
+    res = CliRunner().invoke(app, ["virtual-hw", "--host", LOOPBACK, "--port", "0",
+                                   "--backend", "c", "--scenario", str(path)],
+                             terminal_width=200)  # fmt: skip
+    assert res.exit_code == 2, res.output
+    assert "no encoder noise" in flat(res.output)
+
+
+# --- end to end: the Python real-time loop against the C stage ------------------------------------
+
+
+def test_realtime_loop_against_the_c_stage(program, sine):
+    stage = subprocess.Popen([str(program), "--host", LOOPBACK, "--port", "0", "--rate", "2000",
+                              "--exit-on-bye", "--duration", "60"],
+                             stdout=subprocess.PIPE, text=True)  # fmt: skip
+    try:
+        line = stage.stdout.readline()
+        port = int(re.search(r"udp://127\.0\.0\.1:(\d+)", line).group(1))
+        rate, n = 1000, 1500
+        T = 1.0 / rate
+        hw = UdpHardware(LOOPBACK, port)
+        cfg = SupervisorConfig(following_error_max=5e-3, stale_timeout=0.2)
+        loop = RealtimeLoop(hw, compile_for(sine, "pid", T), Supervisor(cfg, T, sine.axis),
+                            sine.trajectory.sample(np.arange(n) * T), rate,
+                            log=MemorySink())  # fmt: skip
+        hw.open()
+        try:
+            r = loop.run()
+        finally:
+            hw.close()  # BYE: the stage exits
+        assert stage.wait(timeout=30) == 0
+    finally:
+        if stage.poll() is None:
+            stage.kill()
+            stage.wait()
+    summary = r.summary()
+    np.testing.assert_array_equal(r.log["seq"], np.arange(r.samples))  # every sample logged
+    assert r.hardware["packets_malformed"] == 0
+    if r.status is not LoopStatus.FINISHED:
+        # a late loop: a trip the machine's load explains (rt_helpers.STALL_TRIPS)
+        assert summary["deadline_misses"] > 0 or summary["skipped_ticks"] > 0, summary
+        assert r.supervisor.reason.name in STALL_TRIPS, r.supervisor.message
+        return
+    assert summary["ticks"] == n and r.samples + summary["skipped_ticks"] == n
+    assert r.hardware["packets_received"] > 0.5 * n
+    assert r.max_error < 1e-3  # the stage tracks the 1 mm sine
+    applied = r.log["applied_command"].dropna()
+    assert (applied.abs() <= sine.axis.u_max).all() and (applied != 0.0).any()
