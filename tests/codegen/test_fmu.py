@@ -198,7 +198,7 @@ def test_plant_fmu_reproduces_the_open_loop_simulation(cc, tmp_path):
     u = 11.0 * np.sin(2 * np.pi * 5.0 * t) + 0.5  # clipped at u_max = 10 V, reversals
     command = OpenLoopCommand(command=tuple(u))
     kwargs = dict(duration=N_SAMPLES * Ts, Ts=Ts, axis=axis, friction=friction)
-    same = sg.simulate(command, integrator=Integrator(), **kwargs)
+    same = sg.simulate(command, integrator=Integrator(method="rk4"), **kwargs)
     fine = sg.simulate(command, integrator=Integrator(method="dp5", substeps=20), **kwargs)
     assert same.success and fine.success
     path = plant_fmu(tmp_path, axis=axis, friction=friction, Ts=Ts)

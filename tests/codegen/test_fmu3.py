@@ -182,7 +182,7 @@ def test_plant_fmu3_equals_fmi2_and_the_open_loop_simulation(cc, tmp_path):
     u = 11.0 * np.sin(2 * np.pi * 5.0 * t) + 0.5  # clipped at u_max = 10 V, reversals
     command = OpenLoopCommand(command=tuple(u))
     kwargs = dict(duration=N_SAMPLES * Ts, Ts=Ts, axis=axis, friction=friction)
-    same = sg.simulate(command, integrator=Integrator(), **kwargs)
+    same = sg.simulate(command, integrator=Integrator(method="rk4"), **kwargs)
     assert same.success
     outputs = ["position", "velocity", "z", "friction_force"]
     traces = {}

@@ -27,6 +27,7 @@ from servogantry.realtime import (
     parse_fault,
     simulate_supervised,
 )
+from servogantry.simulation.engine import Integrator
 from servogantry.simulation.scenario import load_scenario
 
 TS = 1e-3
@@ -76,8 +77,10 @@ def assert_ramped_to_zero(result, k_trip: int, cfg: SupervisorConfig = CFG,
 
 
 def test_supervised_loop_reproduces_the_simulator():
-    # an encoder without quantisation: the two formulations agree to rounding
-    sc = load_scenario("sine").replace(sensor=Sensor(resolution=0.0), duration=0.5)
+    # an encoder without quantisation: the two formulations agree to rounding (the
+    # virtual stage integrates with RK4: the simulator too, here)
+    sc = load_scenario("sine").replace(sensor=Sensor(resolution=0.0), duration=0.5,
+                                       integrator=Integrator(method="rk4"))  # fmt: skip
     ref = sg.simulate(sc.controller("pid"), **sc.simulate_kwargs())
     r = simulate_supervised(sc, "pid", supervisor=SupervisorConfig(rate_max=1e9))
     assert r.status is LoopStatus.FINISHED

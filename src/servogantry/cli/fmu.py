@@ -59,7 +59,7 @@ def fmu(
         sc, ctx, source = _scenario_context(scenario, params, axis)
         if controller == "plant":
             suffix = "_y" if axis == "y" else ""
-            integrator = sc.integrator.model_copy(update={"method": "rk4"})
+            integrator = sc.integrator.as_rk4()  # the plant FMU integrates with RK4
             with write_errors("--out", out):
                 path = plant_fmu(out, fmi=version, axis=getattr(sc, f"axis{suffix}"),
                                  friction=getattr(sc, f"friction{suffix}"), Ts=sc.Ts,

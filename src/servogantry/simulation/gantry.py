@@ -274,7 +274,10 @@ def _check_gantry_arguments(
     nominal_frictions = _pair("nominal_frictions", nominal_frictions,
                               lambda n, v: check_friction(ctx, n, v))  # fmt: skip
     coupling = check_params(ctx, "coupling", coupling, Coupling) or Coupling()
-    integrator = check_params(ctx, "integrator", integrator, Integrator) or Integrator()
+    # the coupled gantry integrates with RK4 only: its default integrator is RK4's
+    integrator = check_params(ctx, "integrator", integrator, Integrator) or (
+        Integrator(method="rk4") if coupling.active else Integrator()
+    )
     if initial_states is not None:
         initial_states = _pair("initial_states", initial_states,
                                lambda n, v: check_state(ctx, n, v))  # fmt: skip
@@ -332,7 +335,8 @@ def simulate_gantry(
         Cross-coupling (default none).
     integrator : Integrator
         Integration options (shared); the coupled gantry (``coupling``
-        active) integrates both axes together with RK4.
+        active) integrates both axes together with RK4 (its default:
+        ``Integrator(method="rk4")``, 10 sub-steps).
     initial_states : ((x1, x2, z), (x1, x2, z)), optional
         Initial states [m, m/s, m]; default: at rest on the path's start point.
     position_limit : float

@@ -138,6 +138,19 @@ class Scenario(Params):
     def _trajectory(cls, v):
         return _tagged(v, "kind", _ALL_TRAJECTORIES, "trajectory")
 
+    @model_validator(mode="before")
+    @classmethod
+    def _coupled_gantry_integrates_with_rk4(cls, data):
+        """No ``integrator`` given and an active ``coupling``: RK4 (the coupled
+        gantry's only scheme) instead of the default Dormand-Prince 5."""
+        if isinstance(data, dict) and data.get("integrator") is None and "coupling" in data:
+            coupling = data["coupling"]
+            if isinstance(coupling, dict):
+                coupling = _PARAM_FIELDS["coupling"].from_dict(coupling)
+            if getattr(coupling, "active", False):
+                data = {**data, "integrator": Integrator(method="rk4")}
+        return data
+
     @field_validator(
         "friction", "nominal_friction", "friction_y", "nominal_friction_y", mode="before"
     )

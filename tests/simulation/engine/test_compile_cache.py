@@ -14,15 +14,25 @@ import textwrap
 
 import pytest
 
-#: Dispatchers a default closed-loop run (LuGre, sines, RK4) must not compile.
-_NOT_NEEDED = {
-    "single_axis": ["_run_samples", "_run_closed_dp5_lugre", "_run_samples_custom"],
-    "plant": [
-        "disturbance_force", "substep_count", "plant_slopes", "plant_rhs", "plant_step_dp5",
-        "dp5_lugre_sines", "dp5_general", "_dp5_stages_general", "_dp5_stages_lugre_sines",
-    ],
-    "batch": ["_run_one", "_run_batch"],
-    "gantry": ["_run_gantry", "gantry_step_rk4", "_coupled_rhs"],
+_PLANT_GENERAL = ["disturbance_force", "substep_count", "plant_slopes", "plant_rhs"]
+_DP5 = ["plant_step_dp5", "dp5_lugre_sines", "dp5_general", "_dp5_stages_general",
+        "_dp5_stages_lugre_sines"]  # fmt: skip
+_OTHER_LOOPS = {"batch": ["_run_one", "_run_batch"],
+                "gantry": ["_run_gantry", "gantry_step_rk4", "_coupled_rhs"]}  # fmt: skip
+#: Per integrator: its LuGre closed loop, and the dispatchers a closed-loop run
+#: (LuGre, sines) with it must not compile.
+_CASES = {
+    "dp5": ("_run_closed_dp5_lugre", {
+        "single_axis": ["_run_samples", "_run_closed_rk4_lugre", "_run_samples_custom"],
+        "plant": [*_PLANT_GENERAL, "plant_step_rk4", "_rk4_general", "dp5_general",
+                  "_dp5_stages_general"],
+        **_OTHER_LOOPS,
+    }),
+    "rk4": ("_run_closed_rk4_lugre", {
+        "single_axis": ["_run_samples", "_run_closed_dp5_lugre", "_run_samples_custom"],
+        "plant": [*_PLANT_GENERAL, *_DP5],
+        **_OTHER_LOOPS,
+    }),
 }  # fmt: skip
 
 _PROBE = textwrap.dedent(
@@ -34,39 +44,42 @@ _PROBE = textwrap.dedent(
     from servogantry.simulation.engine import single_axis
     from servogantry.simulation.engine.single_axis import kernels_cached
 
+    action, method, loop, names = sys.argv[1], sys.argv[2], sys.argv[3], json.loads(sys.argv[4])
+    # the default integrator is Dormand-Prince 5: simulate() without one runs it
+    integrator = None if method == "dp5" else sg.Integrator(method=method)
     modules = {"single_axis": single_axis, "plant": plant, "batch": batch, "gantry": gantry}
-    before = kernels_cached(sg.Integrator(method="rk4"))
-    if sys.argv[1] == "run":
-        sg.simulate(sg.PD(), duration=0.01, integrator=sg.Integrator(method="rk4"))
-    names = json.loads(sys.argv[2])
+    before = kernels_cached(integrator)
+    if action == "run":
+        sg.simulate(sg.PD(), duration=0.01, integrator=integrator)
     compiled = sorted(f"{m}.{n}" for m, ns in names.items() for n in ns
                       if getattr(modules[m], n).signatures)
     print(json.dumps({"before": before, "compiled": compiled,
-                      "loop": len(single_axis._run_closed_rk4_lugre.signatures),
-                      "after": kernels_cached(sg.Integrator(method="rk4"))}))
+                      "loop": len(getattr(single_axis, loop).signatures),
+                      "after": kernels_cached(integrator)}))
     """
 )
 
 
-def _probe(cache_dir, action: str) -> dict:
+def _probe(cache_dir, action: str, method: str) -> dict:
+    loop, names = _CASES[method]
     env = {**os.environ, "NUMBA_CACHE_DIR": str(cache_dir)}
     out = subprocess.run(
-        [sys.executable, "-c", _PROBE, action, json.dumps(_NOT_NEEDED)],
+        [sys.executable, "-c", _PROBE, action, method, loop, json.dumps(names)],
         env=env, capture_output=True, text=True, timeout=600, check=True,
     )  # fmt: skip
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
-@pytest.fixture(scope="module")
-def cold_then_warm(tmp_path_factory) -> tuple[dict, dict]:
+@pytest.fixture(scope="module", params=["dp5", "rk4"])
+def cold_then_warm(request, tmp_path_factory) -> tuple[dict, dict]:
     cache = tmp_path_factory.mktemp("numba-cache")
-    return _probe(cache, "run"), _probe(cache, "check")
+    return _probe(cache, "run", request.param), _probe(cache, "check", request.param)
 
 
 def test_default_loop_compiles_only_its_kernels(cold_then_warm):
     cold, _ = cold_then_warm
-    assert cold["loop"] == 1, "the RK4 LuGre loop compiled once, one signature"
-    assert cold["compiled"] == [], "kernels a default run does not need"
+    assert cold["loop"] == 1, "the LuGre loop of the integrator compiled once, one signature"
+    assert cold["compiled"] == [], "kernels a run with that integrator does not need"
 
 
 def test_kernels_cached_tells_cold_from_warm(cold_then_warm):

@@ -217,7 +217,8 @@ def plant_model(
     Ts : float
         Sample period [s] (the communication step); > 0.
     integrator : Integrator, optional
-        ``method`` must be ``"rk4"``; ``substeps``, ``max_rate_step`` become parameters.
+        Default RK4 x 10; ``method`` must be ``"rk4"``; ``substeps``, ``max_rate_step``
+        become parameters.
     initial_state : (x1, x2, z)
         Start values of the ``initial.*`` parameters [m, m/s, m].
     identifier : str
@@ -231,7 +232,7 @@ def plant_model(
 
     axis = axis or Axis()
     friction = friction or friction_module.LuGre()
-    integrator = integrator or Integrator()
+    integrator = integrator or Integrator(method="rk4")
     if integrator.method != "rk4":
         raise ParameterError(
             f"integrator.method = {integrator.method!r}: the plant FMU integrates with 'rk4'"

@@ -61,7 +61,7 @@ class VirtualStage:
         A single-axis scenario: its ``axis``, ``friction``, ``disturbance``,
         ``sensor`` (resolution, noise and seed) and ``integrator``.
     step : float
-        Longest RK4 step [s] (each sub-stepped per ``scenario.integrator``); > 0.
+        Longest RK4 step [s] (sub-stepped per ``scenario.integrator.as_rk4()``); > 0.
     initial_state : (float, float, float)
         Position [m], velocity [m/s] and bristle deflection [m] at ``t = 0``.
     """
@@ -88,9 +88,9 @@ class VirtualStage:
         self.fp = scenario.friction.to_array()
         self.dp = scenario.disturbance.to_array()
         self.step = float(step)
-        self.substeps = minimum_substeps(scenario.integrator, scenario.axis, scenario.friction,
-                                          self.step)  # fmt: skip
-        self.max_rate_step = scenario.integrator.max_rate_step
+        rk4 = scenario.integrator.as_rk4()  # the stage integrates with RK4
+        self.substeps = minimum_substeps(rk4, scenario.axis, scenario.friction, self.step)
+        self.max_rate_step = rk4.max_rate_step
         self.initial_state = tuple(float(v) for v in initial_state)
         self.evaluations = 0
         self._work = np.empty((WORK_ROWS, N_STATES))

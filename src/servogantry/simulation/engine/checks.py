@@ -47,7 +47,7 @@ def check_command_limit(command_limit: float | None) -> float:
 MAX_MEMORY = 2 * 1024**3
 #: Default ceiling of a run's time proxy, in plant slope evaluations (right-
 #: hand-side evaluations, each weighted by ``1 + sines`` of the disturbance):
-#: 1e10, minutes of compiled time. The default 10-s run needs about 1e7.
+#: 1e10, minutes of compiled time. The default 10-s run needs about 2e6 (RK4 x 10: 1e7).
 MAX_EVALUATIONS = 1e10
 #: Default ceiling of the runs of one sweep.
 MAX_RUNS = 100_000

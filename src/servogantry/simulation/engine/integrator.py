@@ -6,7 +6,7 @@ import math
 from typing import Literal
 
 import numpy as np
-from pydantic import Field
+from pydantic import Field, model_validator
 
 from servogantry.models.base import ParameterError, Params
 from servogantry.models.parameters import Axis
@@ -18,25 +18,49 @@ class Integrator(Params):
 
     Parameters
     ----------
-    method : {"rk4", "dp5"}
-        ``"rk4"`` (default): classic RK4, ``substeps`` equal sub-steps per
-        period (the reference loop's scheme). ``"dp5"``: Dormand-Prince 5
-        with located velocity reversals; one step per period
-        (``substeps=1``) is already more accurate than RK4 with 10, at a
-        fraction of the right-hand-side evaluations (benchmarks/README.md).
+    method : {"dp5", "rk4"}
+        ``"dp5"`` (default): Dormand-Prince 5 with located velocity
+        reversals, one step per period by default: more accurate than RK4
+        with 10 sub-steps on every reference case, at 0.15x its
+        right-hand-side evaluations (benchmarks/README.md, "The default
+        integrator"). ``"rk4"``: classic RK4 with ``substeps`` equal
+        sub-steps per period (the C reference loop's scheme; the coupled
+        gantry, the virtual stage and the plant FMU integrate with it).
     substeps : int
-        Sub-steps per control period (minimum); >= 1. Default 10. More
-        are taken when the sticking bristle mode ``sqrt(beta0/M)`` or its
-        damping rate times the sub-step would exceed ``max_rate_step``.
+        Sub-steps per control period (minimum); >= 1. Default by method:
+        1 for ``"dp5"``, 10 for ``"rk4"``. More are taken when the sticking
+        bristle mode ``sqrt(beta0/M)`` or its damping rate times the sub-step
+        would exceed ``max_rate_step``.
     max_rate_step : float
         Extra sub-steps are taken whenever the LuGre rate
         ``sigma0 |x2| / g(x2)`` times the sub-step would exceed this bound
         (keeps RK4 stable and accurate at speed); 0 disables. Default 0.5.
     """
 
-    method: Literal["rk4", "dp5"] = Field("rk4", description="plant integration scheme")
-    substeps: int = Field(10, ge=1, le=MAX_SUBSTEPS, description="sub-steps per sample (minimum)")
+    method: Literal["dp5", "rk4"] = Field("dp5", description="plant integration scheme")
+    substeps: int = Field(1, ge=1, le=MAX_SUBSTEPS, description="sub-steps per sample (minimum)")
     max_rate_step: float = Field(0.5, ge=0, le=2.5, description="bound on rate * h")
+
+    @model_validator(mode="before")
+    @classmethod
+    def _substeps_of_the_method(cls, data):
+        """``substeps`` left out (or None): the method's default, :data:`DEFAULT_SUBSTEPS`."""
+        if isinstance(data, dict) and data.get("substeps") is None:
+            method = data.get("method", "dp5")
+            data = {**data, "substeps": DEFAULT_SUBSTEPS.get(method, 1)}
+        return data
+
+    def as_rk4(self) -> Integrator:
+        """The RK4 integrator of the RK4-only paths (coupled gantry, virtual stage,
+        plant FMU): this one if it is RK4, else RK4 with its default sub-steps and
+        the same ``max_rate_step``."""
+        if self.method == "rk4":
+            return self
+        return Integrator(method="rk4", max_rate_step=self.max_rate_step)
+
+
+#: Default sub-steps per period of each method (``Integrator.substeps``).
+DEFAULT_SUBSTEPS = {"dp5": 1, "rk4": 10}
 
 
 def minimum_substeps(integrator: Integrator, axis: Axis, friction, Ts: float) -> int:

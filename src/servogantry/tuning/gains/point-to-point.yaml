@@ -1,73 +1,74 @@
 format: servogantry-gains
 version: 1
 servogantry_version: 0.1.0
-created: '2026-12-16T19:33:42+00:00'
+created: '2026-12-23T14:10:56+00:00'
 scenario:
   name: point-to-point
-  sha256: ce88f9999279ab911e203246193bcde5a32d239fef54162cdd959d07cdd43cbd
+  sha256: bdb3cf51daa8c4273a2c51d78d6b0efb3226ea8bc64d0ab114d1e5b716474ff6
 budget:
-  rms_u: 0.11064894327900235
-  tv_u: 447.5981210325305
+  rms_u: 0.11068533529844056
+  tv_u: 448.8375382588082
 procedure: servogantry.tuning.tuner
 controllers:
   pid:
     gains:
-      kp: 6971625.814406069
-      ki: 1597424027.7482848
-      kd: 2097.2450146343335
+      kp: 5132743.410347869
+      ki: 1870610272.6475887
+      kd: 2056.102668255422
     metrics:
-      rms_error: 2.6348662340462198e-08
-      max_error: 1.373946512568669e-07
-      mean_abs_error: 2.1468569765411198e-08
-      rms_error_steady: 2.5639688365355677e-08
-      max_error_steady: 5.5413575614184605e-08
-      rms_u: 0.1040246265771127
-      u_total_variation_per_s: 251.3232183843271
+      rms_error: 2.6040079105818627e-08
+      max_error: 1.515975682955112e-07
+      mean_abs_error: 2.1433686910071867e-08
+      rms_error_steady: 2.538180006229638e-08
+      max_error_steady: 5.4011244800797996e-08
+      rms_u: 0.10388817040441704
+      u_total_variation_per_s: 215.43332925656463
     feasible: true
     evaluations: 60
   smc:
     gains:
-      lam: 671.0437052925247
-      k1: 477.9414354561723
-      phi: 0.015118812042235587
+      lam: 669.9223015479978
+      k1: 480.661956796045
+      phi: 0.014692234347421977
     metrics:
-      rms_error: 1.5341205217374314e-06
-      max_error: 2.3895940749838612e-06
-      mean_abs_error: 1.3490737681196185e-06
-      rms_error_steady: 1.187763364984951e-06
-      max_error_steady: 2.0535778240314454e-06
-      rms_u: 0.10307268434021176
-      u_total_variation_per_s: 444.9698416151407
+      rms_error: 1.5252795212122294e-06
+      max_error: 2.37144637446271e-06
+      mean_abs_error: 1.342497704800107e-06
+      rms_error_steady: 1.1850734431319673e-06
+      max_error_steady: 2.0515916266917315e-06
+      rms_u: 0.10328475937302121
+      u_total_variation_per_s: 442.54779564145196
     feasible: true
     evaluations: 60
   asmc:
     gains:
       surface: integral
-      lam: 538.6782773401702
-      k1: 2359.732613923216
-      phi: 0.004283986603564948
+      compensation: desired
+      lam: 557.0064782578543
+      k1: 2325.7528592306976
+      phi: 0.0034783594299680936
     metrics:
-      rms_error: 2.6101337457399623e-08
-      max_error: 6.168810963219293e-08
-      mean_abs_error: 2.2248673429927905e-08
-      rms_error_steady: 2.6031796630284848e-08
-      max_error_steady: 5.352997140775462e-08
-      rms_u: 0.10882210960122339
-      u_total_variation_per_s: 300.9360516543336
+      rms_error: 2.599424021839629e-08
+      max_error: 7.780421843253671e-08
+      mean_abs_error: 2.1887880181000395e-08
+      rms_error_steady: 2.614543383420484e-08
+      max_error_steady: 5.3871169411595124e-08
+      rms_u: 0.11033368023760566
+      u_total_variation_per_s: 325.6493752354321
     feasible: true
     evaluations: 240
   asmc-integral:
     gains:
-      lam: 788.9123181488684
-      k1: 1811.2909292085124
-      phi: 0.023838872289140677
+      lam: 789.2011109857197
+      k1: 1840.4235686631205
+      phi: 0.00971930036207424
     metrics:
-      rms_error: 2.6389479384998484e-08
-      max_error: 6.923920277748796e-08
-      mean_abs_error: 2.2407278204166594e-08
-      rms_error_steady: 2.747480867711805e-08
-      max_error_steady: 5.501816735574577e-08
-      rms_u: 0.1097425946395249
-      u_total_variation_per_s: 360.4990667598054
+      rms_error: 2.6331891664406707e-08
+      max_error: 7.25923857535643e-08
+      mean_abs_error: 2.2335958460844698e-08
+      rms_error_steady: 2.7475215747980642e-08
+      max_error_steady: 5.580705037439794e-08
+      rms_u: 0.1106682653713208
+      u_total_variation_per_s: 368.01572947253123
     feasible: true
     evaluations: 60

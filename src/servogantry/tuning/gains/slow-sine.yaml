@@ -1,74 +1,74 @@
 format: servogantry-gains
 version: 1
 servogantry_version: 0.1.0
-created: '2026-12-16T19:33:19+00:00'
+created: '2026-12-23T14:10:54+00:00'
 scenario:
   name: slow-sine
-  sha256: 0d2cd0e486cdf3b4cd07aaad2889117673f0cbb7cf0f476bd3e985261a916b27
+  sha256: bb19495559f281171867676470b0fdcfeac5c558d106b48cb18a831c38745859
 budget:
-  rms_u: 0.056363248175976356
-  tv_u: 142.157403711575
+  rms_u: 0.05635930053057611
+  tv_u: 142.60585376132235
 procedure: servogantry.tuning.tuner
 controllers:
   pid:
     gains:
-      kp: 431207.82510727557
-      ki: 274246617.35541403
-      kd: 618.8370733405718
+      kp: 478178.3592520208
+      ki: 265629089.5476882
+      kd: 520.7524775057198
     metrics:
-      rms_error: 2.4882526564415524e-08
-      max_error: 7.110213309481269e-08
-      mean_abs_error: 2.1583434028910887e-08
-      rms_error_steady: 2.4899942905705744e-08
-      max_error_steady: 7.110213309481269e-08
-      rms_u: 0.050650543700413636
-      u_total_variation_per_s: 63.71815724672215
+      rms_error: 2.5036566351317362e-08
+      max_error: 7.115443060515795e-08
+      mean_abs_error: 2.1483377574026667e-08
+      rms_error_steady: 2.4929880773024582e-08
+      max_error_steady: 7.115443060515795e-08
+      rms_u: 0.05030945541237745
+      u_total_variation_per_s: 55.55203470691454
     feasible: true
     evaluations: 60
   smc:
     gains:
-      lam: 583.6832166465949
-      k1: 372.68052320235597
-      phi: 0.010691853265543123
+      lam: 591.4857776438836
+      k1: 355.1155827662634
+      phi: 0.010237178205836878
     metrics:
-      rms_error: 1.116086031532327e-06
-      max_error: 1.9329485891354106e-06
-      mean_abs_error: 1.0048914700520365e-06
-      rms_error_steady: 1.129129464857252e-06
-      max_error_steady: 1.8062316812456275e-06
-      rms_u: 0.04787147267056808
-      u_total_variation_per_s: 141.43270021112735
+      rms_error: 1.1180351960567526e-06
+      max_error: 1.934327284917604e-06
+      mean_abs_error: 1.0065787224994078e-06
+      rms_error_steady: 1.1312280787420604e-06
+      max_error_steady: 1.8108895017857736e-06
+      rms_u: 0.04784279911529287
+      u_total_variation_per_s: 141.6573600913627
     feasible: true
     evaluations: 60
   asmc:
     gains:
       surface: first-order
       compensation: desired
-      lam: 245.92035175224453
-      k1: 358.21529759416825
-      phi: 0.0009608130406176974
+      lam: 256.8670502430749
+      k1: 298.91541446155765
+      phi: 0.0009793620856662108
     metrics:
-      rms_error: 2.0652526337719855e-08
-      max_error: 7.285606200737749e-08
-      mean_abs_error: 1.6529914208649032e-08
-      rms_error_steady: 2.0684170866346056e-08
-      max_error_steady: 7.285606200737749e-08
-      rms_u: 0.050708056083394445
-      u_total_variation_per_s: 74.7309552269354
+      rms_error: 2.093368641547574e-08
+      max_error: 7.45023102289403e-08
+      mean_abs_error: 1.653299868406031e-08
+      rms_error_steady: 2.0778818841062806e-08
+      max_error_steady: 7.277851127352054e-08
+      rms_u: 0.05046810811788223
+      u_total_variation_per_s: 68.3065136015839
     feasible: true
     evaluations: 240
   asmc-integral:
     gains:
-      lam: 115.27783565056522
-      k1: 598.4276087760842
-      phi: 0.0007443951846472422
+      lam: 90.60533553989873
+      k1: 545.5568878665551
+      phi: 0.0008566008396537441
     metrics:
-      rms_error: 2.1575591383039568e-08
-      max_error: 6.399814332486538e-08
-      mean_abs_error: 1.662273843195755e-08
-      rms_error_steady: 2.1503645320404117e-08
-      max_error_steady: 6.259818205592325e-08
-      rms_u: 0.05234456973638429
-      u_total_variation_per_s: 111.7151750469747
+      rms_error: 2.1492621089857792e-08
+      max_error: 6.439097307669962e-08
+      mean_abs_error: 1.680842637826951e-08
+      rms_error_steady: 2.1459082400042382e-08
+      max_error_steady: 6.439097307669962e-08
+      rms_u: 0.05158289499010494
+      u_total_variation_per_s: 96.44123843272747
     feasible: true
     evaluations: 60
