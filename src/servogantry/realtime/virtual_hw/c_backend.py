@@ -93,7 +93,7 @@ def stage_source(stage: VirtualStage, command_timeout: float = DEFAULT_COMMAND_T
         "DP": _literals(stage.dp),
         "AXIS": _literals(getattr(axis, n) for n in AXIS_FIELDS),
         "FRICTION": _literals(stage.fp),
-        "SUBSTEPS": c_double(stage.scenario.integrator.substeps),
+        "SUBSTEPS": c_double(stage.scenario.integrator.as_rk4().substeps),  # the stage: RK4
         "MAX_RATE_STEP": c_double(stage.max_rate_step),
         "STEP": c_double(stage.step),
         "FORCE_PER_VOLT": c_double(stage.ap[3]),
