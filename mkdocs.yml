@@ -103,6 +103,7 @@ nav:
       - Validation: validation.md
       - Sweeps: sweeps.md
       - Code generation: codegen.md
+      - The C real-time runner: runner.md
       - Real time: realtime.md
       - Examples: examples.md
   - Theory: theory.md

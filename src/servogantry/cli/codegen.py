@@ -1,5 +1,9 @@
 """``servogantry codegen``: the C99 pair of a controller, for a scenario's model and Ts.
 
+With ``--runner`` also the standalone C real-time runner around it
+(:mod:`servogantry.codegen.runner`, ``docs/runner.md``); ``servogantry
+runner-log`` converts the runner's binary log to Parquet or CSV.
+
 Registered on the ``servogantry`` app by :mod:`servogantry.cli.main`.
 Everything is validated before anything is written: an unknown controller,
 an invalid scenario, parameter file or gain, or parameters that cannot be
@@ -56,6 +60,30 @@ def codegen(
     float32: Annotated[bool, typer.Option("--float32", help="single precision")] = False,
     axis: Annotated[str, typer.Option(help="axis of a gantry scenario: x or y")] = "x",
     name: Annotated[str | None, typer.Option(help="C prefix [controller name]")] = None,
+    runner: Annotated[
+        bool,
+        typer.Option(
+            "--runner",
+            help="also a standalone C real-time runner (supervisor, UDP client, Makefile)",
+        ),
+    ] = False,
+    rate: Annotated[
+        float | None, typer.Option(help="--runner: loop rate [Hz] (0-100000; default 1000)")
+    ] = None,
+    duration: Annotated[
+        float | None,
+        typer.Option(help="--runner: length of the reference (s; default the scenario's)"),
+    ] = None,
+    hw: Annotated[
+        str | None,
+        typer.Option("--hw", help="--runner: default hardware address udp://HOST:PORT"),
+    ] = None,
+    max_consecutive_misses: Annotated[
+        int | None,
+        typer.Option(
+            help="--runner: default OVERRUN limit of consecutive missed releases (0: never)"
+        ),
+    ] = None,
 ) -> None:
     """Generate C99 code of a controller (with its velocity estimator) for deployment."""
     from servogantry.codegen.generate import generate
@@ -69,6 +97,14 @@ def codegen(
     if axis not in ("x", "y"):
         _fail(f"--axis = {axis!r}: must be x or y")
     check_output_path(out, "dir")
+    if runner:
+        _runner(controller, out, params, scenario, float32, axis, name, rate, duration, hw,
+                max_consecutive_misses)  # fmt: skip
+        return
+    for option, value in (("--rate", rate), ("--duration", duration), ("--hw", hw),
+                          ("--max-consecutive-misses", max_consecutive_misses)):  # fmt: skip
+        if value is not None:
+            _fail(f"{option}: an option of the runner: give --runner too")
     try:
         sc, ctx, source = _scenario_context(scenario, params, axis)
         code = generate(sc.controller(controller), ctx, float32=float32, name=name, source=source)
@@ -78,3 +114,184 @@ def codegen(
         header, c_file = code.write(out)
     precision = "float32" if float32 else "float64"
     typer.echo(f"{header}\n{c_file}\n({controller}, {precision}, Ts = {ctx.Ts:g} s)")
+
+
+def build_runner(
+    controller: str,
+    scenario: str | Path = "sine",
+    *,
+    rate: float = 1000.0,
+    duration: float | None = None,
+    params: str | Path | None = None,
+    name: str | None = None,
+    hw: str = "udp://127.0.0.1:5555",
+    max_consecutive_misses: int = 10,
+):
+    """The runner of a controller for a scenario and a rate (``codegen --runner``).
+
+    Composes :func:`servogantry.codegen.runner.generate_runner` from the
+    realtime side (scenario with its ``supervisor:`` section, the supervisor
+    kernels) and the codegen side (the controller's C), as ``servogantry
+    realtime`` composes the Python loop: the controller and the supervisor are
+    compiled for ``Ts = 1 / rate`` on the scenario's nominal model, the
+    reference sampled at the releases ``k / rate``.
+
+    Parameters
+    ----------
+    controller : str
+        A name of ``servogantry.controllers.CONTROLLERS`` with a C kernel; its
+        gains from the scenario's ``gains:``.
+    scenario : str or Path
+        Built-in name or YAML file (one axis; optional ``supervisor:`` section).
+    rate : float
+        Loop rate [Hz], in (0, 100 000].
+    duration : float, optional
+        Length of the reference [s] (default the scenario's duration).
+    params : str or Path, optional
+        Parameter file applied to the scenario first.
+    name : str, optional
+        C prefix of the controller.
+    hw : str
+        Default hardware address ``udp://HOST:PORT`` of the program.
+    max_consecutive_misses : int
+        Default OVERRUN limit of the program (0-1 000 000; 0: never).
+
+    Returns
+    -------
+    servogantry.codegen.runner.RunnerCode
+
+    Raises
+    ------
+    ParameterError
+        An invalid controller, scenario, rate, duration, address or limit.
+    TranslationError
+        A kernel outside the translatable subset.
+    """
+    import math
+
+    import numpy as np
+
+    from servogantry.codegen.generate import generate
+    from servogantry.codegen.runner import (
+        SupervisorSpec,
+        check_max_misses,
+        check_rate,
+        generate_runner,
+    )
+    from servogantry.controllers import ControlContext, controller_class
+    from servogantry.realtime.hardware import parse_hw_url
+    from servogantry.realtime.simulate import load_supervised_scenario
+    from servogantry.realtime.supervisor import (
+        PARAM_LAYOUT,
+        STATE_LAYOUT,
+        TripReason,
+        initial_state,
+        supervisor_step,
+        supervisor_trip,
+    )
+    from servogantry.simulation.engine import check_work
+    from servogantry.simulation.scenario import apply_parameter_file
+
+    controller_class(controller, "CONTROLLER")
+    rate = check_rate(rate)
+    check_max_misses(max_consecutive_misses)
+    try:
+        parse_hw_url(hw)
+    except ValueError as err:
+        raise ParameterError(str(err)) from None
+    sc, config = load_supervised_scenario(scenario)
+    if params is not None:
+        sc = apply_parameter_file(sc, params)
+    if sc.is_gantry:
+        raise ParameterError(f"scenario {sc.name!r} has a 2-D trajectory: the runner runs one axis")
+    run_time = sc.duration if duration is None else duration
+    if not (isinstance(run_time, int | float) and math.isfinite(run_time) and run_time > 0):
+        raise ParameterError(f"--duration = {run_time!r}: must be a finite number > 0 s")
+    n = int(round(min(run_time * rate, 1e15)))
+    if n < 1:
+        raise ParameterError(f"--duration = {run_time!r} s is shorter than one period 1/rate")
+    T = 1.0 / rate
+    ctx = ControlContext(
+        Ts=T, axis=sc.nominal_axis or sc.axis, friction=sc.nominal_friction or sc.friction
+    )
+    source = {"scenario": sc.name, "rate": rate, "runner": True}
+    if params is not None:
+        source["parameter_file"] = str(params)
+    spec = SupervisorSpec(
+        step=supervisor_step,
+        trip=supervisor_trip,
+        param_layout=PARAM_LAYOUT,
+        state_layout=STATE_LAYOUT,
+        params=config.to_array(T, sc.axis),
+        initial_state=initial_state(),
+        reasons=tuple((int(r), r.name, r.message) for r in TripReason),
+        stop_code=int(TripReason.STOP_REQUESTED),
+        overrun_code=int(TripReason.OVERRUN),
+    )
+    # the memory limit checked before the reference is sampled
+    check_work(f"runner: {n / rate:.6g} s at {rate:.6g} Hz", samples=n, values=24,
+               hint="give a shorter --duration")  # fmt: skip
+    code = generate(sc.controller(controller), ctx, name=name, source=source)
+    reference = sc.trajectory.sample(np.arange(n) * T)
+    record = {"supervisor": config.model_dump(mode="json")}
+    if params is not None:
+        record["parameter_file"] = str(params)
+    return generate_runner(code, spec, reference, rate=rate, scenario=sc.name, hw=hw,
+                           max_consecutive_misses=max_consecutive_misses,
+                           record=record)  # fmt: skip
+
+
+def _runner(controller, out, params, scenario, float32, axis, name, rate, duration, hw,
+            max_consecutive_misses) -> None:  # fmt: skip
+    """``codegen --runner``: validate, then write the runner folder."""
+    from servogantry.codegen.runner import DEFAULT_HW, DEFAULT_MAX_CONSECUTIVE_MISSES, DEFAULT_RATE
+    from servogantry.codegen.translate import TranslationError
+
+    if float32:
+        _fail("--float32: the runner is float64 (its supervisor and log are); drop --float32")
+    if axis != "x":
+        _fail("--axis y: the runner runs one axis (a one-axis scenario's x)")
+    if max_consecutive_misses is None:
+        max_consecutive_misses = DEFAULT_MAX_CONSECUTIVE_MISSES
+    try:
+        code = build_runner(
+            controller,
+            scenario,
+            rate=DEFAULT_RATE if rate is None else rate,
+            duration=duration,
+            params=params,
+            name=name,
+            hw=DEFAULT_HW if hw is None else hw,
+            max_consecutive_misses=max_consecutive_misses,
+        )
+    except (ParameterError, TranslationError) as err:
+        _fail(str(err))
+    with write_errors("--out", out):
+        paths = code.write(out)
+    typer.echo("\n".join(str(p) for p in paths))
+    typer.echo(
+        f"({controller} runner at {code.rate:g} Hz, {code.samples} samples; "
+        f"build: make -C {out}; run: {Path(out) / code.program} --help)"
+    )
+
+
+def runner_log(
+    log: Annotated[Path, typer.Argument(help="the --log file of a generated C runner")],
+    out: Annotated[Path, typer.Option(help="FILE.parquet or FILE.csv to write")],
+) -> None:
+    """Convert the binary log of a generated C runner to Parquet (or CSV)."""
+    from servogantry.codegen.runner import read_runner_log
+
+    if out.suffix.lower() not in (".parquet", ".csv"):
+        _fail(f"--out {str(out)!r}: the file must end in .parquet or .csv")
+    check_output_path(out, "file")
+    try:
+        frame = read_runner_log(log)
+    except ParameterError as err:
+        _fail(str(err))
+    with write_errors("--out", out):
+        if out.suffix.lower() == ".csv":
+            frame.to_csv(out, index=False)
+        else:
+            frame.to_parquet(out, index=False)
+    typer.echo(f"{out}: {len(frame)} rows, {len(frame.columns)} columns")

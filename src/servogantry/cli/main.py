@@ -307,10 +307,11 @@ from servogantry.cli.validate import validate  # noqa: E402
 
 app.command()(validate)
 
-from servogantry.cli.codegen import codegen  # noqa: E402
+from servogantry.cli.codegen import codegen, runner_log  # noqa: E402
 from servogantry.cli.fmu import fmu  # noqa: E402
 
 app.command()(codegen)
+app.command("runner-log")(runner_log)
 app.command()(fmu)
 
 from servogantry.cli.realtime import realtime, recover_log, virtual_hw  # noqa: E402

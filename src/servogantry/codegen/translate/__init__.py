@@ -13,8 +13,9 @@ Statements
     ``name = expr``; ``a, b = helper(...)`` (a helper returning a tuple);
     ``arr[INDEX] = expr``; augmented ``+= -= *= /=`` on a name or ``arr[INDEX]``;
     ``if``/``elif``/``else``; ``return expr`` or ``return a, b`` (helpers
-    only); ``pass``; the docstring (emitted as a C comment, as are the ``#``
-    comments of the body).
+    only); ``f(...)`` of a helper as a statement (its value discarded,
+    ``(void)f(...)``); ``pass``; the docstring (emitted as a C comment, as are
+    the ``#`` comments of the body).
 Expressions
     float, int and bool literals; local names; module-level ``int``/``float``
     constants (emitted as ``#define``); ``+ - * /`` (``/`` of two ints is
@@ -22,10 +23,14 @@ Expressions
     (``pow``); unary ``-``, ``+`` and ``not``; one comparison per
     ``Compare``; ``and``/``or`` of booleans; ``a if c else b``;
     ``math.exp/log/sqrt/sin/cos/tan/tanh/atan/atan2/fabs``, ``math.pi``,
-    ``math.e``; ``abs``, ``min``, ``max`` (Python's semantics: ``min(a, b)`` is
-    ``b < a ? b : a``, as numba compiles it), ``int(x)`` (truncation),
+    ``math.e``; ``math.isfinite`` (a boolean, C99's ``isfinite``); ``abs``,
+    ``min``, ``max`` (Python's semantics: ``min(a, b)`` is ``b < a ? b : a``,
+    as numba compiles it), ``int(x)`` (truncation),
     ``float(x)``; calls of other numba or plain functions of the subset
     (translated as ``static`` C functions, specialised per argument binding).
+Parameters
+    Plain positional ones; a default value is ignored (every parameter is
+    bound, and a translated call passes every argument).
 Arrays
     A parameter bound to a :class:`Struct` is a C struct pointer: ``p[_LAM]``
     (the index a constant expression of literals and module ``int``
@@ -72,6 +77,7 @@ from servogantry.codegen.translate.subset import (
     INT,
     MATH_CONSTANTS,
     MATH_FUNCTIONS,
+    MATH_PREDICATES,
     REAL,
     TranslationError,
 )
@@ -83,6 +89,7 @@ __all__ = [
     "INT",
     "MATH_CONSTANTS",
     "MATH_FUNCTIONS",
+    "MATH_PREDICATES",
     "REAL",
     "Binding",
     "CFunction",

@@ -23,6 +23,7 @@ from servogantry.codegen.translate.subset import (
     _UNARY,
     INT,
     MATH_CONSTANTS,
+    MATH_PREDICATES,
     REAL,
 )
 
@@ -114,6 +115,8 @@ class _ExpressionWriter:
         if isinstance(f, ast.Attribute):
             name = self._math_attr(f, call=True)
             args = ", ".join(self._expr(a)[0] for a in node.args)
+            if name in MATH_PREDICATES:  # C99 type-generic macro
+                return f"{name}({args})"
             return f"{self.t.math_name(name)}({args})"
         if f.id == "abs":
             return f"{self.t.math_name('fabs')}({self._expr(node.args[0])[0]})"

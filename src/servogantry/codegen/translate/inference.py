@@ -31,6 +31,7 @@ from servogantry.codegen.translate.subset import (
     INT,
     MATH_CONSTANTS,
     MATH_FUNCTIONS,
+    MATH_PREDICATES,
     REAL,
 )
 
@@ -116,6 +117,15 @@ class _TypeInference:
             pass
         elif isinstance(st, ast.Expr) and isinstance(st.value, ast.Constant):
             pass  # a string or number statement: no effect
+        elif (
+            isinstance(st, ast.Expr)
+            and isinstance(st.value, ast.Call)
+            and isinstance(st.value.func, ast.Name)
+            and self._is_user_call(st.value)
+        ):
+            # f(...) as a statement: a helper called for its effect, its value discarded
+            if len(self._call_returns(st.value, len(self._callee(st.value).returns))) != 1:
+                self.fail(st, "a tuple-returning call as a statement: unpack it, a, _ = f(...)")
         else:
             self.fail(st, f"statement {type(st).__name__} is outside the translatable subset")
 
@@ -233,7 +243,7 @@ class _TypeInference:
     def _math_attr(self, node: ast.Attribute, call: bool = False) -> str:
         if not (isinstance(node.value, ast.Name) and self.globals.get(node.value.id) is math):
             self.fail(node, "attribute access other than math.<name> is not translatable")
-        table = MATH_FUNCTIONS if call else MATH_CONSTANTS
+        table = (MATH_FUNCTIONS | MATH_PREDICATES) if call else MATH_CONSTANTS
         if node.attr not in table:
             self.fail(node, f"math.{node.attr} is not in the translatable subset")
         return node.attr
@@ -249,11 +259,12 @@ class _TypeInference:
         f = node.func
         if isinstance(f, ast.Attribute):
             name = self._math_attr(f, call=True)
-            if len(node.args) != MATH_FUNCTIONS[name]:
-                self.fail(node, f"math.{name} takes {MATH_FUNCTIONS[name]} argument(s)")
+            arity = {**MATH_FUNCTIONS, **MATH_PREDICATES}[name]
+            if len(node.args) != arity:
+                self.fail(node, f"math.{name} takes {arity} argument(s)")
             if BOOL in arg_types:
                 self.fail(node, f"math.{name} of a boolean")
-            result: tuple[str, ...] = (REAL,)
+            result: tuple[str, ...] = (BOOL,) if name in MATH_PREDICATES else (REAL,)
         elif isinstance(f, ast.Name) and f.id in ("abs", "min", "max", "int", "float"):
             if f.id in ("abs", "int", "float") and len(node.args) != 1:
                 self.fail(node, f"{f.id}() takes one argument")

@@ -121,6 +121,9 @@ class _StatementWriter:
                 )
                 return f"{outs}{ind}return {codes[0]};{trailing}\n"
             return f"{ind}return {self._expr(st.value)[0]};{trailing}\n"
+        if isinstance(st, ast.Expr) and isinstance(st.value, ast.Call):
+            call = self._call_user(st.value, self._callee(st.value), ())
+            return f"{ind}(void){call};{self._trailing(st)}\n"
         if isinstance(st, ast.Pass | ast.Expr):
             self._trailing(st)
             return ""

@@ -20,6 +20,9 @@ MATH_FUNCTIONS = {
     "exp": 1, "log": 1, "sqrt": 1, "sin": 1, "cos": 1, "tan": 1, "tanh": 1, "atan": 1,
     "fabs": 1, "atan2": 2,
 }  # fmt: skip
+#: ``math`` predicates accepted, by arity: booleans, emitted as the C99 ``math.h``
+#: macro of the same name (type-generic: no ``f`` suffix in float32).
+MATH_PREDICATES = {"isfinite": 1}
 MATH_CONSTANTS = {"pi": math.pi, "e": math.e}
 
 #: C keywords and math.h names a Python local must not shadow (renamed ``name_``).

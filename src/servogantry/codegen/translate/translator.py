@@ -138,8 +138,9 @@ class _FunctionTranslator(_TypeInference, _StatementWriter, _ExpressionWriter):
         self.node: ast.FunctionDef = tree.body[0]
         self.comments = _comments(self.source)
         args = self.node.args
-        if args.vararg or args.kwarg or args.kwonlyargs or args.defaults or args.posonlyargs:
+        if args.vararg or args.kwarg or args.kwonlyargs or args.posonlyargs:
             self.fail(self.node, "only plain positional parameters are translatable")
+        # a default value is ignored: every parameter is bound (callers pass every argument)
         self.param_names = [a.arg for a in args.args]
         if set(self.param_names) != set(bindings):
             raise TranslationError(

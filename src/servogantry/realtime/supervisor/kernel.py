@@ -5,6 +5,10 @@ packed by :meth:`SupervisorConfig.to_array
 <servogantry.realtime.supervisor.config.SupervisorConfig.to_array>`) and a
 state array (``STATE_LAYOUT``, :func:`initial_state`). The detection rules
 and the command shaping are in :mod:`servogantry.realtime.supervisor`.
+
+The kernels stay within the subset of :mod:`servogantry.codegen.translate`
+(no loops): the C real-time runner (``servogantry codegen --runner``) runs
+their translation, which computes the same commands bit for bit.
 """
 
 from __future__ import annotations
@@ -33,7 +37,8 @@ STATE_LAYOUT = (
 )  # fmt: skip
 (_TRIPPED, _REASON, _TTRIP, _UPREV, _TFRESH, _YPREV, _TYPREV, _HAVE, _STARTED, _VHAT, _MODE,
  _SAFEFLAG, _NMISMATCH, _UHIST) = range(14)  # fmt: skip
-#: Commands sent that an applied-command report may match: u_(k-1) .. u_(k-8).
+#: Commands sent that an applied-command report may match: u_(k-1) .. u_(k-8)
+#: (``u_prev`` .. ``u_prev8`` of ``STATE_LAYOUT``; written out in :func:`_near_sent`).
 APPLIED_WINDOW = 8
 #: Reason code of ``AMPLIFIER_MISMATCH`` (``TripReason``), whose safe state is ``"zero"``.
 AMPLIFIER_MISMATCH = 9
@@ -52,9 +57,12 @@ def initial_state() -> np.ndarray:
 
 @nb.njit(cache=True)
 def supervisor_trip(p, s, reason, t):
-    """Latch a trip with ``reason`` at time ``t`` [s] unless already tripped."""
+    """Latch a trip with ``reason`` at time ``t`` [s] unless already tripped.
+
+    Returns True if this call latched it, False if a trip was already latched.
+    """
     if s[_TRIPPED] != 0.0:
-        return
+        return False
     s[_TRIPPED] = 1.0
     s[_REASON] = reason
     s[_TTRIP] = t
@@ -62,6 +70,26 @@ def supervisor_trip(p, s, reason, t):
     amplifier = reason == AMPLIFIER_MISMATCH  # a brake through a failed amplifier is moot
     amplifier = amplifier or reason == OVERRUN  # nor is a brake run by a loop that runs late
     s[_MODE] = MODE_ZERO if (sensor or amplifier or p[_SAFE] == MODE_ZERO) else MODE_STOP
+    return True
+
+
+@nb.njit(cache=True)
+def _near_sent(s, u_applied, tol):
+    """``u_applied`` is within ``tol`` [V] of one of the last APPLIED_WINDOW commands sent.
+
+    Written out for the eight commands ``u_(k-1) .. u_(k-8)`` of ``STATE_LAYOUT``
+    (no loop: the kernel is translated to C by :mod:`servogantry.codegen.translate`).
+    """
+    return (
+        abs(u_applied - s[_UPREV]) <= tol
+        or abs(u_applied - s[_UHIST]) <= tol
+        or abs(u_applied - s[_UHIST + 1]) <= tol
+        or abs(u_applied - s[_UHIST + 2]) <= tol
+        or abs(u_applied - s[_UHIST + 3]) <= tol
+        or abs(u_applied - s[_UHIST + 4]) <= tol
+        or abs(u_applied - s[_UHIST + 5]) <= tol
+        or abs(u_applied - s[_UHIST + 6]) <= tol
+    )
 
 
 @nb.njit(cache=True)
@@ -118,10 +146,7 @@ def supervisor_step(p, s, t, y, t_y, yd, u_ctrl, u_applied=math.nan):
     if not math.isfinite(u_applied):
         s[_NMISMATCH] = 0.0
     elif fresh:
-        tol = p[_ATOL]
-        near = abs(u_applied - s[_UPREV]) <= tol
-        for i in range(APPLIED_WINDOW - 1):
-            near = near or abs(u_applied - s[_UHIST + i]) <= tol
+        near = _near_sent(s, u_applied, p[_ATOL])
         s[_NMISMATCH] = 0.0 if near else s[_NMISMATCH] + 1.0
     if s[_TRIPPED] == 0.0:
         reason = 0
@@ -163,8 +188,13 @@ def supervisor_step(p, s, t, y, t_y, yd, u_ctrl, u_applied=math.nan):
         u = up - du
     else:
         u = target
-    for i in range(APPLIED_WINDOW - 2, 0, -1):
-        s[_UHIST + i] = s[_UHIST + i - 1]
+    # shift the commands sent: u_(k-2) .. u_(k-8) (written out, see _near_sent)
+    s[_UHIST + 6] = s[_UHIST + 5]
+    s[_UHIST + 5] = s[_UHIST + 4]
+    s[_UHIST + 4] = s[_UHIST + 3]
+    s[_UHIST + 3] = s[_UHIST + 2]
+    s[_UHIST + 2] = s[_UHIST + 1]
+    s[_UHIST + 1] = s[_UHIST]
     s[_UHIST] = up
     s[_UPREV] = u
     s[_SAFEFLAG] = 1.0 if (s[_TRIPPED] != 0.0 and s[_MODE] == MODE_ZERO and u == 0.0) else 0.0

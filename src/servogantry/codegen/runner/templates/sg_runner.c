@@ -1,0 +1,1080 @@
+/*
+ * sg_runner.c: the real-time runner of a generated controller (C99 + POSIX).
+ * Copied by `servogantry codegen CONTROLLER --runner`; do not edit (regenerate).
+ *
+ * One program, two modes (docs/runner.md):
+ *
+ * - run (default): every period T = 1 / rate, on absolute deadlines
+ *   r_k = t0 + k T of CLOCK_MONOTONIC (clock_nanosleep TIMER_ABSTIME), read the
+ *   newest position from the hardware (UDP protocol v2 of
+ *   servogantry.realtime.protocol), run the controller and the safety
+ *   supervisor on it (servogantry.realtime.loop.runner.control_sample), send the
+ *   command, log the sample. The overrun policy is the Python loop's: the last
+ *   command is held on a miss, releases already past are skipped (no catch-up),
+ *   max_consecutive_misses consecutive missed releases trip OVERRUN (0: never).
+ *   At the end one JSON line of statistics goes to stdout; the log (--log) is
+ *   written in the runner log format (sg_runner_config.h, docs/runner.md).
+ * - replay (--replay IN --out OUT): the controller and the supervisor on
+ *   recorded inputs, without timing or network.
+ *
+ * Exit codes: 0 finished, 1 supervisor tripped, 130 interrupted (Ctrl-C),
+ * 2 usage error, unreadable file or unreachable hardware.
+ */
+#define _GNU_SOURCE /* sched_setaffinity and CPU_SET (glibc); includes the POSIX 2008 API */
+
+#include <errno.h>
+#include <fcntl.h>
+#include <math.h>
+#include <netdb.h>
+#include <netinet/in.h>
+#include <sched.h>
+#include <signal.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/mman.h>
+#include <sys/socket.h>
+#include <sys/types.h>
+#include <time.h>
+#include <unistd.h>
+#ifdef __linux__
+#include <sys/prctl.h> /* PR_SET_TIMERSLACK */
+#endif
+
+#include "sg_runner_config.h"
+#include "sg_supervisor.h"
+
+/* ------------------------------------------------------------------ limits */
+
+#define MAX_RATE 100000.0             /* Hz: the Python loop's MAX_RATE */
+#define MAX_CONSECUTIVE_MISSES 1000000L
+#define AFTER_TRIP 0.05               /* s of log kept after the safe state */
+#define LEAD 0.02                     /* s from the start to the first release */
+#define HELLO_INTERVAL 0.1            /* s between two HELLO while connecting */
+
+/* ------------------------------------------------------------------ errors */
+
+static const char *g_program = SG_PROGRAM;
+
+static void usage_error(const char *fmt, const char *a, const char *b)
+{
+    fprintf(stderr, "%s: error: ", g_program);
+    fprintf(stderr, fmt, a, b);
+    fputc('\n', stderr);
+    exit(2);
+}
+
+static void usage(void)
+{
+    printf("usage: %s [--hw udp://HOST:PORT] [--rate HZ] [--duration S] [--log FILE]\n",
+           g_program);
+    printf("       [--reference FILE] [--priority N] [--cpu N] [--lock-memory]\n");
+    printf("       [--max-consecutive-misses N] [--connect-timeout S] [--allow-remote]\n");
+    printf("   or: %s --replay INPUT --out OUTPUT\n\n", g_program);
+    printf("Runs the %s controller (%s) and the safety supervisor at %g Hz against the\n",
+           SG_CONTROLLER_NAME, SG_SCENARIO_NAME, SG_RATE);
+    printf("hardware (UDP protocol v2; default %s). See docs/runner.md.\n", SG_DEFAULT_HW);
+}
+
+/* ------------------------------------------------------------------ bytes (little-endian) */
+
+static void put_u32(unsigned char *b, uint32_t v)
+{
+    int i;
+    for (i = 0; i < 4; i++) b[i] = (unsigned char)(v >> (8 * i));
+}
+
+static void put_u64(unsigned char *b, uint64_t v)
+{
+    int i;
+    for (i = 0; i < 8; i++) b[i] = (unsigned char)(v >> (8 * i));
+}
+
+static void put_f64(unsigned char *b, double x)
+{
+    uint64_t v;
+    memcpy(&v, &x, sizeof v);
+    put_u64(b, v);
+}
+
+static uint32_t get_u32(const unsigned char *b)
+{
+    uint32_t v = 0;
+    int i;
+    for (i = 3; i >= 0; i--) v = (v << 8) | b[i];
+    return v;
+}
+
+static uint64_t get_u64(const unsigned char *b)
+{
+    uint64_t v = 0;
+    int i;
+    for (i = 7; i >= 0; i--) v = (v << 8) | b[i];
+    return v;
+}
+
+static double get_f64(const unsigned char *b)
+{
+    uint64_t v = get_u64(b);
+    double x;
+    memcpy(&x, &v, sizeof x);
+    return x;
+}
+
+/* ------------------------------------------------------------------ runner log format */
+/*
+ * Header: magic "SGRUNLOG" (8 bytes), version u32 (1), columns u32, name
+ * bytes u32 (32), reserved u32 (0), then each column name in 32 bytes
+ * (UTF-8, NUL-padded); then the rows, each `columns` float64. Little-endian.
+ */
+#define TABLE_MAGIC "SGRUNLOG"
+#define TABLE_VERSION 1u
+#define TABLE_NAME_BYTES 32u
+#define TABLE_MAX_COLUMNS 64u
+
+typedef struct {
+    unsigned columns;
+    char names[TABLE_MAX_COLUMNS][TABLE_NAME_BYTES + 1];
+    size_t rows;
+    double *data; /* rows x columns */
+} table;
+
+static int table_write(const char *path, unsigned columns, const char *const *names,
+                       const double *data, size_t rows)
+{
+    unsigned char head[24];
+    unsigned char name[TABLE_NAME_BYTES];
+    unsigned char cell[8];
+    size_t i;
+    unsigned c;
+    FILE *f = fopen(path, "wb");
+    if (f == NULL) return -1;
+    memcpy(head, TABLE_MAGIC, 8);
+    put_u32(head + 8, TABLE_VERSION);
+    put_u32(head + 12, columns);
+    put_u32(head + 16, TABLE_NAME_BYTES);
+    put_u32(head + 20, 0u);
+    fwrite(head, 1, sizeof head, f);
+    for (c = 0; c < columns; c++) {
+        size_t len = strlen(names[c]);
+        memset(name, 0, sizeof name);
+        memcpy(name, names[c], len < TABLE_NAME_BYTES ? len : TABLE_NAME_BYTES);
+        fwrite(name, 1, sizeof name, f);
+    }
+    for (i = 0; i < rows * columns; i++) {
+        put_f64(cell, data[i]);
+        fwrite(cell, 1, sizeof cell, f);
+    }
+    if (fflush(f) != 0 || ferror(f)) {
+        fclose(f);
+        return -1;
+    }
+    return fclose(f) == 0 ? 0 : -1;
+}
+
+/* Read a table; on error print a message naming `what` and exit 2. */
+static void table_read(const char *path, const char *what, table *t)
+{
+    unsigned char head[24];
+    unsigned char name[TABLE_NAME_BYTES];
+    unsigned char cell[8];
+    long size;
+    size_t row_bytes, header_bytes, i;
+    unsigned c;
+    FILE *f = fopen(path, "rb");
+    if (f == NULL) usage_error("%s %s: cannot open it", what, path);
+    if (fread(head, 1, sizeof head, f) != sizeof head || memcmp(head, TABLE_MAGIC, 8) != 0)
+        usage_error("%s %s: not a runner table (no SGRUNLOG header)", what, path);
+    if (get_u32(head + 8) != TABLE_VERSION || get_u32(head + 16) != TABLE_NAME_BYTES)
+        usage_error("%s %s: runner table of another version (this program reads version 1)",
+                    what, path);
+    t->columns = get_u32(head + 12);
+    if (t->columns < 1 || t->columns > TABLE_MAX_COLUMNS)
+        usage_error("%s %s: column count outside 1-64", what, path);
+    for (c = 0; c < t->columns; c++) {
+        if (fread(name, 1, sizeof name, f) != sizeof name)
+            usage_error("%s %s: truncated header", what, path);
+        memcpy(t->names[c], name, TABLE_NAME_BYTES);
+        t->names[c][TABLE_NAME_BYTES] = '\0';
+    }
+    header_bytes = sizeof head + t->columns * TABLE_NAME_BYTES;
+    if (fseek(f, 0L, SEEK_END) != 0 || (size = ftell(f)) < 0)
+        usage_error("%s %s: cannot read it", what, path);
+    row_bytes = 8u * t->columns;
+    if ((size_t)size < header_bytes) usage_error("%s %s: truncated header", what, path);
+    if (((size_t)size - header_bytes) % row_bytes != 0)
+        usage_error("%s %s: ends in the middle of a row (truncated)", what, path);
+    t->rows = ((size_t)size - header_bytes) / row_bytes;
+    fseek(f, (long)header_bytes, SEEK_SET);
+    t->data = malloc(t->rows * t->columns * sizeof(double) + sizeof(double));
+    if (t->data == NULL) usage_error("%s %s: not enough memory to read it", what, path);
+    for (i = 0; i < t->rows * t->columns; i++) {
+        if (fread(cell, 1, sizeof cell, f) != sizeof cell)
+            usage_error("%s %s: cannot read it", what, path);
+        t->data[i] = get_f64(cell);
+    }
+    fclose(f);
+}
+
+static int table_column(const table *t, const char *name, int required, const char *what,
+                        const char *path)
+{
+    unsigned c;
+    for (c = 0; c < t->columns; c++)
+        if (strcmp(t->names[c], name) == 0) return (int)c;
+    if (required) {
+        fprintf(stderr, "%s: error: %s %s: no column %s\n", g_program, what, path, name);
+        exit(2);
+    }
+    return -1;
+}
+
+/* ------------------------------------------------------------------ options */
+
+typedef struct {
+    const char *hw;
+    const char *log;
+    const char *reference;
+    const char *replay;
+    const char *out;
+    double rate;
+    double duration;     /* NaN: the reference's */
+    double connect_timeout;
+    int priority;        /* 0: not asked */
+    int cpu;             /* -1: not asked */
+    int lock_memory;
+    int allow_remote;
+    long max_misses;
+} options;
+
+static double parse_number(const char *opt, const char *text, const char *range)
+{
+    char *end = NULL;
+    double x;
+    errno = 0;
+    x = strtod(text, &end);
+    if (end == text || *end != '\0' || errno == ERANGE || !isfinite(x)) {
+        fprintf(stderr, "%s: error: %s = '%s': not a number (%s)\n", g_program, opt, text,
+                range);
+        exit(2);
+    }
+    return x;
+}
+
+static long parse_integer(const char *opt, const char *text, long lo, long hi, const char *what)
+{
+    char *end = NULL;
+    long v;
+    char range[96];
+    errno = 0;
+    v = strtol(text, &end, 10);
+    sprintf(range, "must be an integer in %ld-%ld%s", lo, hi, what);
+    if (end == text || *end != '\0' || errno == ERANGE || v < lo || v > hi) {
+        fprintf(stderr, "%s: error: %s = '%s': %s\n", g_program, opt, text, range);
+        exit(2);
+    }
+    return v;
+}
+
+static int known_option(const char *key)
+{
+    static const char *const with_value[] = {
+        "--hw", "--log", "--reference", "--replay", "--out", "--rate", "--duration",
+        "--connect-timeout", "--priority", "--cpu", "--max-consecutive-misses",
+    };
+    size_t i;
+    for (i = 0; i < sizeof with_value / sizeof with_value[0]; i++)
+        if (strcmp(key, with_value[i]) == 0) return 1;
+    return 0;
+}
+
+static void parse_options(int argc, char **argv, options *o)
+{
+    int i;
+    o->hw = SG_DEFAULT_HW;
+    o->log = NULL;
+    o->reference = NULL;
+    o->replay = NULL;
+    o->out = NULL;
+    o->rate = SG_RATE;
+    o->duration = NAN;
+    o->connect_timeout = 3.0;
+    o->priority = 0;
+    o->cpu = -1;
+    o->lock_memory = 0;
+    o->allow_remote = 0;
+    o->max_misses = SG_DEFAULT_MAX_MISSES;
+    for (i = 1; i < argc; i++) {
+        const char *a = argv[i];
+        const char *v = NULL;
+        char key[64];
+        const char *eq = strchr(a, '=');
+        if (strncmp(a, "--", 2) != 0) usage_error("unexpected argument '%s'%s", a, " (see --help)");
+        if (eq != NULL && (size_t)(eq - a) < sizeof key) {
+            memcpy(key, a, (size_t)(eq - a));
+            key[eq - a] = '\0';
+            v = eq + 1;
+        } else {
+            strncpy(key, a, sizeof key - 1);
+            key[sizeof key - 1] = '\0';
+        }
+        if (strcmp(key, "--help") == 0) {
+            usage();
+            exit(0);
+        }
+        if (strcmp(key, "--lock-memory") == 0) {
+            o->lock_memory = 1;
+            continue;
+        }
+        if (strcmp(key, "--allow-remote") == 0) {
+            o->allow_remote = 1;
+            continue;
+        }
+        if (!known_option(key)) usage_error("unknown option %s%s (see --help)", key, "");
+        if (v == NULL) {
+            if (i + 1 >= argc) usage_error("%s: needs a value%s", key, "");
+            v = argv[++i];
+        }
+        if (strcmp(key, "--hw") == 0) {
+            o->hw = v;
+        } else if (strcmp(key, "--log") == 0) {
+            o->log = v;
+        } else if (strcmp(key, "--reference") == 0) {
+            o->reference = v;
+        } else if (strcmp(key, "--replay") == 0) {
+            o->replay = v;
+        } else if (strcmp(key, "--out") == 0) {
+            o->out = v;
+        } else if (strcmp(key, "--rate") == 0) {
+            o->rate = parse_number(key, v, "must be in (0, 100000] Hz");
+            if (!(o->rate > 0.0 && o->rate <= MAX_RATE))
+                usage_error("--rate = '%s': must be a number in (0, 100000] Hz%s (the loop "
+                            "cannot be scheduled faster than a period of 10 us)", v, "");
+            if (fabs(o->rate - SG_RATE) > 1e-9 * SG_RATE) {
+                fprintf(stderr, "%s: error: --rate = '%s': this runner was generated for %.17g "
+                        "Hz (controller, supervisor and reference compiled for that period); "
+                        "regenerate with servogantry codegen --runner --rate %s\n",
+                        g_program, v, SG_RATE, v);
+                exit(2);
+            }
+        } else if (strcmp(key, "--duration") == 0) {
+            o->duration = parse_number(key, v, "must be > 0 s");
+            if (!(o->duration > 0.0)) usage_error("--duration = '%s': must be a number > 0 s%s", v, "");
+        } else if (strcmp(key, "--connect-timeout") == 0) {
+            o->connect_timeout = parse_number(key, v, "must be in (0, 3600] s");
+            if (!(o->connect_timeout > 0.0 && o->connect_timeout <= 3600.0))
+                usage_error("--connect-timeout = '%s': must be a number in (0, 3600] s%s", v, "");
+        } else if (strcmp(key, "--priority") == 0) {
+            int lo = sched_get_priority_min(SCHED_FIFO), hi = sched_get_priority_max(SCHED_FIFO);
+            o->priority = (int)parse_integer(key, v, lo, hi, " (SCHED_FIFO)");
+        } else if (strcmp(key, "--cpu") == 0) {
+            long ncpu = sysconf(_SC_NPROCESSORS_CONF);
+            if (ncpu < 1) ncpu = 1;
+            if (ncpu > CPU_SETSIZE) ncpu = CPU_SETSIZE;
+            o->cpu = (int)parse_integer(key, v, 0, ncpu - 1, " (a CPU of this machine)");
+        } else if (strcmp(key, "--max-consecutive-misses") == 0) {
+            o->max_misses = parse_integer(key, v, 0, MAX_CONSECUTIVE_MISSES,
+                                          " (0: never trip on missed deadlines)");
+        } else {
+            usage_error("unknown option %s%s (see --help)", key, "");
+        }
+    }
+    if ((o->replay == NULL) != (o->out == NULL))
+        usage_error("--replay INPUT and --out OUTPUT go together%s%s", "", "");
+}
+
+/* ------------------------------------------------------------------ hardware address */
+
+static void parse_hw(const char *url, int allow_remote, char *host, size_t host_size,
+                     char *port, struct sockaddr_in *addr)
+{
+    const char *rest, *colon, *p;
+    size_t host_len;
+    long port_num;
+    char *end = NULL;
+    struct addrinfo hints, *res = NULL;
+    int rc;
+    if (strncmp(url, "udp://", 6) != 0)
+        usage_error("--hw '%s': the scheme must be udp:// (e.g. udp://127.0.0.1:5555)%s", url, "");
+    rest = url + 6;
+    colon = strrchr(rest, ':');
+    if (colon == NULL || colon == rest)
+        usage_error("--hw '%s': give udp://HOST:PORT (e.g. udp://127.0.0.1:5555)%s", url, "");
+    host_len = (size_t)(colon - rest);
+    if (host_len >= host_size) usage_error("--hw '%s': host name too long%s", url, "");
+    memcpy(host, rest, host_len);
+    host[host_len] = '\0';
+    for (p = host; *p; p++)
+        if (*p == '/' || *p == '?' || *p == '#' || *p == '@' || *p == '[' || *p == ']')
+            usage_error("--hw '%s': only udp://HOST:PORT with an IPv4 host%s", url, "");
+    errno = 0;
+    port_num = strtol(colon + 1, &end, 10);
+    if (end == colon + 1 || errno == ERANGE || port_num < 1 || port_num > 65535 ||
+        (*end != '\0' && strcmp(end, "/") != 0) || colon[1] == '-' || colon[1] == '+')
+        usage_error("--hw '%s': give a port in 1-65535 (e.g. udp://127.0.0.1:5555)%s", url, "");
+    sprintf(port, "%ld", port_num);
+    memset(&hints, 0, sizeof hints);
+    hints.ai_family = AF_INET;
+    hints.ai_socktype = SOCK_DGRAM;
+    rc = getaddrinfo(host, port, &hints, &res);
+    if (rc != 0 || res == NULL) {
+        fprintf(stderr, "%s: error: --hw '%s': cannot resolve host '%s' (%s)\n", g_program, url,
+                host, gai_strerror(rc));
+        exit(2);
+    }
+    memcpy(addr, res->ai_addr, sizeof *addr);
+    freeaddrinfo(res);
+    if (!allow_remote && (ntohl(addr->sin_addr.s_addr) >> 24) != 127u) {
+        fprintf(stderr, "%s: error: --hw '%s': %s is not a loopback address (127.0.0.0/8); the "
+                "protocol has no authentication and this program drives an actuator: give "
+                "--allow-remote to connect to it anyway\n", g_program, url, host);
+        exit(2);
+    }
+}
+
+/* ------------------------------------------------------------------ clock */
+
+static int64_t now_ns(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (int64_t)ts.tv_sec * 1000000000LL + ts.tv_nsec;
+}
+
+static void sleep_until_ns(int64_t t)
+{
+    struct timespec ts;
+    ts.tv_sec = (time_t)(t / 1000000000LL);
+    ts.tv_nsec = (long)(t % 1000000000LL);
+    while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, NULL) == EINTR) {
+    }
+}
+
+/* ------------------------------------------------------------------ UDP client (protocol v2) */
+
+#define PKT_HELLO 1
+#define PKT_COMMAND 2
+#define PKT_POSITION 3
+#define PKT_BYE 4
+#define PKT_REFUSE 5
+#define PROTOCOL_VERSION 2
+#define POSITION_BYTES 40
+#define COMMAND_BYTES 32
+#define HELLO_BYTES 12
+#define REFUSE_BYTES 204
+#define REFUSE_MESSAGE_BYTES 192
+#define FLAG_ENABLED 1u
+
+typedef struct {
+    double position, sample_time, applied;
+    int64_t seq;
+    uint32_t flags;
+} measurement;
+
+typedef struct {
+    int fd;
+    uint32_t flags;
+    uint64_t cmd_seq;
+    measurement last;
+    int64_t first_seq;
+    long received, stale_reads, out_of_order, malformed, send_errors;
+    char refusal[REFUSE_MESSAGE_BYTES + 128];
+} hardware;
+
+static void hw_send(hardware *h, const unsigned char *packet, size_t n)
+{
+    if (send(h->fd, packet, n, 0) < 0) h->send_errors++;
+}
+
+static void hw_hello(hardware *h, int kind)
+{
+    unsigned char b[HELLO_BYTES];
+    b[0] = 'S';
+    b[1] = 'G';
+    b[2] = PROTOCOL_VERSION;
+    b[3] = (unsigned char)kind;
+    put_u64(b + 4, 0u);
+    hw_send(h, b, sizeof b);
+}
+
+static void hw_other(hardware *h, const unsigned char *b, ssize_t n)
+{
+    h->malformed++;
+    if (n < 4 || b[0] != 'S' || b[1] != 'G') return;
+    if (b[2] != PROTOCOL_VERSION) {
+        sprintf(h->refusal, "it speaks protocol version %u, this client speaks version %d: "
+                "update one side", (unsigned)b[2], PROTOCOL_VERSION);
+        return;
+    }
+    if (b[3] == PKT_REFUSE && n == REFUSE_BYTES) {
+        memcpy(h->refusal, b + 12, REFUSE_MESSAGE_BYTES);
+        h->refusal[REFUSE_MESSAGE_BYTES] = '\0';
+    }
+}
+
+/* Drain the socket; h->last is the newest position packet (by seq) seen so far. */
+static const measurement *hw_read(hardware *h)
+{
+    unsigned char b[2048];
+    unsigned char got[POSITION_BYTES];
+    int have = 0;
+    int64_t best = h->last.seq;
+    for (;;) {
+        ssize_t n = recv(h->fd, b, sizeof b, 0);
+        int64_t seq;
+        if (n < 0) {
+            if (errno == EINTR) continue;
+            if (errno != EAGAIN && errno != EWOULDBLOCK) h->send_errors++; /* ICMP errors */
+            break;
+        }
+        if (n != POSITION_BYTES || b[0] != 'S' || b[1] != 'G' || b[2] != PROTOCOL_VERSION ||
+            b[3] != PKT_POSITION) {
+            hw_other(h, b, n);
+            continue;
+        }
+        seq = (int64_t)get_u64(b + 4);
+        if (seq <= best) {
+            h->out_of_order++;
+            continue;
+        }
+        best = seq;
+        h->received++;
+        memcpy(got, b, sizeof got);
+        have = 1;
+    }
+    if (!have) {
+        h->stale_reads++;
+        return &h->last;
+    }
+    h->last.seq = (int64_t)get_u64(got + 4);
+    h->last.sample_time = get_f64(got + 12);
+    h->last.position = get_f64(got + 20);
+    h->last.applied = get_f64(got + 28);
+    h->last.flags = get_u32(got + 36);
+    if (h->first_seq < 0) h->first_seq = h->last.seq;
+    return &h->last;
+}
+
+static void hw_command(hardware *h, double u)
+{
+    unsigned char b[COMMAND_BYTES];
+    b[0] = 'S';
+    b[1] = 'G';
+    b[2] = PROTOCOL_VERSION;
+    b[3] = PKT_COMMAND;
+    put_u64(b + 4, h->cmd_seq);
+    put_f64(b + 12, (double)now_ns() * 1e-9);
+    put_f64(b + 20, u);
+    put_u32(b + 28, h->flags);
+    hw_send(h, b, sizeof b);
+    h->cmd_seq++;
+}
+
+static volatile sig_atomic_t g_sigint = 0;
+
+static void on_sigint(int sig)
+{
+    (void)sig;
+    if (g_sigint < 2) g_sigint++;
+}
+
+/* Connect, HELLO until the first position packet; exit 2 with a message on failure. */
+static void hw_open(hardware *h, const struct sockaddr_in *addr, const char *url,
+                    const char *port, double timeout)
+{
+    int64_t deadline, next_hello = 0;
+    memset(h, 0, sizeof *h);
+    h->last.position = NAN;
+    h->last.sample_time = NAN;
+    h->last.applied = NAN;
+    h->last.seq = -1;
+    h->first_seq = -1;
+    h->fd = socket(AF_INET, SOCK_DGRAM, 0);
+    if (h->fd < 0 || connect(h->fd, (const struct sockaddr *)addr, sizeof *addr) != 0 ||
+        fcntl(h->fd, F_SETFL, fcntl(h->fd, F_GETFL, 0) | O_NONBLOCK) != 0) {
+        fprintf(stderr, "%s: error: %s: cannot open a UDP socket (%s)\n", g_program, url,
+                strerror(errno));
+        exit(2);
+    }
+    deadline = now_ns() + (int64_t)(timeout * 1e9);
+    while (h->last.seq < 0) {
+        int64_t now = now_ns();
+        if (g_sigint) {
+            hw_hello(h, PKT_BYE);
+            fprintf(stderr, "%s: interrupted while connecting to %s\n", g_program, url);
+            exit(130);
+        }
+        if (now > deadline) {
+            fprintf(stderr, "%s: error: no position packet from %s within %g s: is "
+                    "`servogantry virtual-hw --port %s` (or your hardware) running?\n",
+                    g_program, url, timeout, port);
+            exit(2);
+        }
+        if (now >= next_hello) {
+            hw_hello(h, PKT_HELLO);
+            next_hello = now + (int64_t)(HELLO_INTERVAL * 1e9);
+        }
+        sleep_until_ns(now + 5000000LL);
+        hw_read(h);
+        if (h->refusal[0] != '\0') {
+            fprintf(stderr, "%s: error: %s refused the session: %s\n", g_program, url,
+                    h->refusal);
+            close(h->fd);
+            exit(2);
+        }
+    }
+}
+
+/* Amplifier on, command zero; the packet counters start here. */
+static void hw_enable(hardware *h)
+{
+    hw_read(h);
+    h->first_seq = h->last.seq + 1;
+    h->received = h->stale_reads = h->out_of_order = h->malformed = h->send_errors = 0;
+    h->flags = FLAG_ENABLED;
+    hw_command(h, 0.0);
+}
+
+/* Amplifier off (sent three times: UDP may lose one), BYE, close. */
+static void hw_close(hardware *h)
+{
+    int i;
+    h->flags = 0u;
+    for (i = 0; i < 3; i++) hw_command(h, 0.0);
+    hw_hello(h, PKT_BYE);
+    close(h->fd);
+}
+
+/* ------------------------------------------------------------------ one sample */
+
+typedef struct {
+    SG_CTRL_PARAMS cp;
+    SG_CTRL_STATE cs;
+    sgsup_params sp;
+    sgsup_state ss;
+} loop_state;
+
+static void loop_state_init(loop_state *L)
+{
+    L->cp = SG_CTRL_DEFAULT_PARAMS;
+    /* control_sample passes the controller's raw output to the supervisor: no clip here */
+    L->cp.u_max = INFINITY;
+    SG_CTRL_INIT(&L->cs, &L->cp);
+    L->sp = sgsup_default_params;
+    sgsup_init(&L->ss);
+}
+
+/* servogantry.realtime.loop.runner.control_sample: the controller (skipped while tripped or
+ * for a non-finite position), then the supervisor; returns the command [V]. */
+static double control_sample(loop_state *L, double y, double yd, double yd_dot, double yd_ddot,
+                             double t, double t_y, double u_applied, double *uc, double *v)
+{
+    *uc = 0.0;
+    *v = SG_CTRL_VELOCITY(L->cs);
+    if (L->ss.tripped == 0.0 && isfinite(y)) {
+        *uc = SG_CTRL_STEP(&L->cs, &L->cp, y, yd, yd_dot, yd_ddot);
+        *v = L->cs.v;
+    }
+    return sgsup_step(&L->sp, &L->ss, t, y, t_y, yd, *uc, u_applied);
+}
+
+/* ------------------------------------------------------------------ statistics */
+
+static int cmp_double(const void *a, const void *b)
+{
+    double x = *(const double *)a, y = *(const double *)b;
+    return (x > y) - (x < y);
+}
+
+/* numpy.percentile (linear) of x[0..n), sorted in place. */
+static double percentile(double *x, size_t n, double q)
+{
+    double pos, frac;
+    size_t i;
+    if (n == 0) return NAN;
+    pos = q / 100.0 * (double)(n - 1);
+    i = (size_t)pos;
+    frac = pos - (double)i;
+    if (i + 1 >= n) return x[n - 1];
+    return x[i] + (x[i + 1] - x[i]) * frac;
+}
+
+static void json_number(FILE *f, const char *key, double x, int comma)
+{
+    if (isfinite(x))
+        fprintf(f, "\"%s\": %.17g", key, x);
+    else
+        fprintf(f, "\"%s\": null", key);
+    if (comma) fputs(", ", f);
+}
+
+static void json_string(FILE *f, const char *key, const char *s, int comma)
+{
+    fprintf(f, "\"%s\": ", key);
+    if (s == NULL) {
+        fputs("null", f);
+    } else {
+        fputc('"', f);
+        for (; *s; s++) {
+            unsigned char c = (unsigned char)*s;
+            if (c == '"' || c == '\\')
+                fprintf(f, "\\%c", c);
+            else if (c < 0x20)
+                fprintf(f, "\\u%04x", c);
+            else
+                fputc(c, f);
+        }
+        fputc('"', f);
+    }
+    if (comma) fputs(", ", f);
+}
+
+/* ------------------------------------------------------------------ replay */
+
+static const char *const REPLAY_OUT[] = {
+    "controller_command", "velocity_estimate", "command", "tripped", "trip_reason",
+    "trip_time", "safe",
+};
+#define REPLAY_OUT_COLUMNS 7
+
+static int replay(const options *o)
+{
+    table in;
+    loop_state L;
+    double *out;
+    size_t i, m;
+    int c_t, c_y, c_ty, c_yd, c_v, c_a, c_app, c_req, c_req_t;
+    const char *what = "--replay";
+    table_read(o->replay, what, &in);
+    c_t = table_column(&in, "time", 1, what, o->replay);
+    c_y = table_column(&in, "position", 1, what, o->replay);
+    c_ty = table_column(&in, "sample_time", 1, what, o->replay);
+    c_yd = table_column(&in, "reference", 1, what, o->replay);
+    c_v = table_column(&in, "reference_velocity", 1, what, o->replay);
+    c_a = table_column(&in, "reference_acceleration", 1, what, o->replay);
+    c_app = table_column(&in, "applied_command", 1, what, o->replay);
+    c_req = table_column(&in, "trip_request", 0, what, o->replay);
+    c_req_t = table_column(&in, "trip_request_time", 0, what, o->replay);
+    m = in.columns;
+    out = malloc((in.rows + 1) * REPLAY_OUT_COLUMNS * sizeof(double));
+    if (out == NULL) usage_error("--replay %s: not enough memory%s", o->replay, "");
+    loop_state_init(&L);
+    for (i = 0; i < in.rows; i++) {
+        const double *r = in.data + i * m;
+        double uc, v, u;
+        double *w = out + i * REPLAY_OUT_COLUMNS;
+        if (c_req >= 0 && r[c_req] > 0.0) /* a trip from outside (Ctrl-C, overrun) */
+            (void)sgsup_trip(&L.sp, &L.ss, (int)r[c_req], c_req_t >= 0 ? r[c_req_t] : r[c_t]);
+        u = control_sample(&L, r[c_y], r[c_yd], r[c_v], r[c_a], r[c_t], r[c_ty], r[c_app], &uc,
+                           &v);
+        w[0] = uc;
+        w[1] = v;
+        w[2] = u;
+        w[3] = L.ss.tripped;
+        w[4] = L.ss.reason;
+        w[5] = L.ss.tripped != 0.0 ? L.ss.trip_time : NAN;
+        w[6] = L.ss.safe;
+    }
+    if (table_write(o->out, REPLAY_OUT_COLUMNS, REPLAY_OUT, out, in.rows) != 0)
+        usage_error("--out %s: cannot write it (%s)", o->out, strerror(errno));
+    free(out);
+    free(in.data);
+    return 0;
+}
+
+/* ------------------------------------------------------------------ the loop */
+
+static const char *const LOG_NAMES[] = SG_LOG_COLUMN_NAMES;
+enum {
+    L_SEQ, L_TICK, L_TIME, L_JITTER, L_COMPUTE, L_POSITION, L_SAMPLE_TIME, L_HW_SEQ, L_FRESH,
+    L_REF, L_REF_V, L_REF_A, L_ERROR, L_VELOCITY, L_UC, L_U, L_APPLIED, L_TRIPPED, L_REASON,
+    L_COLUMNS
+};
+typedef char log_columns_match[(sizeof LOG_NAMES / sizeof LOG_NAMES[0]) == L_COLUMNS ? 1 : -1];
+
+static void reference_path(const char *argv0, char *buf, size_t size)
+{
+    const char *slash = strrchr(argv0, '/');
+    size_t dir = slash ? (size_t)(slash - argv0) + 1 : 0;
+    if (dir + strlen(SG_REFERENCE_FILE) + 1 > size) dir = 0;
+    memcpy(buf, argv0, dir);
+    strcpy(buf + dir, SG_REFERENCE_FILE);
+}
+
+static void realtime_setup(const options *o, char *applied, size_t size)
+{
+    applied[0] = '\0';
+#ifdef PR_SET_TIMERSLACK
+    /* wake at the deadline, not up to 50 us after it (the default timer slack) */
+    (void)prctl(PR_SET_TIMERSLACK, 1UL, 0UL, 0UL, 0UL);
+#endif
+    if (o->priority > 0) {
+        struct sched_param sp;
+        memset(&sp, 0, sizeof sp);
+        sp.sched_priority = o->priority;
+        if (sched_setscheduler(0, SCHED_FIFO, &sp) != 0)
+            fprintf(stderr, "warning: --priority %d: the OS refused SCHED_FIFO (%s%s); running "
+                    "without it\n", o->priority, strerror(errno),
+                    errno == EPERM ? ": needs root or CAP_SYS_NICE" : "");
+        else
+            snprintf(applied + strlen(applied), size - strlen(applied),
+                     "%sSCHED_FIFO priority %d", applied[0] ? ", " : "", o->priority);
+    }
+    if (o->cpu >= 0) {
+        cpu_set_t set;
+        CPU_ZERO(&set);
+        CPU_SET(o->cpu, &set);
+        if (sched_setaffinity(0, sizeof set, &set) != 0)
+            fprintf(stderr, "warning: --cpu %d: the OS refused the CPU affinity (%s); running "
+                    "without it\n", o->cpu, strerror(errno));
+        else
+            snprintf(applied + strlen(applied), size - strlen(applied), "%spinned to CPU %d",
+                     applied[0] ? ", " : "", o->cpu);
+    }
+    if (o->lock_memory) {
+        if (mlockall(MCL_CURRENT | MCL_FUTURE) != 0)
+            fprintf(stderr, "warning: --lock-memory: the OS refused mlockall (%s%s); running "
+                    "without it\n", strerror(errno),
+                    errno == EPERM ? ": needs root or CAP_IPC_LOCK"
+                    : errno == ENOMEM ? ": RLIMIT_MEMLOCK too small (ulimit -l)" : "");
+        else
+            snprintf(applied + strlen(applied), size - strlen(applied), "%smemory locked",
+                     applied[0] ? ", " : "");
+    }
+}
+
+int main(int argc, char **argv)
+{
+    options o;
+    table ref;
+    char ref_buf[4096], host[256], port[16], applied[256];
+    struct sockaddr_in addr;
+    hardware h;
+    loop_state L;
+    struct sigaction sa;
+    int c_yd, c_v, c_a;
+    size_t n, seq = 0, tick = 0, last_tick = 0, misses = 0, skipped = 0, streak = 0,
+           longest = 0, e_n = 0;
+    double *log_rows, *jitter, *compute;
+    double T = 1.0 / SG_RATE, last_ty = -INFINITY, e_sq = 0.0, e_max = 0.0, end_at = INFINITY;
+    double n_trip;
+    int64_t t0;
+    int status_tripped, stop, code;
+    const char *status;
+    double j50, j99, jmax, c50, c99, cmax, rate_achieved = NAN, span, first;
+    long lost;
+
+    parse_options(argc, argv, &o);
+    if (o.replay != NULL) return replay(&o);
+
+    /* the reference, sampled at the runner's rate by the generator */
+    if (o.reference == NULL) {
+        reference_path(argv[0], ref_buf, sizeof ref_buf);
+        o.reference = ref_buf;
+    }
+    table_read(o.reference, "--reference", &ref);
+    c_yd = table_column(&ref, "reference", 1, "--reference", o.reference);
+    c_v = table_column(&ref, "reference_velocity", 1, "--reference", o.reference);
+    c_a = table_column(&ref, "reference_acceleration", 1, "--reference", o.reference);
+    if (ref.rows < 1) usage_error("--reference %s: no rows%s", o.reference, "");
+    n = ref.rows;
+    if (!isnan(o.duration)) {
+        double want = floor(o.duration * SG_RATE + 0.5);
+        if (want < 1.0) usage_error("--duration: shorter than one period 1/rate%s%s", "", "");
+        if (want > (double)ref.rows) {
+            fprintf(stderr, "%s: error: --duration = %g s: the reference %s holds %g s (%lu "
+                    "samples at %g Hz); regenerate with a longer --duration\n", g_program,
+                    o.duration, o.reference, (double)ref.rows * T, (unsigned long)ref.rows,
+                    SG_RATE);
+            exit(2);
+        }
+        n = (size_t)want;
+    }
+    parse_hw(o.hw, o.allow_remote, host, sizeof host, port, &addr);
+
+    /* every buffer before the loop, touched (no page fault mid-run) */
+    log_rows = malloc(n * L_COLUMNS * sizeof(double));
+    jitter = malloc(n * sizeof(double));
+    compute = malloc(n * sizeof(double));
+    if (log_rows == NULL || jitter == NULL || compute == NULL)
+        usage_error("--duration: not enough memory for the log of the run%s%s", "", "");
+    memset(log_rows, 0, n * L_COLUMNS * sizeof(double));
+    memset(jitter, 0, n * sizeof(double));
+    memset(compute, 0, n * sizeof(double));
+
+    memset(&sa, 0, sizeof sa);
+    sa.sa_handler = on_sigint;
+    sigemptyset(&sa.sa_mask);
+    sigaction(SIGINT, &sa, NULL);
+
+    /* before connecting: a refusal must not hold the hardware's session */
+    realtime_setup(&o, applied, sizeof applied);
+    if (applied[0]) fprintf(stderr, "%s: %s\n", g_program, applied);
+
+    hw_open(&h, &addr, o.hw, port, o.connect_timeout);
+    loop_state_init(&L);
+    fprintf(stderr, "%s: running %s with %s at %g Hz for %g s against %s (Ctrl-C stops)\n",
+            g_program, SG_SCENARIO_NAME, SG_CONTROLLER_NAME, SG_RATE, (double)n * T, o.hw);
+
+    n_trip = o.max_misses > 0 ? (double)o.max_misses : INFINITY;
+    hw_enable(&h);
+    t0 = now_ns() + (int64_t)(LEAD * 1e9);
+#define RELEASE(k) (t0 + (int64_t)llround((double)(k) * T * 1e9))
+    while (tick < n) {
+        int64_t r = RELEASE(tick), now, done, late;
+        const measurement *m;
+        double y, ty, t, uc, v, u, e, yd, fresh;
+        double *row;
+        sleep_until_ns(r);
+        now = now_ns();
+        m = hw_read(&h);
+        y = m->position;
+        ty = m->sample_time;
+        fresh = ty > last_ty ? 1.0 : 0.0;
+        if (fresh != 0.0) last_ty = ty;
+        yd = ref.data[tick * ref.columns + (size_t)c_yd];
+        t = (double)(now - t0) * 1e-9;
+        if (g_sigint && L.ss.tripped == 0.0)
+            (void)sgsup_trip(&L.sp, &L.ss, SGSUP_REASON_STOP_REQUESTED, t);
+        u = control_sample(&L, y, yd, ref.data[tick * ref.columns + (size_t)c_v],
+                           ref.data[tick * ref.columns + (size_t)c_a], t, ty, m->applied, &uc,
+                           &v);
+        hw_command(&h, u);
+        done = now_ns();
+        e = y - yd;
+        row = log_rows + seq * L_COLUMNS;
+        row[L_SEQ] = (double)seq;
+        row[L_TICK] = (double)tick;
+        row[L_TIME] = t;
+        row[L_JITTER] = (double)(now - r) * 1e-9;
+        row[L_COMPUTE] = (double)(done - now) * 1e-9;
+        row[L_POSITION] = y;
+        row[L_SAMPLE_TIME] = ty;
+        row[L_HW_SEQ] = (double)m->seq;
+        row[L_FRESH] = fresh;
+        row[L_REF] = yd;
+        row[L_REF_V] = ref.data[tick * ref.columns + (size_t)c_v];
+        row[L_REF_A] = ref.data[tick * ref.columns + (size_t)c_a];
+        row[L_ERROR] = e;
+        row[L_VELOCITY] = v;
+        row[L_UC] = uc;
+        row[L_U] = u;
+        row[L_APPLIED] = m->applied;
+        row[L_TRIPPED] = L.ss.tripped;
+        row[L_REASON] = L.ss.reason;
+        jitter[seq] = row[L_JITTER];
+        compute[seq] = row[L_COMPUTE];
+        if (done > RELEASE(tick + 1)) { /* the command left after the next release */
+            misses++;
+            streak++;
+        } else {
+            streak = 0;
+        }
+        if (L.ss.tripped == 0.0) {
+            if (isfinite(e)) {
+                e_sq += e * e;
+                e_n++;
+                if (fabs(e) > e_max) e_max = fabs(e);
+            }
+        } else if (isinf(end_at) && L.ss.safe != 0.0) { /* safe state reached */
+            end_at = t + AFTER_TRIP;
+        }
+        last_tick = tick;
+        seq++;
+        tick++;
+        if (t >= end_at || g_sigint >= 2) break;
+        late = done - RELEASE(tick);
+        if ((double)late * 1e-9 > T) { /* skip the releases already past: no catch-up burst */
+            size_t j = (size_t)(((double)late * 1e-9) / T);
+            if (j > n - tick) j = n - tick; /* releases past the end are not run */
+            skipped += j;
+            tick += j;
+            streak += j; /* each a release without a command: the last one is held */
+        }
+        if (streak > longest) {
+            longest = streak;
+            if ((double)streak >= n_trip)
+                (void)sgsup_trip(&L.sp, &L.ss, SGSUP_REASON_OVERRUN, (double)(done - t0) * 1e-9);
+        }
+    }
+    hw_close(&h);
+
+    first = seq ? jitter[0] : NAN;
+    span = seq > 1 ? ((double)last_tick * T + jitter[seq - 1]) - first : NAN;
+    if (seq > 1 && span > 0) rate_achieved = (double)(seq - 1) / span;
+    qsort(jitter, seq, sizeof(double), cmp_double);
+    qsort(compute, seq, sizeof(double), cmp_double);
+    j50 = percentile(jitter, seq, 50.0);
+    j99 = percentile(jitter, seq, 99.0);
+    jmax = seq ? jitter[seq - 1] : NAN;
+    c50 = percentile(compute, seq, 50.0);
+    c99 = percentile(compute, seq, 99.0);
+    cmax = seq ? compute[seq - 1] : NAN;
+
+    status_tripped = L.ss.tripped != 0.0;
+    stop = status_tripped && (int)L.ss.reason == SGSUP_REASON_STOP_REQUESTED;
+    if (status_tripped && !stop) {
+        status = "tripped";
+        code = 1;
+    } else if (stop || g_sigint >= 2) {
+        status = "interrupted";
+        code = 130;
+    } else {
+        status = "finished";
+        code = 0;
+    }
+    if (o.log != NULL && table_write(o.log, L_COLUMNS, LOG_NAMES, log_rows, seq) != 0) {
+        fprintf(stderr, "%s: error: --log %s: cannot write it (%s)\n", g_program, o.log,
+                strerror(errno));
+        code = 2;
+    }
+    {
+        char message[512];
+        int reason = (int)L.ss.reason;
+        if (reason < 0 || reason > SGSUP_REASON_MAX) reason = 0;
+        if (status_tripped)
+            snprintf(message, sizeof message, "%s at t = %.6f s: %s", sgsup_reason_names[reason],
+                     L.ss.trip_time, sgsup_reason_messages[reason]);
+        else
+            snprintf(message, sizeof message, "%s", sgsup_reason_messages[0]);
+        lost = h.first_seq >= 0 ? (long)(h.last.seq - h.first_seq + 1) - h.received : 0;
+        if (lost < 0) lost = 0;
+        printf("{");
+        json_string(stdout, "status", status, 1);
+        printf("\"tripped\": %s, ", status_tripped ? "true" : "false");
+        json_string(stdout, "trip_reason", status_tripped ? sgsup_reason_names[reason] : NULL, 1);
+        json_number(stdout, "trip_time", status_tripped ? L.ss.trip_time : NAN, 1);
+        json_string(stdout, "trip_message", message, 1);
+        json_number(stdout, "rate", SG_RATE, 1);
+        printf("\"samples\": %lu, \"ticks\": %lu, ", (unsigned long)seq,
+               (unsigned long)(tick < n ? tick : n));
+        json_number(stdout, "rate_achieved", rate_achieved, 1);
+        json_number(stdout, "jitter_p50", j50, 1);
+        json_number(stdout, "jitter_p99", j99, 1);
+        json_number(stdout, "jitter_max", jmax, 1);
+        json_number(stdout, "compute_p50", c50, 1);
+        json_number(stdout, "compute_p99", c99, 1);
+        json_number(stdout, "compute_max", cmax, 1);
+        printf("\"deadline_misses\": %lu, \"skipped_ticks\": %lu, \"longest_miss_streak\": %lu, "
+               "\"max_consecutive_misses\": %ld, \"log_dropped\": 0, ", (unsigned long)misses,
+               (unsigned long)skipped, (unsigned long)longest, o.max_misses);
+        json_number(stdout, "rms_error", e_n ? sqrt(e_sq / (double)e_n) : NAN, 1);
+        json_number(stdout, "max_error", e_n ? e_max : NAN, 1);
+        json_string(stdout, "log_path", o.log, 1);
+        json_string(stdout, "realtime", applied[0] ? applied : NULL, 1);
+        printf("\"hardware\": {\"packets_received\": %ld, \"packets_lost\": %ld, "
+               "\"packets_out_of_order\": %ld, \"packets_malformed\": %ld, "
+               "\"reads_without_new_packet\": %ld, \"send_errors\": %ld, "
+               "\"commands_sent\": %lu, ", h.received, lost, h.out_of_order, h.malformed,
+               h.stale_reads, h.send_errors, (unsigned long)h.cmd_seq);
+        json_string(stdout, "refusal", h.refusal[0] ? h.refusal : NULL, 0);
+        printf("}}\n");
+        fflush(stdout);
+    }
+    free(log_rows);
+    free(jitter);
+    free(compute);
+    free(ref.data);
+    return code;
+}

@@ -1,0 +1,484 @@
+"""The generated C real-time runner (``servogantry codegen --runner``, docs/runner.md).
+
+Builds warning-free; its replay of recorded inputs (faults injected) commands and
+trips exactly as the Python kernels (``control_sample``) do; it runs end to end
+against the Python virtual stage on loopback (no timing assertion: a trip a loaded
+machine explains is accepted); bad input exits with code 2 and a message.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import shutil
+import signal
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from servogantry.cli.codegen import build_runner
+from servogantry.cli.main import app
+from servogantry.codegen import runner as crunner
+from servogantry.codegen.runner import (
+    REPLAY_INPUT_COLUMNS,
+    REPLAY_OUTPUT_COLUMNS,
+    RUNNER_LOG_COLUMNS,
+    read_runner_log,
+    read_runner_table,
+    write_runner_table,
+)
+from servogantry.models.base import ParameterError
+from servogantry.realtime.loop import runner as rt_runner
+from servogantry.realtime.loop.log import INT_COLUMNS, LOG_COLUMNS
+from servogantry.realtime.loop.runner import control_sample
+from servogantry.realtime.supervisor import TripReason, initial_state, supervisor_trip
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "realtime"))
+from rt_helpers import E2E_SCENARIO, LOOPBACK, STALL_TRIPS
+
+RATE = 1000.0
+#: Replay and end-to-end controllers (the issue's three kernels: PID, SMC, ASMC).
+CONTROLLERS = ("pid", "smc", "asmc")
+
+
+def loopback_url(host: str, port: int) -> str:
+    """``udp://host:port`` for the tests, which talk to loopback only."""
+    if host != LOOPBACK:
+        raise AssertionError(f"the tests use {LOOPBACK} only, not {host!r}")
+    return f"udp://{host}:{port}"
+
+
+@pytest.fixture(scope="module")
+def scenario_file(tmp_path_factory) -> Path:
+    path = tmp_path_factory.mktemp("scenario") / "e2e.yaml"
+    path.write_text(E2E_SCENARIO)
+    return path
+
+
+@pytest.fixture(scope="module")
+def built(tmp_path_factory, scenario_file):
+    """Generated and built runner folders by controller: ``(RunnerCode, folder, make output)``."""
+    cache = {}
+
+    def get(controller: str):
+        if controller not in cache:
+            out = tmp_path_factory.mktemp(f"runner-{controller}")
+            code = build_runner(controller, scenario_file, rate=RATE, duration=1.5)
+            code.write(out)
+            make = subprocess.run(["make", "-C", str(out)], capture_output=True, text=True)
+            assert make.returncode == 0, make.stdout + make.stderr
+            cache[controller] = (code, out, make.stdout + make.stderr)
+        return cache[controller]
+
+    return get
+
+
+# --- build ---
+
+
+@pytest.mark.parametrize("controller", CONTROLLERS)
+def test_the_generated_folder_builds_warning_free(built, controller):
+    code, out, output = built(controller)
+    assert "warning" not in output.lower()
+    for flag in ("-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-ffp-contract=off"):
+        assert flag in output
+    assert (out / code.program).is_file()
+    names, ref = read_runner_table(out / "reference.bin")
+    assert names == ("reference", "reference_velocity", "reference_acceleration")
+    assert ref.shape == (code.samples, 3) == (1500, 3)
+    np.testing.assert_array_equal(ref, code.reference)
+    # the defines the supervisor needs are the only POSIX/GNU request, in the runner alone
+    assert "_GNU_SOURCE" in (out / "sg_runner.c").read_text()
+    for other in ("sg_supervisor.c", f"{code.name}.c"):
+        assert "_SOURCE" not in (out / other).read_text()
+
+
+def test_the_runner_shares_the_python_loops_columns_and_limits():
+    assert RUNNER_LOG_COLUMNS == LOG_COLUMNS
+    assert crunner.INT_COLUMNS == INT_COLUMNS
+    assert crunner.MAX_RATE == rt_runner.MAX_RATE
+    assert crunner.MAX_CONSECUTIVE_MISSES == rt_runner.MAX_CONSECUTIVE_MISSES
+    assert crunner.DEFAULT_MAX_CONSECUTIVE_MISSES == rt_runner.DEFAULT_MAX_CONSECUTIVE_MISSES
+
+
+def test_the_runner_table_round_trips(tmp_path):
+    data = np.array([[0.0, math.nan, -math.inf], [1.0, 5e-324, 2.0**53]])
+    path = write_runner_table(tmp_path / "t.bin", ("seq", "a", "b"), data)
+    names, rows = read_runner_table(path)
+    assert names == ("seq", "a", "b")
+    np.testing.assert_array_equal(rows, data)
+    frame = read_runner_log(path)
+    assert frame["seq"].dtype == np.int64
+    path.write_bytes(path.read_bytes()[:-3])
+    with pytest.raises(ParameterError, match="truncated"):
+        read_runner_table(path)
+
+
+# --- replay: the C supervisor and controller against the Python kernels ---
+
+
+def _python_replay(code, frame: pd.DataFrame) -> pd.DataFrame:
+    """What ``RealtimeLoop`` computes on these inputs: ``control_sample`` per row."""
+    c = code.controller.compiled
+    rt = c.runtime()
+    sp = code.supervisor_params.copy()
+    ss = initial_state()
+    out = np.zeros(2)
+    rows = []
+    req = frame["trip_request"] if "trip_request" in frame else np.zeros(len(frame))
+    req_t = frame["trip_request_time"] if "trip_request_time" in frame else frame["time"]
+    for i, r in enumerate(frame.itertuples(index=False)):
+        if req[i] > 0:
+            supervisor_trip(sp, ss, int(req[i]), float(req_t[i]))
+        ref = np.array([r.reference, r.reference_velocity, r.reference_acceleration])
+        u = control_sample(c.kind, c.params, rt.state, c.velocity_params, rt.velocity_state,
+                           rt.signals, sp, ss, r.position, 0.0, ref, r.time, r.sample_time,
+                           out, r.applied_command)  # fmt: skip
+        tripped = ss[0] != 0.0
+        rows.append((out[0], out[1], u, ss[0], ss[1], ss[2] if tripped else math.nan, ss[11]))
+    return pd.DataFrame(rows, columns=list(REPLAY_OUTPUT_COLUMNS))
+
+
+def _c_replay(out: Path, program: str, frame: pd.DataFrame, tmp: Path) -> pd.DataFrame:
+    inp, res = tmp / "replay_in.bin", tmp / "replay_out.bin"
+    write_runner_table(inp, tuple(frame.columns), frame.to_numpy(dtype=np.float64))
+    proc = subprocess.run([str(out / program), "--replay", str(inp), "--out", str(res)],
+                          capture_output=True, text=True, timeout=60)  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    names, rows = read_runner_table(res)
+    assert names == REPLAY_OUTPUT_COLUMNS
+    return pd.DataFrame(rows, columns=list(names))
+
+
+def _inputs(code, fault: str) -> pd.DataFrame:
+    """Recorded-like inputs: the reference tracked within encoder noise, then a fault."""
+    n = 600
+    T = 1.0 / RATE
+    k = np.arange(n)
+    ref = code.reference[:n].copy()
+    rng = np.random.default_rng(7)
+    y = np.round((ref[:, 0] + rng.normal(0.0, 2e-7, n)) / 1e-7) * 1e-7
+    t = k * T + rng.uniform(0.0, 5e-5, n)  # wake-up lateness
+    t_y = k * T - 2e-4
+    applied = np.full(n, math.nan)
+    request = np.zeros(n)
+    request_t = t.copy()
+    at = 300
+    if fault == "following_error":
+        y[at:] += 2e-5 * (k[at:] - at)
+    elif fault == "stale_sensor":
+        y[at:] = y[at]
+        t_y[at:] = t_y[at]
+    elif fault == "position_limit":
+        ramp = 0.0195 + 2e-5 * np.maximum(k - at, 0)
+        ref[:, 0], ref[:, 1], ref[:, 2] = ramp, np.where(k >= at, 0.02, 0.0), 0.0
+        y = np.round(ramp / 1e-7) * 1e-7
+    elif fault == "nan_position":
+        y[at] = math.nan
+    elif fault == "encoder_jump":
+        y[at:] += 1e-3
+    elif fault == "non_finite_reference":
+        ref[at, 0] = math.nan
+    elif fault == "amplifier_mismatch":
+        applied[at:] = 7.5  # reported from here: an amplifier stuck at 7.5 V
+    elif fault == "stop_request":
+        request[at] = int(TripReason.STOP_REQUESTED)
+    elif fault == "overrun":
+        request[at] = int(TripReason.OVERRUN)
+        request_t[at] = t[at] - 3e-4
+    elif fault == "lost_packets":
+        for i in range(200, 260, 3):  # repeated samples (not fresh)
+            y[i], t_y[i] = y[i - 1], t_y[i - 1]
+    frame = pd.DataFrame(
+        {"time": t, "position": y, "sample_time": t_y, "reference": ref[:, 0],
+         "reference_velocity": ref[:, 1], "reference_acceleration": ref[:, 2],
+         "applied_command": applied, "trip_request": request, "trip_request_time": request_t}
+    )  # fmt: skip
+    assert tuple(frame.columns[: len(REPLAY_INPUT_COLUMNS)]) == REPLAY_INPUT_COLUMNS
+    return frame
+
+
+FAULTS = {
+    "none": None, "lost_packets": None, "following_error": "FOLLOWING_ERROR",
+    "stale_sensor": "STALE_SENSOR", "position_limit": "SOFT_LIMIT",
+    "nan_position": "NON_FINITE_MEASUREMENT", "encoder_jump": "ENCODER_JUMP",
+    "non_finite_reference": "NON_FINITE_REFERENCE", "amplifier_mismatch": "AMPLIFIER_MISMATCH",
+    "stop_request": "STOP_REQUESTED", "overrun": "OVERRUN",
+}  # fmt: skip
+
+
+def _assert_same(c_out: pd.DataFrame, py_out: pd.DataFrame) -> None:
+    for col in REPLAY_OUTPUT_COLUMNS:  # bit for bit (NaN where NaN)
+        np.testing.assert_array_equal(c_out[col].to_numpy(), py_out[col].to_numpy(), err_msg=col)
+
+
+@pytest.mark.parametrize("controller", CONTROLLERS)
+@pytest.mark.parametrize("fault", FAULTS)
+def test_replay_commands_and_trips_as_the_python_kernels(built, controller, fault, tmp_path):
+    code, out, _ = built(controller)
+    frame = _inputs(code, fault)
+    py_out = _python_replay(code, frame)
+    c_out = _c_replay(out, code.program, frame, tmp_path)
+    _assert_same(c_out, py_out)
+    expected = FAULTS[fault]
+    tripped = c_out["tripped"].to_numpy() != 0.0
+    if expected is None:
+        assert not tripped.any(), TripReason(int(c_out["trip_reason"].max())).name
+        return
+    assert tripped.any()
+    first = int(np.argmax(tripped))
+    assert first >= 200  # the fault tripped it, not the lead-in
+    assert TripReason(int(c_out["trip_reason"].iloc[-1])).name == expected
+    assert c_out["trip_time"].iloc[-1] == py_out["trip_time"].iloc[-1]
+    assert np.abs(c_out["command"]).max() <= code.supervisor_params[0]
+
+
+def test_replay_refuses_an_input_without_its_columns(built, tmp_path):
+    code, out, _ = built("pid")
+    bad = write_runner_table(tmp_path / "bad.bin", ("time",), np.zeros((3, 1)))
+    proc = subprocess.run([str(out / code.program), "--replay", str(bad), "--out",
+                           str(tmp_path / "o.bin")], capture_output=True, text=True)  # fmt: skip
+    assert proc.returncode == 2
+    assert "no column position" in proc.stderr
+
+
+# --- end to end against the Python virtual stage on loopback ---
+
+
+def _check_log_and_replay(code, out: Path, summary: dict, log: Path, tmp_path: Path, runner):
+    """The log holds every sample, round-trips to Parquet, and replays to its commands."""
+    frame = read_runner_log(log)
+    assert list(frame.columns) == list(LOG_COLUMNS)
+    assert len(frame) == summary["samples"] > 0
+    np.testing.assert_array_equal(frame["seq"].to_numpy(), np.arange(len(frame)))
+    assert np.isfinite(frame.drop(columns=["applied_command"]).to_numpy()).all()
+    assert (np.diff(frame["tick"]) >= 1).all()
+    # the Parquet conversion keeps every sample
+    parquet = tmp_path / "run.parquet"
+    result = runner.invoke(app, ["runner-log", str(log), "--out", str(parquet)])
+    assert result.exit_code == 0, result.output
+    pd.testing.assert_frame_equal(pd.read_parquet(parquet), frame)
+    # the recorded inputs replayed through the Python kernels give the logged commands
+    replay_in = frame[list(REPLAY_INPUT_COLUMNS)].copy()
+    replay_in["trip_request"] = 0.0
+    replay_in["trip_request_time"] = replay_in["time"]
+    if summary["trip_reason"] in ("OVERRUN", "STOP_REQUESTED"):  # tripped from outside
+        first = int(np.argmax(frame["tripped"].to_numpy() != 0))
+        replay_in.loc[first, "trip_request"] = int(TripReason[summary["trip_reason"]])
+        replay_in.loc[first, "trip_request_time"] = summary["trip_time"]
+    py_out = _python_replay(code, replay_in)
+    for col, logged in (("controller_command", "controller_command"), ("command", "command"),
+                        ("velocity_estimate", "velocity_estimate"), ("tripped", "tripped"),
+                        ("trip_reason", "trip_reason")):  # fmt: skip
+        np.testing.assert_array_equal(py_out[col].to_numpy(), frame[logged].to_numpy(), col)
+    _assert_same(_c_replay(out, code.program, replay_in, tmp_path), py_out)
+
+
+@pytest.fixture
+def virtual_stage(scenario_file):
+    """The Python virtual stage (``servogantry virtual-hw``) in a thread on 127.0.0.1."""
+    from servogantry.realtime.simulate import load_supervised_scenario
+    from servogantry.realtime.virtual_hw import VirtualHardwareServer, VirtualStage
+
+    sc, _ = load_supervised_scenario(scenario_file)
+    server = VirtualHardwareServer(VirtualStage(sc, step=1e-4), host=LOOPBACK, port=0,
+                                   rate=2000.0)  # fmt: skip
+    thread = threading.Thread(target=server.serve, kwargs={"duration": 60.0}, daemon=True)
+    thread.start()
+    yield server
+    server.stop()
+    thread.join(10.0)
+    server.close()
+
+
+def test_end_to_end_on_loopback(built, virtual_stage, tmp_path, runner):
+    code, out, _ = built("pid")
+    host, port = virtual_stage.address
+    log = tmp_path / "run.bin"
+    # the OS may grant or refuse these: either way the run goes on (a warning if refused)
+    options = ["--priority", "1", "--cpu", "0", "--lock-memory"]
+    proc = subprocess.run([str(out / code.program), "--hw", loopback_url(host, port), "--log",
+                           str(log), *options], capture_output=True, text=True,
+                          timeout=60)  # fmt: skip
+    for granted, refused in (("SCHED_FIFO priority 1", "warning: --priority 1"),
+                             ("pinned to CPU 0", "warning: --cpu 0"),
+                             ("memory locked", "warning: --lock-memory")):  # fmt: skip
+        assert granted in proc.stderr or refused in proc.stderr, proc.stderr
+    lines = [line for line in proc.stdout.splitlines() if line.startswith("{")]
+    assert lines, proc.stdout + proc.stderr
+    summary = json.loads(lines[-1])
+    if proc.returncode == 1:  # a trip a stalled (shared, loaded) machine explains
+        assert summary["trip_reason"] in STALL_TRIPS, summary
+    else:
+        assert proc.returncode == 0, proc.stdout + proc.stderr
+        assert summary["status"] == "finished"
+        assert summary["ticks"] == code.samples
+    for key in ("jitter_p50", "jitter_p99", "jitter_max", "compute_p50", "compute_max",
+                "rate_achieved"):  # fmt: skip
+        assert isinstance(summary[key], float) and math.isfinite(summary[key]), key
+    assert summary["jitter_p50"] <= summary["jitter_p99"] <= summary["jitter_max"]
+    assert summary["deadline_misses"] >= 0 and summary["skipped_ticks"] >= 0
+    assert summary["longest_miss_streak"] >= 0
+    assert summary["hardware"]["packets_received"] > 0
+    _check_log_and_replay(code, out, summary, log, tmp_path, runner)
+
+
+@pytest.mark.parametrize("event", ["stall", "interrupt"])
+def test_a_stall_trips_overrun_and_ctrl_c_stops(built, virtual_stage, tmp_path, runner, event):
+    """SIGSTOP for 150 ms: releases skipped, the overrun policy trips; SIGINT: a stop."""
+    code, out, _ = built("pid")
+    host, port = virtual_stage.address
+    log = tmp_path / "run.bin"
+    proc = subprocess.Popen([str(out / code.program), "--hw", loopback_url(host, port), "--log",
+                             str(log)], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True)  # fmt: skip
+    try:
+        line = proc.stderr.readline()  # a priority line may come first: none asked here
+        assert line.startswith(f"{code.program}: running"), line
+        time.sleep(0.3)
+        if event == "stall":
+            proc.send_signal(signal.SIGSTOP)
+            time.sleep(0.15)
+            proc.send_signal(signal.SIGCONT)
+        else:
+            proc.send_signal(signal.SIGINT)
+        stdout, stderr = proc.communicate(timeout=30)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    summary = json.loads([x for x in stdout.splitlines() if x.startswith("{")][-1])
+    if event == "stall":
+        assert proc.returncode == 1, stderr
+        assert summary["trip_reason"] in STALL_TRIPS
+        if summary["trip_time"] > 0.3:  # not a load-explained trip before the stall (~0.28 s)
+            assert summary["skipped_ticks"] >= 10 and summary["longest_miss_streak"] >= 10
+            assert summary["deadline_misses"] >= 1
+    else:
+        assert proc.returncode in (130, 1), stderr
+        if proc.returncode == 1:  # a load-explained trip came first
+            assert summary["trip_reason"] in STALL_TRIPS
+        else:
+            assert summary["status"] == "interrupted"
+            assert summary["trip_reason"] == "STOP_REQUESTED"
+    assert summary["samples"] < code.samples
+    _check_log_and_replay(code, out, summary, log, tmp_path, runner)
+
+
+# --- bad input ---
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["--rate", "2e5"], "--rate"),
+        (["--rate", "0"], "--rate"),
+        (["--rate", "-5"], "--rate"),
+        (["--rate", "fast"], "--rate"),
+        (["--rate", "500"], "generated for 1000 Hz"),
+        (["--hw", "udp://127.0.0.1"], "--hw"),
+        (["--hw", "udp://127.0.0.1:0"], "port in 1-65535"),
+        (["--hw", "udp://127.0.0.1:70000"], "port in 1-65535"),
+        (["--hw", "tcp://127.0.0.1:5555"], "udp://"),
+        (["--hw", "udp://:5555"], "--hw"),
+        (["--hw", "udp://192.0.2.1:5555"], "not a loopback address"),
+        (["--max-consecutive-misses", "-1"], "0-1000000"),
+        (["--priority", "0"], "--priority"),
+        (["--cpu", "100000"], "--cpu"),
+        (["--duration", "0"], "--duration"),
+        (["--duration", "60"], "regenerate with a longer --duration"),
+        (["--bogus"], "unknown option --bogus"),
+    ],
+)
+def test_the_program_refuses_bad_input(built, args, message):
+    code, out, _ = built("pid")
+    proc = subprocess.run([str(out / code.program), *args], capture_output=True, text=True,
+                          timeout=30)  # fmt: skip
+    assert proc.returncode == 2, proc.stdout + proc.stderr
+    assert message in proc.stderr
+    assert proc.stdout == ""
+
+
+def test_the_program_without_hardware_fails_clearly(built):
+    code, out, _ = built("pid")
+    import socket
+
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:  # a port nobody serves
+        s.bind((LOOPBACK, 0))
+        port = s.getsockname()[1]
+        proc = subprocess.run([str(out / code.program), "--hw", loopback_url(LOOPBACK, port),
+                               "--connect-timeout", "0.3"], capture_output=True, text=True,
+                              timeout=30)  # fmt: skip
+    assert proc.returncode == 2
+    assert "no position packet" in proc.stderr
+
+
+@pytest.mark.skipif(shutil.which("setpriv") is None, reason="needs setpriv (util-linux)")
+def test_a_refused_priority_is_a_warning_and_the_run_goes_on(built):
+    code, out, _ = built("pid")
+    # without CAP_SYS_NICE (and RLIMIT_RTPRIO 0, the default) SCHED_FIFO is refused
+    proc = subprocess.run(["setpriv", "--bounding-set", "-sys_nice", str(out / code.program),
+                           "--priority", "50", "--hw", "udp://127.0.0.1:9",
+                           "--connect-timeout", "0.2"], capture_output=True, text=True,
+                          timeout=30)  # fmt: skip
+    if "SCHED_FIFO priority 50" in proc.stderr:  # RLIMIT_RTPRIO allows it here
+        return
+    assert "warning: --priority 50: the OS refused SCHED_FIFO" in proc.stderr
+    assert "running without it" in proc.stderr
+    assert "no position packet" in proc.stderr  # it went on to connect
+    assert proc.returncode == 2
+
+
+def test_the_tests_use_loopback_only():
+    with pytest.raises(AssertionError, match=r"127\.0\.0\.1"):
+        loopback_url("192.0.2.1", 5555)
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["nope", "--runner"], "CONTROLLER"),
+        (["pid", "--runner", "--rate", "200000"], "--rate"),
+        (["pid", "--runner", "--rate", "0"], "--rate"),
+        (["pid", "--runner", "--rate", "-1"], "--rate"),
+        (["pid", "--runner", "--hw", "udp://127.0.0.1"], "--hw"),
+        (["pid", "--runner", "--hw", "udp://127.0.0.1:65536"], "port in 1-65535"),
+        (["pid", "--runner", "--hw", "http://127.0.0.1:5555"], "udp://"),
+        (["pid", "--runner", "--max-consecutive-misses", "-1"], "--max-consecutive-misses"),
+        (["pid", "--runner", "--float32"], "--float32"),
+        (["pid", "--runner", "--duration", "0"], "--duration"),
+        (["pid", "--rate", "1000"], "give --runner"),
+    ],
+)
+def test_the_cli_refuses_bad_input(runner, tmp_path, args, message):
+    out = tmp_path / "gen"
+    result = runner.invoke(app, ["codegen", *args, "--out", str(out)])
+    assert result.exit_code == 2, result.output
+    assert "error" in result.output and message in result.output
+    assert not out.exists()
+
+
+def test_the_cli_writes_the_runner_folder(runner, tmp_path, scenario_file):
+    out = tmp_path / "gen"
+    result = runner.invoke(app, ["codegen", "pid", "--runner", "--scenario", str(scenario_file),
+                              "--rate", "500", "--duration", "0.5", "--out", str(out)])  # fmt: skip
+    assert result.exit_code == 0, result.output
+    for name in ("pid.h", "pid.c", "sg_supervisor.h", "sg_supervisor.c", "sg_runner.c",
+                 "sg_runner_config.h", "Makefile", "reference.bin", "runner.json"):  # fmt: skip
+        assert (out / name).is_file(), name
+    record = json.loads((out / "runner.json").read_text())
+    assert record["rate"] == 500.0 and record["samples"] == 250
+    assert read_runner_table(out / "reference.bin")[1].shape == (250, 3)
+
+
+def test_runner_log_refuses_what_is_not_a_log(runner, tmp_path):
+    bad = tmp_path / "x.bin"
+    bad.write_bytes(b"hello")
+    result = runner.invoke(app, ["runner-log", str(bad), "--out", str(tmp_path / "x.parquet")])
+    assert result.exit_code == 2 and "not a runner table" in result.output
