@@ -34,7 +34,10 @@ from servogantry.models.parameters import Axis, Disturbance, Sensor
 from servogantry.simulation.engine.integrator import Integrator
 
 TS = 1e-4
-SCHEMES = {"rk4x10": Integrator(), "dp5x1": Integrator(method="dp5", substeps=1)}
+SCHEMES = {
+    "rk4x10": Integrator(method="rk4", substeps=10),
+    "dp5x1": Integrator(method="dp5", substeps=1),
+}
 ATOL = [1e-16, 1e-14, 1e-18]  # [y, y', z]: below rtol x each state's magnitude
 
 
