@@ -1,14 +1,26 @@
 """Real-time loop timing: rate achieved, jitter p50/p99/max and deadline misses.
 
-Runs ``servogantry virtual-hw`` and ``servogantry realtime`` as two processes on
-127.0.0.1 (the path a user runs), at 1 kHz and at increasing rates, and prints
-one JSON line per rate, then a JSON summary naming the highest rate the loop
-sustains: achieved rate within 0.5 % of the request and deadline misses at most
-0.1 % of the samples. The virtual hardware samples at ``max(2 kHz, rate)``
-(capped at 10 kHz). The supervisor limits are wide (a timing benchmark must not
-stop on a following error).
+Runs a control loop against a virtual stage as two processes on 127.0.0.1 (the
+path a user runs), at increasing rates, and prints one JSON line per rate, then
+a JSON summary naming the highest rate the loop sustains: achieved rate within
+0.5 % of the request and deadline misses at most 0.1 % of the samples.
+
+- ``--loop python``: ``servogantry realtime`` (the Python loop); ``--loop c``:
+  the generated C runner (``servogantry codegen pid --runner``, built with its
+  Makefile, one folder per rate).
+- ``--stage python``: ``servogantry virtual-hw``, sampling at ``max(2 kHz,
+  rate)`` capped at 10 kHz; ``--stage c``: ``virtual-hw --backend c`` at
+  ``max(2 kHz, rate)``.
+- ``--busy N``: N busy-loop neighbour processes run through each measurement
+  (``--busy 2``: both cores of a 2-core machine busy).
+
+The supervisor limits are wide and the overrun trip is off
+(``--max-consecutive-misses 0``): a timing benchmark must not stop on a
+following error or a missed deadline. ``max_error_um`` is the tracking error of
+the PID (20 Hz) on the 1 mm, 0.5 Hz sine.
 
     python benchmarks/realtime_jitter.py [--duration 10] [--rates 1000,2000,5000,10000,20000]
+        [--loop python|c] [--stage python|c] [--busy 0]
 """
 
 from __future__ import annotations
@@ -36,27 +48,49 @@ RATE_TOL = 0.005
 MISS_TOL = 0.001
 
 
-def run_rate(rate: float, duration: float, scenario: Path) -> dict:
-    hw_rate = min(max(2000.0, rate), 10000.0)
+def start_stage(stage: str, rate: float, scenario: Path) -> tuple[subprocess.Popen, int, float]:
+    """The virtual stage's process, its port and its sample rate [Hz]."""
+    hw_rate = max(2000.0, rate) if stage == "c" else min(max(2000.0, rate), 10000.0)
     hw = subprocess.Popen(
         [*CLI, "virtual-hw", "--port", "0", "--host", "127.0.0.1", "--rate", str(hw_rate),
-         "--scenario", str(scenario), "--exit-on-bye"],
+         "--scenario", str(scenario), "--exit-on-bye", *(["--backend", "c"] if stage == "c"
+                                                          else [])],
         stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
     )  # fmt: skip
+    line = hw.stdout.readline()
+    m = re.search(r"udp://127\.0\.0\.1:(\d+)", line)
+    if not m:
+        hw.kill()
+        raise RuntimeError(f"virtual-hw --backend {stage} did not start: {line}")
+    return hw, int(m.group(1)), hw_rate
+
+
+def build_runner(rate: float, duration: float, scenario: Path, folder: Path) -> Path:
+    """The C runner for ``rate``, generated and built in ``folder``; its program."""
+    subprocess.run(
+        [*CLI, "codegen", "pid", "--runner", "--out", str(folder), "--scenario", str(scenario),
+         "--rate", str(rate), "--duration", str(duration)],
+        check=True, capture_output=True, text=True,
+    )  # fmt: skip
+    subprocess.run(["make", "-C", str(folder)], check=True, capture_output=True, text=True)
+    return folder / "pid_runner"
+
+
+def run_rate(rate: float, duration: float, scenario: Path, loop: str, stage: str,
+             runner: Path | None) -> dict:  # fmt: skip
+    hw, port, hw_rate = start_stage(stage, rate, scenario)
+    address = f"udp://127.0.0.1:{port}"
     try:
-        line = hw.stdout.readline()
-        m = re.search(r"udp://127\.0\.0\.1:(\d+)", line)
-        if not m:
-            raise RuntimeError(f"virtual-hw did not start: {line}")
-        out = subprocess.run(
-            [*CLI, "realtime", str(scenario), "--hw", f"udp://127.0.0.1:{m.group(1)}",
-             "--rate", str(rate), "--duration", str(duration), "--json",
-             "--max-consecutive-misses", "0"],  # measure the timing: no OVERRUN trip
-            capture_output=True, text=True, timeout=duration + 300,
-        )  # fmt: skip
+        if loop == "c":
+            command = [str(runner), "--hw", address, "--max-consecutive-misses", "0"]
+        else:
+            command = [*CLI, "realtime", str(scenario), "--hw", address, "--rate", str(rate),
+                       "--duration", str(duration), "--json",
+                       "--max-consecutive-misses", "0"]  # fmt: skip
+        out = subprocess.run(command, capture_output=True, text=True, timeout=duration + 300)
         lines = [x for x in out.stdout.splitlines() if x.startswith("{")]
         if not lines:
-            raise RuntimeError(f"realtime failed (rc {out.returncode}): {out.stderr}")
+            raise RuntimeError(f"{loop} loop failed (rc {out.returncode}): {out.stderr}")
         s = json.loads(lines[-1])
     finally:
         try:
@@ -70,6 +104,8 @@ def run_rate(rate: float, duration: float, scenario: Path) -> dict:
         and s["status"] == "finished"
     )
     return {
+        "loop": loop,
+        "stage": stage,
         "rate": rate,
         "hw_rate": hw_rate,
         "duration": duration,
@@ -94,6 +130,11 @@ def main() -> None:
     parser.add_argument("--duration", type=float, default=10.0, help="seconds per rate")
     parser.add_argument("--rates", default="1000,2000,5000,10000,15000,20000,30000",
                         help="comma-separated loop rates [Hz]")  # fmt: skip
+    parser.add_argument("--loop", choices=("python", "c"), default="python")
+    parser.add_argument("--stage", choices=("python", "c"), default="python")
+    parser.add_argument("--busy", type=int, default=0, help="busy-loop neighbour processes")
+    parser.add_argument("--all-rates", action="store_true",
+                        help="every rate (default: stop after two unsustained)")  # fmt: skip
     args = parser.parse_args()
     rates = [float(r) for r in args.rates.split(",")]
     results = []
@@ -102,16 +143,30 @@ def main() -> None:
         scenario.write_text(SCENARIO)
         failures = 0
         for rate in rates:
-            started = time.perf_counter()
-            r = run_rate(rate, args.duration, scenario)
+            runner = None
+            if args.loop == "c":
+                runner = build_runner(rate, args.duration, scenario, Path(tmp) / f"runner-{rate:g}")
+            neighbours = [subprocess.Popen([sys.executable, "-c", "while True: pass"])
+                          for _ in range(args.busy)]  # fmt: skip
+            try:
+                started = time.perf_counter()
+                r = run_rate(rate, args.duration, scenario, args.loop, args.stage, runner)
+            finally:
+                for p in neighbours:
+                    p.kill()
+                    p.wait()
+            r["busy_neighbours"] = args.busy
             r["wall_seconds"] = round(time.perf_counter() - started, 1)
             print(json.dumps(r), flush=True)
             results.append(r)
             failures = 0 if r["sustained"] else failures + 1
-            if failures == 2:  # two rates in a row not sustained: stop climbing
+            if failures == 2 and not args.all_rates:  # two in a row not sustained: stop climbing
                 break
     sustained = [r for r in results if r["sustained"]]
     summary = {
+        "loop": args.loop,
+        "stage": args.stage,
+        "busy_neighbours": args.busy,
         "at_1kHz": next((r for r in results if r["rate"] == 1000.0), None),
         "highest_sustained": max(sustained, key=lambda r: r["rate"]) if sustained else None,
         "criteria": {"rate_within": RATE_TOL, "misses_at_most": MISS_TOL},
