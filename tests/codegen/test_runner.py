@@ -453,6 +453,8 @@ def test_the_tests_use_loopback_only():
         (["pid", "--runner", "--max-consecutive-misses", "-1"], "--max-consecutive-misses"),
         (["pid", "--runner", "--float32"], "--float32"),
         (["pid", "--runner", "--duration", "0"], "--duration"),
+        (["pid", "--runner", "--axis", "y"], "has one axis"),
+        (["pid", "--runner", "--axis", "z"], "--axis"),
         (["pid", "--rate", "1000"], "give --runner"),
     ],
 )
@@ -482,3 +484,19 @@ def test_runner_log_refuses_what_is_not_a_log(runner, tmp_path):
     bad.write_bytes(b"hello")
     result = runner.invoke(app, ["runner-log", str(bad), "--out", str(tmp_path / "x.parquet")])
     assert result.exit_code == 2 and "not a runner table" in result.output
+
+
+def test_a_gantry_runner_drives_one_axis_of_the_path():
+    from servogantry.realtime.supervisor import SupervisorConfig
+    from servogantry.simulation.scenario import load_scenario
+
+    sc = load_scenario("circle")
+    T = 1e-3
+    t = np.arange(500) * T
+    path = sc.trajectory.sample(t)
+    for axis, i, stage in (("x", 0, sc.axis), ("y", 1, sc.axis_y)):
+        code = build_runner("pid", "circle", rate=1000.0, duration=0.5, axis=axis)
+        np.testing.assert_array_equal(code.reference, path[:, i, :])
+        np.testing.assert_array_equal(code.supervisor_params,
+                                      SupervisorConfig().to_array(T, stage))  # fmt: skip
+        assert code.record["axis"] == axis

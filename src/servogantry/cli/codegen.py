@@ -126,6 +126,7 @@ def build_runner(
     name: str | None = None,
     hw: str = "udp://127.0.0.1:5555",
     max_consecutive_misses: int = 10,
+    axis: str = "x",
 ):
     """The runner of a controller for a scenario and a rate (``codegen --runner``).
 
@@ -142,7 +143,8 @@ def build_runner(
         A name of ``servogantry.controllers.CONTROLLERS`` with a C kernel; its
         gains from the scenario's ``gains:``.
     scenario : str or Path
-        Built-in name or YAML file (one axis; optional ``supervisor:`` section).
+        Built-in name or YAML file (optional ``supervisor:`` section); of a
+        gantry scenario, the runner drives one axis (``axis``).
     rate : float
         Loop rate [Hz], in (0, 100 000].
     duration : float, optional
@@ -155,6 +157,9 @@ def build_runner(
         Default hardware address ``udp://HOST:PORT`` of the program.
     max_consecutive_misses : int
         Default OVERRUN limit of the program (0-1 000 000; 0: never).
+    axis : {"x", "y"}
+        The axis of a gantry scenario: its stage, nominal model, supervisor
+        limits and its component of the path; a one-axis scenario has ``x`` only.
 
     Returns
     -------
@@ -202,8 +207,12 @@ def build_runner(
     sc, config = load_supervised_scenario(scenario)
     if params is not None:
         sc = apply_parameter_file(sc, params)
-    if sc.is_gantry:
-        raise ParameterError(f"scenario {sc.name!r} has a 2-D trajectory: the runner runs one axis")
+    if axis not in ("x", "y"):
+        raise ParameterError(f"--axis = {axis!r}: must be x or y")
+    if axis == "y" and not sc.is_gantry:
+        raise ParameterError(f"--axis y: scenario {sc.name!r} has one axis (x)")
+    suffix = "_y" if axis == "y" else ""
+    stage = getattr(sc, f"axis{suffix}")
     run_time = sc.duration if duration is None else duration
     if not (isinstance(run_time, int | float) and math.isfinite(run_time) and run_time > 0):
         raise ParameterError(f"--duration = {run_time!r}: must be a finite number > 0 s")
@@ -212,9 +221,11 @@ def build_runner(
         raise ParameterError(f"--duration = {run_time!r} s is shorter than one period 1/rate")
     T = 1.0 / rate
     ctx = ControlContext(
-        Ts=T, axis=sc.nominal_axis or sc.axis, friction=sc.nominal_friction or sc.friction
+        Ts=T,
+        axis=getattr(sc, f"nominal_axis{suffix}") or stage,
+        friction=getattr(sc, f"nominal_friction{suffix}") or getattr(sc, f"friction{suffix}"),
     )
-    source = {"scenario": sc.name, "rate": rate, "runner": True}
+    source = {"scenario": sc.name, "rate": rate, "runner": True, "axis": axis}
     if params is not None:
         source["parameter_file"] = str(params)
     spec = SupervisorSpec(
@@ -222,7 +233,7 @@ def build_runner(
         trip=supervisor_trip,
         param_layout=PARAM_LAYOUT,
         state_layout=STATE_LAYOUT,
-        params=config.to_array(T, sc.axis),
+        params=config.to_array(T, stage),
         initial_state=initial_state(),
         reasons=tuple((int(r), r.name, r.message) for r in TripReason),
         stop_code=int(TripReason.STOP_REQUESTED),
@@ -233,7 +244,9 @@ def build_runner(
                hint="give a shorter --duration")  # fmt: skip
     code = generate(sc.controller(controller), ctx, name=name, source=source)
     reference = sc.trajectory.sample(np.arange(n) * T)
-    record = {"supervisor": config.model_dump(mode="json")}
+    if sc.is_gantry:  # (n, 2, 3): this axis' position, velocity, acceleration
+        reference = np.ascontiguousarray(reference[:, 1 if axis == "y" else 0, :])
+    record = {"supervisor": config.model_dump(mode="json"), "axis": axis}
     if params is not None:
         record["parameter_file"] = str(params)
     return generate_runner(code, spec, reference, rate=rate, scenario=sc.name, hw=hw,
@@ -249,8 +262,6 @@ def _runner(controller, out, params, scenario, float32, axis, name, rate, durati
 
     if float32:
         _fail("--float32: the runner is float64 (its supervisor and log are); drop --float32")
-    if axis != "x":
-        _fail("--axis y: the runner runs one axis (a one-axis scenario's x)")
     if max_consecutive_misses is None:
         max_consecutive_misses = DEFAULT_MAX_CONSECUTIVE_MISSES
     try:
@@ -263,6 +274,7 @@ def _runner(controller, out, params, scenario, float32, axis, name, rate, durati
             name=name,
             hw=DEFAULT_HW if hw is None else hw,
             max_consecutive_misses=max_consecutive_misses,
+            axis=axis,
         )
     except (ParameterError, TranslationError) as err:
         _fail(str(err))
