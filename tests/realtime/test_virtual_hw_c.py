@@ -24,6 +24,7 @@ from text import flat
 from typer.testing import CliRunner
 
 from servogantry.cli.main import app
+from servogantry.codegen import stage as c_stage
 from servogantry.codegen.build import STRICT_FLAGS
 from servogantry.models.friction import Stribeck
 from servogantry.models.parameters import Disturbance
@@ -50,18 +51,23 @@ def sine():
     return load_supervised_scenario("sine")[0]
 
 
+def _build(stage, out):
+    """The CLI's composition: the realtime side's values, the codegen side's build."""
+    return c_stage.build_stage(**c_backend.c_stage_values(stage), out=out)
+
+
 @pytest.fixture(scope="module")
 def program(sine, tmp_path_factory):
-    return c_backend.build_stage(VirtualStage(sine), out=tmp_path_factory.mktemp("c_stage"))
+    return _build(VirtualStage(sine), tmp_path_factory.mktemp("c_stage"))
 
 
 # --- build ----------------------------------------------------------------------------------------
 
 
 def test_generated_c_builds_warning_free(program):
-    source = program.parent / c_backend.SOURCE_NAME
+    source = program.parent / c_stage.SOURCE_NAME
     proc = subprocess.run(
-        ["gcc", *STRICT_FLAGS, *c_backend.C_FLAGS, "-fsyntax-only", str(source)],
+        ["gcc", *STRICT_FLAGS, *c_stage.C_FLAGS, "-fsyntax-only", str(source)],
         capture_output=True,
         text=True,
     )
@@ -125,7 +131,7 @@ def test_replay_matches_the_python_stage(sine, program, tmp_path, which):
     # (-ffp-contract=off, numba without fastmath, exp and sin from the same libm): the
     # result is bit-exact here; the assertion allows 1e-12 relative for another libm.
     sc = sine if which == "sine" else _variant(sine)
-    exe = program if which == "sine" else c_backend.build_stage(VirtualStage(sc), out=tmp_path)
+    exe = program if which == "sine" else _build(VirtualStage(sc), tmp_path)
     events = _events(seed=3 if which == "sine" else 4)
     c = _replay(exe, events)
     py = _python(VirtualStage(sc), events)

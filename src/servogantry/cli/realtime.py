@@ -261,13 +261,15 @@ def _virtual_hw_c(stage, schedule, host, port, rate, out, command_timeout, sessi
                   duration, exit_on_bye) -> int:  # fmt: skip
     """``virtual-hw --backend c``: build the C stage, run it on a socket bound here."""
     from servogantry.codegen.build import CompilerError
+    from servogantry.codegen.stage import build_stage
     from servogantry.realtime.virtual_hw import c_backend
 
     c_backend.check_supported(stage, schedule)  # ParameterError: the caller fails with it
     if out is not None:
         check_output_path(out, "folder", "--out")
+    values = c_backend.c_stage_values(stage, command_timeout)
     try:
-        program = c_backend.build_stage(stage, out=out, command_timeout=command_timeout)
+        program = build_stage(**values, out=out)
     except (CompilerError, OSError) as err:
         _fail(f"--backend c: cannot build the C stage: {err}")
     sock = c_backend.bind_socket(host, port)

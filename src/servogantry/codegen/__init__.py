@@ -6,8 +6,12 @@
   (:mod:`servogantry.codegen.translate`).
 - :func:`build`: compile with the machine's C compiler and load it (ctypes).
 - :func:`simulate_with_c`: the simulator with the compiled C controller in the loop.
-- :func:`controller_fmu`, :func:`plant_fmu`: FMI 2.0 co-simulation FMUs of a
-  controller and of the plant (:mod:`servogantry.codegen.fmu`).
+- :func:`controller_fmu`, :func:`plant_fmu`: FMI 2.0 and 3.0 co-simulation FMUs
+  of a controller and of the plant (:mod:`servogantry.codegen.fmu`).
+- :mod:`servogantry.codegen.runner`: the standalone C real-time runner of a
+  controller with its supervisor (docs/runner.md).
+- :mod:`servogantry.codegen.stage`: the virtual stage as a C program
+  (``virtual-hw --backend c``).
 
 See docs/codegen.md.
 """

@@ -3,7 +3,7 @@
 The plant C (types, friction translated from the simulator's numba source,
 right-hand side and the RK4 step with the simulator's sub-step rule) is
 :func:`servogantry.codegen.plant_c.plant_c`, shared with the C virtual
-stage (:mod:`servogantry.realtime.virtual_hw.c_backend`); this module wraps
+stage (:mod:`servogantry.codegen.stage`); this module wraps
 it as the ``sg_model`` of the FMI glue: one sample of ``Ts`` per step.
 
 Inputs ``command`` u [V] (clipped at ``axis.u_max`` as the amplifier) and

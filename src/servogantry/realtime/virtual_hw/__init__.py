@@ -33,8 +33,9 @@ Where each part lives:
   its compiled integrator ``advance_plant``;
 - :mod:`~servogantry.realtime.virtual_hw.simulated`: :class:`SimulatedHardware`;
 - :mod:`~servogantry.realtime.virtual_hw.server`: :class:`VirtualHardwareServer`;
-- :mod:`~servogantry.realtime.virtual_hw.c_backend`: the C stage (generate,
-  build, run), its C template in :mod:`~servogantry.realtime.virtual_hw.c_stage`.
+- :mod:`~servogantry.realtime.virtual_hw.c_backend`: the C stage's checks,
+  values and process; its C is generated and built by
+  :mod:`servogantry.codegen.stage`.
 """
 
 from servogantry.realtime.virtual_hw.server import VirtualHardwareServer

@@ -1,13 +1,16 @@
-"""The virtual stage in C (``servogantry virtual-hw --backend c``): generate, build, run.
+"""The virtual stage in C (``servogantry virtual-hw --backend c``): the realtime side.
 
-The plant is the C of :func:`servogantry.codegen.plant_c.plant_c` (the one
-the plant FMU is built from), with the parameters of a :class:`VirtualStage`
-baked in as exact literals; the server is the template of
-:mod:`~servogantry.realtime.virtual_hw.c_stage`: protocol version 2 as
+What the C stage supports (:func:`check_supported`), the plain values a
+:class:`VirtualStage` is generated from (:func:`c_stage_values`), its socket
+(:func:`bind_socket`) and process (:func:`run_stage`). The C itself is
+generated and built by :func:`servogantry.codegen.stage.build_stage` (the
+plant C of :mod:`servogantry.codegen.plant_c`, the one the plant FMU is
+built from): protocol version 2 as
 :class:`~servogantry.realtime.virtual_hw.VirtualHardwareServer` speaks it
 (sessions, REFUSE busy and version, zero-order hold, ENABLE, the drive's
 command watchdog, ``u_applied``), the stage advanced to absolute deadlines
-at its sample rate (``clock_nanosleep``, TIMER_ABSTIME).
+at its sample rate (``clock_nanosleep``, TIMER_ABSTIME). The CLI composes
+the two layers (:mod:`servogantry.cli.realtime`).
 
 Differences from the Python server: no fault injection and no encoder noise
 (refused: :func:`check_supported`); position packets carry the nominal
@@ -19,27 +22,16 @@ command is placed in the stage's time at its kernel receive time stamp.
 from __future__ import annotations
 
 import contextlib
-import hashlib
 import os
 import signal
 import socket
 import subprocess
-import tempfile
 import threading
 from pathlib import Path
 
-from servogantry.codegen.build import STRICT_FLAGS, run_compiler
-from servogantry.codegen.plant_c import AXIS_FIELDS, c_double, plant_c
 from servogantry.models.base import ParameterError
 from servogantry.realtime.faults import FaultSchedule
-from servogantry.realtime.virtual_hw.c_stage import TEMPLATE
 from servogantry.realtime.virtual_hw.stage import DEFAULT_COMMAND_TIMEOUT, VirtualStage
-
-#: Compiler flags of the stage (besides ``STRICT_FLAGS``): float64 operation for operation.
-C_FLAGS = ("-O2", "-ffp-contract=off")
-#: Name of the generated source and of the program.
-SOURCE_NAME = "virtual_stage.c"
-PROGRAM_NAME = "virtual_stage"
 
 
 def check_supported(stage: VirtualStage, faults: FaultSchedule | None = None) -> None:
@@ -65,12 +57,8 @@ def check_supported(stage: VirtualStage, faults: FaultSchedule | None = None) ->
         )
 
 
-def _literals(values) -> str:
-    return ", ".join(c_double(v) for v in values)
-
-
-def stage_source(stage: VirtualStage, command_timeout: float = DEFAULT_COMMAND_TIMEOUT) -> str:
-    """The C99 program of ``stage`` (server and replay modes, see ``c_stage``).
+def c_stage_values(stage: VirtualStage, command_timeout: float = DEFAULT_COMMAND_TIMEOUT) -> dict:
+    """The plain values the C stage is generated from (checked: :func:`check_supported`).
 
     Parameters
     ----------
@@ -82,91 +70,25 @@ def stage_source(stage: VirtualStage, command_timeout: float = DEFAULT_COMMAND_T
 
     Returns
     -------
-    str
+    dict
+        The keyword arguments of :func:`servogantry.codegen.stage.build_stage`
+        (and ``stage_source``): numbers, tuples, a name and the axis by field.
     """
     check_supported(stage)
-    axis = stage.scenario.axis
-    name = "".join(c if c.isalnum() or c in "-_. " else "?" for c in stage.scenario.name)
-    fields = {
-        "PLANT": plant_c("model"),
-        "SCENARIO": name,
-        "DP": _literals(stage.dp),
-        "AXIS": _literals(getattr(axis, n) for n in AXIS_FIELDS),
-        "FRICTION": _literals(stage.fp),
-        "SUBSTEPS": c_double(stage.scenario.integrator.as_rk4().substeps),  # the stage: RK4
-        "MAX_RATE_STEP": c_double(stage.max_rate_step),
-        "STEP": c_double(stage.step),
-        "FORCE_PER_VOLT": c_double(stage.ap[3]),
-        "U_MAX": c_double(stage.ap[4]),
-        "RESOLUTION": c_double(stage.resolution),
-        "INITIAL": _literals(stage.initial_state),
-        "COMMAND_TIMEOUT": c_double(command_timeout),
+    return {
+        "scenario": stage.scenario.name,
+        "axis": dict(stage.scenario.axis.model_dump()),
+        "friction": tuple(float(v) for v in stage.fp),
+        "disturbance": tuple(float(v) for v in stage.dp),
+        "substeps": stage.scenario.integrator.as_rk4().substeps,  # the stage: RK4
+        "max_rate_step": stage.max_rate_step,
+        "step": stage.step,
+        "force_per_volt": float(stage.ap[3]),
+        "u_max": float(stage.ap[4]),
+        "resolution": stage.resolution,
+        "initial_state": tuple(stage.initial_state),
+        "command_timeout": float(command_timeout),
     }
-    text = TEMPLATE
-    for key, value in fields.items():
-        text = text.replace(f"@@{key}@@", value)
-    return text
-
-
-def default_build_dir() -> Path:
-    """The cache folder of built stages: ``$XDG_CACHE_HOME/servogantry/virtual-hw-c``
-    (default ``~/.cache/...``), else one under the temporary folder."""
-    base = os.environ.get("XDG_CACHE_HOME") or (Path.home() / ".cache")
-    folder = Path(base) / "servogantry" / "virtual-hw-c"
-    try:
-        folder.mkdir(parents=True, exist_ok=True)
-    except OSError:
-        folder = Path(tempfile.gettempdir()) / f"servogantry-virtual-hw-c-{os.getuid()}"
-        folder.mkdir(parents=True, exist_ok=True)
-    return folder
-
-
-def build_stage(
-    stage: VirtualStage,
-    out: Path | None = None,
-    cc: str = "gcc",
-    command_timeout: float = DEFAULT_COMMAND_TIMEOUT,
-) -> Path:
-    """Generate and compile the C stage; the path of the program.
-
-    With ``out`` the source and program are written there (rebuilt when the
-    source changed); without, into a cache folder named by the source's hash
-    (:func:`default_build_dir`), built once.
-
-    Parameters
-    ----------
-    stage : VirtualStage
-        The stage.
-    out : Path, optional
-        Folder of ``virtual_stage.c`` and ``virtual_stage``.
-    cc : str
-        C compiler (gcc or compatible).
-    command_timeout : float
-        Default of the program's ``--command-timeout`` [s].
-
-    Returns
-    -------
-    Path
-
-    Raises
-    ------
-    CompilerError
-        No compiler, or it rejected the code.
-    """
-    source = stage_source(stage, command_timeout)
-    digest = hashlib.sha256(source.encode()).hexdigest()[:16]
-    folder = Path(out) if out is not None else default_build_dir() / digest
-    folder.mkdir(parents=True, exist_ok=True)
-    c_path, exe = folder / SOURCE_NAME, folder / PROGRAM_NAME
-    stamp = folder / f"{PROGRAM_NAME}.sha256"
-    if exe.is_file() and stamp.is_file() and stamp.read_text() == digest:
-        return exe
-    c_path.write_text(source)
-    tmp = folder / f".{PROGRAM_NAME}.{os.getpid()}"
-    run_compiler([*STRICT_FLAGS, *C_FLAGS, "-o", str(tmp), str(c_path), "-lm"], cc=cc)
-    os.replace(tmp, exe)
-    stamp.write_text(digest)
-    return exe
 
 
 def bind_socket(host: str, port: int) -> socket.socket:
@@ -213,7 +135,7 @@ def run_stage(
     Parameters
     ----------
     program : Path
-        From :func:`build_stage`.
+        From :func:`servogantry.codegen.stage.build_stage`.
     sock : socket.socket
         Bound UDP socket (:func:`bind_socket`).
     rate : float

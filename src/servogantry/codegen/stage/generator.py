@@ -1,0 +1,164 @@
+"""The C program of the virtual stage: its source from plain values, and its build.
+
+The template ``templates/virtual_stage.c`` is completed by :func:`stage_source`:
+``@@PLANT@@`` is the plant C of :func:`servogantry.codegen.plant_c.plant_c`
+(``"model"`` flavour), the other ``@@NAME@@`` fields are the stage's
+parameters as exact C literals. The program has two modes:
+
+- server (``--fd N`` or ``--host H --port P``): protocol version 2 of
+  :mod:`servogantry.realtime.protocol` on UDP, one session at a time, the
+  stage advanced to absolute deadlines ``origin + k / rate`` (CLOCK_MONOTONIC,
+  ``clock_nanosleep`` with TIMER_ABSTIME); the kernel's receive time stamp of
+  each command places it in the stage's time (takes effect on arrival);
+- replay (``--replay``): events on stdin, one per line, ``C t u flags`` (a
+  command at stage time ``t`` [s]), ``S t`` (a sample: prints ``t y
+  u_applied x1 x2 z enabled friction_force`` with 17 significant digits),
+  ``R`` (reset): the same stage code without a clock, for tests.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import tempfile
+from collections.abc import Mapping, Sequence
+from importlib import resources
+from pathlib import Path
+
+from servogantry.codegen.build import STRICT_FLAGS, run_compiler
+from servogantry.codegen.plant_c import AXIS_FIELDS, c_double, plant_c
+
+#: Compiler flags of the stage (besides ``STRICT_FLAGS``): float64 operation for operation.
+C_FLAGS = ("-O2", "-ffp-contract=off")
+#: Name of the generated source (and of the template) and of the program.
+SOURCE_NAME = "virtual_stage.c"
+PROGRAM_NAME = "virtual_stage"
+
+
+def _template() -> str:
+    return resources.files(__package__).joinpath("templates", SOURCE_NAME).read_text("utf-8")
+
+
+def _literals(values) -> str:
+    return ", ".join(c_double(v) for v in values)
+
+
+def stage_source(
+    *,
+    scenario: str,
+    axis: Mapping[str, float],
+    friction: Sequence[float],
+    disturbance: Sequence[float],
+    substeps: float,
+    max_rate_step: float,
+    step: float,
+    force_per_volt: float,
+    u_max: float,
+    resolution: float,
+    initial_state: Sequence[float],
+    command_timeout: float,
+) -> str:
+    """The C99 program of the stage (server and replay modes).
+
+    Parameters
+    ----------
+    scenario : str
+        Name shown by the program (characters outside ``[A-Za-z0-9-_. ]``
+        become ``?``).
+    axis : Mapping[str, float]
+        The axis parameters by name (at least those of ``plant_c.AXIS_FIELDS``).
+    friction, disturbance : Sequence[float]
+        Packed friction and disturbance (``to_array`` layouts).
+    substeps : float
+        RK4 sub-steps per step, at least.
+    max_rate_step : float
+        Sub-step rule of the RK4 (``Integrator.max_rate_step``).
+    step : float
+        Longest RK4 step [s].
+    force_per_volt, u_max : float
+        ``K_F K_u`` [N/V] and the command saturation [V].
+    resolution : float
+        Encoder resolution [m] (0: none).
+    initial_state : Sequence[float]
+        ``x1 x2 z`` at a session's start.
+    command_timeout : float
+        Default of the program's ``--command-timeout`` [s].
+
+    Returns
+    -------
+    str
+    """
+    name = "".join(c if c.isalnum() or c in "-_. " else "?" for c in scenario)
+    fields = {
+        "PLANT": plant_c("model"),
+        "SCENARIO": name,
+        "DP": _literals(disturbance),
+        "AXIS": _literals(axis[n] for n in AXIS_FIELDS),
+        "FRICTION": _literals(friction),
+        "SUBSTEPS": c_double(substeps),
+        "MAX_RATE_STEP": c_double(max_rate_step),
+        "STEP": c_double(step),
+        "FORCE_PER_VOLT": c_double(force_per_volt),
+        "U_MAX": c_double(u_max),
+        "RESOLUTION": c_double(resolution),
+        "INITIAL": _literals(initial_state),
+        "COMMAND_TIMEOUT": c_double(command_timeout),
+    }
+    text = _template()
+    for key, value in fields.items():
+        text = text.replace(f"@@{key}@@", value)
+    return text
+
+
+def default_build_dir() -> Path:
+    """The cache folder of built stages: ``$XDG_CACHE_HOME/servogantry/virtual-hw-c``
+    (default ``~/.cache/...``), else one under the temporary folder."""
+    base = os.environ.get("XDG_CACHE_HOME") or (Path.home() / ".cache")
+    folder = Path(base) / "servogantry" / "virtual-hw-c"
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError:
+        folder = Path(tempfile.gettempdir()) / f"servogantry-virtual-hw-c-{os.getuid()}"
+        folder.mkdir(parents=True, exist_ok=True)
+    return folder
+
+
+def build_stage(*, out: Path | None = None, cc: str = "gcc", **values) -> Path:
+    """Generate and compile the C stage; the path of the program.
+
+    With ``out`` the source and program are written there (rebuilt when the
+    source changed); without, into a cache folder named by the source's hash
+    (:func:`default_build_dir`), built once.
+
+    Parameters
+    ----------
+    out : Path, optional
+        Folder of ``virtual_stage.c`` and ``virtual_stage``.
+    cc : str
+        C compiler (gcc or compatible).
+    **values
+        The keyword arguments of :func:`stage_source`.
+
+    Returns
+    -------
+    Path
+
+    Raises
+    ------
+    CompilerError
+        No compiler, or it rejected the code.
+    """
+    source = stage_source(**values)
+    digest = hashlib.sha256(source.encode()).hexdigest()[:16]
+    folder = Path(out) if out is not None else default_build_dir() / digest
+    folder.mkdir(parents=True, exist_ok=True)
+    c_path, exe = folder / SOURCE_NAME, folder / PROGRAM_NAME
+    stamp = folder / f"{PROGRAM_NAME}.sha256"
+    if exe.is_file() and stamp.is_file() and stamp.read_text() == digest:
+        return exe
+    c_path.write_text(source)
+    tmp = folder / f".{PROGRAM_NAME}.{os.getpid()}"
+    run_compiler([*STRICT_FLAGS, *C_FLAGS, "-o", str(tmp), str(c_path), "-lm"], cc=cc)
+    os.replace(tmp, exe)
+    stamp.write_text(digest)
+    return exe
