@@ -3,7 +3,7 @@
 Runs a control loop against a virtual stage as two processes on 127.0.0.1 (the
 path a user runs), at increasing rates, and prints one JSON line per rate, then
 a JSON summary naming the highest rate the loop sustains: achieved rate within
-0.5 % of the request and deadline misses at most 0.1 % of the samples.
+0.5 % of the request and at least 99.9 % of the deadlines met.
 
 - ``--loop python``: ``servogantry realtime`` (the Python loop); ``--loop c``:
   the generated C runner (``servogantry codegen pid --runner``, built with its
@@ -13,6 +13,12 @@ a JSON summary naming the highest rate the loop sustains: achieved rate within
   ``max(2 kHz, rate)``.
 - ``--busy N``: N busy-loop neighbour processes run through each measurement
   (``--busy 2``: both cores of a 2-core machine busy).
+- ``--priority P``: the loop at SCHED_FIFO priority P with its memory locked,
+  the stage under ``chrt -f P-1`` (needs the right to use real-time
+  priorities).
+
+``deadlines_met`` is the fraction of releases whose command left before the
+next release (a late sample and a skipped release are both missed).
 
 The supervisor limits are wide and the overrun trip is off
 (``--max-consecutive-misses 0``): a timing benchmark must not stop on a
@@ -20,7 +26,7 @@ following error or a missed deadline. ``max_error_um`` is the tracking error of
 the PID (20 Hz) on the 1 mm, 0.5 Hz sine.
 
     python benchmarks/realtime_jitter.py [--duration 10] [--rates 1000,2000,5000,10000,20000]
-        [--loop python|c] [--stage python|c] [--busy 0]
+        [--loop python|c] [--stage python|c] [--busy 0] [--priority 0] [--all-rates]
 """
 
 from __future__ import annotations
@@ -48,11 +54,14 @@ RATE_TOL = 0.005
 MISS_TOL = 0.001
 
 
-def start_stage(stage: str, rate: float, scenario: Path) -> tuple[subprocess.Popen, int, float]:
-    """The virtual stage's process, its port and its sample rate [Hz]."""
+def start_stage(stage: str, rate: float, scenario: Path,
+                priority: int) -> tuple[subprocess.Popen, int, float]:  # fmt: skip
+    """The virtual stage's process (under ``chrt -f priority`` if > 0), its port and
+    its sample rate [Hz]."""
     hw_rate = max(2000.0, rate) if stage == "c" else min(max(2000.0, rate), 10000.0)
+    chrt = ["chrt", "-f", str(priority)] if priority > 0 else []
     hw = subprocess.Popen(
-        [*CLI, "virtual-hw", "--port", "0", "--host", "127.0.0.1", "--rate", str(hw_rate),
+        [*chrt, *CLI, "virtual-hw", "--port", "0", "--host", "127.0.0.1", "--rate", str(hw_rate),
          "--scenario", str(scenario), "--exit-on-bye", *(["--backend", "c"] if stage == "c"
                                                           else [])],
         stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
@@ -77,16 +86,17 @@ def build_runner(rate: float, duration: float, scenario: Path, folder: Path) -> 
 
 
 def run_rate(rate: float, duration: float, scenario: Path, loop: str, stage: str,
-             runner: Path | None) -> dict:  # fmt: skip
-    hw, port, hw_rate = start_stage(stage, rate, scenario)
+             runner: Path | None, priority: int = 0) -> dict:  # fmt: skip
+    hw, port, hw_rate = start_stage(stage, rate, scenario, priority - 1 if priority else 0)
     address = f"udp://127.0.0.1:{port}"
+    rt = ["--priority", str(priority), "--lock-memory"] if priority > 0 else []
     try:
         if loop == "c":
-            command = [str(runner), "--hw", address, "--max-consecutive-misses", "0"]
+            command = [str(runner), "--hw", address, "--max-consecutive-misses", "0", *rt]
         else:
             command = [*CLI, "realtime", str(scenario), "--hw", address, "--rate", str(rate),
                        "--duration", str(duration), "--json",
-                       "--max-consecutive-misses", "0"]  # fmt: skip
+                       "--max-consecutive-misses", "0", *rt]  # fmt: skip
         out = subprocess.run(command, capture_output=True, text=True, timeout=duration + 300)
         lines = [x for x in out.stdout.splitlines() if x.startswith("{")]
         if not lines:
@@ -98,9 +108,10 @@ def run_rate(rate: float, duration: float, scenario: Path, loop: str, stage: str
         except subprocess.TimeoutExpired:
             hw.terminate()
             hw.wait()
+    met = 1.0 - (s["deadline_misses"] + s["skipped_ticks"]) / max(1, s["ticks"])
     sustained = (
         s["rate_achieved"] >= (1 - RATE_TOL) * rate
-        and s["deadline_misses"] <= MISS_TOL * s["samples"]
+        and met >= 1.0 - MISS_TOL
         and s["status"] == "finished"
     )
     return {
@@ -120,6 +131,9 @@ def run_rate(rate: float, duration: float, scenario: Path, loop: str, stage: str
         "deadline_misses": s["deadline_misses"],
         "skipped_ticks": s["skipped_ticks"],
         "longest_miss_streak": s["longest_miss_streak"],
+        # releases with their command out before the next one (late samples and
+        # skipped releases are both missed)
+        "deadlines_met": met,
         "max_error_um": s["max_error"] * 1e6,
         "sustained": sustained,
     }
@@ -133,6 +147,8 @@ def main() -> None:
     parser.add_argument("--loop", choices=("python", "c"), default="python")
     parser.add_argument("--stage", choices=("python", "c"), default="python")
     parser.add_argument("--busy", type=int, default=0, help="busy-loop neighbour processes")
+    parser.add_argument("--priority", type=int, default=0,
+                        help="SCHED_FIFO priority of the loop; 0: none")  # fmt: skip
     parser.add_argument("--all-rates", action="store_true",
                         help="every rate (default: stop after two unsustained)")  # fmt: skip
     args = parser.parse_args()
@@ -150,12 +166,14 @@ def main() -> None:
                           for _ in range(args.busy)]  # fmt: skip
             try:
                 started = time.perf_counter()
-                r = run_rate(rate, args.duration, scenario, args.loop, args.stage, runner)
+                r = run_rate(rate, args.duration, scenario, args.loop, args.stage, runner,
+                             args.priority)  # fmt: skip
             finally:
                 for p in neighbours:
                     p.kill()
                     p.wait()
             r["busy_neighbours"] = args.busy
+            r["priority"] = args.priority
             r["wall_seconds"] = round(time.perf_counter() - started, 1)
             print(json.dumps(r), flush=True)
             results.append(r)
@@ -167,9 +185,10 @@ def main() -> None:
         "loop": args.loop,
         "stage": args.stage,
         "busy_neighbours": args.busy,
+        "priority": args.priority,
         "at_1kHz": next((r for r in results if r["rate"] == 1000.0), None),
         "highest_sustained": max(sustained, key=lambda r: r["rate"]) if sustained else None,
-        "criteria": {"rate_within": RATE_TOL, "misses_at_most": MISS_TOL},
+        "criteria": {"rate_within": RATE_TOL, "deadlines_met_at_least": 1.0 - MISS_TOL},
     }
     print(json.dumps({"summary": summary}))
 
