@@ -15,6 +15,10 @@ invocation, then runs servogantry with exactly its configuration
 
 ``seconds_per_run`` is the best of ``--repeats`` calls of ``simulate`` after
 one warm-up call (compilation or cache load excluded), measured end to end;
+``loop_seconds_per_run`` the best time inside the compiled sample loop (the
+run's ``stats["wall_seconds"]``: without the Python set-up, the sampling of
+the reference and the allocation of the log, which the C program's timing of
+its loop does not include either; ``loop_ratio_to_c``, ``loop_ratio_to_c_dp5``);
 ``c_seconds_per_run`` is the C loop's best of the same number of runs (RK4
 with 10 sub-steps, timed inside the program). The runs are interleaved
 (C, servogantry, C, ...), so load from other jobs on a shared machine hits
@@ -76,15 +80,16 @@ def best_of(kwargs: dict, repeats: int) -> tuple[float, sg.SimulationResult]:
 
 def interleaved_best(
     kwargs: dict, controller: str, repeats: int, c_runs: dict[str, tuple]
-) -> tuple[float, sg.SimulationResult, dict[str, dict]]:
+) -> tuple[float, float, sg.SimulationResult, dict[str, dict]]:
     """Best wall times over ``repeats`` interleaved rounds, each one run of every
     C program of ``c_runs`` (name -> (folder, extra arguments)) and one call of
     ``simulate(**kwargs)``, after a warm-up call: a change of the machine's load
     during the measurement then hits both sides alike. Returns servogantry's
-    best, its last result and, per C program, its output with ``wall_s`` the
-    best of the rounds."""
+    best end to end and inside its compiled loop (``stats["wall_seconds"]``),
+    its last result and, per C program, its output with ``wall_s`` the best of
+    the rounds."""
     sg.simulate(**{**kwargs, "duration": 0.01})
-    best, result, c_best = float("inf"), None, {}
+    best, best_loop, result, c_best = float("inf"), float("inf"), None, {}
     for _ in range(repeats):
         for name, (folder, extra) in c_runs.items():
             out = run_c_anchor(folder, controller, 1, *extra)
@@ -93,7 +98,8 @@ def interleaved_best(
         start = time.perf_counter()
         result = sg.simulate(**kwargs)
         best = min(best, time.perf_counter() - start)
-    return best, result, c_best
+        best_loop = min(best_loop, result.stats["wall_seconds"])
+    return best, best_loop, result, c_best
 
 
 def cold_start(controller: str, integrator: str) -> float:
@@ -143,7 +149,7 @@ def main(argv: list[str] | None = None) -> None:
     if args.integrator == "dp5":
         c_runs["dp5"] = (REFERENCE_DIR, ("integrator=dp5",))
     kwargs = anchor_simulation(args.controller, integrator=anchor_integrator(args.integrator))
-    ours, result, c_best = interleaved_best(kwargs, args.controller, args.repeats, c_runs)
+    ours, loop, result, c_best = interleaved_best(kwargs, args.controller, args.repeats, c_runs)
     c, c_dp5 = c_best["rk4"], c_best.get("dp5")
     metrics = sg.tracking_metrics(result)
     rms = metrics["rms_error"]
@@ -151,10 +157,12 @@ def main(argv: list[str] | None = None) -> None:
         "controller": args.controller,
         "integrator": args.integrator,
         "seconds_per_run": ours,
+        "loop_seconds_per_run": loop,
         "rms_error": rms,
         "c_program": describe(folder) + "/closed_loop.c (rk4 x 10)",
         "c_seconds_per_run": c["wall_s"],
         "ratio_to_c": ours / c["wall_s"],
+        "loop_ratio_to_c": loop / c["wall_s"],
         "c_rms_error": c["rms_e"],
         "rms_relative_difference": abs(rms - c["rms_e"]) / c["rms_e"],
         "rms_agrees": abs(rms - c["rms_e"]) <= 1e-3 * c["rms_e"],
@@ -165,6 +173,7 @@ def main(argv: list[str] | None = None) -> None:
             "c_dp5_program": describe(REFERENCE_DIR) + "/closed_loop.c integrator=dp5",
             "c_dp5_seconds_per_run": c_dp5["wall_s"],
             "ratio_to_c_dp5": ours / c_dp5["wall_s"],
+            "loop_ratio_to_c_dp5": loop / c_dp5["wall_s"],
             "c_dp5_over_c_rk4": c_dp5["wall_s"] / c["wall_s"],
             "c_dp5_rms_error": c_dp5["rms_e"],
             "dp5_rms_agrees": abs(rms - c_dp5["rms_e"]) <= 1e-3 * c_dp5["rms_e"],

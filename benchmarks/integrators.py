@@ -57,7 +57,7 @@ def main(argv: list[str] | None = None) -> None:
                 "rk4x10": (folder, ()),
                 "same": (REFERENCE_DIR, (f"integrator={method}", f"nsub={substeps}")),
             }
-            wall, result, c_best = interleaved_best(
+            wall, _, result, c_best = interleaved_best(
                 anchor_simulation(controller, integrator=integrator), controller, args.repeats,
                 c_runs,
             )  # fmt: skip

@@ -49,7 +49,7 @@ def main(argv: list[str] | None = None) -> None:
 
     folder = anchor_dir(args.anchor_dir)
     peer = run_pycontrol_peer(folder, args.controller, args.horizon)
-    ours, result, c_best = interleaved_best(
+    ours, _, result, c_best = interleaved_best(
         anchor_simulation(args.controller, duration=args.horizon), args.controller,
         args.repeats, {"c": (folder, (f"T={args.horizon:g}",))},
     )  # fmt: skip
