@@ -472,7 +472,8 @@ def test_the_cli_writes_the_runner_folder(runner, tmp_path, scenario_file):
                               "--rate", "500", "--duration", "0.5", "--out", str(out)])  # fmt: skip
     assert result.exit_code == 0, result.output
     for name in ("pid.h", "pid.c", "sg_supervisor.h", "sg_supervisor.c", "sg_runner.c",
-                 "sg_runner_config.h", "Makefile", "reference.bin", "runner.json"):  # fmt: skip
+                 "sg_runner_config.h", "sg_wire.h", "Makefile", "reference.bin",
+                 "runner.json"):  # fmt: skip
         assert (out / name).is_file(), name
     record = json.loads((out / "runner.json").read_text())
     assert record["rate"] == 500.0 and record["samples"] == 250

@@ -26,6 +26,7 @@ from typer.testing import CliRunner
 from servogantry.cli.main import app
 from servogantry.codegen import stage as c_stage
 from servogantry.codegen.build import STRICT_FLAGS
+from servogantry.codegen.wire import WIRE_HEADER, wire_header
 from servogantry.models.friction import Stribeck
 from servogantry.models.parameters import Disturbance
 from servogantry.realtime import (
@@ -75,6 +76,21 @@ def test_generated_c_builds_warning_free(program):
     text = source.read_text()
     assert "plant_friction_state_rate" in text  # the friction translated from numba
     assert "clock_nanosleep" in text and "TIMER_ABSTIME" in text
+    # the wire format's C, shared with the runner, written beside the source
+    assert (program.parent / WIRE_HEADER).read_text() == wire_header()
+    assert f'#include "{WIRE_HEADER}"' in text
+
+
+def test_a_change_of_the_wire_header_rebuilds_the_stage(sine, tmp_path, monkeypatch):
+    values = c_backend.c_stage_values(VirtualStage(sine))
+    exe = c_stage.build_stage(**values, out=tmp_path)
+    stamp = tmp_path / f"{c_stage.PROGRAM_NAME}.sha256"
+    first = stamp.read_text()
+    changed = wire_header() + "/* changed */\n"
+    monkeypatch.setattr(c_stage.generator, "wire_header", lambda: changed)
+    assert c_stage.build_stage(**values, out=tmp_path) == exe
+    assert stamp.read_text() != first  # another cache key: built again
+    assert (tmp_path / WIRE_HEADER).read_text() == changed
 
 
 def test_plant_c_is_shared_with_the_fmu():

@@ -13,6 +13,8 @@ supervisor against hardware speaking the UDP protocol of
 - ``sg_runner.c``: the program (timing, UDP client, overrun policy, log,
   statistics, replay), the package's template, unchanged;
 - ``sg_runner_config.h``: what ties them together (names, rate, defaults);
+- ``sg_wire.h``: the protocol's constants and little-endian helpers, shared with
+  the C virtual stage (:mod:`servogantry.codegen.wire`);
 - ``reference.bin``: the scenario's reference ``yd, yd', yd''`` sampled at
   the releases ``r_k = k / rate`` (runner table format,
   :mod:`~servogantry.codegen.runner.logformat`);
@@ -34,6 +36,7 @@ import numpy as np
 from servogantry.codegen.generate import GeneratedCode
 from servogantry.codegen.runner.logformat import write_runner_table
 from servogantry.codegen.runner.supervisor import SupervisorSpec, supervisor_c
+from servogantry.codegen.wire import WIRE_HEADER, wire_header
 from servogantry.controllers import velocity
 from servogantry.models.base import ParameterError
 from servogantry.simulation.engine import check_work
@@ -179,7 +182,7 @@ OBJECTS = {objects}
 $(PROGRAM): $(OBJECTS)
 \t$(CC) $(CFLAGS) $(LDFLAGS) -o $@ $(OBJECTS) $(LDLIBS)
 
-sg_runner.o: sg_runner.c sg_runner_config.h sg_supervisor.h {name}.h
+sg_runner.o: sg_runner.c sg_runner_config.h sg_supervisor.h sg_wire.h {name}.h
 sg_supervisor.o: sg_supervisor.c sg_supervisor.h
 {name}.o: {name}.c {name}.h
 
@@ -321,6 +324,7 @@ def generate_runner(
         "sg_supervisor.c": sup_c,
         "sg_runner_config.h": _config_header(code, program, rate, scenario, hw, n_max),
         "sg_runner.c": _template(),
+        WIRE_HEADER: wire_header(),
         "Makefile": _makefile(code.name, program),
         "runner.json": json.dumps(full_record, indent=2) + "\n",
     }

@@ -14,6 +14,10 @@ parameters as exact C literals. The program has two modes:
   command at stage time ``t`` [s]), ``S t`` (a sample: prints ``t y
   u_applied x1 x2 z enabled friction_force`` with 17 significant digits),
   ``R`` (reset): the same stage code without a clock, for tests.
+
+The program includes ``sg_wire.h`` (the protocol's constants and byte
+helpers, :mod:`servogantry.codegen.wire`, shared with the runner), written
+beside the source; the build's hash covers both files.
 """
 
 from __future__ import annotations
@@ -27,6 +31,7 @@ from pathlib import Path
 
 from servogantry.codegen.build import STRICT_FLAGS, run_compiler
 from servogantry.codegen.plant_c import AXIS_FIELDS, c_double, plant_c
+from servogantry.codegen.wire import WIRE_HEADER, wire_header
 
 #: Compiler flags of the stage (besides ``STRICT_FLAGS``): float64 operation for operation.
 C_FLAGS = ("-O2", "-ffp-contract=off")
@@ -126,14 +131,14 @@ def default_build_dir() -> Path:
 def build_stage(*, out: Path | None = None, cc: str = "gcc", **values) -> Path:
     """Generate and compile the C stage; the path of the program.
 
-    With ``out`` the source and program are written there (rebuilt when the
-    source changed); without, into a cache folder named by the source's hash
-    (:func:`default_build_dir`), built once.
+    With ``out`` the source, ``sg_wire.h`` and the program are written there
+    (rebuilt when the source or the header changed); without, into a cache
+    folder named by the hash of both (:func:`default_build_dir`), built once.
 
     Parameters
     ----------
     out : Path, optional
-        Folder of ``virtual_stage.c`` and ``virtual_stage``.
+        Folder of ``virtual_stage.c``, ``sg_wire.h`` and ``virtual_stage``.
     cc : str
         C compiler (gcc or compatible).
     **values
@@ -149,7 +154,9 @@ def build_stage(*, out: Path | None = None, cc: str = "gcc", **values) -> Path:
         No compiler, or it rejected the code.
     """
     source = stage_source(**values)
-    digest = hashlib.sha256(source.encode()).hexdigest()[:16]
+    header = wire_header()
+    # the header's text is in the key: a change of either file rebuilds
+    digest = hashlib.sha256(f"{source}\0{header}".encode()).hexdigest()[:16]
     folder = Path(out) if out is not None else default_build_dir() / digest
     folder.mkdir(parents=True, exist_ok=True)
     c_path, exe = folder / SOURCE_NAME, folder / PROGRAM_NAME
@@ -157,6 +164,7 @@ def build_stage(*, out: Path | None = None, cc: str = "gcc", **values) -> Path:
     if exe.is_file() and stamp.is_file() and stamp.read_text() == digest:
         return exe
     c_path.write_text(source)
+    (folder / WIRE_HEADER).write_text(header)
     tmp = folder / f".{PROGRAM_NAME}.{os.getpid()}"
     run_compiler([*STRICT_FLAGS, *C_FLAGS, "-o", str(tmp), str(c_path), "-lm"], cc=cc)
     os.replace(tmp, exe)

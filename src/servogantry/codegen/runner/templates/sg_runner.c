@@ -44,6 +44,7 @@
 
 #include "sg_runner_config.h"
 #include "sg_supervisor.h"
+#include "sg_wire.h" /* UDP protocol v2: constants, little-endian put_/get_ helpers */
 
 /* ------------------------------------------------------------------ limits */
 
@@ -75,51 +76,6 @@ static void usage(void)
     printf("Runs the %s controller (%s) and the safety supervisor at %g Hz against the\n",
            SG_CONTROLLER_NAME, SG_SCENARIO_NAME, SG_RATE);
     printf("hardware (UDP protocol v2; default %s). See docs/runner.md.\n", SG_DEFAULT_HW);
-}
-
-/* ------------------------------------------------------------------ bytes (little-endian) */
-
-static void put_u32(unsigned char *b, uint32_t v)
-{
-    int i;
-    for (i = 0; i < 4; i++) b[i] = (unsigned char)(v >> (8 * i));
-}
-
-static void put_u64(unsigned char *b, uint64_t v)
-{
-    int i;
-    for (i = 0; i < 8; i++) b[i] = (unsigned char)(v >> (8 * i));
-}
-
-static void put_f64(unsigned char *b, double x)
-{
-    uint64_t v;
-    memcpy(&v, &x, sizeof v);
-    put_u64(b, v);
-}
-
-static uint32_t get_u32(const unsigned char *b)
-{
-    uint32_t v = 0;
-    int i;
-    for (i = 3; i >= 0; i--) v = (v << 8) | b[i];
-    return v;
-}
-
-static uint64_t get_u64(const unsigned char *b)
-{
-    uint64_t v = 0;
-    int i;
-    for (i = 7; i >= 0; i--) v = (v << 8) | b[i];
-    return v;
-}
-
-static double get_f64(const unsigned char *b)
-{
-    uint64_t v = get_u64(b);
-    double x;
-    memcpy(&x, &v, sizeof x);
-    return x;
 }
 
 /* ------------------------------------------------------------------ runner log format */
@@ -453,19 +409,6 @@ static void sleep_until_ns(int64_t t)
 
 /* ------------------------------------------------------------------ UDP client (protocol v2) */
 
-#define PKT_HELLO 1
-#define PKT_COMMAND 2
-#define PKT_POSITION 3
-#define PKT_BYE 4
-#define PKT_REFUSE 5
-#define PROTOCOL_VERSION 2
-#define POSITION_BYTES 40
-#define COMMAND_BYTES 32
-#define HELLO_BYTES 12
-#define REFUSE_BYTES 204
-#define REFUSE_MESSAGE_BYTES 192
-#define FLAG_ENABLED 1u
-
 typedef struct {
     double position, sample_time, applied;
     int64_t seq;
@@ -479,7 +422,7 @@ typedef struct {
     measurement last;
     int64_t first_seq;
     long received, stale_reads, out_of_order, malformed, send_errors;
-    char refusal[REFUSE_MESSAGE_BYTES + 128];
+    char refusal[SG_REFUSE_MESSAGE_BYTES + 128];
 } hardware;
 
 static void hw_send(hardware *h, const unsigned char *packet, size_t n)
@@ -489,11 +432,8 @@ static void hw_send(hardware *h, const unsigned char *packet, size_t n)
 
 static void hw_hello(hardware *h, int kind)
 {
-    unsigned char b[HELLO_BYTES];
-    b[0] = 'S';
-    b[1] = 'G';
-    b[2] = PROTOCOL_VERSION;
-    b[3] = (unsigned char)kind;
+    unsigned char b[SG_HELLO_BYTES];
+    put_header(b, kind);
     put_u64(b + 4, 0u);
     hw_send(h, b, sizeof b);
 }
@@ -501,15 +441,15 @@ static void hw_hello(hardware *h, int kind)
 static void hw_other(hardware *h, const unsigned char *b, ssize_t n)
 {
     h->malformed++;
-    if (n < 4 || b[0] != 'S' || b[1] != 'G') return;
-    if (b[2] != PROTOCOL_VERSION) {
+    if (!has_magic(b, (long)n)) return;
+    if (b[2] != SG_VERSION) {
         sprintf(h->refusal, "it speaks protocol version %u, this client speaks version %d: "
-                "update one side", (unsigned)b[2], PROTOCOL_VERSION);
+                "update one side", (unsigned)b[2], SG_VERSION);
         return;
     }
-    if (b[3] == PKT_REFUSE && n == REFUSE_BYTES) {
-        memcpy(h->refusal, b + 12, REFUSE_MESSAGE_BYTES);
-        h->refusal[REFUSE_MESSAGE_BYTES] = '\0';
+    if (b[3] == SG_REFUSE && n == SG_REFUSE_BYTES) {
+        memcpy(h->refusal, b + 12, SG_REFUSE_MESSAGE_BYTES);
+        h->refusal[SG_REFUSE_MESSAGE_BYTES] = '\0';
     }
 }
 
@@ -517,7 +457,7 @@ static void hw_other(hardware *h, const unsigned char *b, ssize_t n)
 static const measurement *hw_read(hardware *h)
 {
     unsigned char b[2048];
-    unsigned char got[POSITION_BYTES];
+    unsigned char got[SG_POSITION_BYTES];
     int have = 0;
     int64_t best = h->last.seq;
     for (;;) {
@@ -528,8 +468,8 @@ static const measurement *hw_read(hardware *h)
             if (errno != EAGAIN && errno != EWOULDBLOCK) h->send_errors++; /* ICMP errors */
             break;
         }
-        if (n != POSITION_BYTES || b[0] != 'S' || b[1] != 'G' || b[2] != PROTOCOL_VERSION ||
-            b[3] != PKT_POSITION) {
+        if (n != SG_POSITION_BYTES || !has_magic(b, (long)n) || b[2] != SG_VERSION ||
+            b[3] != SG_POSITION) {
             hw_other(h, b, n);
             continue;
         }
@@ -558,11 +498,8 @@ static const measurement *hw_read(hardware *h)
 
 static void hw_command(hardware *h, double u)
 {
-    unsigned char b[COMMAND_BYTES];
-    b[0] = 'S';
-    b[1] = 'G';
-    b[2] = PROTOCOL_VERSION;
-    b[3] = PKT_COMMAND;
+    unsigned char b[SG_COMMAND_BYTES];
+    put_header(b, SG_COMMAND);
     put_u64(b + 4, h->cmd_seq);
     put_f64(b + 12, (double)now_ns() * 1e-9);
     put_f64(b + 20, u);
@@ -601,7 +538,7 @@ static void hw_open(hardware *h, const struct sockaddr_in *addr, const char *url
     while (h->last.seq < 0) {
         int64_t now = now_ns();
         if (g_sigint) {
-            hw_hello(h, PKT_BYE);
+            hw_hello(h, SG_BYE);
             fprintf(stderr, "%s: interrupted while connecting to %s\n", g_program, url);
             exit(130);
         }
@@ -612,7 +549,7 @@ static void hw_open(hardware *h, const struct sockaddr_in *addr, const char *url
             exit(2);
         }
         if (now >= next_hello) {
-            hw_hello(h, PKT_HELLO);
+            hw_hello(h, SG_HELLO);
             next_hello = now + (int64_t)(HELLO_INTERVAL * 1e9);
         }
         sleep_until_ns(now + 5000000LL);
@@ -632,7 +569,7 @@ static void hw_enable(hardware *h)
     hw_read(h);
     h->first_seq = h->last.seq + 1;
     h->received = h->stale_reads = h->out_of_order = h->malformed = h->send_errors = 0;
-    h->flags = FLAG_ENABLED;
+    h->flags = SG_FLAG_ENABLED;
     hw_command(h, 0.0);
 }
 
@@ -642,7 +579,7 @@ static void hw_close(hardware *h)
     int i;
     h->flags = 0u;
     for (i = 0; i < 3; i++) hw_command(h, 0.0);
-    hw_hello(h, PKT_BYE);
+    hw_hello(h, SG_BYE);
     close(h->fd);
 }
 
