@@ -22,7 +22,9 @@ Prints one JSON object per line:
 4. ``cold_start_cli``: the same for the default command-line run
    ``servogantry run sine --no-figures --traces none`` (its controllers and
    integrator); ``compile_cpu_s`` (first run's CPU less the second's) is what
-   compiling costs.
+   compiling costs, ``compile_wall_s`` (first run's wall time less the
+   second's) what the user waits for it (the first run compiles in two
+   processes where it can: :mod:`servogantry.simulation.engine.warmup`).
 5. ``anchor``: builds the shipped C loop ``benchmarks/reference/closed_loop.c``
    (or the ``closed_loop.c`` of ``--anchor-dir`` / ``$SERVOGANTRY_ANCHOR_DIR``)
    with ``anchors.C_FLAGS`` (gcc -O2 -march=native), runs ``closed_loop pid 3`` and reports the
@@ -222,8 +224,11 @@ def cold_start_cli() -> dict:
         "first_cpu_s": first["cpu_s"],
         "second_cpu_s": second["cpu_s"],
         "compile_cpu_s": first["cpu_s"] - second["cpu_s"],
+        "compile_wall_s": first["wall_s"] - second["wall_s"],
         "note": "one fresh NUMBA_CACHE_DIR; compile_cpu_s = first_cpu_s - second_cpu_s "
-        "(the CPU the first run spends compiling, less noisy than wall time on a shared machine)",
+        "(the CPU the first run spends compiling, less noisy than wall time on a shared "
+        "machine; on 2 cores the first run compiles in two processes, so its wait, "
+        "compile_wall_s = first_s - second_s, is shorter than its CPU)",
     }
 
 

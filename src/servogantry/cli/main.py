@@ -179,6 +179,10 @@ def run(
             if not _SIMULATED and not _kernels_ready(sc):
                 _say("compiling kernels, first run only (may take a few seconds; "
                      "later runs load them from the cache)")  # fmt: skip
+                if not sc.is_gantry:  # the plant step and the controllers at once, 2 cores
+                    from servogantry.simulation.engine.warmup import compile_in_two
+
+                    compile_in_two(sc.integrator, sc.friction, sc.disturbance)
             _say(f"simulating {sc.name} [{proto}]: {', '.join(names)}")
             with Progress(console=console, transient=True) as bar:
                 task = bar.add_task(f"{sc.name} [{proto}]", total=len(names))

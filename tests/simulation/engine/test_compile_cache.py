@@ -87,3 +87,53 @@ def test_kernels_cached_tells_cold_from_warm(cold_then_warm):
     assert cold["before"] is False
     assert cold["after"] is True
     assert warm["before"] is True, "a second process finds the loop in the on-disk cache"
+
+
+_IN_TWO = textwrap.dedent(
+    """
+    import json
+    from numba.core import event
+    import servogantry as sg
+    from servogantry.models import plant
+    from servogantry.simulation import metrics
+    from servogantry.simulation.engine import warmup
+
+    compiled = []
+
+    class Listener(event.Listener):
+        def on_start(self, ev):
+            compiled.append(ev.data["dispatcher"].py_func.__name__)
+
+        def on_end(self, ev):
+            pass
+
+    event.register("numba:compile", Listener())
+    done = warmup.compile_in_two()
+    sg.tracking_metrics(sg.simulate(sg.PD(), duration=0.01))  # the default loop (DP5, LuGre)
+    print(json.dumps({
+        "done": done, "compiled_here": compiled,
+        "dp5": [str(s) for s in plant.dp5_lugre_sines.signatures],
+        "kernels": {k.py_func.__name__: len(k.signatures) for k in warmup.controller_kernels()},
+        "metrics": len(metrics._accumulate_all.signatures),
+        "again": warmup.compile_in_two(),
+    }))
+    """
+)
+
+
+def test_a_first_run_compiles_the_plant_step_in_a_second_process(tmp_path):
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path)}
+    out = subprocess.run([sys.executable, "-c", _IN_TWO], env=env, capture_output=True,
+                         text=True, timeout=600, check=True)  # fmt: skip
+    r = json.loads(out.stdout.strip().splitlines()[-1])
+    if (os.cpu_count() or 1) < 2:
+        assert r["done"] is False
+        return
+    assert r["done"] is True
+    # the forked process compiled the step; this one loaded it from the cache
+    assert "dp5_lugre_sines" not in r["compiled_here"]
+    assert len(r["dp5"]) == 1
+    # the loop called the kernels with the signature they were compiled for
+    assert set(r["kernels"].values()) == {1}, r["kernels"]
+    assert r["metrics"] == 1
+    assert r["again"] is False  # cached now: nothing to do
