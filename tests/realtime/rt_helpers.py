@@ -115,3 +115,26 @@ def summary_of(proc: Process) -> dict:
 #: overrun policy's own (too many consecutive misses), or a stage process that was held up
 #: as well and sent no fresh position within the watchdog's time.
 STALL_TRIPS = ("FOLLOWING_ERROR", "ENCODER_JUMP", "SOFT_LIMIT", "OVERRUN", "STALE_SENSOR")
+
+
+def run_pid_loop(port: int, scenario, n: int, rate: float):
+    """The scenario's PID in a :class:`RealtimeLoop` against the stage on ``port``
+    (loopback) for ``n`` releases at ``rate`` [Hz], limits no stall of a shared core
+    reaches first (5 mm following error, 0.2 s stale); BYE at the end."""
+    import numpy as np
+
+    from servogantry.realtime import RealtimeLoop, Supervisor, SupervisorConfig, UdpHardware
+    from servogantry.realtime.loop import MemorySink
+    from servogantry.realtime.simulate import compile_for
+
+    T = 1.0 / rate
+    hw = UdpHardware(LOOPBACK, port)
+    cfg = SupervisorConfig(following_error_max=5e-3, stale_timeout=0.2)
+    loop = RealtimeLoop(hw, compile_for(scenario, "pid", T), Supervisor(cfg, T, scenario.axis),
+                        scenario.trajectory.sample(np.arange(n) * T), rate,
+                        log=MemorySink())  # fmt: skip
+    hw.open()
+    try:
+        return loop.run()
+    finally:
+        hw.close()  # BYE

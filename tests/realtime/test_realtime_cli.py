@@ -18,24 +18,19 @@ import time
 import numpy as np
 import pandas as pd
 import pytest
-from rt_helpers import LOOPBACK, STALL_TRIPS, Process, summary_of
+from rt_helpers import LOOPBACK, STALL_TRIPS, Process, run_pid_loop, summary_of
 from text import flat
 from typer.testing import CliRunner
 
 from servogantry.cli.main import app
 from servogantry.realtime import (
     LoopStatus,
-    RealtimeLoop,
-    Supervisor,
     SupervisorConfig,
     TripReason,
-    UdpHardware,
     VirtualHardwareServer,
     VirtualStage,
     load_supervised_scenario,
 )
-from servogantry.realtime.loop import MemorySink
-from servogantry.realtime.simulate import compile_for
 
 #: One run: 10 s at 1 kHz.
 RATE = 1000
@@ -121,19 +116,9 @@ def test_udp_loop_in_process():
     server = VirtualHardwareServer(VirtualStage(sc), host=LOOPBACK, port=0, rate=2000.0)
     thread = threading.Thread(target=server.serve, kwargs={"exit_on_bye": True}, daemon=True)
     thread.start()
+    n = 500
     try:
-        T = 1.0 / RATE
-        n = 500
-        hw = UdpHardware(LOOPBACK, server.address[1])
-        cfg = SupervisorConfig(following_error_max=5e-3, stale_timeout=0.2)
-        loop = RealtimeLoop(hw, compile_for(sc, "pid", T), Supervisor(cfg, T, sc.axis),
-                            sc.trajectory.sample(np.arange(n) * T), RATE,
-                            log=MemorySink())  # fmt: skip
-        hw.open()
-        try:
-            r = loop.run()
-        finally:
-            hw.close()
+        r = run_pid_loop(server.address[1], sc, n, RATE)
         thread.join(5.0)
     finally:
         server.stop()

@@ -19,7 +19,7 @@ import time
 
 import numpy as np
 import pytest
-from rt_helpers import LOOPBACK, STALL_TRIPS, Process
+from rt_helpers import LOOPBACK, STALL_TRIPS, Process, run_pid_loop
 from text import flat
 from typer.testing import CliRunner
 
@@ -31,16 +31,10 @@ from servogantry.models.friction import Stribeck
 from servogantry.models.parameters import Disturbance
 from servogantry.realtime import (
     LoopStatus,
-    RealtimeLoop,
-    Supervisor,
-    SupervisorConfig,
-    UdpHardware,
     VirtualStage,
     load_supervised_scenario,
 )
 from servogantry.realtime import protocol as wire
-from servogantry.realtime.loop import MemorySink
-from servogantry.realtime.simulate import compile_for
 from servogantry.realtime.virtual_hw import c_backend
 
 #: Generous bound of every wait for a packet [s] (never a timing assertion).
@@ -329,18 +323,8 @@ def test_realtime_loop_against_the_c_stage(program, sine):
     try:
         line = stage.stdout.readline()
         port = int(re.search(r"udp://127\.0\.0\.1:(\d+)", line).group(1))
-        rate, n = 1000, 1500
-        T = 1.0 / rate
-        hw = UdpHardware(LOOPBACK, port)
-        cfg = SupervisorConfig(following_error_max=5e-3, stale_timeout=0.2)
-        loop = RealtimeLoop(hw, compile_for(sine, "pid", T), Supervisor(cfg, T, sine.axis),
-                            sine.trajectory.sample(np.arange(n) * T), rate,
-                            log=MemorySink())  # fmt: skip
-        hw.open()
-        try:
-            r = loop.run()
-        finally:
-            hw.close()  # BYE: the stage exits
+        n = 1500
+        r = run_pid_loop(port, sine, n, 1000.0)  # its BYE: the stage exits
         assert stage.wait(timeout=30) == 0
     finally:
         if stage.poll() is None:
