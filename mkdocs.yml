@@ -102,6 +102,10 @@ nav:
       - Identification: identification.md
       - Validation: validation.md
       - Sweeps: sweeps.md
+      - Flexible stages and actuators: dynamics.md
+      - Command filters: filters.md
+      - Frequency response and margins: frequency.md
+      - Linear models for design: linear-models.md
       - Code generation: codegen.md
       - The C real-time runner: runner.md
       - Real time: realtime.md
@@ -120,6 +124,7 @@ nav:
           - servogantry.controllers: api/servogantry.controllers.md
           - servogantry.models: api/servogantry.models.md
           - servogantry.models.friction: api/servogantry.models.friction.md
+          - servogantry.frequency: api/servogantry.frequency.md
           - servogantry.comparison: api/servogantry.comparison.md
           - servogantry.tuning: api/servogantry.tuning.md
           - servogantry.identification: api/servogantry.identification.md

@@ -23,6 +23,7 @@ LAYERS = (
     ("models",),
     ("controllers",),
     ("simulation",),
+    ("frequency",),
     ("tuning", "identification", "sweeps", "realtime", "codegen"),
     ("comparison",),
     ("cli",),

@@ -19,7 +19,8 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 DOCS = ROOT / "docs"
-SCENARIOS = ("sine", "slow-sine", "point-to-point", "mismatch", "circle")
+SCENARIOS = ("sine", "slow-sine", "point-to-point", "mismatch", "flexible", "flexible-notch",
+             "circle")  # fmt: skip
 #: Scenarios of the error-activity frontier section, and its controllers.
 FRONTIER_SCENARIOS = ("sine", "point-to-point", "mismatch")
 FRONTIER_CONTROLLERS = "pid,smc,asmc,asmc-integral"
@@ -27,7 +28,7 @@ PROTOCOL_TITLE = {
     "bandwidth": "Protocol 1: equal design bandwidth (PID triple pole, SMC and ASMC "
     "lambda = k1, all at 40 Hz)",
     "activity": "Protocol 2: equal control activity (gains from `servogantry tune`, "
-    "caps: RMS u <= 1.1 x and TV u <= 2 x the protocol-1 PID's)",
+    "caps: RMS u <= 1.1 x and TV u <= 2 x the protocol-1 PID's, measured Ms <= 6 dB)",
 }
 #: The figures copied into the docs (the others stay in each run's folder).
 FIGURES = (

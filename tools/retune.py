@@ -24,6 +24,7 @@ import time
 from pathlib import Path
 
 from servogantry.comparison import run_comparison
+from servogantry.comparison.run import protocol_controller
 from servogantry.simulation.scenario import BUILTIN_SCENARIOS
 from servogantry.tuning import TUNABLE, ActivityBudget, activity_budget, tune
 from servogantry.tuning.gains_file import (
@@ -35,6 +36,7 @@ from servogantry.tuning.gains_file import (
     stage_hash,
     write_gains_file,
 )
+from servogantry.tuning.tuner import nominal_scenario, sensitivity_peak_db
 
 FOLDER = Path(__file__).resolve().parents[1] / "src/servogantry/tuning/gains"
 #: Scenarios with stored gains of their own.
@@ -78,10 +80,16 @@ def refresh_metrics(name: str, stored: GainsFile, path: Path) -> None:
     """Re-measure the metrics of every stored gain set of ``name``; the gains stay."""
     scenario = BUILTIN_SCENARIOS[name]
     stored.scenario_sha256 = stage_hash(scenario)
-    budget = ActivityBudget(stored.budget["rms_u"], stored.budget["tv_u"])
+    budget = ActivityBudget(stored.budget["rms_u"], stored.budget["tv_u"],
+                            stored.budget.get("max_sensitivity_db"))  # fmt: skip
     for controller, entry in stored.controllers.items():
         run = run_comparison(scenario, [controller], "activity", gains=stored)
-        metrics = run.metrics[controller]
+        metrics = dict(run.metrics[controller])
+        if budget.max_sensitivity_db is not None:
+            controller_obj = protocol_controller(scenario, controller, "activity", stored)
+            metrics["sensitivity_peak_db"] = sensitivity_peak_db(
+                nominal_scenario(scenario), controller_obj
+            )
         old = entry.metrics.get("rms_error", float("nan"))
         stored.controllers[controller] = ControllerGains(
             entry.gains, metrics, budget.violation(metrics) == 0.0, entry.evaluations

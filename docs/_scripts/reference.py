@@ -33,6 +33,7 @@ PUBLIC_PACKAGES = (
     "servogantry.controllers",
     "servogantry.models",
     "servogantry.models.friction",
+    "servogantry.frequency",
     "servogantry.comparison",
     "servogantry.tuning",
     "servogantry.identification",
@@ -51,6 +52,8 @@ PACKAGE_SUMMARIES = {
     "servogantry.models": "plant (1)-(3), friction (4)-(6), sensor and disturbance parameters",
     "servogantry.models.friction": "the friction models and their compiled kernels "
     "(also importable as servogantry.friction)",
+    "servogantry.frequency": "linear models (python-control) and frequency-response "
+    "measurement with margins",
     "servogantry.comparison": "run and write comparisons under both protocols, figures",
     "servogantry.tuning": "the equal-activity tuner (protocol 2) and stored tuned gains",
     "servogantry.identification": "experiments, data checks, fits of plant and friction",
@@ -462,10 +465,29 @@ def _segment_models() -> list[type]:
     return [LineSegment, ArcSegment]
 
 
+def _public_path(cls: type) -> str:
+    """``servogantry.Name`` if the top level exports ``cls``, else its public package's."""
+    import servogantry
+
+    if getattr(servogantry, cls.__name__, None) is cls:
+        return f"servogantry.{cls.__name__}"
+    return ".".join([*cls.__module__.split(".")[:2], cls.__name__])
+
+
 def scenario_file_reference() -> str:
     """The scenario-file reference page (Markdown), generated from the models."""
     from servogantry.controllers import CONTROLLERS, VelocityEstimator
-    from servogantry.models import FRICTION_MODELS, Axis, Disturbance, Sensor
+    from servogantry.controllers.filters import FILTER_KINDS
+    from servogantry.models import (
+        FRICTION_MODELS,
+        Actuator,
+        Axis,
+        Disturbance,
+        Dynamics,
+        Mode,
+        Sensor,
+        TwoMass,
+    )
     from servogantry.realtime import SupervisorConfig
     from servogantry.simulation import Coupling, Integrator, Scenario
 
@@ -478,6 +500,10 @@ def scenario_file_reference() -> str:
         (Disturbance, "disturbance"),
         (Integrator, "integrator"),
         (Coupling, "coupling"),
+        (Dynamics, "dynamics"),
+        (TwoMass, "two-mass"),
+        (Mode, "mode"),
+        (Actuator, "actuator"),
         (VelocityEstimator, "velocity"),
         (SupervisorConfig, "supervisor"),
     ):
@@ -523,11 +549,45 @@ def scenario_file_reference() -> str:
         ("disturbance", "disturbance", Disturbance, "Used by `disturbance` and `disturbance_y`."),
         ("integrator", "integrator", Integrator, "How the plant is integrated between samples."),
         ("coupling", "coupling", Coupling, "Gantry only."),
+        (
+            "dynamics",
+            "dynamics",
+            Dynamics,
+            "Single-axis scenarios; see [Flexible stages and actuators](../dynamics.md).",
+        ),
+        (
+            "dynamics.two_mass",
+            "two-mass",
+            TwoMass,
+            "Give `stiffness` and `damping`, or "
+            "`frequency_hz` and `damping_ratio` of the coupling mode instead.",
+        ),
+        ("dynamics.modes[i]", "mode", Mode, "Each entry of `modes`."),
+        ("dynamics.actuator", "actuator", Actuator, ""),
     ):
         out += [
             f"## {title} {{#{anchor}}}",
             "",
-            f"`{cls.__module__.split('.')[0]}.{cls.__name__}`: {_class_summary(cls)} {note}",
+            f"`{_public_path(cls)}`: {_class_summary(cls)} {note}",
+            "",
+            field_table(cls, ctx),
+        ]
+
+    out += [
+        "## Command filters {#command-filters}",
+        "",
+        "`command_filters` is a list of mappings whose `kind:` key names one of the",
+        "filters below, applied in order to every controller's command before the clip,",
+        "for example `command_filters: [{kind: notch, frequency_hz: 300.0}]`; see",
+        "[Command filters](../filters.md). Every frequency must be below the Nyquist",
+        "frequency `1 / (2 Ts)`.",
+        "",
+    ]
+    for tag, cls in FILTER_KINDS.items():
+        out += [
+            f"### `kind: {tag}` {{#filter-{tag}}}",
+            "",
+            f"`{cls.__name__}`: {_class_summary(cls)}",
             "",
             field_table(cls, ctx),
         ]
@@ -630,7 +690,17 @@ def scenario_file_reference() -> str:
 def scenario_reference_keys() -> dict[str, list[str]]:
     """What the scenario reference must document: section anchor -> field names (tests)."""
     from servogantry.controllers import CONTROLLERS, VelocityEstimator
-    from servogantry.models import FRICTION_MODELS, Axis, Disturbance, Sensor
+    from servogantry.controllers.filters import FILTER_KINDS
+    from servogantry.models import (
+        FRICTION_MODELS,
+        Actuator,
+        Axis,
+        Disturbance,
+        Dynamics,
+        Mode,
+        Sensor,
+        TwoMass,
+    )
     from servogantry.realtime import SupervisorConfig
     from servogantry.simulation import Coupling, Integrator, Scenario
 
@@ -642,10 +712,15 @@ def scenario_reference_keys() -> dict[str, list[str]]:
         "disturbance": Disturbance,
         "integrator": Integrator,
         "coupling": Coupling,
+        "dynamics": Dynamics,
+        "two-mass": TwoMass,
+        "mode": Mode,
+        "actuator": Actuator,
         "velocity": VelocityEstimator,
         "supervisor": SupervisorConfig,
     }
     models |= {f"friction-{k}": c for k, c in FRICTION_MODELS.items()}
+    models |= {f"filter-{k}": c for k, c in FILTER_KINDS.items()}
     models |= {f"trajectory-{k}": c for k, c in {**one_d, **two_d}.items()}
     models |= {f"gains-{k}": c for k, c in CONTROLLERS.items()}
     models |= {f"segment-{c.model_fields['type'].default}": c for c in _segment_models()}

@@ -300,8 +300,11 @@ def test_unknown_scenario_name_exits_2_listing_the_builtins(runner):
 def test_scenarios_lists_the_builtins(runner):
     result = runner.invoke(app, ["scenarios"])
     assert result.exit_code == 0, result.output
-    names = {"sine", "slow-sine", "point-to-point", "mismatch", "circle"}
-    assert set(BUILTIN_SCENARIOS) == names
+    names = set(BUILTIN_SCENARIOS)
+    # every built-in docs/scenarios.md describes is registered (and listed, below)
+    described = {"sine", "slow-sine", "point-to-point", "mismatch", "flexible", "flexible-notch",
+                 "circle"}  # fmt: skip
+    assert described <= names
     rows = [line.strip("│ ").split(" ")[0] for line in result.output.splitlines()]
     assert names <= set(rows)
     for name in names:

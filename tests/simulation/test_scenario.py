@@ -248,7 +248,9 @@ def test_custom_scenario_round_trips(tmp_path, friction):
 
 
 def test_builtin_names():
-    assert set(BUILTIN_SCENARIOS) == {"sine", "slow-sine", "point-to-point", "mismatch", "circle"}
+    assert set(BUILTIN_SCENARIOS) == {
+        "sine", "slow-sine", "point-to-point", "mismatch", "flexible", "flexible-notch", "circle"
+    }  # fmt: skip
     for name, sc in BUILTIN_SCENARIOS.items():
         assert sc.name == name
         assert load_scenario(name) is sc

@@ -48,3 +48,31 @@ def test_tuner_improves_within_budget_and_is_deterministic():
     assert first.feasible and budget.violation(first.metrics) == 0.0
     assert first.metrics["rms_error"] <= start["rms_error"]
     assert first.evaluations == 12
+
+
+def test_the_robustness_limit_counts_in_the_violation():
+    budget = ActivityBudget(1.0, 100.0, max_sensitivity_db=6.0)
+    within = {"rms_u": 0.5, "u_total_variation_per_s": 50.0}
+    assert budget.violation({**within, "sensitivity_peak_db": 5.9}) == 0.0
+    assert budget.violation({**within, "sensitivity_peak_db": 9.0}) == pytest.approx(0.5)
+    assert budget.violation({**within, "sensitivity_peak_db": float("inf")}) == float("inf")
+    assert budget.violation(within) == float("inf")  # a loop not measured is not robust
+    assert ActivityBudget(1.0, 100.0).violation(within) == 0.0  # no limit: activity only
+
+
+def test_an_unstable_start_is_backed_off_to_a_robust_loop():
+    """On the flexible stage the protocol-1 PID (40 Hz) is unstable (the 300 Hz mode);
+    the tuner's start is scaled down in bandwidth until the measured Ms keeps the limit."""
+    from servogantry.tuning.tuner import BACKOFF, _backed_off, sensitivity_peak_db
+
+    flexible = BUILTIN_SCENARIOS["flexible"]
+    pid = sg.controllers.PID()
+    assert sensitivity_peak_db(flexible, pid) == float("inf")
+    names = ("kp", "ki", "kd")
+    x0 = np.log(pid.gains())
+    budget = ActivityBudget(1.0, 1.0, max_sensitivity_db=6.0)
+    x = _backed_off(flexible, pid, names, x0, BACKOFF["pid"], budget)
+    halvings = (x0 - x) / np.log(2.0) / np.array(BACKOFF["pid"])
+    assert halvings[0] > 0 and np.allclose(halvings, halvings[0])  # one bandwidth scale
+    backed = sg.controllers.PID(**dict(zip(names, np.exp(x), strict=True)))
+    assert sensitivity_peak_db(flexible, backed) <= 6.0

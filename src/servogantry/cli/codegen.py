@@ -5,9 +5,11 @@ With ``--runner`` also the standalone C real-time runner around it
 runner-log`` converts the runner's binary log to Parquet or CSV.
 
 Registered on the ``servogantry`` app by :mod:`servogantry.cli.main`.
-Everything is validated before anything is written: an unknown controller,
-an invalid scenario, parameter file or gain, or parameters that cannot be
-deployed exit with code 2 and a message naming the key and the allowed values.
+The scenario's ``command_filters`` chain is generated into the step (the
+runner's discretised for its rate). Everything is validated before anything
+is written: an unknown controller, an invalid scenario, parameter file or
+gain, or parameters that cannot be deployed exit with code 2 and a message
+naming the key and the allowed values.
 """
 
 from __future__ import annotations
@@ -55,7 +57,8 @@ def codegen(
         Path | None, typer.Option(help="parameter file (YAML: axis, friction, ...) for the model")
     ] = None,
     scenario: Annotated[
-        str, typer.Option(help="built-in name or FILE.yaml: Ts, nominal model, gains")
+        str,
+        typer.Option(help="built-in name or FILE.yaml: Ts, nominal model, gains, command_filters"),
     ] = "sine",
     float32: Annotated[bool, typer.Option("--float32", help="single precision")] = False,
     axis: Annotated[str, typer.Option(help="axis of a gantry scenario: x or y")] = "x",
@@ -107,7 +110,8 @@ def codegen(
             _fail(f"{option}: an option of the runner: give --runner too")
     try:
         sc, ctx, source = _scenario_context(scenario, params, axis)
-        code = generate(sc.controller(controller), ctx, float32=float32, name=name, source=source)
+        code = generate(sc.controller(controller), ctx, float32=float32, name=name,
+                        source=source, command_filters=sc.command_filters)  # fmt: skip
     except (ParameterError, TranslationError) as err:
         _fail(str(err))
     with write_errors("--out", out):
@@ -242,7 +246,9 @@ def build_runner(
     # the memory limit checked before the reference is sampled
     check_work(f"runner: {n / rate:.6g} s at {rate:.6g} Hz", samples=n, values=24,
                hint="give a shorter --duration")  # fmt: skip
-    code = generate(sc.controller(controller), ctx, name=name, source=source)
+    code = generate(
+        sc.controller(controller), ctx, name=name, source=source, command_filters=sc.command_filters
+    )  # the chain discretised for 1 / rate
     reference = sc.trajectory.sample(np.arange(n) * T)
     if sc.is_gantry:  # (n, 2, 3): this axis' position, velocity, acceleration
         reference = np.ascontiguousarray(reference[:, 1 if axis == "y" else 0, :])

@@ -3,9 +3,11 @@
 Registered on the ``servogantry`` app by :mod:`servogantry.cli.main`. The
 controller's C is generated as by ``servogantry codegen`` (same ``--scenario``,
 ``--params``, ``--axis``), then compiled with the FMI glue and zipped
-(:mod:`servogantry.codegen.fmu`). ``plant`` builds the scenario's true axis and
-friction. Bad input exits with code 2 and a message naming the option and the
-allowed values, before anything is written.
+(:mod:`servogantry.codegen.fmu`), with the scenario's ``command_filters``
+chain in its step as ``codegen`` generates it. ``plant`` builds the
+scenario's true axis and friction: the rigid body, so a scenario with
+non-rigid ``dynamics`` is refused. Bad input exits with code 2 and a message
+naming the option and the allowed values, before anything is written.
 """
 
 from __future__ import annotations
@@ -32,7 +34,7 @@ def fmu(
         Path | None, typer.Option(help="parameter file (YAML: axis, friction, ...) for the model")
     ] = None,
     scenario: Annotated[
-        str, typer.Option(help="built-in name or FILE.yaml: Ts, model, gains")
+        str, typer.Option(help="built-in name or FILE.yaml: Ts, model, gains, command_filters")
     ] = "sine",
     fmi: Annotated[str, typer.Option(help="FMI version: 2 or 3")] = "2",
     axis: Annotated[str, typer.Option(help="axis of a gantry scenario: x or y")] = "x",
@@ -63,12 +65,13 @@ def fmu(
             with write_errors("--out", out):
                 path = plant_fmu(out, fmi=version, axis=getattr(sc, f"axis{suffix}"),
                                  friction=getattr(sc, f"friction{suffix}"), Ts=sc.Ts,
-                                 integrator=integrator,
+                                 integrator=integrator, dynamics=sc.dynamics,
                                  identifier=c_name(name or "servogantry_plant"))  # fmt: skip
         else:
             with write_errors("--out", out):
                 path = controller_fmu(sc.controller(controller), ctx, out, fmi=version,
-                                      name=name, source=source)  # fmt: skip
+                                      name=name, source=source,
+                                      command_filters=sc.command_filters)  # fmt: skip
     except (ParameterError, TranslationError, FmuError, CompilerError) as err:
         _fail(str(err))
     typer.echo(f"{path}\n({controller}, FMI {version}.0 co-simulation, Ts = {ctx.Ts:g} s)")

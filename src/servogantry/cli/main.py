@@ -328,3 +328,7 @@ from servogantry.cli.sweep import sweep, sweep_report  # noqa: E402
 
 app.command()(sweep)
 app.command("sweep-report")(sweep_report)
+
+from servogantry.cli.frf import frf  # noqa: E402
+
+app.command()(frf)

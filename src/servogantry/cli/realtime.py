@@ -5,6 +5,10 @@ Registered on the ``servogantry`` app by :mod:`servogantry.cli.main`.
 ``realtime`` exits with 0 when the run finished, 1 when the safety
 supervisor tripped, 130 when interrupted (Ctrl-C) and 2 on a usage error
 or unreachable hardware. The log (``--log``) keeps every sample in every case.
+A scenario's ``command_filters`` run in the loop, discretised for ``--rate``,
+as the simulator runs them; its ``dynamics`` describe the machine, which the
+loop drives as it is. ``virtual-hw`` simulates the rigid stage: it refuses a
+scenario with non-rigid ``dynamics`` (exit 2).
 """
 
 from __future__ import annotations
@@ -120,7 +124,13 @@ def realtime(
     """Run a controller at a fixed rate against hardware, behind the safety supervisor."""
     from servogantry.controllers import controller_class
     from servogantry.realtime.hardware import HardwareError, UdpHardware, parse_hw_url
-    from servogantry.realtime.loop import MAX_RATE, FileSink, RealtimeLoop, check_loop_work
+    from servogantry.realtime.loop import (
+        MAX_RATE,
+        CommandChain,
+        FileSink,
+        RealtimeLoop,
+        check_loop_work,
+    )
     from servogantry.realtime.loop.runner import MAX_CONSECUTIVE_MISSES
     from servogantry.realtime.scheduling import (
         RealtimeSetupError,
@@ -180,10 +190,12 @@ def realtime(
             check_loop_work(rate, n, in_memory=False)  # before the reference is sampled
         compiled = compile_for(sc, controller, T)
         supervisor = Supervisor(config, T, sc.axis)
+        chain = CommandChain(sc.command_filters, T, compiled, supervisor.u_max)  # checked here
         reference = sc.trajectory.sample(np.arange(n) * T)
         metadata = {
             "scenario": sc.name, "controller": controller, "rate": rate, "duration": n * T,
             "hw": hw, "supervisor": config.model_dump(mode="json"),
+            **({"command_filters": chain.record()} if len(chain) else {}),
             "version": package_version(),
         }  # fmt: skip
         if log is not None:
@@ -193,7 +205,8 @@ def realtime(
         with limits(max_memory), write_errors("--log", log or ""):
             loop = RealtimeLoop(hardware, compiled, supervisor, reference, rate, log=log,
                                 spin=spin, metadata=metadata,
-                                max_consecutive_misses=max_consecutive_misses)  # fmt: skip
+                                max_consecutive_misses=max_consecutive_misses,
+                                command_filters=sc.command_filters)  # fmt: skip
     except ParameterError as err:
         _fail(str(err))
     try:  # before connecting: a refusal fails without holding the hardware's session
@@ -209,9 +222,10 @@ def realtime(
     except HardwareError as err:
         setup.restore()
         _fail(str(err))
+    filters = f" through {len(chain)} command filter(s)" if len(chain) else ""
     typer.echo(
-        f"realtime: running {sc.name} with {controller} at {rate:g} Hz for {n * T:g} s "
-        f"against {hardware.url} (Ctrl-C stops)",
+        f"realtime: running {sc.name} with {controller}{filters} at {rate:g} Hz for "
+        f"{n * T:g} s against {hardware.url} (Ctrl-C stops)",
         err=True,
     )
     try:

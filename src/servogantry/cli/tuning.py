@@ -46,8 +46,18 @@ def tune(
         Path | None,
         typer.Option(help="gains file to write (YAML; .json: the same as JSON), for run --gains"),
     ] = None,
+    max_sensitivity_db: Annotated[
+        float,
+        typer.Option(
+            min=1.0, max=20.0, help="robustness: the measured sensitivity peak Ms at most this [dB]"
+        ),
+    ] = 6.0,
+    robustness: Annotated[
+        bool, typer.Option(help="measure Ms and keep it within --max-sensitivity-db")
+    ] = True,
 ) -> None:
-    """Tune gains to equal-activity caps (comparison protocol 2) and write a gains file."""
+    """Tune gains to equal-activity caps (comparison protocol 2) and a robustness limit
+    (the measured sensitivity peak Ms), and write a gains file."""
     from servogantry.tuning import (
         TUNABLE,
         activity_budget,
@@ -77,7 +87,7 @@ def tune(
     results = {}
     with Progress(console=console, transient=True) as bar:
         task = bar.add_task(f"tuning on {sc.name}", total=total)
-        budget = activity_budget(sc)
+        budget = activity_budget(sc, max_sensitivity_db=max_sensitivity_db if robustness else None)
         done = 1
         bar.update(task, completed=done)
         for name in names:
@@ -91,11 +101,15 @@ def tune(
         console.print(
             f"{name:14s} RMS e {r.metrics['rms_error'] * 1e6:.4f} µm, RMS u "
             f"{r.metrics['rms_u']:.4f} V, TV u {r.metrics['u_total_variation_per_s']:.1f} V/s"
-            f"{'' if r.feasible else ' (NOT within the budget)'}; {r.gains}",
+            + (f", Ms {r.metrics['sensitivity_peak_db']:.2f} dB"
+               if "sensitivity_peak_db" in r.metrics else "")
+            + f"{'' if r.feasible else ' (NOT within the budget)'}; {r.gains}",
             highlight=False, markup=False,
         )  # fmt: skip
+    robust = ("" if budget.max_sensitivity_db is None
+              else f", Ms <= {budget.max_sensitivity_db:g} dB (measured FRF)")  # fmt: skip
     console.print(f"{spent} simulations; budget RMS u <= {budget.rms_u:.4g} V, TV u <= "
-                  f"{budget.tv_u:.4g} V/s", highlight=False, markup=False)  # fmt: skip
+                  f"{budget.tv_u:.4g} V/s{robust}", highlight=False, markup=False)  # fmt: skip
     if out is not None:
         doc = gains_file(sc, results)
         with write_errors("--out", out):

@@ -5,7 +5,9 @@ controller (:mod:`servogantry.codegen.translate`), then lays out
 ``<name>.h`` (the parameter, state and signal structs, their initialiser,
 the declarations of ``<name>_init``, ``<name>_reset`` and ``<name>_step``)
 and ``<name>.c`` (their definitions). Every struct field is documented by
-:func:`describe`: description, unit and equation.
+:func:`describe`: description, unit and equation. A command filter chain
+adds the text of :mod:`servogantry.codegen.filter_c` (coefficients, memory,
+the window before the law and the shaping after it).
 """
 
 from __future__ import annotations
@@ -14,6 +16,7 @@ import inspect
 import json
 from types import ModuleType
 
+from servogantry.codegen.filter_c import FilterChainC
 from servogantry.codegen.translate import (
     REAL,
     CFunction,
@@ -70,10 +73,16 @@ def _comment(text: str) -> str:
 class _Emitter:
     """Lay out the structs and the public functions around the translated kernels."""
 
-    def __init__(self, prefix, float32, controller, module, kernel, compiled) -> None:
+    def __init__(self, prefix, float32, controller, module, kernel, compiled, filters=None):
         self.p = prefix
         self.t = Translator(prefix, float32=float32)
         self.real = self.t.real
+        # filters: (packed chain, the filters) with at least one section, or None
+        self.chain = None
+        if filters is not None:
+            w = compiled.window_index
+            window = (module.STATE_LAYOUT[w], module.STATE_LAYOUT[w + 1])
+            self.chain = FilterChainC(prefix, self.t, filters[0], filters[1], window)
         self.controller = controller
         self.module = module
         self.kernel = kernel
@@ -180,17 +189,34 @@ class _Emitter:
             structs.append(self._struct(ty["signals"], decls, docs,
                                         "Internal signals of the last step (the simulator's "
                                         "logged signals of the same names)."))  # fmt: skip
-        structs.append(self._struct(
-            ty["params"],
-            [f"{ty['law_params']} law", f"{ty['velocity_params']} velocity",
-             f"{ty['law_state']} initial", f"{r} u_max"],
-            ["control law", "velocity estimator",
-             "initial law state, copied into the state by init and restored by reset",
-             "output clip |u| <= u_max after the law, as the simulator's amplifier [V], s. 8"],
-            "Everything a step reads; may be changed between steps.",
-        ))  # fmt: skip
+        param_fields = [
+            f"{ty['law_params']} law",
+            f"{ty['velocity_params']} velocity",
+            f"{ty['law_state']} initial",
+            f"{r} u_max",
+        ]
+        param_docs = ["control law", "velocity estimator",
+                      "initial law state, copied into the state by init and restored by reset",
+                      "output clip |u| <= u_max after the law, as the simulator's amplifier "
+                      "[V], s. 8"]  # fmt: skip
         state_fields = [f"{ty['law_state']} law", f"{ty['velocity_state']} velocity"]
         state_docs = ["control law state", "velocity estimator state"]
+        if self.chain is not None:
+            structs.append(self.chain.typedefs())
+            for fields, docs, (decl, doc) in (
+                (param_fields, param_docs, self.chain.params_field()),
+                (state_fields, state_docs, self.chain.state_field()),
+            ):
+                fields.append(decl)
+                docs.append(doc)
+        structs.append(
+            self._struct(
+                ty["params"],
+                param_fields,
+                param_docs,
+                "Everything a step reads; may be changed between steps.",
+            )
+        )
         if self.signals:
             state_fields.append(f"{ty['signals']} signals")
             state_docs.append("internal signals of the last step")
@@ -213,6 +239,7 @@ class _Emitter:
                 f"    .{g} = {{ \\\n{self._init_list(names, values)} \\\n    }}, \\\n"
                 for g, names, values in groups
             )
+            + (self.chain.initialiser() if self.chain is not None else "")
             + f"    .u_max = {self.t.literal(self.controller_u_max())} \\\n}}"
         )
         step_sig = (
@@ -220,6 +247,16 @@ class _Emitter:
             f"{r} y_meas, {r} yd, {r} yd_dot, {r} yd_ddot)"
         )
         intro = self._intro(record, vel, law)
+        what = (
+            "velocity estimate from y_meas [m], control law with the\n * reference yd [m], "
+            "yd_dot [m/s], yd_ddot [m/s^2], clip at params->u_max."
+            if self.chain is None
+            else "velocity estimate from y_meas [m], the law's clip window\n * "
+            "[u_low, u_high] from the command filter chain, control law with the reference\n"
+            " * yd [m], yd_dot [m/s], yd_ddot [m/s^2], window limit, filter chain, clip at\n"
+            " * params->u_max."
+        )
+        memory = "" if self.chain is None else "filter memory, "
         header = f"""{intro}
 #ifndef {guard}
 #define {guard}
@@ -238,12 +275,11 @@ extern const {ty["params"]} {p}_default_params;
 /** Set the initial law state from params->initial, then reset. */
 void {p}_init({ty["state"]} *state, const {ty["params"]} *params);
 
-/** Back to the initial state (law state, estimator, signals, counter). */
+/** Back to the initial state (law state, estimator, {memory}signals, counter). */
 void {p}_reset({ty["state"]} *state);
 
 /**
- * One control sample: velocity estimate from y_meas [m], control law with the
- * reference yd [m], yd_dot [m/s], yd_ddot [m/s^2], clip at params->u_max.
+ * One control sample: {what}
  * Updates *state in place; returns the command u [V] (not finite only if the
  * controller diverged: the simulator stops the run there).
  */
@@ -305,11 +341,15 @@ void {p}_reset({ty["state"]} *state);
         self.t.helpers |= {"min", "max"}  # the output clip
         parts += self.t.helper_definitions()
         parts += [f.code for f in self.t.functions.values()]
+        if self.chain is not None:
+            parts.append(self.chain.functions())
         parts.append(f"const {ty['params']} {p}_default_params = {p.upper()}_PARAMS_INIT;\n")
         zero = self.t.literal(0.0)
         reset = [f"    state->law.{n} = state->initial.{n};\n" for n in m.STATE_LAYOUT]
         reset += [f"    state->velocity.{n} = {zero};\n" for n in velocity.STATE_LAYOUT]
         reset += [f"    state->signals.{n} = {zero};\n" for n in self.signals]
+        if self.chain is not None:
+            reset = ["    int i;\n", *reset, *self.chain.reset_lines()]
         reset += [f"    state->v = {zero};\n", f"    state->u = {zero};\n", "    state->k = 0UL;\n"]
         parts.append(f"void {p}_reset({ty['state']} *state)\n{{\n{''.join(reset)}}}\n")
         init = "".join(f"    state->initial.{n} = params->initial.{n};\n" for n in m.STATE_LAYOUT)
@@ -320,16 +360,23 @@ void {p}_reset({ty["state"]} *state);
         unused = "".join(f"    (void){n};\n" for n in REFERENCE_NAMES if n not in law.used)
         vel_call = vel.call({"vp": "&params->velocity", "vs": "&state->velocity", "y": "y_meas"})
         law_call = law.call(law_args)
-        parts.append(
-            f"{step_sig}\n{{\n"
-            f"    {r} v;\n    {r} u;\n{unused}"
-            f"    /* velocity from the measured position ({vel.py_name}) */\n"
-            f"    v = {vel_call};\n"
-            f"    /* control law ({law.py_name}) */\n"
-            f"    u = {law_call};\n"
+        chain = self.chain
+        clip = (
             "    /* the clip at u_max that the simulator applies (simulation.engine) */\n"
             f"    u = {p}_min({p}_max(u, -params->u_max), params->u_max);\n"
-            "    state->v = v;\n    state->u = u;\n    state->k += 1UL;\n"
+        )
+        parts.append(
+            f"{step_sig}\n{{\n"
+            f"    {r} v;\n    {r} u;\n"
+            + (f"    {r} u_low;\n    {r} u_high;\n" if chain is not None else "")
+            + f"{unused}"
+            f"    /* velocity from the measured position ({vel.py_name}) */\n"
+            f"    v = {vel_call};\n"
+            + (chain.before_law() if chain is not None else "")
+            + f"    /* control law ({law.py_name}) */\n"
+            f"    u = {law_call};\n"
+            + (chain.after_law() if chain is not None else clip)
+            + "    state->v = v;\n    state->u = u;\n    state->k += 1UL;\n"
             "    return u;\n}\n"
         )
         return "\n".join(parts)

@@ -7,7 +7,10 @@ controller's step kernel, then the clip ``|u| <= u_max``. Both kernels are
 translated from their Python source by :mod:`servogantry.codegen.translate`;
 their packed parameter and state arrays become named struct fields through
 the layouts kept next to each kernel (``LAYOUT``, ``STATE_LAYOUT``,
-``SIGNALS``, ``FIELD_DOCS``).
+``SIGNALS``, ``FIELD_DOCS``). With a command filter chain
+(:mod:`servogantry.controllers.filters`) the step also sets the law's clip
+window from the chain before the law and shapes its command after it
+(:mod:`servogantry.codegen.filter_c`), as the simulator's loop does.
 
 The text of the pair (structs, initialiser, public functions) is laid out by
 :mod:`servogantry.codegen.emitter`; this module checks the controller and its
@@ -18,17 +21,19 @@ from __future__ import annotations
 
 import math
 import re
-from collections.abc import Callable
-from dataclasses import dataclass
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
 from pathlib import Path
 from types import ModuleType
 
 import numpy as np
 
 from servogantry.codegen.emitter import REFERENCE_NAMES, _Emitter, describe
+from servogantry.codegen.filter_c import check_coefficients, filter_record
 from servogantry.codegen.translate import TranslationError
 from servogantry.controllers import velocity
 from servogantry.controllers.base import CompiledController, ControlContext, Controller
+from servogantry.controllers.filters import CommandFilter, filter_from_dict, pack_filters
 from servogantry.controllers.registry import CONTROLLERS, LAW_MODULES
 from servogantry.models.base import ParameterError
 from servogantry.models.friction import FRICTION_MODELS
@@ -76,6 +81,11 @@ class GeneratedCode:
         Single precision.
     record : dict
         The parameter set written into the header (JSON).
+    command_filters : tuple of Notch or LowPass
+        The command filter chain in the step (empty: none).
+    filters : numpy.ndarray
+        The chain packed by ``pack_filters`` (its coefficients are the
+        initialiser's ``filter[i]``; ``[0.0]`` without filters).
     """
 
     name: str
@@ -86,6 +96,8 @@ class GeneratedCode:
     param_fields: tuple[str, ...]
     float32: bool
     record: dict
+    command_filters: tuple[CommandFilter, ...] = ()
+    filters: np.ndarray = field(default_factory=lambda: np.zeros(1))
 
     @property
     def param_values(self) -> tuple[float, ...]:
@@ -204,6 +216,7 @@ def generate(
     float32: bool = False,
     name: str | None = None,
     source: dict | None = None,
+    command_filters: Sequence[CommandFilter | dict] = (),
 ) -> GeneratedCode:
     """Generate the C99 pair of a controller for a control period and nominal model.
 
@@ -223,6 +236,11 @@ def generate(
     source : dict, optional
         Where the parameters came from (scenario, parameter file), recorded
         in the header next to the parameter set.
+    command_filters : sequence of Notch, LowPass or mappings
+        The command filter chain (``{kind: notch|low-pass, ...}`` as in a
+        scenario's ``command_filters``), discretised for ``ctx.Ts``; the step
+        then clips the law to the chain's window, filters its command and
+        clips at ``u_max``, as the simulator. Default none (the step as without).
 
     Returns
     -------
@@ -233,7 +251,8 @@ def generate(
     ------
     ParameterError
         Invalid or non-deployable parameters (``"ideal"`` velocity, values
-        outside the float32 range, a nominal model the controller refuses).
+        outside the float32 range, a nominal model the controller refuses, a
+        filter at or above the Nyquist frequency ``1 / (2 Ts)``).
     TranslationError
         A kernel outside the translatable subset.
     """
@@ -246,11 +265,27 @@ def generate(
             f"{controller.name}.velocity.method = 'ideal': the true velocity is not measurable "
             "on a machine (analysis only); use 'lowpass' or 'levant'"
         )
+    if isinstance(command_filters, dict | str) or not isinstance(command_filters, Sequence):
+        raise ParameterError(
+            f"command_filters = {command_filters!r}: must be a list of filters "
+            "({kind: notch|low-pass, ...})"
+        )
+    filters = tuple(
+        filter_from_dict(f, f"command_filters[{i}]") for i, f in enumerate(command_filters)
+    )
+    packed, _ = pack_filters(filters, ctx.Ts)
+    check_coefficients(packed, float32)
     module, kernel = KERNEL_MODULES[controller.kind]
     compiled = controller.compile(ctx)
     _check_values(compiled, module, float32)
+    if filters and (compiled.window_index < 0 or "u_max" not in module.LAYOUT):
+        raise ParameterError(
+            f"command_filters: controller {controller.name!r} has no clip window "
+            "(u_low, u_high in its state) for a filter chain"
+        )
     prefix = c_name(name or controller.name)
-    emitter = _Emitter(prefix, float32, controller, module, kernel, compiled)
+    emitter = _Emitter(prefix, float32, controller, module, kernel, compiled,
+                       (packed, filters) if filters else None)  # fmt: skip
     record = {
         "servogantry": package_version(),
         "controller": {"name": controller.name, **controller.model_dump(mode="json")},
@@ -260,6 +295,7 @@ def generate(
             "friction": _friction_record(ctx.friction),
         },
         "precision": "float32" if float32 else "float64",
+        **({"command_filters": [filter_record(f) for f in filters]} if filters else {}),
         **({"source": source} if source else {}),
     }
     header, c_source = emitter.emit(record)
@@ -272,4 +308,6 @@ def generate(
         param_fields=emitter.param_fields,
         float32=float32,
         record=record,
+        command_filters=filters,
+        filters=packed,
     )

@@ -7,7 +7,10 @@ path in place of the Python kernel: same sensor, plant integration, logging
 and metrics. The C parameters and state live in the loop's controller-state
 array (a ``{params, state}`` buffer of the harness, see
 :mod:`servogantry.codegen.build`); the engine's own velocity estimate is
-computed alongside only for its ``velocity_estimate`` log column.
+computed alongside only for its ``velocity_estimate`` log column. A
+``command_filters`` chain is generated into the C step (which then sets the
+law's clip window and shapes its command itself), not applied a second time
+by the engine.
 """
 
 from __future__ import annotations
@@ -70,7 +73,9 @@ def simulate_with_c(
     **simulate_kwargs
         Keyword arguments of :func:`servogantry.simulate` (``trajectory``,
         ``duration``, ``Ts``, ``axis``, ``friction``, ``sensor``, ...; e.g.
-        ``Scenario.simulate_kwargs()``); not ``open_loop_force``.
+        ``Scenario.simulate_kwargs()``); not ``open_loop_force`` nor
+        ``excitation`` (the C step has no excitation input). ``command_filters``
+        are generated into the C step.
 
     Returns
     -------
@@ -83,6 +88,13 @@ def simulate_with_c(
 
     if "open_loop_force" in simulate_kwargs or "controller" in simulate_kwargs:
         raise ParameterError("simulate_with_c: give the controller positionally, no open loop")
+    if simulate_kwargs.get("excitation") is not None:
+        raise ParameterError(
+            "simulate_with_c: excitation is not supported (the generated C step has no "
+            "excitation input); run simulate() with the Python controller"
+        )
+    simulate_kwargs = dict(simulate_kwargs)
+    filters = simulate_kwargs.pop("command_filters", None) or ()
     ctrl = resolve_controller(controller)
     axis = simulate_kwargs.get("axis") or Axis()
     ctx = ControlContext(
@@ -92,7 +104,7 @@ def simulate_with_c(
         or simulate_kwargs.get("friction")
         or LuGre(),
     )
-    code = generate(ctrl, ctx, float32=float32)
+    code = generate(ctrl, ctx, float32=float32, command_filters=filters)
     lib = build(code, build_dir, cc=cc)
     # the simulator clips at the true amplifier's limit
     blob = lib.new_blob(u_max=axis.u_max)
@@ -107,6 +119,8 @@ def simulate_with_c(
     # the record of the Python controller (rebuild_simulation repeats the run with the
     # Python kernel), the implementation in the metadata
     result.params["controller"] = {"name": ctrl.name, **ctrl.model_dump(mode="json")}
+    if code.command_filters:  # run inside the C step, recorded as the engine records them
+        result.params["command_filters"] = code.record["command_filters"]
     result.params["metadata"]["controller_implementation"] = (
         f"generated C ({'float32' if float32 else 'float64'}), servogantry.codegen"
     )

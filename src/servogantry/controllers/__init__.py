@@ -1,4 +1,5 @@
-"""Controllers: one law per module, each a compiled step kernel plus a parameter set."""
+"""Controllers: one law per module, each a compiled step kernel plus a parameter set;
+loop-shaping command filters (:mod:`.filters`)."""
 
 from servogantry.controllers.asmc import ASMC, SMC
 from servogantry.controllers.asmc_variants import ASMCFixed, ASMCIntegral
@@ -9,6 +10,7 @@ from servogantry.controllers.base import (
     ControllerRuntime,
     CustomController,
 )
+from servogantry.controllers.filters import LowPass, Notch
 from servogantry.controllers.openloop import OpenLoopCommand
 from servogantry.controllers.pd import PD
 from servogantry.controllers.pid import PID
@@ -29,6 +31,8 @@ __all__ = [
     "Controller",
     "ControllerRuntime",
     "CustomController",
+    "LowPass",
+    "Notch",
     "OpenLoopCommand",
     "PIDLuGre",
     "VelocityEstimator",

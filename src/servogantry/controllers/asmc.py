@@ -25,6 +25,7 @@ from pydantic import Field, model_validator
 
 from servogantry.compiled import HOT
 from servogantry.controllers.base import ControlContext, Controller
+from servogantry.controllers.filters import WINDOW_DOCS
 from servogantry.models.base import ParameterError
 from servogantry.models.friction import LuGre
 
@@ -54,9 +55,12 @@ LAYOUT = (
 ) = range(len(LAYOUT))  # fmt: skip
 
 # state layout
-STATE_LAYOUT = ("z0_hat", "z1_hat", "theta1_hat", "theta2_hat", "theta3_hat", "D_hat", "int_e")
-_Z0, _Z1, _TH1, _TH2, _TH3, _D, _IE = range(len(STATE_LAYOUT))
-STATE_SIZE = 7
+STATE_LAYOUT = ("z0_hat", "z1_hat", "theta1_hat", "theta2_hat", "theta3_hat", "D_hat", "int_e",
+                "u_low", "u_high")  # fmt: skip
+_Z0, _Z1, _TH1, _TH2, _TH3, _D, _IE, _ULO, _UHI = range(len(STATE_LAYOUT))
+STATE_SIZE = 9
+#: Index of ``u_low`` in the state (``u_high`` follows): the clip window (controllers.filters).
+WINDOW = _ULO
 SIGNALS = (
     "s", "z0_hat", "z1_hat", "theta1_hat", "theta2_hat", "theta3_hat", "D_hat",
     "friction_estimate",
@@ -114,6 +118,7 @@ FIELD_DOCS = {
     "theta3_hat": "estimate of theta3 = beta1 sigma0/M [N/(m s)], eq. (14)",
     "D_hat": "estimate of the disturbance bound D (SMC: the fixed gain) [m/s^2], eq. (15)",
     "int_e": "integral of e of the integral surface [m s], s. 10",
+    **WINDOW_DOCS,
     "s": "sliding variable s [m/s], eq. (8)",
     "friction_estimate": "M (theta_hat terms of (9)): the compensated friction [N], eq. (7)",
 }
@@ -171,7 +176,7 @@ def asmc_step(p, st, y, v, t, ref, sig):
         comp = f1 + f2 - f3
         uu = uu + f1 + f2 - f3
     uu = (uu - p[_K1] * s - p[_K2] * abs(s) ** p[_ALPHA] * sgn - st[_D] * sat) / p[_B]
-    u = _clamp(uu, -p[_UMAX], p[_UMAX])
+    u = _clamp(uu, st[_ULO], st[_UHI])  # the window [-u_max, u_max] (controllers.filters)
     frozen = p[_AW] != 0.0 and u != uu
     if p[_ADAPT] != 0.0 and not frozen:
         leak = p[_LEAK]

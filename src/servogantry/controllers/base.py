@@ -25,6 +25,7 @@ for it in each new process; the built-in ones are cached on disk).
 
 from __future__ import annotations
 
+import sys
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import ClassVar
@@ -75,6 +76,9 @@ class CompiledController:
     signal_names: tuple[str, ...]
     velocity_params: np.ndarray
     kernel: Callable | None = None
+    #: Index of ``u_low`` in the state (``u_high`` follows): the law clips its command
+    #: to that window (:mod:`servogantry.controllers.filters`); -1: the law has none.
+    window_index: int = -1
 
     def runtime(self) -> ControllerRuntime:
         """A stateful wrapper around the same compiled kernel."""
@@ -115,14 +119,21 @@ class Controller(Params):
                 f"{self.name}: the packed gains overflow to inf or NaN"
                 f"{f' ({given})' if given else ''}: a gain or bandwidth_hz is too large"
             )
+        state = np.array(state, dtype=np.float64)
+        kernel = getattr(type(self).kernel, "py_func", type(self).kernel)
+        law = sys.modules.get(getattr(kernel, "__module__", ""), None)
+        window = getattr(law, "WINDOW", -1)
+        if window >= 0:  # the clip window starts as +-u_max (controllers.filters)
+            state[window], state[window + 1] = -ctx.axis.u_max, ctx.axis.u_max
         return CompiledController(
             name=self.name,
             kind=self.kind,
             params=packed,
-            initial_state=np.ascontiguousarray(state, dtype=np.float64),
+            initial_state=state,
             signal_names=tuple(signals),
             velocity_params=self.velocity.to_array(ctx.Ts),
             kernel=type(self).kernel,
+            window_index=window,
         )
 
     def _pack(self, ctx: ControlContext) -> tuple[np.ndarray, np.ndarray, tuple[str, ...]]:

@@ -15,11 +15,14 @@ from pydantic import Field
 
 from servogantry.compiled import HOT
 from servogantry.controllers.base import ControlContext, Controller
+from servogantry.controllers.filters import WINDOW_DOCS
 
 KIND = 1
 #: Names of the packed parameters and of the state (generated C struct fields).
 LAYOUT = ("b", "Kp", "Kd", "u_max")
-STATE_LAYOUT = ("unused",)
+STATE_LAYOUT = ("u_low", "u_high")
+#: Index of ``u_low`` in the state: the clip window (controllers.filters).
+WINDOW = 0
 SIGNALS = ()
 #: What each packed entry is: description [unit], equation of docs/theory.md.
 FIELD_DOCS = {
@@ -27,7 +30,7 @@ FIELD_DOCS = {
     "Kp": "proportional gain w^2 [1/s^2]",
     "Kd": "derivative gain 2 zeta w [1/s]",
     "u_max": "command clip |u| <= u_max [V], eq. (2)",
-    "unused": "(the PD law has no state) [-]",
+    **WINDOW_DOCS,
 }
 
 
@@ -35,7 +38,7 @@ FIELD_DOCS = {
 def pd_step(p, s, y, v, t, ref, sig):
     """PD law with acceleration feed-forward [V]."""
     u = (ref[2] + p[1] * (ref[0] - y) + p[2] * (ref[1] - v)) / p[0]
-    return min(max(u, -p[3]), p[3])
+    return min(max(u, s[0]), s[1])  # the window [-u_max, u_max] (controllers.filters)
 
 
 class PD(Controller):
@@ -60,4 +63,4 @@ class PD(Controller):
     def _pack(self, ctx: ControlContext):
         w = 2.0 * np.pi * self.bandwidth_hz
         params = [ctx.axis.b, w * w, 2.0 * self.damping * w, ctx.axis.u_max]
-        return params, np.zeros(1), ()
+        return params, np.zeros(2), ()

@@ -7,7 +7,8 @@ whose low-pass (``velocity.cutoff_hz``) is the derivative filter. The
 integrator ``I += Ts e_r`` runs after ``u`` is formed and freezes while ``u``
 is clipped.
 
-Packed params ``[b, Kp, Ki, Kd, u_max, Ts, ff_acc, ff_vel, a1]``; state ``[I]``.
+Packed params ``[b, Kp, Ki, Kd, u_max, Ts, ff_acc, ff_vel, a1]``; state ``[I, u_low,
+u_high]`` (the clip window, :mod:`servogantry.controllers.filters`).
 """
 
 from __future__ import annotations
@@ -21,12 +22,15 @@ from pydantic import Field
 
 from servogantry.compiled import HOT
 from servogantry.controllers.base import ControlContext, Controller
+from servogantry.controllers.filters import WINDOW_DOCS
 
 KIND = 2
 SIGNALS = ("integral",)
 #: Names of the packed parameters and of the state (generated C struct fields).
 LAYOUT = ("b", "Kp", "Ki", "Kd", "u_max", "Ts", "ff_acc", "ff_vel", "a1")
-STATE_LAYOUT = ("integral",)
+STATE_LAYOUT = ("integral", "u_low", "u_high")
+#: Index of ``u_low`` in the state (``u_high`` follows): the clip window (controllers.filters).
+WINDOW = 1
 #: What each packed entry is: description [unit], equation of docs/theory.md.
 FIELD_DOCS = {
     "b": "nominal input gain K_F K_u / M [m/(s^2 V)], eq. (2)",
@@ -39,18 +43,20 @@ FIELD_DOCS = {
     "ff_vel": "1: add the velocity feed-forward a1 yd' [-], s. 9",
     "a1": "nominal a1 = C/M of the velocity feed-forward [1/s], eq. (2)",
     "integral": "integral I of e_r = yd - y [m s], s. 9",
+    **WINDOW_DOCS,
 }
 
 
 @nb.njit(**HOT)
 def pid_law(p, s, y, v, ref, extra):
     """PID + feed-forward command [V] with ``extra`` [m/s^2] added before 1/b;
-    updates the integrator unless clipped. Returns (u, clipped)."""
+    updates the integrator unless clipped to the window ``[s[1], s[2]]``
+    (``+-u_max`` without command filters). Returns (u, clipped)."""
     er = ref[0] - y
     uu = (
         p[1] * er + p[2] * s[0] + p[3] * (ref[1] - v) + p[6] * ref[2] + p[7] * p[8] * ref[1] + extra
     ) / p[0]
-    u = min(max(uu, -p[4]), p[4])
+    u = min(max(uu, s[1]), s[2])  # the window [-u_max, u_max] (controllers.filters)
     clipped = u != uu
     if not clipped:
         s[0] += p[5] * er
@@ -118,4 +124,4 @@ class PID(Controller):
         ]
 
     def _pack(self, ctx: ControlContext):
-        return self.pack_pid(ctx), np.zeros(1), SIGNALS
+        return self.pack_pid(ctx), np.zeros(3), SIGNALS

@@ -21,6 +21,7 @@ import numpy as np
 from servogantry.compiled import HOT
 from servogantry.controllers import pid
 from servogantry.controllers.base import ControlContext
+from servogantry.controllers.filters import WINDOW_DOCS
 from servogantry.controllers.pid import PID, pid_law
 from servogantry.models.base import ParameterError
 from servogantry.models.friction import LuGre
@@ -30,7 +31,9 @@ SIGNALS = ("integral", "z_hat", "friction_estimate")
 _P = 9  # offset of the observer parameters
 #: Names of the packed parameters and of the state (generated C struct fields).
 LAYOUT = (*pid.LAYOUT, "M", "sigma0", "beta0", "beta1", "Fc", "Fs", "vs", "sigma2")
-STATE_LAYOUT = ("integral", "z_hat")
+STATE_LAYOUT = ("integral", "u_low", "u_high", "z_hat")
+#: Index of ``u_low`` in the state (``u_high`` follows), as in :mod:`~servogantry.controllers.pid`.
+WINDOW = 1
 assert LAYOUT.index("M") == _P
 #: What each packed entry is: description [unit], equation of docs/theory.md.
 FIELD_DOCS = pid.FIELD_DOCS | {
@@ -42,6 +45,7 @@ FIELD_DOCS = pid.FIELD_DOCS | {
     "Fs": "nominal static force [N], eq. (6)",
     "vs": "nominal Stribeck velocity [m/s], eq. (6)",
     "sigma2": "nominal viscous friction coefficient [N s/m], eq. (5)",
+    **WINDOW_DOCS,
     "z_hat": "observed bristle deflection z_hat [m], eq. (4)",
     "friction_estimate": "F_hat = beta0 z_hat + beta1 z_hat' + sigma2 v [N], eq. (5)",
 }
@@ -54,19 +58,19 @@ def pid_lugre_step(p, s, y, v, t, ref, sig):
     w = v / p[_P + 6]
     g = p[_P + 4] + (p[_P + 5] - p[_P + 4]) * math.exp(-(w * w))
     a = sigma0 * abs(v) / g
-    zdot = v - a * s[1]
-    f_hat = p[_P + 2] * s[1] + p[_P + 3] * zdot + p[_P + 7] * v
+    zdot = v - a * s[3]
+    f_hat = p[_P + 2] * s[3] + p[_P + 3] * zdot + p[_P + 7] * v
     u, _ = pid_law(p, s, y, v, ref, f_hat / p[_P])
     sig[0] = s[0]
-    sig[1] = s[1]
+    sig[1] = s[3]
     sig[2] = f_hat
     # exact update of the linear-in-z observer over one period
     Ts = p[5]
     if a * Ts > 1e-12:
         decay = math.exp(-a * Ts)
-        s[1] = decay * s[1] + (1.0 - decay) / a * v
+        s[3] = decay * s[3] + (1.0 - decay) / a * v
     else:
-        s[1] += Ts * v
+        s[3] += Ts * v
     return u
 
 
@@ -95,4 +99,4 @@ class PIDLuGre(PID):
             f.vs,
             f.sigma2,
         ]
-        return params, np.zeros(2), SIGNALS
+        return params, np.zeros(4), SIGNALS

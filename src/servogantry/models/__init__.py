@@ -1,6 +1,8 @@
-"""Plant of eqs. (1)-(3), friction of eqs. (4)-(6), and their parameters."""
+"""Plant of eqs. (1)-(3), friction of eqs. (4)-(6), their parameters, and what a real
+stage adds: a two-mass stage, further modes, actuator dynamics (:mod:`.dynamics`)."""
 
 from servogantry.models.base import ParameterError, Params
+from servogantry.models.dynamics import Actuator, Dynamics, Mode, TwoMass
 from servogantry.models.friction import (
     FRICTION_MODELS,
     CoulombViscous,
@@ -14,16 +16,20 @@ from servogantry.models.parameters import Axis, Disturbance, Sensor, y_axis
 
 __all__ = [
     "FRICTION_MODELS",
+    "Actuator",
     "Axis",
     "CoulombViscous",
     "Dahl",
     "Disturbance",
+    "Dynamics",
     "FrictionModel",
     "LuGre",
+    "Mode",
     "ParameterError",
     "Params",
     "Sensor",
     "Stribeck",
+    "TwoMass",
     "force_response",
     "y_axis",
 ]

@@ -78,8 +78,10 @@ def simulate_supervised(
     """Run a scenario through the supervised real-time loop in simulated time.
 
     Per sample: the stage (compiled RK4) is sampled, faults are applied,
-    the controller's kernel and the supervisor run, and the command is held
-    over the period.
+    the controller's kernel (through the scenario's ``command_filters``, as
+    the simulator runs them) and the supervisor run, and the command is
+    held over the period. The stage is rigid: a scenario with non-rigid
+    ``dynamics`` is refused.
 
     Parameters
     ----------
@@ -107,6 +109,12 @@ def simulate_supervised(
         ``log`` holds every sample (``loop.LOG_COLUMNS``); ``truth`` the true
         position, velocity and applied command at each sample.
 
+    Raises
+    ------
+    ParameterError
+        Invalid inputs, non-rigid ``dynamics``, or a command filter at or
+        above the Nyquist frequency ``1 / (2 Ts)``.
+
     Examples
     --------
     >>> from servogantry.realtime import FaultSchedule, parse_fault
@@ -123,7 +131,8 @@ def simulate_supervised(
     hw = SimulatedHardware(sc, faults=faults, step=Ts, initial_state=initial_state)
     sup = Supervisor(supervisor or SupervisorConfig(), Ts, sc.axis)
     reference = sc.trajectory.sample(np.arange(n) * Ts)
-    loop = RealtimeLoop(hw, compiled, sup, reference, rate=1.0 / Ts, after_trip=after_trip)
+    loop = RealtimeLoop(hw, compiled, sup, reference, rate=1.0 / Ts, after_trip=after_trip,
+                        command_filters=sc.command_filters)  # fmt: skip
     result = loop.run()
     result.truth = hw.truth()
     return result

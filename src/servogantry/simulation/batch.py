@@ -41,12 +41,14 @@ from servogantry.simulation.engine import (
     simulate,
 )
 from servogantry.simulation.engine.arguments import check_arguments, describe
+from servogantry.simulation.engine.extended import check_extended, is_extended
 from servogantry.simulation.metrics import (
     ACCUMULATOR_SIZE,
     METRIC_NAMES,
     accumulate_metrics,
     finish_metrics,
     steady_start_index,
+    tracking_metrics,
 )
 from servogantry.simulation.results import Status
 from servogantry.simulation.trajectories import Sine
@@ -55,7 +57,7 @@ from servogantry.simulation.trajectories import Sine
 RUN_KEYS = frozenset({
     "controller", "trajectory", "duration", "Ts", "axis", "friction", "sensor", "disturbance",
     "integrator", "nominal_axis", "nominal_friction", "initial_state", "position_limit",
-    "command_limit", "metadata",
+    "command_limit", "metadata", "dynamics", "command_filters",
 })  # fmt: skip
 #: ``simulate``'s defaults, which a run's missing keys take.
 _DEFAULTS = {name: p.default for name, p in inspect.signature(simulate).parameters.items()}
@@ -121,6 +123,33 @@ def _run_batch(
         _run_one(r, Ts, n, X0, AP, FP, DP, REF, NOISE, Q, NDELAY, KIND, CP, CS0, VP, METHOD,
                  SUBSTEPS, MAX_RATE, POS_LIMIT, CMD_LIMIT, STEADY, trace_every, TRACE, ACC,
                  DONE, STATUS, EVALS)  # fmt: skip
+
+
+def _is_extended(run: dict) -> bool:
+    """A run with flexible dynamics or command filters (the compiled batch loop has the
+    rigid plant only: such runs go through :func:`simulate`, one at a time)."""
+    return is_extended(run.get("dynamics"), run.get("command_filters"), None)
+
+
+def _extended_row(run: dict, command_limit, steady_after: float, trace_every: int) -> dict:
+    """The row of a run through :func:`simulate` (its metrics are those of the log)."""
+    kwargs = {k: v for k, v in run.items() if k != "metadata"}
+    kwargs["command_limit"] = None if math.isinf(command_limit) else command_limit
+    result = simulate(**kwargs)
+    done = result.time.size
+    row = {
+        "status": result.status.name.lower(),
+        "reason": "" if result.status == Status.OK else f"{result.message}",
+        "samples": done,
+        **tracking_metrics(result, steady_after),
+        "rhs_evaluations": int(result.stats["rhs_evaluations"]),
+    }
+    if trace_every > 0:
+        trace = {"time": result.time[::trace_every].copy()}
+        for name in TRACE_SIGNALS:
+            trace[name] = np.ascontiguousarray(result[name][::trace_every])
+        row["trace"] = trace
+    return row
 
 
 def _padded(rows: list[np.ndarray], dtype=np.float64) -> np.ndarray:
@@ -360,6 +389,11 @@ def simulate_batch(
     runs = [_check_types(i, run) for i, run in enumerate(runs)]
     for i, (run, check) in enumerate(zip(runs, checked, strict=True)):
         _prepare(i, run, 1, check[1])  # validate every run before anything runs
+        if _is_extended(run):
+            what = f"simulate_batch: runs[{i}]"
+            dyn = check_extended(what, run.get("dynamics"), run.get("command_filters"), None, 1,
+                                 check[1])[0]  # fmt: skip
+            dyn.check_axis(run.get("axis") or Axis(), f"runs[{i}].axis")
     with _numba_threads(threads):
         size = chunk_size or 4 * nb.get_num_threads()
         if not (isinstance(size, int) and size >= 1):
@@ -370,6 +404,12 @@ def simulate_batch(
         rows: list[dict] = []
         for start in range(0, len(runs), size):
             stop = min(len(runs), start + size)
+            if any(_is_extended(run) for run in runs[start:stop]):
+                pairs = zip(runs[start:stop], checked[start:stop], strict=True)
+                rows += [_extended_row(run, c[2], steady_after, trace_every) for run, c in pairs]
+                if progress is not None:
+                    progress(stop / len(runs))
+                continue
             part = checked[start:stop]
 
             def prepare(r, start=start, part=part):

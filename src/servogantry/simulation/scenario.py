@@ -17,7 +17,9 @@ import yaml
 from pydantic import Field, field_serializer, field_validator, model_validator
 
 from servogantry.controllers import CONTROLLERS, Controller
+from servogantry.controllers.filters import CommandFilter, Notch, filter_from_dict
 from servogantry.models.base import ParameterError, Params, describe_value
+from servogantry.models.dynamics import Dynamics, TwoMass
 from servogantry.models.files import read_yaml_mapping
 from servogantry.models.friction import FRICTION_MODELS, FrictionModel, LuGre
 from servogantry.models.parameters import Axis, Disturbance, Sensor, y_axis
@@ -25,21 +27,8 @@ from servogantry.simulation.engine import Integrator
 from servogantry.simulation.gantry import Coupling
 from servogantry.simulation.motion_metrics import MotionSettings
 from servogantry.simulation.paths import TRAJECTORIES_2D, Circle, Trajectory2D
+from servogantry.simulation.scenario_parts import check_dynamics_fit, tagged, untag
 from servogantry.simulation.trajectories import TRAJECTORIES, PointToPoint, Sine, Trajectory
-
-
-def _tagged(value: Any, key: str, registry: dict[str, type], field: str) -> Any:
-    """Turn ``{key: name, ...}`` into ``registry[name](...)``."""
-    if not isinstance(value, dict):
-        return value
-    data = dict(value)
-    name = data.pop(key, None)
-    if not isinstance(name, str) or name not in registry:
-        shown = describe_value(name)
-        raise ValueError(f"{field}.{key} = {shown}: must be one of {sorted(registry)}")
-    registry[name].check_keys(data)
-    return registry[name](**data)
-
 
 _PARAM_FIELDS: dict[str, type[Params]] = {
     "axis": Axis,
@@ -53,6 +42,7 @@ _PARAM_FIELDS: dict[str, type[Params]] = {
     "disturbance_y": Disturbance,
     "coupling": Coupling,
     "motion": MotionSettings,
+    "dynamics": Dynamics,
 }
 
 #: Fields that only matter for a 2-D (gantry) trajectory.
@@ -61,10 +51,6 @@ GANTRY_FIELDS = ("axis_y", "friction_y", "nominal_axis_y", "nominal_friction_y",
 _ALL_TRAJECTORIES = {**TRAJECTORIES, **TRAJECTORIES_2D}
 #: A scenario name (its output folder): letters, digits, '-', '_', '.'.
 _NAME = re.compile(r"[\w.-]{1,100}")
-
-
-def _untag(obj: Params, key: str, name: str) -> dict:
-    return {key: name, **obj.model_dump()}
 
 
 class Scenario(Params):
@@ -106,6 +92,14 @@ class Scenario(Params):
         Window after each velocity reversal for ``reversal_peak`` [s]; > 0.
     motion : MotionSettings
         How the motion metrics are taken: moving window [s], settling band [-, m].
+    dynamics : Dynamics
+        What the stage has beyond the rigid body: a two-mass stage, further
+        modes, an actuator lag and delay (:mod:`servogantry.models.dynamics`);
+        default none (single-axis scenarios only).
+    command_filters : sequence of filters
+        Loop-shaping filters on every controller's command before the clip,
+        ``[{kind: notch, frequency_hz: 300}, {kind: low-pass, ...}]``
+        (:mod:`servogantry.controllers.filters`); default none.
     """
 
     name: str = "custom"
@@ -132,11 +126,13 @@ class Scenario(Params):
     coupling: Coupling = Field(default_factory=Coupling)
     contour_window: float = Field(0.1, gt=0, description="reversal window [s]")
     motion: MotionSettings = Field(default_factory=MotionSettings)
+    dynamics: Dynamics = Field(default_factory=Dynamics)
+    command_filters: tuple[CommandFilter, ...] = ()
 
     @field_validator("trajectory", mode="before")
     @classmethod
     def _trajectory(cls, v):
-        return _tagged(v, "kind", _ALL_TRAJECTORIES, "trajectory")
+        return tagged(v, "kind", _ALL_TRAJECTORIES, "trajectory")
 
     @model_validator(mode="before")
     @classmethod
@@ -156,15 +152,32 @@ class Scenario(Params):
     )
     @classmethod
     def _friction(cls, v, info):
-        return _tagged(v, "model", FRICTION_MODELS, info.field_name)
+        return tagged(v, "model", FRICTION_MODELS, info.field_name)
 
     @field_validator(
         "axis", "nominal_axis", "sensor", "disturbance", "integrator", "axis_y",
-        "nominal_axis_y", "sensor_y", "disturbance_y", "coupling", mode="before",
+        "nominal_axis_y", "sensor_y", "disturbance_y", "coupling", "dynamics", mode="before",
     )  # fmt: skip
     @classmethod
     def _params(cls, v, info):
         return _PARAM_FIELDS[info.field_name].from_dict(v) if isinstance(v, dict) else v
+
+    @field_validator("command_filters", mode="before")
+    @classmethod
+    def _filters(cls, v):
+        if isinstance(v, list | tuple):
+            return tuple(filter_from_dict(f, f"command_filters[{i}]") for i, f in enumerate(v))
+        return v
+
+    @model_validator(mode="after")
+    def _dynamics_fit(self) -> Scenario:
+        check_dynamics_fit(self.dynamics, self.command_filters, self.axis, self.Ts,
+                           self.is_gantry)  # fmt: skip
+        return self
+
+    @field_serializer("command_filters")
+    def _ser_filters(self, filters):
+        return [{"kind": f.kind, **f.model_dump()} for f in filters]
 
     @field_validator("name")
     @classmethod
@@ -199,14 +212,14 @@ class Scenario(Params):
 
     @field_serializer("trajectory")
     def _ser_trajectory(self, t):
-        return _untag(t, "kind", t.kind)
+        return untag(t, "kind", t.kind)
 
     @field_serializer("friction", "nominal_friction", "friction_y", "nominal_friction_y")
     def _ser_friction(self, f: FrictionModel | None):
         if f is None:
             return None
         name = next(k for k, c in FRICTION_MODELS.items() if type(f) is c)
-        return _untag(f, "model", name)
+        return untag(f, "model", name)
 
     def controller(self, name: str) -> Controller:
         """The controller ``name`` with this scenario's gain overrides."""
@@ -252,7 +265,18 @@ class Scenario(Params):
             "nominal_axis": self.nominal_axis,
             "nominal_friction": self.nominal_friction,
             "metadata": {"scenario": self.name},
+            **self.extended_kwargs(),
         }
+
+    def extended_kwargs(self) -> dict[str, Any]:
+        """``dynamics`` and ``command_filters`` for :func:`~servogantry.simulation.simulate`,
+        only those set (a rigid scenario's keyword arguments stay what they were)."""
+        out: dict[str, Any] = {}
+        if not self.dynamics.is_rigid:
+            out["dynamics"] = self.dynamics
+        if self.command_filters:
+            out["command_filters"] = self.command_filters
+        return out
 
     def to_yaml(self, exclude: tuple[str, ...] = ()) -> str:
         """The scenario as YAML (readable by :func:`load_scenario`), without the top-level
@@ -260,11 +284,18 @@ class Scenario(Params):
         data = self.model_dump(mode="json", exclude_none=True)
         for key in (*exclude, *(() if self.is_gantry else GANTRY_FIELDS)):
             data.pop(key, None)
+        if self.dynamics.is_rigid:
+            data.pop("dynamics", None)
+        if not self.command_filters:
+            data.pop("command_filters", None)
         return yaml.safe_dump(data, sort_keys=False)
 
 
 def _builtin() -> dict[str, Scenario]:
     nominal = LuGre()
+    flexible = Dynamics(
+        two_mass=TwoMass(motor_mass=0.8, load_mass=0.2, frequency_hz=300.0, damping_ratio=0.02)
+    )
     return {
         s.name: s
         for s in (
@@ -299,6 +330,20 @@ def _builtin() -> dict[str, Scenario]:
                 ),
                 nominal_axis=Axis(),
                 nominal_friction=nominal,
+            ),
+            Scenario(
+                name="flexible",
+                description=(
+                    "sine on a two-mass stage: 0.8 kg motor, 0.2 kg load, 300 Hz mode "
+                    "(damping ratio 0.02), encoder on the load"
+                ),
+                dynamics=flexible,
+            ),
+            Scenario(
+                name="flexible-notch",
+                description="flexible with a 300 Hz notch (width 0.3, -40 dB) on every command",
+                dynamics=flexible,
+                command_filters=(Notch(frequency_hz=300.0, width=0.3, depth_db=-40.0),),
             ),
             Scenario(
                 name="circle",

@@ -8,12 +8,12 @@ Layout (YAML; SI units)::
     servogantry_version: 0.1.0
     created: 2026-12-16T20:00:00+00:00
     scenario: {name: sine, sha256: ...}   # the stage the gains were tuned on
-    budget: {rms_u: 0.12, tv_u: 445.0}     # [V], [V/s]
+    budget: {rms_u: 0.12, tv_u: 445.0, max_sensitivity_db: 6.0}  # [V], [V/s], Ms [dB]
     procedure: servogantry.tuning.tuner
     controllers:
       pid:
         gains: {kp: 2.1e6, ki: 8.8e8, kd: 1.2e3}
-        metrics: {rms_error: 2.4e-8, ...}  # on the nominal stage
+        metrics: {rms_error: 2.4e-8, ..., sensitivity_peak_db: 5.1}  # on the nominal stage
         feasible: true
         evaluations: 60
 
@@ -119,11 +119,14 @@ def gains_file(scenario: Scenario, results: dict, created: str | None = None) ->
     from servogantry.simulation.results import package_version
 
     budget = next(iter(results.values())).budget
+    limits = {"rms_u": budget.rms_u, "tv_u": budget.tv_u}
+    if budget.max_sensitivity_db is not None:
+        limits["max_sensitivity_db"] = budget.max_sensitivity_db
     return GainsFile(
         scenario_name=scenario.name, scenario_sha256=stage_hash(scenario),
         controllers={name: ControllerGains(r.gains, r.metrics, r.feasible, r.evaluations)
                      for name, r in results.items()},
-        budget={"rms_u": budget.rms_u, "tv_u": budget.tv_u},
+        budget=limits,
         servogantry_version=package_version(),
         created=created or datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds"),
     )  # fmt: skip

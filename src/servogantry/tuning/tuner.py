@@ -5,16 +5,26 @@ Procedure, identical for each controller:
 1. The plant is the scenario's *nominal* model (the controllers' model:
    tuning never sees the true plant of a mismatch scenario).
 2. The activity budget is that of the reference design, the protocol-1 PID
-   (triple pole at 40 Hz) on the same nominal scenario: RMS u at most
-   ``rms_u_factor`` (1.1) times its RMS u, total variation of u per second at
-   most ``tv_factor`` (2.0) times its value.
-3. The controller's tunable gains (``TUNABLE``) are searched in log space by
+   (triple pole at 40 Hz) on the same nominal scenario's rigid body (its
+   ``dynamics`` removed: on a flexible stage that PID is not even stable):
+   RMS u at most ``rms_u_factor`` (1.1) times its RMS u, total variation of
+   u per second at most ``tv_factor`` (2.0) times its value.
+3. Robustness: the sensitivity peak ``Ms`` of the loop, measured with the
+   frequency-response experiment of :func:`servogantry.frequency.frf.measure_loop`
+   (sliding regime, the scenario's sensor, filters and dynamics), at most
+   ``max_sensitivity_db`` (6 dB: then the gain margin is at least 6 dB and the
+   phase margin at least 29 degrees). A loop whose measurement fails (it does
+   not settle, the velocity reverses) counts as ``Ms = inf``.
+4. The controller's tunable gains (``TUNABLE``) are searched in log space by
    Nelder-Mead (``scipy.optimize.minimize``) from the controller's defaults,
-   with the same evaluation budget, minimising
-   ``rms_error * (1 + 20 * sum of relative cap violations)``; each discrete
-   variant listed (e.g. the ASMC's sliding surface and the section-10
-   options) is tuned in turn with the same evaluation budget and the best
-   feasible one kept.
+   with the same evaluation budget, minimising ``rms_error * (1 + 20 *
+   violation)``, the violation being the sum of the relative cap excesses and
+   ``(Ms - limit) / limit`` [dB] beyond the limit; each discrete variant listed
+   (e.g. the ASMC's sliding surface and the section-10 options) is tuned in
+   turn with the same evaluation budget and the best feasible one kept. A
+   start whose loop breaks the robustness limit is first backed off: its
+   gains scaled as a lower bandwidth (``BACKOFF``; halving at most
+   ``BACKOFF_STEPS`` times), so that the search starts from a working loop.
 """
 
 from __future__ import annotations
@@ -28,6 +38,9 @@ import numpy as np
 from scipy.optimize import minimize
 
 from servogantry.controllers import CONTROLLERS, PID
+from servogantry.frequency.frf import measure_loop
+from servogantry.models.base import ParameterError
+from servogantry.models.dynamics import Dynamics
 from servogantry.simulation.engine import simulate
 from servogantry.simulation.metrics import tracking_metrics
 from servogantry.simulation.scenario import Scenario
@@ -55,6 +68,22 @@ TUNABLE: dict[str, dict[str, Any]] = {
 }
 
 _PENALTY = 20.0
+#: Robustness limit of step 3: the sensitivity peak Ms [dB].
+MS_LIMIT_DB = 6.0
+#: How each tunable gain scales with the loop's bandwidth (exponent per gain of
+#: ``TUNABLE``): the PID's ``kp, ki, kd`` go as ``w^2, w^3, w``, the sliding
+#: surface and reaching gain as ``w`` and the boundary layer as ``1 / w``.
+BACKOFF: dict[str, tuple[float, ...]] = {
+    "pid": (2.0, 3.0, 1.0),
+    "pid-lugre": (2.0, 3.0, 1.0),
+    "pd": (1.0,),
+    "smc": (1.0, 1.0, -1.0),
+    "asmc": (1.0, 1.0, -1.0),
+    "asmc-integral": (1.0, 1.0, -1.0),
+    "asmc-fixed": (1.0, 1.0, -1.0),
+}
+#: Most halvings of the bandwidth when backing off a start (step 4).
+BACKOFF_STEPS = 6
 
 
 @dataclass(frozen=True)
@@ -64,11 +93,20 @@ class ActivityBudget:
     rms_u: float
     tv_u: float
 
+    #: Ms limit [dB] (None: no robustness constraint).
+    max_sensitivity_db: float | None = None
+
     def violation(self, metrics: dict[str, float]) -> float:
-        """Sum of relative excesses over the caps (0 when within budget)."""
-        return max(0.0, metrics["rms_u"] / self.rms_u - 1.0) + max(
+        """Sum of relative excesses over the caps (0 when within budget), the Ms
+        limit's included when it is set (``inf`` for a loop not measured)."""
+        excess = max(0.0, metrics["rms_u"] / self.rms_u - 1.0) + max(
             0.0, metrics["u_total_variation_per_s"] / self.tv_u - 1.0
         )
+        if self.max_sensitivity_db is not None:
+            ms = metrics.get("sensitivity_peak_db", math.inf)
+            limit = self.max_sensitivity_db
+            excess += max(0.0, (ms - limit) / limit) if math.isfinite(ms) else math.inf
+        return excess
 
 
 @dataclass
@@ -95,19 +133,56 @@ def nominal_scenario(scenario: Scenario) -> Scenario:
     )
 
 
-def _evaluate(scenario: Scenario, controller) -> dict[str, float]:
+def _evaluate(scenario: Scenario, controller, robust: bool = False) -> dict[str, float]:
+    """Tracking metrics of ``controller`` on ``scenario``, with ``sensitivity_peak_db``
+    (Ms [dB], inf when the measurement fails) when ``robust``."""
     result = simulate(controller, **scenario.simulate_kwargs())
     if not result.success:
         return {"rms_error": math.inf}
-    return tracking_metrics(result, steady_after=scenario.steady_after)
+    metrics = tracking_metrics(result, steady_after=scenario.steady_after)
+    if robust:
+        metrics["sensitivity_peak_db"] = sensitivity_peak_db(scenario, controller)
+    return metrics
+
+
+def sensitivity_peak_db(scenario: Scenario, controller) -> float:
+    """Ms [dB] of ``controller``'s loop on ``scenario``, measured (step 3); inf when the
+    measurement fails (a loop that does not hold the sliding traverse)."""
+    try:
+        ms = measure_loop(scenario, controller).sensitivity_peak_db
+    except (ParameterError, FloatingPointError, ValueError):
+        return math.inf
+    return float(ms) if math.isfinite(ms) else math.inf
 
 
 def activity_budget(
-    scenario: Scenario, rms_u_factor: float = 1.1, tv_factor: float = 2.0
+    scenario: Scenario,
+    rms_u_factor: float = 1.1,
+    tv_factor: float = 2.0,
+    max_sensitivity_db: float | None = MS_LIMIT_DB,
 ) -> ActivityBudget:
-    """The budget of step 2: the protocol-1 PID's activity times the factors."""
-    m = _evaluate(nominal_scenario(scenario), PID())
-    return ActivityBudget(rms_u_factor * m["rms_u"], tv_factor * m["u_total_variation_per_s"])
+    """The budget of step 2: the protocol-1 PID's activity on the rigid nominal stage
+    times the factors, and the Ms limit of step 3 (None: none)."""
+    rigid = nominal_scenario(scenario).replace(dynamics=Dynamics())
+    m = _evaluate(rigid, PID())
+    return ActivityBudget(
+        rms_u_factor * m["rms_u"], tv_factor * m["u_total_variation_per_s"], max_sensitivity_db
+    )
+
+
+def _backed_off(nominal, base, names, x0, exponents, budget) -> np.ndarray:
+    """The start ``x0`` (log gains), its bandwidth halved until the loop keeps the Ms limit
+    (at most :data:`BACKOFF_STEPS` times); ``x0`` itself if it does or if no limit."""
+    if budget.max_sensitivity_db is None:
+        return x0
+    x = np.array(x0, dtype=float)
+    for _ in range(BACKOFF_STEPS + 1):
+        gains = {g: float(np.exp(v)) for g, v in zip(names, x, strict=True)}
+        ms = sensitivity_peak_db(nominal, type(base)(**{**base.model_dump(), **gains}))
+        if ms <= budget.max_sensitivity_db:
+            return x
+        x = x - math.log(2.0) * np.asarray(exponents)
+    return np.array(x0, dtype=float)
 
 
 def _start_gains(controller) -> dict[str, float]:
@@ -139,6 +214,7 @@ def tune(
         base = CONTROLLERS[controller](**{**scenario.gains.get(controller, {}), **variant})
         start = _start_gains(base)
         x0 = np.log([start[g] for g in spec["gains"]])
+        x0 = _backed_off(nominal, base, spec["gains"], x0, BACKOFF[controller], budget)
 
         def objective(x, base=base, variant=variant):
             gains = {g: float(np.exp(v)) for g, v in zip(spec["gains"], x, strict=True)}
@@ -146,11 +222,10 @@ def tune(
                 candidate = type(base)(**{**base.model_dump(), **gains})
             except ValueError:
                 return 1.0
-            m = _evaluate(nominal, candidate)
+            m = _evaluate(nominal, candidate, budget.max_sensitivity_db is not None)
+            violation = budget.violation(m) if math.isfinite(m["rms_error"]) else math.inf
             cost = (
-                m["rms_error"] * (1.0 + _PENALTY * budget.violation(m))
-                if (math.isfinite(m["rms_error"]))
-                else 1.0
+                m["rms_error"] * (1.0 + _PENALTY * violation) if math.isfinite(violation) else 1.0
             )
             history.append({"gains": {**variant, **gains}, "metrics": m, "cost": cost})
             if progress is not None:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from pathlib import Path
 
 from servogantry.codegen.fmu.build import build_fmu
@@ -9,6 +10,7 @@ from servogantry.codegen.fmu.controller import controller_model
 from servogantry.codegen.fmu.plant import plant_model
 from servogantry.codegen.generate import generate, resolve_controller
 from servogantry.controllers.base import ControlContext, Controller
+from servogantry.controllers.filters import CommandFilter
 from servogantry.models.base import ParameterError
 
 #: FMI versions ``servogantry fmu --fmi`` accepts, and the ones it can build.
@@ -53,6 +55,7 @@ def controller_fmu(
     name: str | None = None,
     source: dict | None = None,
     cc: str = "cc",
+    command_filters: Sequence[CommandFilter | dict] = (),
 ) -> Path:
     """Generate the C of a controller and build its co-simulation FMU.
 
@@ -72,16 +75,27 @@ def controller_fmu(
         Where the parameters came from (recorded in the header).
     cc : str
         C compiler command.
+    command_filters : sequence of Notch, LowPass or mappings
+        The command filter chain (a scenario's ``command_filters``),
+        discretised for ``ctx.Ts`` and generated into the step as
+        :func:`~servogantry.codegen.generate` does: the FMU's ``command`` is
+        then the filtered command, as the simulator's. Default none.
 
     Returns
     -------
     Path
         The ``.fmu`` file.
+
+    Raises
+    ------
+    ParameterError
+        As :func:`~servogantry.codegen.generate` (a filter at or above the
+        Nyquist frequency, a controller without a clip window for a chain).
     """
     fmi = check_fmi_version(fmi)
     ctrl = resolve_controller(controller)
     ctx = ctx or ControlContext(Ts=1e-4)
-    code = generate(ctrl, ctx, name=name, source=source)
+    code = generate(ctrl, ctx, name=name, source=source, command_filters=command_filters)
     return build_fmu(controller_model(code, ctrl, ctx.Ts), out_dir, cc=cc, fmi=fmi)
 
 
@@ -98,7 +112,8 @@ def plant_fmu(out_dir: str | Path = ".", *, fmi: int = 2, cc: str = "cc", **plan
         C compiler command.
     **plant
         Keyword arguments of :func:`~servogantry.codegen.fmu.plant.plant_model`
-        (``axis``, ``friction``, ``Ts``, ``integrator``, ``initial_state``, ``identifier``).
+        (``axis``, ``friction``, ``Ts``, ``integrator``, ``initial_state``,
+        ``identifier``, ``dynamics``: rigid only).
 
     Returns
     -------

@@ -4,7 +4,11 @@ Inputs are the simulator's ``measured_position`` and the reference sample
 (``reference``, ``reference_velocity``, ``reference_acceleration``); outputs the
 ``command`` [V], the ``velocity_estimate`` and the controller's logged signals
 (the simulator's names); parameters every field of ``<name>_params`` but the
-sample periods (the constant ``Ts``, compiled into the derived gains).
+sample periods (the constant ``Ts``, compiled into the derived gains). A
+command filter chain generated into the step (``generate(...,
+command_filters=...)``) runs inside ``doStep``: ``command`` is the filtered,
+clipped command, as the simulator's; its coefficients are fixed in the C
+(not FMU parameters).
 """
 
 from __future__ import annotations
@@ -26,7 +30,8 @@ CONTROLLER_INPUTS = (
 def _parameter(code: GeneratedCode, field: str, module, ctrl) -> Variable:
     group, _, leaf = field.rpartition(".")
     if field == "u_max":
-        doc = "output clip |u| <= u_max after the law, as the simulator's amplifier [V], s. 8"
+        after = "the command filter chain" if code.command_filters else "the law"
+        doc = f"output clip |u| <= u_max after {after}, as the simulator's amplifier [V], s. 8"
     elif group == "velocity":
         doc = describe(leaf, velocity, ctrl)
     elif group == "initial":
@@ -37,6 +42,14 @@ def _parameter(code: GeneratedCode, field: str, module, ctrl) -> Variable:
     variability = "fixed" if group == "initial" else "tunable"
     return Variable(field, "parameter", variability, unit_of(doc), doc,
                     code.param_value(field), f"m->params.{field}")  # fmt: skip
+
+
+def _chain_text(code: GeneratedCode) -> str:
+    """`` and N command filters (notch, low-pass)`` or nothing."""
+    if not code.command_filters:
+        return ""
+    kinds = ", ".join(f.kind for f in code.command_filters)
+    return f" and {len(code.command_filters)} command filter(s) ({kinds})"
 
 
 def controller_model(code: GeneratedCode, controller, Ts: float) -> FmuModel:
@@ -64,9 +77,10 @@ def controller_model(code: GeneratedCode, controller, Ts: float) -> FmuModel:
         Variable(name, "input", "continuous", unit_of(doc), doc, 0.0, f"m->in[{i}]")
         for i, (name, _, doc) in enumerate(CONTROLLER_INPUTS)
     ]
+    chain = "the command filter chain and " if code.command_filters else ""
     variables.append(Variable("command", "output", "discrete", "V",
-                              "command u_k [V] after the clip, held over [t_k, t_k + Ts)",
-                              0.0, "m->state.u"))  # fmt: skip
+                              f"command u_k [V] after {chain}the clip, held over "
+                              "[t_k, t_k + Ts)", 0.0, "m->state.u"))  # fmt: skip
     variables.append(Variable("velocity_estimate", "output", "discrete", "m/s",
                               "velocity estimate at t_k [m/s], s. 8", 0.0,
                               "m->state.v"))  # fmt: skip
@@ -81,6 +95,7 @@ def controller_model(code: GeneratedCode, controller, Ts: float) -> FmuModel:
                               "sample period [s]: the communication step, compiled into the "
                               "discrete gains", Ts, "m->Ts"))  # fmt: skip
     args = ", ".join(f"m->in[{i}]" for i in range(len(CONTROLLER_INPUTS)))
+    steps = "filter chain, " if code.command_filters else ""
     c_model = f"""/* the model: {p}_params, {p}_state and the inputs held over a step */
 typedef struct {{
     {p}_params params;
@@ -103,7 +118,7 @@ static void sg_model_defaults(sg_model *m)
 /* end of initialisation: the initial law state from the (possibly set) parameters */
 static void sg_model_start(sg_model *m) {{ {p}_init(&m->state, &m->params); }}
 
-/* one sample: u_k from the inputs at t_k (estimator, law, clip) */
+/* one sample: u_k from the inputs at t_k (estimator, law, {steps}clip) */
 static int sg_model_sample(sg_model *m)
 {{
     double u = {p}_step(&m->state, &m->params, {args});
@@ -114,8 +129,9 @@ static int sg_model_sample(sg_model *m)
         identifier=p,
         model_name=f"servogantry {ctrl.name} controller",
         description=(
-            f"{ctrl.name} controller with its velocity estimator (servogantry codegen): inputs "
-            "at t_k, doStep(t_k, Ts) computes the command u_k, held over [t_k, t_k + Ts)"
+            f"{ctrl.name} controller with its velocity estimator"
+            f"{_chain_text(code)} (servogantry codegen): inputs at t_k, doStep(t_k, Ts) "
+            "computes the command u_k, held over [t_k, t_k + Ts)"
         ),
         Ts=Ts,
         variables=variables,

@@ -9,6 +9,8 @@ it as the ``sg_model`` of the FMI glue: one sample of ``Ts`` per step.
 Inputs ``command`` u [V] (clipped at ``axis.u_max`` as the amplifier) and
 ``disturbance`` d [N], held over each sample (zero-order hold); outputs the
 true ``position``, ``velocity``, bristle deflection ``z`` and ``friction_force``.
+The axis is the rigid body: non-rigid ``dynamics`` (a two-mass stage,
+further modes, an actuator lag or delay) are refused (:func:`check_rigid`).
 """
 
 from __future__ import annotations
@@ -16,6 +18,8 @@ from __future__ import annotations
 from servogantry.codegen.fmu.model_description import FmuModel, Variable, unit_of
 from servogantry.codegen.plant_c import AXIS_FIELDS, FRICTION_FIELDS, plant_c
 from servogantry.models import friction as friction_module
+from servogantry.models.base import ParameterError
+from servogantry.models.dynamics import Dynamics
 from servogantry.models.friction import DYNAMIC, FrictionModel
 from servogantry.models.parameters import Axis
 from servogantry.simulation.engine.integrator import Integrator
@@ -81,6 +85,34 @@ static int sg_model_sample(sg_model *m)
 """
 
 
+def check_rigid(dynamics: Dynamics | dict | None, where: str = "the plant FMU") -> None:
+    """Refuse non-rigid ``dynamics`` (:mod:`servogantry.models.dynamics`), naming what is set.
+
+    Parameters
+    ----------
+    dynamics : Dynamics, mapping or None
+        The stage's dynamics beyond the rigid body; None: none.
+    where : str
+        What refuses, for the message.
+    """
+    if dynamics is None:
+        return
+    if isinstance(dynamics, dict):
+        dynamics = Dynamics.from_dict(dynamics)
+    if not isinstance(dynamics, Dynamics):
+        raise ParameterError(f"dynamics = {dynamics!r}: must be a Dynamics or a mapping")
+    if dynamics.is_rigid:
+        return
+    parts = [name for name, on in (("two_mass", dynamics.two_mass is not None),
+                                   ("modes", bool(dynamics.modes)),
+                                   ("actuator", not dynamics.actuator.is_ideal)) if on]  # fmt: skip
+    raise ParameterError(
+        f"dynamics ({', '.join(f'dynamics.{p}' for p in parts)}) is not supported by {where}, "
+        "which integrates the rigid body of eqs. (1)-(6): remove dynamics, or simulate the "
+        "flexible stage with servogantry simulate"
+    )
+
+
 def plant_model(
     axis: Axis | None = None,
     friction: FrictionModel | None = None,
@@ -89,6 +121,7 @@ def plant_model(
     integrator: Integrator | None = None,
     initial_state: tuple[float, float, float] = (0.0, 0.0, 0.0),
     identifier: str = "servogantry_plant",
+    dynamics: Dynamics | dict | None = None,
 ) -> FmuModel:
     """The :class:`FmuModel` of one axis with friction, integrated as the simulator does.
 
@@ -107,13 +140,15 @@ def plant_model(
         Start values of the ``initial.*`` parameters [m, m/s, m].
     identifier : str
         ``modelIdentifier``.
+    dynamics : Dynamics, mapping or None
+        The stage's dynamics beyond the rigid body (a scenario's ``dynamics``):
+        None or rigid only; anything else is refused (:func:`check_rigid`).
 
     Returns
     -------
     FmuModel
     """
-    from servogantry.models.base import ParameterError
-
+    check_rigid(dynamics)
     axis = axis or Axis()
     friction = friction or friction_module.LuGre()
     integrator = integrator or Integrator(method="rk4")

@@ -6,7 +6,10 @@ supervisor against hardware speaking the UDP protocol of
 :mod:`servogantry.realtime.protocol` (``docs/runner.md``):
 
 - ``<name>.h``/``<name>.c``: the controller (:func:`servogantry.codegen.generate`),
-  compiled for the period ``1 / rate`` on the scenario's nominal model;
+  compiled for the period ``1 / rate`` on the scenario's nominal model, with
+  the scenario's ``command_filters`` chain in its step (discretised for that
+  period; the chain's last clip is then the supervisor's clamp, as in the
+  Python loop's ``filtered_control_sample``);
 - ``sg_supervisor.h``/``sg_supervisor.c``: the supervisor translated from its
   numba kernel (:mod:`~servogantry.codegen.runner.supervisor`), with the
   scenario's ``supervisor:`` limits for that period;
@@ -163,6 +166,9 @@ def _config_header(code: GeneratedCode, program: str, rate: float, scenario: str
 #define SG_CTRL_STEP {p}_step
 /** The velocity estimate held while the controller is skipped (velocity state {vel!r}). */
 #define SG_CTRL_VELOCITY(state) ((state).velocity.{vel})
+/** 1: the step runs a command filter chain ({len(code.command_filters)} filter(s)), whose last
+ * clip is the supervisor's clamp (filtered_control_sample); 0: none, the law's raw output. */
+#define SG_CTRL_FILTERED {1 if code.command_filters else 0}
 
 #endif
 """
@@ -315,6 +321,7 @@ def generate_runner(
         "hw": hw,
         "max_consecutive_misses": n_max,
         "log_columns": list(RUNNER_LOG_COLUMNS),
+        **({"command_filters": code.record["command_filters"]} if code.command_filters else {}),
         **(record or {}),
     }
     files = {

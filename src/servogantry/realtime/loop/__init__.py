@@ -1,8 +1,10 @@
 """The fixed-rate real-time loop and its non-blocking log.
 
 - :mod:`~servogantry.realtime.loop.runner`: :class:`RealtimeLoop`, the loop
-  itself (release timing, deadline misses, stopping) and its compiled
-  per-sample step ``control_sample``;
+  itself (release timing, deadline misses, stopping);
+- :mod:`~servogantry.realtime.loop.kernels`: its compiled per-sample steps
+  ``control_sample`` and ``filtered_control_sample`` (with a scenario's
+  command filter chain, :class:`CommandChain`);
 - :mod:`~servogantry.realtime.loop.result`: :class:`LoopResult` and
   :class:`LoopStatus`, what a run did (jitter statistics, summary);
 - :mod:`~servogantry.realtime.loop.log`: the log's columns, the preallocated
@@ -13,6 +15,11 @@
   into a sink.
 """
 
+from servogantry.realtime.loop.kernels import (
+    CommandChain,
+    control_sample,
+    filtered_control_sample,
+)
 from servogantry.realtime.loop.log import (
     INT_COLUMNS,
     LOG_COLUMNS,
@@ -22,7 +29,7 @@ from servogantry.realtime.loop.log import (
 )
 from servogantry.realtime.loop.logfile import FLUSH_SECONDS, FileSink, read_log, recover_log
 from servogantry.realtime.loop.result import LoopResult, LoopStatus
-from servogantry.realtime.loop.runner import MAX_RATE, RealtimeLoop, check_loop_work, control_sample
+from servogantry.realtime.loop.runner import MAX_RATE, RealtimeLoop, check_loop_work
 from servogantry.realtime.loop.writer import LogWriter
 
 __all__ = [
@@ -30,6 +37,7 @@ __all__ = [
     "INT_COLUMNS",
     "LOG_COLUMNS",
     "MAX_RATE",
+    "CommandChain",
     "FileSink",
     "LogSink",
     "LogWriter",
@@ -40,6 +48,7 @@ __all__ = [
     "RingLog",
     "check_loop_work",
     "control_sample",
+    "filtered_control_sample",
     "read_log",
     "recover_log",
 ]

@@ -7,7 +7,8 @@ Each period ``T = 1 / rate`` the loop
 2. reads the newest position sample,
 3. runs the controller (the compiled kernel the simulator runs) on it with
    the reference ``ref[k]``, unless the supervisor has tripped or the
-   position is not finite,
+   position is not finite; with ``command_filters`` through the chain as
+   the simulator does (:mod:`~servogantry.realtime.loop.kernels`),
 4. passes the controller's output through the safety supervisor and
    writes the result to the hardware,
 5. logs the sample into a preallocated ring buffer (never blocking: a
@@ -49,14 +50,16 @@ import sys
 import threading
 from pathlib import Path
 
-import numba as nb
 import numpy as np
 
 from servogantry.controllers.base import CUSTOM_KIND, CompiledController, ControllerRuntime
-from servogantry.controllers.registry import controller_step
-from servogantry.controllers.velocity import estimate_velocity
 from servogantry.models.base import ParameterError
 from servogantry.realtime.hardware import HardwareInterface
+from servogantry.realtime.loop.kernels import (
+    CommandChain,
+    control_sample,
+    filtered_control_sample,
+)
 from servogantry.realtime.loop.log import LOG_COLUMNS, LogSink, MemorySink, RingLog
 from servogantry.realtime.loop.logfile import FLUSH_SECONDS, FileSink
 from servogantry.realtime.loop.result import LoopResult, LoopStatus
@@ -103,28 +106,6 @@ def _percentiles(x: np.ndarray) -> tuple[float, float, float]:
     return float(p50), float(p99), float(np.max(x))
 
 
-@nb.njit(cache=True)
-def control_sample(kind, cp, cs, vp, vs, sig, sp, ss, y, t_ctrl, ref, t, t_y, out,
-                   u_applied=math.nan):  # fmt: skip
-    """One sample's computation in one compiled call; returns the command [V].
-
-    Velocity estimate and controller kernel (the ones the simulator runs;
-    skipped while tripped or for a non-finite position), then
-    :func:`~servogantry.realtime.supervisor.supervisor_step`. Writes the
-    controller output [V] to ``out[0]`` and the velocity estimate [m/s] to
-    ``out[1]``; ``u_applied`` is the command the hardware reports applying [V].
-    """
-    uc = 0.0
-    v = vs[1]
-    if ss[_TRIPPED] == 0.0 and math.isfinite(y):
-        v = estimate_velocity(vp, vs, y, math.nan)
-        uc = controller_step(kind, cp, cs, y, v, t_ctrl, ref, sig)
-    u = supervisor_step(sp, ss, t, y, t_y, ref[0], uc, u_applied)
-    out[0] = uc
-    out[1] = v
-    return u
-
-
 class RealtimeLoop:
     """A controller and a supervisor run at a fixed rate against a hardware interface.
 
@@ -160,6 +141,10 @@ class RealtimeLoop:
     max_consecutive_misses : int
         Trip ``OVERRUN`` after this many consecutive missed releases; 0: never
         (misses are only counted); 0 to 1 000 000.
+    command_filters : sequence of Notch, LowPass or mappings
+        Command filter chain on the controller's output (a scenario's
+        ``command_filters``), discretised for ``1 / rate``, run as the
+        simulator runs it; default none.
     """
 
     def __init__(
@@ -177,6 +162,7 @@ class RealtimeLoop:
         switch_interval: float = 5e-5,
         metadata: dict | None = None,
         max_consecutive_misses: int = DEFAULT_MAX_CONSECUTIVE_MISSES,
+        command_filters=(),
     ) -> None:
         n_max = max_consecutive_misses
         if (
@@ -213,6 +199,7 @@ class RealtimeLoop:
                 f"the loop runs at T = {period!r} s"
             )
         self.supervisor = supervisor
+        self.chain = CommandChain(command_filters, period, self.runtime.compiled, supervisor.u_max)
         self.reference = ref
         self.rate = float(rate)
         self.period = period
@@ -250,14 +237,21 @@ class RealtimeLoop:
         c = rt.compiled
         scratch = Supervisor(self.supervisor.config, self.supervisor.Ts)
         out = np.zeros(2)
+        ch = self.chain
         if c.kind == CUSTOM_KIND:
-            rt.step(0.0, 0.0, self.reference[0])
+            (ch.custom_step if len(ch) else type(ch).plain_step)(rt, 0.0, 0.0, self.reference[0])
+        elif len(ch):
+            filtered_control_sample(c.kind, c.params, rt.state, ch.window_index, ch.u_law,
+                                    ch.packed, ch.state, c.velocity_params, rt.velocity_state,
+                                    rt.signals, scratch.params, scratch.state, 0.0, 0.0,
+                                    self.reference[0], 0.0, 0.0, out, 0.0)  # fmt: skip
         else:
             control_sample(c.kind, c.params, rt.state, c.velocity_params, rt.velocity_state,
                            rt.signals, scratch.params, scratch.state, 0.0, 0.0,
                            self.reference[0], 0.0, 0.0, out, 0.0)  # fmt: skip
         scratch.step(0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
         rt.reset()
+        ch.reset()
 
     def run(self) -> LoopResult:
         """Run the loop (see the module docstring); returns the :class:`LoopResult`."""
@@ -306,6 +300,10 @@ class RealtimeLoop:
         kind = c.kind
         custom = kind == CUSTOM_KIND
         cp, cs, vp, vs, sig = c.params, rt.state, c.velocity_params, rt.velocity_state, rt.signals
+        chain = self.chain
+        filtered = len(chain) > 0
+        step = chain.custom_step if filtered else CommandChain.plain_step
+        wi, u_law, fp, fs = chain.window_index, chain.u_law, chain.packed, chain.state
         sup = self.supervisor
         sp = sup.params
         ss = sup.state
@@ -345,9 +343,14 @@ class RealtimeLoop:
             if self._stop_requested and ss[_TRIPPED] == 0.0:
                 sup.request_stop(t)
             if custom:
-                uc = rt.step(y, tick * T, row) if ss[_TRIPPED] == 0.0 and isfinite(y) else 0.0
+                uc = step(rt, y, tick * T, row) if ss[_TRIPPED] == 0.0 and isfinite(y) else 0.0
                 u = supervisor_step(sp, ss, t, y, ty, row[0], uc, m[4])
                 v = rt.velocity
+            elif filtered:
+                u = filtered_control_sample(kind, cp, cs, wi, u_law, fp, fs, vp, vs, sig, sp, ss,
+                                            y, tick * T, row, t, ty, out, m[4])  # fmt: skip
+                uc = out[0]
+                v = out[1]
             else:
                 u = control_sample(kind, cp, cs, vp, vs, sig, sp, ss, y, tick * T, row, t, ty,
                                    out, m[4])  # fmt: skip

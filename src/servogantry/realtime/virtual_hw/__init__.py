@@ -5,7 +5,9 @@ compiled RK4 of :func:`servogantry.models.plant.plant_step_rk4`), advanced
 to any instant with the amplifier command held (zero-order hold) and read
 through the scenario's encoder (noise, then quantisation, as in
 ``simulation.engine.sense_encoder``; the sensor's whole-sample delay is not
-modelled: real delays come from the loop and the network).
+modelled: real delays come from the loop and the network). It is the rigid
+body: a scenario with non-rigid ``dynamics`` (two-mass stage, modes,
+actuator lag or delay) is refused, naming them (``stage.check_rigid``).
 
 Two front ends:
 

@@ -46,6 +46,29 @@ def advance_plant(t0, t1, x, force, ap, fp, dp, h_max, substeps, max_rate_step, 
 DEFAULT_COMMAND_TIMEOUT = 0.05
 
 
+def check_rigid(scenario: Scenario, where: str = "the virtual stage") -> None:
+    """Refuse a scenario whose ``dynamics`` are not the rigid body (what is set is named).
+
+    Parameters
+    ----------
+    scenario : Scenario
+        Its ``dynamics`` (:mod:`servogantry.models.dynamics`).
+    where : str
+        What refuses, for the message.
+    """
+    dyn = scenario.dynamics
+    if dyn.is_rigid:
+        return
+    parts = [name for name, on in (("two_mass", dyn.two_mass is not None),
+                                   ("modes", bool(dyn.modes)),
+                                   ("actuator", not dyn.actuator.is_ideal)) if on]  # fmt: skip
+    raise ParameterError(
+        f"scenario {scenario.name!r}: dynamics ({', '.join(f'dynamics.{p}' for p in parts)}) "
+        f"is not supported by {where}, which simulates the rigid body of eqs. (1)-(6): "
+        "remove dynamics from the scenario, or simulate it with servogantry simulate"
+    )
+
+
 def _check_timeout(value: float) -> float:
     if not (math.isfinite(value) and value >= 0):
         raise ParameterError(f"command_timeout = {value!r}: must be a finite number >= 0 s")
@@ -59,7 +82,9 @@ class VirtualStage:
     ----------
     scenario : Scenario
         A single-axis scenario: its ``axis``, ``friction``, ``disturbance``,
-        ``sensor`` (resolution, noise and seed) and ``integrator``.
+        ``sensor`` (resolution, noise and seed) and ``integrator``. The
+        stage is rigid: non-rigid ``dynamics`` are refused (:func:`check_rigid`);
+        ``command_filters`` belong to the controller side (the loop runs them).
     step : float
         Longest RK4 step [s] (sub-stepped per ``scenario.integrator.as_rk4()``); > 0.
     initial_state : (float, float, float)
@@ -77,6 +102,7 @@ class VirtualStage:
                 f"scenario {scenario.name!r} has a 2-D trajectory: the virtual hardware "
                 "simulates one axis"
             )
+        check_rigid(scenario)
         if not (math.isfinite(step) and step > 0):
             raise ParameterError(f"VirtualStage: step = {step!r}: must be a finite number > 0 s")
         if len(initial_state) != N_STATES or not all(map(math.isfinite, initial_state)):

@@ -30,9 +30,16 @@ N_CORE = len(CORE_SIGNALS)
 
 @nb.njit(**INLINE)
 def sense_encoder(k, x, noise, q, delay_buf):
-    """Encoder sample at ``t_k``: noise, quantisation, whole-sample delay."""
+    """Encoder sample at ``t_k`` of the position ``x[0]``: noise, quantisation,
+    whole-sample delay."""
+    return sense_value(k, x[0], noise, q, delay_buf)
+
+
+@nb.njit(**INLINE)
+def sense_value(k, position, noise, q, delay_buf):
+    """Encoder sample at ``t_k`` of the true ``position`` [m] (:func:`sense_encoder`)."""
     nbuf = delay_buf.shape[0]
-    yraw = x[0] + noise[k]
+    yraw = position + noise[k]
     ym = q * math.floor(yraw / q + 0.5) if q > 0.0 else yraw
     if k == 0:
         for i in range(nbuf):

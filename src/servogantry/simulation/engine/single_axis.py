@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 
 import numba as nb
 import numpy as np
@@ -14,6 +14,7 @@ from servogantry.controllers.base import CUSTOM_KIND, CompiledController, Contro
 from servogantry.controllers.openloop import OpenLoopCommand
 from servogantry.controllers.velocity import estimate_velocity
 from servogantry.models.base import ParameterError
+from servogantry.models.dynamics import Dynamics
 from servogantry.models.friction import FrictionModel
 from servogantry.models.parameters import Axis, Disturbance, Sensor
 from servogantry.models.plant import (
@@ -22,9 +23,15 @@ from servogantry.models.plant import (
     WORK_ROWS,
     is_lugre_with_sines,
 )
-from servogantry.simulation.engine.arguments import check_arguments, describe
+from servogantry.simulation.engine.arguments import check_arguments, check_params, describe
 from servogantry.simulation.engine.axis_run import prepare_axis
 from servogantry.simulation.engine.checks import check_command_limit, check_timing
+from servogantry.simulation.engine.extended import (
+    check_extended,
+    extended_span,
+    filters_record,
+    is_extended,
+)
 from servogantry.simulation.engine.integrator import Integrator
 from servogantry.simulation.engine.sample_steps import (
     N_CORE,
@@ -244,6 +251,9 @@ def simulate(
     command_limit: float | None = None,
     progress: Callable[[float], None] | None = None,
     metadata: dict | None = None,
+    dynamics: Dynamics | dict | None = None,
+    command_filters: Sequence = (),
+    excitation: np.ndarray | None = None,
 ) -> SimulationResult:
     """Run one single-axis simulation.
 
@@ -286,6 +296,15 @@ def simulate(
         Called with the finished fraction after each chunk.
     metadata : dict, optional
         Stored as ``result.params["metadata"]`` (e.g. the scenario name).
+    dynamics : Dynamics or mapping, optional
+        A two-mass stage, further modes, an actuator lag and delay
+        (:mod:`servogantry.models.dynamics`); default: the rigid body.
+    command_filters : sequence of Notch, LowPass or mappings ``{kind: ...}``
+        Loop-shaping filters on the command before the clip
+        (:mod:`servogantry.controllers.filters`); default none.
+    excitation : array, shape (N,), optional
+        Volts added to the command at each sample after the filters and before
+        the clip (the plant-input signal of a frequency-response measurement).
 
     Returns
     -------
@@ -313,6 +332,12 @@ def simulate(
         n = check_timing(duration, Ts, position_limit)
         limit_x = float(position_limit)
     limit = check_command_limit(command_limit)
+    dynamics = check_params("simulate", "dynamics", dynamics, Dynamics)
+    extended = is_extended(dynamics, command_filters, excitation)
+    if extended:
+        dyn, ffp, ffs, exc = check_extended("simulate", dynamics, command_filters, excitation,
+                                            n, Ts)  # fmt: skip
+        dyn.check_axis(args["axis"] or Axis())
     force_table = (
         _open_loop_force_table(open_loop_force, n, Ts) if mode == OPEN_LOOP_FORCE else np.zeros(1)
     )
@@ -323,7 +348,11 @@ def simulate(
         nominal_axis=args["nominal_axis"], nominal_friction=args["nominal_friction"],
         initial_state=args["initial_state"],
     )  # fmt: skip
-    if run.kind == CUSTOM_KIND:
+    if extended:
+        run_span = extended_span(run, Ts, dyn, ffp, ffs, exc, mode,
+                                 force_table if mode == OPEN_LOOP_FORCE else None, limit_x,
+                                 limit)  # fmt: skip
+    elif run.kind == CUSTOM_KIND:
 
         def run_span(k0, k1):
             return _run_samples_custom(
@@ -354,4 +383,8 @@ def simulate(
     record["command_limit"] = command_limit
     if mode == OPEN_LOOP_FORCE:
         record["controller"] = {"name": "open_loop_force"}
+    if extended:
+        record["dynamics"] = dyn.model_dump(mode="json")
+        record["command_filters"] = filters_record(command_filters)
+        record["excitation"] = exc.size > 0
     return run.result(done, status, wall, record)

@@ -594,15 +594,21 @@ typedef struct {
 
 static void loop_state_init(loop_state *L)
 {
+    L->sp = sgsup_default_params;
     L->cp = SG_CTRL_DEFAULT_PARAMS;
+#if SG_CTRL_FILTERED
+    /* filtered_control_sample: the command filter chain's last clip is the supervisor's clamp */
+    L->cp.u_max = L->sp.u_max;
+#else
     /* control_sample passes the controller's raw output to the supervisor: no clip here */
     L->cp.u_max = INFINITY;
+#endif
     SG_CTRL_INIT(&L->cs, &L->cp);
-    L->sp = sgsup_default_params;
     sgsup_init(&L->ss);
 }
 
-/* servogantry.realtime.loop.runner.control_sample: the controller (skipped while tripped or
+/* servogantry.realtime.loop.kernels.control_sample (filtered_control_sample with a command
+ * filter chain, which the controller's step runs): the controller (skipped while tripped or
  * for a non-finite position), then the supervisor; returns the command [V]. */
 static double control_sample(loop_state *L, double y, double yd, double yd_dot, double yd_ddot,
                              double t, double t_y, double u_applied, double *uc, double *v)

@@ -1,0 +1,222 @@
+"""``servogantry frf``: outputs of a simulated measurement, a measured log, bad input.
+
+Spec: ``servogantry frf SCENARIO [--controller NAME] --out DIR`` writes
+``frf.csv`` (``frequency_hz, plant_magnitude, plant_phase_deg, coherence``,
+with a controller also ``open_loop_magnitude, open_loop_phase_deg,
+sensitivity_magnitude``), ``frf.json`` (margins and context) and ``bode.png``;
+``servogantry frf --data LOG.csv`` maps the log's columns with ``--columns``
+and ``--units``. Usage and data errors exit with code 2 and a message.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+
+import control
+import numpy as np
+import pandas as pd
+import pytest
+from text import flat
+
+from servogantry.cli.main import app
+from servogantry.controllers import PID
+from servogantry.frequency.frf import shaped_multisine, tone_bins
+from servogantry.models.parameters import Disturbance
+from servogantry.simulation import BUILTIN_SCENARIOS, Hold, simulate
+
+PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
+PLANT_COLUMNS = ["frequency_hz", "plant_magnitude", "plant_phase_deg", "coherence"]
+LOOP_COLUMNS = ["open_loop_magnitude", "open_loop_phase_deg", "sensitivity_magnitude"]
+MARGINS = [
+    "gain_margin_db",
+    "phase_margin_deg",
+    "sensitivity_peak_db",
+    "modulus_margin",
+    "crossover_hz",
+]
+
+
+@pytest.fixture(scope="module")
+def pid_run(runner, tmp_path_factory):
+    out = tmp_path_factory.mktemp("frf") / "pid"
+    result = runner.invoke(app, ["frf", "sine", "--controller", "pid", "--out", str(out)])
+    return result, out
+
+
+def test_loop_outputs(pid_run):
+    result, out = pid_run
+    assert result.exit_code == 0, result.output
+    table = pd.read_csv(out / "frf.csv")
+    assert list(table.columns) == PLANT_COLUMNS + LOOP_COLUMNS
+    assert table["frequency_hz"].iloc[-1] >= 0.45 * 1e4 * (1 - 1e-9)
+    assert (table["coherence"].between(0, 1)).all()
+    summary = json.loads((out / "frf.json").read_text())
+    assert all(math.isfinite(summary[k]) for k in MARGINS)
+    assert summary["modulus_margin"] == pytest.approx(10 ** (-summary["sensitivity_peak_db"] / 20))
+    # the peak of the measured |S| on the grid is at most the interpolated Ms, and near it
+    peak_db = 20 * np.log10(table["sensitivity_magnitude"].max())
+    assert peak_db <= summary["sensitivity_peak_db"] + 1e-6
+    assert peak_db == pytest.approx(summary["sensitivity_peak_db"], abs=0.2)
+    for key in (
+        "scenario",
+        "controller",
+        "regime",
+        "Ts",
+        "v0",
+        "amplitude",
+        "periods",
+        "package_version",
+    ):
+        assert key in summary
+    assert summary["controller"] == "pid" and summary["regime"] == "sliding"
+    assert (out / "bode.png").read_bytes()[:8] == PNG_MAGIC
+    assert "phase margin" in flat(result.output)
+
+
+def test_plant_only_without_a_controller(runner, tmp_path):
+    out = tmp_path / "plant"
+    result = runner.invoke(app, ["frf", "sine", "--out", str(out), "--no-figures"])
+    assert result.exit_code == 0, result.output
+    assert list(pd.read_csv(out / "frf.csv").columns) == PLANT_COLUMNS
+    summary = json.loads((out / "frf.json").read_text())
+    assert all(summary[k] is None for k in MARGINS)
+    assert not (out / "bode.png").exists()
+
+
+@pytest.fixture(scope="module")
+def measured_log(tmp_path_factory):
+    """A PID loop on a linear stage (no disturbance) with a multisine at the plant input,
+    logged in ms, mV and um under the machine's own column names."""
+    base = BUILTIN_SCENARIOS["sine"]
+    sc = base.replace(
+        sensor=base.sensor.replace(resolution=0.0),
+        friction={"model": "coulomb_viscous", "Fc": 1e-6, "sigma2": 0.5},
+    )
+    Ts, n = sc.Ts, 2000
+    bins = tone_bins(n, Ts, 5.0, 4000.0, 80)
+    exc = shaped_multisine(n, Ts, bins, np.ones(bins.size), 1.0, 1.0)
+    r = exc.signal(5 * n, start=300, fade=300)
+    kw = {
+        **sc.simulate_kwargs(),
+        "trajectory": Hold(),
+        "duration": 5 * n * Ts,
+        "disturbance": Disturbance.none(),
+    }
+    res = simulate(PID(), excitation=r, **kw)
+    log = pd.DataFrame(
+        {
+            "t": res.time * 1e3,
+            "u": res["command"] * 1e3,
+            "y": res["measured_position"] * 1e6,
+            "r": r * 1e3,
+        }
+    )
+    path = tmp_path_factory.mktemp("log") / "log.csv"
+    log.to_csv(path, index=False, float_format="%.17g")
+    a = sc.axis
+    P = control.c2d(control.tf([a.K_F * a.K_u], [a.M, a.C + 0.5, a.K]), Ts, "zoh")
+    return path, P, Ts
+
+
+def test_a_measured_log(runner, measured_log, tmp_path):
+    # tolerance: 0.05 dB on the plant from 20 Hz up (no noise; the 1 uN Coulomb level is
+    # the only nonlinearity)
+    path, P, Ts = measured_log
+    out = tmp_path / "log"
+    result = runner.invoke(
+        app,
+        [
+            "frf",
+            "--data",
+            str(path),
+            "--out",
+            str(out),
+            "--columns",
+            "time=t,command=u,position=y,excitation=r",
+            "--units",
+            "time=ms,command=mV,position=um,excitation=mV",
+        ],
+    )
+    assert result.exit_code == 0, result.output
+    table = pd.read_csv(out / "frf.csv")
+    assert list(table.columns) == PLANT_COLUMNS + LOOP_COLUMNS
+    f = table["frequency_hz"].to_numpy()
+    assert f[0] == pytest.approx(5.0) and f[-1] == pytest.approx(4000.0)
+    ref = np.abs(P(np.exp(2j * np.pi * f * Ts)))
+    sel = f >= 20
+    err = 20 * np.log10(table["plant_magnitude"].to_numpy()[sel] / ref[sel])
+    assert np.abs(err).max() < 0.05
+    summary = json.loads((out / "frf.json").read_text())
+    assert summary["period"] == pytest.approx(0.2) and summary["period_detected"]
+    assert math.isfinite(summary["sensitivity_peak_db"])
+
+
+def test_a_log_without_the_named_columns(runner, measured_log, tmp_path):
+    path, _, _ = measured_log
+    result = runner.invoke(app, ["frf", "--data", str(path), "--out", str(tmp_path / "x")])
+    assert result.exit_code == 2
+    assert "no column 'time' for time" in flat(result.output)
+    assert "--columns time=COLUMN" in flat(result.output)
+    result = runner.invoke(
+        app,
+        [
+            "frf",
+            "--data",
+            str(path),
+            "--out",
+            str(tmp_path / "x"),
+            "--columns",
+            "time=t,command=u,position=y,excitation=exc",
+        ],
+    )
+    assert result.exit_code == 2 and "no column 'exc' for the excitation" in flat(result.output)
+    result = runner.invoke(
+        app,
+        [
+            "frf",
+            "--data",
+            str(path),
+            "--out",
+            str(tmp_path / "x"),
+            "--columns",
+            "time=t,command=cmd,position=y",
+        ],
+    )
+    assert result.exit_code == 2 and "command='cmd'" in flat(result.output)
+
+
+def test_a_log_without_excitation_needs_the_period(runner, measured_log, tmp_path):
+    path, _, _ = measured_log
+    args = [
+        "frf",
+        "--data",
+        str(path),
+        "--out",
+        str(tmp_path / "p"),
+        "--columns",
+        "time=t,command=u,position=y",
+        "--units",
+        "time=ms,command=mV",
+    ]
+    result = runner.invoke(app, args)
+    assert result.exit_code == 2 and "--period" in flat(result.output)
+    result = runner.invoke(app, [*args, "--period", "0.2"])
+    assert result.exit_code == 0, result.output
+    assert list(pd.read_csv(tmp_path / "p" / "frf.csv").columns) == PLANT_COLUMNS
+
+
+def test_bad_input_exits_2(runner, tmp_path):
+    out = str(tmp_path / "bad")
+    cases = [
+        (["frf", "sine", "--f-max", "6000", "--out", out], "--f-max"),
+        (["frf", "sine", "--regime", "fast", "--out", out], "sliding or presliding"),
+        (["frf", "sine", "--controller", "nope", "--out", out], "--controller"),
+        (["frf", "sine", "--amplitude", "8", "--f-max", "20", "--out", out], "--amplitude"),
+        (["frf", "sine", "--data", "log.csv", "--out", out], "without a SCENARIO"),
+        (["frf", "sine", "--columns", "time=t", "--out", out], "with --data"),
+    ]
+    for args, text in cases:
+        result = runner.invoke(app, args)
+        assert result.exit_code == 2, (args, result.output)
+        assert text in flat(result.output), (args, result.output)
