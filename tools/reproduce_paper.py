@@ -116,8 +116,9 @@ def main() -> None:
             stdout=subprocess.DEVNULL,
         )
         lines += [f"## `{scenario}`", ""]
-        for stale in figures.glob(f"{scenario}-*.png"):  # figures of an older layout
-            stale.unlink()
+        for protocol in ("bandwidth", "activity"):  # figures of an older layout
+            for stale in figures.glob(f"{scenario}-{protocol}-*.png"):
+                stale.unlink()
         for protocol in ("bandwidth", "activity"):
             doc = json.loads((out / protocol / "metrics.json").read_text())
             doc["gantry"] = bool(doc.get("contour"))

@@ -42,7 +42,10 @@ def test_a_gains_file_reads_back_what_tune_found(tuned):
     for name, result in results.items():
         assert read.gains(name) == result.gains
         assert read.controllers[name].metrics == result.metrics
-    assert read.budget == {"rms_u": results["pid"].budget.rms_u, "tv_u": results["pid"].budget.tv_u}
+    budget = results["pid"].budget
+    assert read.budget == {
+        "rms_u": budget.rms_u, "tv_u": budget.tv_u, "max_sensitivity_db": budget.max_sensitivity_db
+    }  # fmt: skip
 
 
 def test_run_with_a_gains_file_uses_its_gains_and_says_so(tuned):

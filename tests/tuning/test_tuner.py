@@ -9,21 +9,49 @@ import servogantry as sg
 from servogantry.comparison import protocol_controller, run_comparison
 from servogantry.simulation.scenario import BUILTIN_SCENARIOS, Scenario
 from servogantry.tuning import ActivityBudget, activity_budget, stored_gains, tune, tuned_gains
-from servogantry.tuning.tuner import nominal_scenario
+from servogantry.tuning.tuner import nominal_scenario, sensitivity_peak_db
+
+#: Every stored entry: (scenario, controller) of the built-ins with gains files of their own.
+STORED = [
+    (name, controller)
+    for name in ("sine", "slow-sine", "point-to-point", "flexible", "flexible-notch")
+    for controller in stored_gains(BUILTIN_SCENARIOS[name]).controllers
+]
 
 
-@pytest.mark.parametrize("scenario", ["sine", "slow-sine", "point-to-point"])
-@pytest.mark.parametrize("controller", ["pid", "smc", "asmc", "asmc-integral"])
+@pytest.mark.parametrize(("scenario", "controller"), STORED)
 def test_stored_gains_are_within_the_stored_budget(scenario, controller):
-    stored = stored_gains(BUILTIN_SCENARIOS[scenario])
+    """Each stored entry's metrics and measured Ms are reproduced, and its feasibility
+    flag tells the truth: within the activity caps and Ms <= 6 dB, or not."""
+    sc = BUILTIN_SCENARIOS[scenario]
+    stored = stored_gains(sc)
     entry = stored.controllers[controller]
-    budget = ActivityBudget(stored.budget["rms_u"], stored.budget["tv_u"])
-    assert entry.feasible
-    run = run_comparison(BUILTIN_SCENARIOS[scenario], [controller], "activity")
-    m = run.metrics[controller]
+    assert stored.budget["max_sensitivity_db"] == 6.0
+    budget = ActivityBudget(stored.budget["rms_u"], stored.budget["tv_u"], 6.0)
+    run = run_comparison(sc, [controller], "activity")
+    m = dict(run.metrics[controller])
+    if entry.metrics["rms_error"] == float("inf"):  # the tuner's mark of a run that stopped
+        assert not entry.feasible and not run.results[controller].success
+        return
     # the simulation is deterministic: the stored metrics are reproduced to round-off
     np.testing.assert_allclose(m["rms_error"], entry.metrics["rms_error"], rtol=1e-9)
-    assert budget.violation(m) == 0.0
+    m["sensitivity_peak_db"] = sensitivity_peak_db(
+        nominal_scenario(sc), protocol_controller(sc, controller, "activity")
+    )
+    np.testing.assert_allclose(
+        m["sensitivity_peak_db"], entry.metrics["sensitivity_peak_db"], rtol=1e-6
+    )
+    assert entry.feasible == (budget.violation(m) == 0.0)
+    if (scenario, controller) not in NO_ROBUST_GAINS:
+        assert entry.feasible
+
+
+#: Where the tuner finds no gains within the limits (docs/comparison.md, "A flexible
+#: stage"): the sliding-mode laws on the bare flexible stage, the ASMC family on both.
+NO_ROBUST_GAINS = {
+    ("flexible", "smc"),
+    *((s, c) for s in ("flexible", "flexible-notch") for c in ("asmc", "asmc-integral")),
+}
 
 
 def test_mismatch_uses_the_gains_tuned_on_its_nominal_plant():

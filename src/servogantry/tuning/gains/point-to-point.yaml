@@ -1,28 +1,30 @@
 format: servogantry-gains
 version: 1
 servogantry_version: 0.1.0
-created: '2026-12-23T14:10:56+00:00'
+created: '2026-12-23T16:36:06+00:00'
 scenario:
   name: point-to-point
   sha256: bdb3cf51daa8c4273a2c51d78d6b0efb3226ea8bc64d0ab114d1e5b716474ff6
 budget:
   rms_u: 0.11068533529844056
   tv_u: 448.8375382588082
+  max_sensitivity_db: 6.0
 procedure: servogantry.tuning.tuner
 controllers:
   pid:
     gains:
-      kp: 5132743.410347869
-      ki: 1870610272.6475887
-      kd: 2056.102668255422
+      kp: 4799777.823174836
+      ki: 1878942969.377016
+      kd: 2628.055156840001
     metrics:
-      rms_error: 2.6040079105818627e-08
-      max_error: 1.515975682955112e-07
-      mean_abs_error: 2.1433686910071867e-08
-      rms_error_steady: 2.538180006229638e-08
-      max_error_steady: 5.4011244800797996e-08
-      rms_u: 0.10388817040441704
-      u_total_variation_per_s: 215.43332925656463
+      rms_error: 2.5228915604099964e-08
+      max_error: 1.44331212590873e-07
+      mean_abs_error: 2.0473999918573672e-08
+      rms_error_steady: 2.389225266568387e-08
+      max_error_steady: 5.3182208778967636e-08
+      rms_u: 0.1074307252493054
+      u_total_variation_per_s: 257.0442485233571
+      sensitivity_peak_db: 4.540178110961292
     feasible: true
     evaluations: 60
   smc:
@@ -38,23 +40,24 @@ controllers:
       max_error_steady: 2.0515916266917315e-06
       rms_u: 0.10328475937302121
       u_total_variation_per_s: 442.54779564145196
+      sensitivity_peak_db: 1.451401608116104
     feasible: true
     evaluations: 60
   asmc:
     gains:
       surface: integral
-      compensation: desired
-      lam: 557.0064782578543
-      k1: 2325.7528592306976
-      phi: 0.0034783594299680936
+      lam: 530.5458374865633
+      k1: 2591.099984960454
+      phi: 0.05512331757793085
     metrics:
-      rms_error: 2.599424021839629e-08
-      max_error: 7.780421843253671e-08
-      mean_abs_error: 2.1887880181000395e-08
-      rms_error_steady: 2.614543383420484e-08
-      max_error_steady: 5.3871169411595124e-08
-      rms_u: 0.11033368023760566
-      u_total_variation_per_s: 325.6493752354321
+      rms_error: 2.5366260287023573e-08
+      max_error: 7.175794761171694e-08
+      mean_abs_error: 2.128333077602501e-08
+      rms_error_steady: 2.5199264813943034e-08
+      max_error_steady: 5.333801332940137e-08
+      rms_u: 0.11048342461392066
+      u_total_variation_per_s: 317.58679355122507
+      sensitivity_peak_db: 4.5414594725369515
     feasible: true
     evaluations: 240
   asmc-integral:
@@ -70,5 +73,6 @@ controllers:
       max_error_steady: 5.580705037439794e-08
       rms_u: 0.1106682653713208
       u_total_variation_per_s: 368.01572947253123
+      sensitivity_peak_db: 4.6462090758740535
     feasible: true
     evaluations: 60

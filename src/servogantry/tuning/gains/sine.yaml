@@ -1,28 +1,30 @@
 format: servogantry-gains
 version: 1
 servogantry_version: 0.1.0
-created: '2026-12-23T14:10:52+00:00'
+created: '2026-12-23T16:23:12+00:00'
 scenario:
   name: sine
   sha256: ec4909248e86a7db15f5f823d43eb0141e0292f75c8ac83e7fe8cba0d5c40aff
 budget:
   rms_u: 0.11986870161308516
   tv_u: 444.98232779373365
+  max_sensitivity_db: 6.0
 procedure: servogantry.tuning.tuner
 controllers:
   pid:
     gains:
-      kp: 1996413.9117078392
-      ki: 1031993018.9004855
-      kd: 1234.670983489334
+      kp: 1612963.3467141087
+      ki: 675727443.6085426
+      kd: 1321.0663823928185
     metrics:
-      rms_error: 2.3909912839421984e-08
-      max_error: 1.2717225380126393e-06
-      mean_abs_error: 1.3449352779027206e-08
-      rms_error_steady: 1.847874708473544e-08
-      max_error_steady: 9.251344639901629e-08
-      rms_u: 0.11326592526845505
-      u_total_variation_per_s: 433.9002449447729
+      rms_error: 2.555455551000015e-08
+      max_error: 1.2937483127251482e-06
+      mean_abs_error: 1.3766751761151456e-08
+      rms_error_steady: 2.0298510330229874e-08
+      max_error_steady: 8.967718636209918e-08
+      rms_u: 0.1136264449646535
+      u_total_variation_per_s: 444.63890591987285
+      sensitivity_peak_db: 4.238459686356527
     feasible: true
     evaluations: 60
   smc:
@@ -38,23 +40,24 @@ controllers:
       max_error_steady: 2.8283786731679843e-06
       rms_u: 0.11372707431785277
       u_total_variation_per_s: 444.24479251092805
+      sensitivity_peak_db: 1.5840395987743892
     feasible: true
     evaluations: 60
   asmc:
     gains:
       surface: integral
-      compensation: desired
-      lam: 319.4337435337673
-      k1: 706.4641649569315
-      phi: 0.0017705834473718133
+      lam: 275.17513437883974
+      k1: 700.6645685999057
+      phi: 0.0018960855783489233
     metrics:
-      rms_error: 1.9074149463831083e-08
-      max_error: 9.936971505642914e-07
-      mean_abs_error: 1.0485161929214791e-08
-      rms_error_steady: 1.4620284291847378e-08
-      max_error_steady: 7.569405863130235e-08
-      rms_u: 0.11356086998028683
-      u_total_variation_per_s: 442.758483782686
+      rms_error: 2.1722613453259828e-08
+      max_error: 1.2330866268742393e-06
+      mean_abs_error: 1.1150124546834464e-08
+      rms_error_steady: 1.5458829801484036e-08
+      max_error_steady: 8.245150395140392e-08
+      rms_u: 0.11358584615912579
+      u_total_variation_per_s: 442.337879157397
+      sensitivity_peak_db: 5.290614481834704
     feasible: true
     evaluations: 240
   asmc-integral:
@@ -70,5 +73,6 @@ controllers:
       max_error_steady: 7.69933044307905e-08
       rms_u: 0.1135936438325091
       u_total_variation_per_s: 443.75543694757005
+      sensitivity_peak_db: 3.0883801909435498
     feasible: true
     evaluations: 60

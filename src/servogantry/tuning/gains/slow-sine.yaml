@@ -1,28 +1,30 @@
 format: servogantry-gains
 version: 1
 servogantry_version: 0.1.0
-created: '2026-12-23T14:10:54+00:00'
+created: '2026-12-23T16:36:26+00:00'
 scenario:
   name: slow-sine
   sha256: bb19495559f281171867676470b0fdcfeac5c558d106b48cb18a831c38745859
 budget:
   rms_u: 0.05635930053057611
   tv_u: 142.60585376132235
+  max_sensitivity_db: 6.0
 procedure: servogantry.tuning.tuner
 controllers:
   pid:
     gains:
-      kp: 478178.3592520208
-      ki: 265629089.5476882
-      kd: 520.7524775057198
+      kp: 617983.8909617933
+      ki: 420883772.43092215
+      kd: 1179.4579514720056
     metrics:
-      rms_error: 2.5036566351317362e-08
-      max_error: 7.115443060515795e-08
-      mean_abs_error: 2.1483377574026667e-08
-      rms_error_steady: 2.4929880773024582e-08
-      max_error_steady: 7.115443060515795e-08
-      rms_u: 0.05030945541237745
-      u_total_variation_per_s: 55.55203470691454
+      rms_error: 2.519354997949611e-08
+      max_error: 5.343348237012407e-08
+      mean_abs_error: 2.189428558580821e-08
+      rms_error_steady: 2.513642746711779e-08
+      max_error_steady: 5.343348237012407e-08
+      rms_u: 0.054690327223733105
+      u_total_variation_per_s: 137.57846181243775
+      sensitivity_peak_db: 5.5350551254570854
     feasible: true
     evaluations: 60
   smc:
@@ -38,23 +40,25 @@ controllers:
       max_error_steady: 1.8108895017857736e-06
       rms_u: 0.04784279911529287
       u_total_variation_per_s: 141.6573600913627
+      sensitivity_peak_db: 1.298102104887996
     feasible: true
     evaluations: 60
   asmc:
     gains:
       surface: first-order
       compensation: desired
-      lam: 256.8670502430749
-      k1: 298.91541446155765
-      phi: 0.0009793620856662108
+      lam: 265.97918150541193
+      k1: 530.7600250136131
+      phi: 0.0015617442776741286
     metrics:
-      rms_error: 2.093368641547574e-08
-      max_error: 7.45023102289403e-08
-      mean_abs_error: 1.653299868406031e-08
-      rms_error_steady: 2.0778818841062806e-08
-      max_error_steady: 7.277851127352054e-08
-      rms_u: 0.05046810811788223
-      u_total_variation_per_s: 68.3065136015839
+      rms_error: 2.0366768428220298e-08
+      max_error: 7.058630957065203e-08
+      mean_abs_error: 1.6189633250103342e-08
+      rms_error_steady: 2.0378616025661783e-08
+      max_error_steady: 6.737077106048529e-08
+      rms_u: 0.051839002472351695
+      u_total_variation_per_s: 100.0873589288589
+      sensitivity_peak_db: 5.350169077524038
     feasible: true
     evaluations: 240
   asmc-integral:
@@ -70,5 +74,6 @@ controllers:
       max_error_steady: 6.439097307669962e-08
       rms_u: 0.05158289499010494
       u_total_variation_per_s: 96.44123843272747
+      sensitivity_peak_db: 2.5452192209199724
     feasible: true
     evaluations: 60
