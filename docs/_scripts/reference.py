@@ -465,6 +465,21 @@ def _segment_models() -> list[type]:
     return [LineSegment, ArcSegment]
 
 
+def _tagged_sections(level: str, key: str, prefix: str, registry: dict, ctx) -> list[str]:
+    """One section per entry of ``registry`` (tag -> model): heading ``key: tag``, anchor
+    ``prefix-tag``, the model's summary and field table."""
+    out: list[str] = []
+    for tag, cls in registry.items():
+        out += [
+            f"{level} `{key}: {tag}` {{#{prefix}-{tag}}}",
+            "",
+            f"`{cls.__name__}`: {_class_summary(cls)}",
+            "",
+            field_table(cls, ctx),
+        ]
+    return out
+
+
 def _public_path(cls: type) -> str:
     """``servogantry.Name`` if the top level exports ``cls``, else its public package's."""
     import servogantry
@@ -583,14 +598,7 @@ def scenario_file_reference() -> str:
         "frequency `1 / (2 Ts)`.",
         "",
     ]
-    for tag, cls in FILTER_KINDS.items():
-        out += [
-            f"### `kind: {tag}` {{#filter-{tag}}}",
-            "",
-            f"`{cls.__name__}`: {_class_summary(cls)}",
-            "",
-            field_table(cls, ctx),
-        ]
+    out += _tagged_sections("###", "kind", "filter", FILTER_KINDS, ctx)
 
     out += [
         "## Friction models {#friction-models}",
@@ -600,14 +608,7 @@ def scenario_file_reference() -> str:
         "that model's fields, for example `friction: {model: lugre, Fc: 1.2, Fs: 1.8}`.",
         "",
     ]
-    for tag, cls in FRICTION_MODELS.items():
-        out += [
-            f"### `model: {tag}` {{#friction-{tag}}}",
-            "",
-            f"`{cls.__name__}`: {_class_summary(cls)}",
-            "",
-            field_table(cls, ctx),
-        ]
+    out += _tagged_sections("###", "model", "friction", FRICTION_MODELS, ctx)
 
     out += [
         "## Trajectories {#trajectories}",
@@ -620,23 +621,9 @@ def scenario_file_reference() -> str:
         "### One axis",
         "",
     ]
-    for kind, cls in one_d.items():
-        out += [
-            f"#### `kind: {kind}` {{#trajectory-{kind}}}",
-            "",
-            f"`{cls.__name__}`: {_class_summary(cls)}",
-            "",
-            field_table(cls, ctx),
-        ]
+    out += _tagged_sections("####", "kind", "trajectory", one_d, ctx)
     out += ["### X-Y gantry", ""]
-    for kind, cls in two_d.items():
-        out += [
-            f"#### `kind: {kind}` {{#trajectory-{kind}}}",
-            "",
-            f"`{cls.__name__}`: {_class_summary(cls)}",
-            "",
-            field_table(cls, ctx),
-        ]
+    out += _tagged_sections("####", "kind", "trajectory", two_d, ctx)
     out += [
         "#### Path segments",
         "",

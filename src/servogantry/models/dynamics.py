@@ -222,6 +222,19 @@ class Dynamics(Params):
                 f"{field}.M = {tm.total_mass:.6g}"
             )
 
+    def require_rigid(self, where: str, fix: str = "remove dynamics") -> None:
+        """Refuse anything beyond the rigid body, naming what is set and ``where`` refuses."""
+        if self.is_rigid:
+            return
+        parts = [name for name, on in (("two_mass", self.two_mass is not None),
+                                       ("modes", bool(self.modes)),
+                                       ("actuator", not self.actuator.is_ideal)) if on]  # fmt: skip
+        raise ParameterError(
+            f"dynamics ({', '.join(f'dynamics.{p}' for p in parts)}) is not supported by "
+            f"{where}, which integrates the rigid body of eqs. (1)-(6): {fix}, or simulate "
+            "the flexible stage with servogantry.simulate"
+        )
+
     def fastest_rate(self) -> float:
         """Largest rate of the added dynamics [1/s]: the coupling mode's and the further
         modes' natural frequencies and damping rates, the lag's ``1 / T`` (0 if none)."""

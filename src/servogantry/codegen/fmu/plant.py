@@ -101,16 +101,7 @@ def check_rigid(dynamics: Dynamics | dict | None, where: str = "the plant FMU") 
         dynamics = Dynamics.from_dict(dynamics)
     if not isinstance(dynamics, Dynamics):
         raise ParameterError(f"dynamics = {dynamics!r}: must be a Dynamics or a mapping")
-    if dynamics.is_rigid:
-        return
-    parts = [name for name, on in (("two_mass", dynamics.two_mass is not None),
-                                   ("modes", bool(dynamics.modes)),
-                                   ("actuator", not dynamics.actuator.is_ideal)) if on]  # fmt: skip
-    raise ParameterError(
-        f"dynamics ({', '.join(f'dynamics.{p}' for p in parts)}) is not supported by {where}, "
-        "which integrates the rigid body of eqs. (1)-(6): remove dynamics, or simulate the "
-        "flexible stage with servogantry simulate"
-    )
+    dynamics.require_rigid(where)
 
 
 def plant_model(

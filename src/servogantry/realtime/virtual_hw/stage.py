@@ -56,17 +56,10 @@ def check_rigid(scenario: Scenario, where: str = "the virtual stage") -> None:
     where : str
         What refuses, for the message.
     """
-    dyn = scenario.dynamics
-    if dyn.is_rigid:
-        return
-    parts = [name for name, on in (("two_mass", dyn.two_mass is not None),
-                                   ("modes", bool(dyn.modes)),
-                                   ("actuator", not dyn.actuator.is_ideal)) if on]  # fmt: skip
-    raise ParameterError(
-        f"scenario {scenario.name!r}: dynamics ({', '.join(f'dynamics.{p}' for p in parts)}) "
-        f"is not supported by {where}, which simulates the rigid body of eqs. (1)-(6): "
-        "remove dynamics from the scenario, or simulate it with servogantry simulate"
-    )
+    try:
+        scenario.dynamics.require_rigid(where, "remove dynamics from the scenario")
+    except ParameterError as err:
+        raise ParameterError(f"scenario {scenario.name!r}: {err}") from None
 
 
 def _check_timeout(value: float) -> float:
