@@ -3,9 +3,10 @@
 For each built-in single-axis scenario and controller, the loop is measured
 with the frequency-response experiment (``servogantry.frequency.frf.measure_loop``,
 sliding regime) and its sensitivity peak Ms, gain and phase margins and
-crossover printed as a Markdown table (the tables of docs/frequency.md and
-the comparison docs). A loop the experiment cannot measure (it does not hold
-the traverse: unstable or limit-cycling) is reported as such.
+crossover printed as a Markdown table (docs/comparison.md measures its own
+when the site is built). A loop the experiment cannot measure (it does not
+hold the traverse, or its command sits at the clip: unstable or
+limit-cycling) is reported as such.
 
     python tools/margins.py [--scenarios sine,flexible] [--controllers pid,asmc]
 """
@@ -44,7 +45,8 @@ def main() -> None:
                              f"{m.phase_margin_deg:.1f}", f"{m.crossover_hz:.0f}")  # fmt: skip
                 except (ParameterError, KeyError) as err:
                     text = str(err).splitlines()[-1]
-                    reason = "no loop to measure (unstable: " if "reversed" in text else ""
+                    unstable = "reversed" in text or "clip" in text or "sliding regime" in text
+                    reason = "no loop to measure (" if unstable else ""
                     cells = (f"{reason}{text[:60]}{')' if reason else ''}", "", "", "")
                 print(f"| {name} | {label} | {controller} | " + " | ".join(cells) + " |",
                       flush=True)  # fmt: skip

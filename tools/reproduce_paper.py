@@ -17,6 +17,9 @@ import shutil
 import subprocess
 from pathlib import Path
 
+from servogantry.simulation.scenario import BUILTIN_SCENARIOS
+from servogantry.tuning import stored_gains
+
 ROOT = Path(__file__).resolve().parents[1]
 DOCS = ROOT / "docs"
 SCENARIOS = ("sine", "slow-sine", "point-to-point", "mismatch", "flexible", "flexible-notch",
@@ -51,7 +54,9 @@ def contour_table(doc: dict) -> list[str]:
     return rows
 
 
-def table(doc: dict) -> list[str]:
+def table(doc: dict, infeasible: frozenset = frozenset()) -> list[str]:
+    """The metrics table; a controller of ``infeasible`` (no stored gains within the tuner's
+    limits: its row is the tuner's best attempt) is marked."""
     rows = [
         "| controller | RMS e [µm] | max abs e [µm] | steady RMS e [µm] | RMS u [V] | TV u [V/s] |",
         "|---|---|---|---|---|---|",
@@ -59,6 +64,8 @@ def table(doc: dict) -> list[str]:
     for run in doc["runs"]:
         m = run["metrics"]
         label = run["controller"] + (f" ({run['axis']})" if doc.get("gantry") else "")
+        if run["controller"] in infeasible:
+            label += " (no gains within the limits: the tuner's best try)"
         rows.append(
             f"| {label} | {m['rms_error'] * 1e6:.4f} | {m['max_error'] * 1e6:.3f} "
             f"| {m['rms_error_steady'] * 1e6:.4f} | {m['rms_u']:.4f} "
@@ -122,7 +129,12 @@ def main() -> None:
         for protocol in ("bandwidth", "activity"):
             doc = json.loads((out / protocol / "metrics.json").read_text())
             doc["gantry"] = bool(doc.get("contour"))
-            lines += [f"### {PROTOCOL_TITLE[protocol]}", "", *table(doc), ""]
+            stored = stored_gains(BUILTIN_SCENARIOS[scenario]) if protocol == "activity" else None
+            infeasible = frozenset(
+                name for name, entry in (stored.controllers.items() if stored else ())
+                if not entry.feasible
+            )  # fmt: skip
+            lines += [f"### {PROTOCOL_TITLE[protocol]}", "", *table(doc, infeasible), ""]
             if doc["gantry"]:
                 lines += ["Contour error:", "", *contour_table(doc), ""]
             for name in FIGURES:

@@ -220,3 +220,42 @@ def test_bad_input_exits_2(runner, tmp_path):
         result = runner.invoke(app, args)
         assert result.exit_code == 2, (args, result.output)
         assert text in flat(result.output), (args, result.output)
+
+
+def test_simulation_options_are_refused_with_a_log(runner, measured_log, tmp_path):
+    path, _, _ = measured_log
+    columns = "time=t,command=u,position=y,excitation=r"
+    args = ["frf", "--data", str(path), "--out", str(tmp_path / "o"), "--columns", columns,
+            "--units", "time=ms,command=mV"]  # fmt: skip
+    cases = ((["--periods", "50"], "--periods"), (["--regime", "presliding"], "--regime"),
+             (["--f-max", "100"], "--f-max"))  # fmt: skip
+    for extra, named in cases:
+        result = runner.invoke(app, [*args, *extra])
+        assert result.exit_code == 2 and named in flat(result.output)
+
+
+def test_a_log_whose_command_has_no_power_is_refused():
+    from servogantry.frequency.frf import frf_from_log
+    from servogantry.models.base import ParameterError
+
+    n = 4000
+    t = np.arange(n) * 1e-4
+    r = np.sin(2 * np.pi * 50 * t)
+    with pytest.raises(ParameterError, match="command column has no power"):
+        frf_from_log(t, np.zeros(n), 1e-6 * r, r, period=0.02)
+    with pytest.raises(ParameterError, match=r"period \(--period\) = 'a'"):
+        frf_from_log(t, r, 1e-6 * r, r, period="a")
+    with pytest.raises(ParameterError, match="transient_periods"):
+        frf_from_log(t, r, 1e-6 * r, r, transient_periods=True)
+
+
+def test_the_python_api_names_bad_arguments():
+    from servogantry.frequency.frf import measure_frf
+    from servogantry.models.base import ParameterError
+
+    with pytest.raises(ParameterError, match="scenario: a Scenario"):
+        measure_frf(5)
+    with pytest.raises(ParameterError, match="settings: an FrfSettings"):
+        measure_frf("sine", None, 3)
+    with pytest.raises(ParameterError, match="regime"):
+        measure_frf("sine", None, {"regime": "fast"})

@@ -123,8 +123,37 @@ def test_grid_beyond_nyquist_is_refused():
 
 def test_a_reversing_velocity_is_refused():
     # 8 V of tones below 20 Hz swings the 0.02 m/s traverse through zero
-    with pytest.raises(ParameterError, match=r"velocity reversed.*--amplitude.*--velocity"):
+    with pytest.raises(ParameterError, match=r"left the sliding regime.*--amplitude.*--velocity"):
         measure_frf(SINE, amplitude=8.0, f_max=20.0)
+
+
+def test_the_sliding_check_watches_the_mass_that_carries_the_friction():
+    """A light motor under a heavy load: the load (where the encoder reads) keeps moving
+    forward while the motor, which carries the friction, would stall or reverse. The
+    check is on the motor's bristle state, so a returned FRF really slid."""
+    light = BUILTIN_SCENARIOS["flexible"].replace(
+        dynamics={
+            "two_mass": {
+                "motor_mass": 0.2,
+                "load_mass": 0.8,
+                "frequency_hz": 300.0,
+                "damping_ratio": 0.02,
+            }
+        }
+    )
+    fr = light.friction
+    try:
+        res = measure_frf(light)
+    except ParameterError as err:
+        assert "left the sliding regime" in str(err) or "clip" in str(err)
+        return
+    assert res.context["checks"]["min_z"] >= 0.9 * min(fr.Fc, fr.Fs) / fr.sigma0
+
+
+def test_a_loop_at_the_clip_is_refused():
+    """The protocol-1 PID on the bare flexible stage oscillates at the clip: no margins."""
+    with pytest.raises(ParameterError, match=r"clip|left the sliding regime"):
+        measure_frf(BUILTIN_SCENARIOS["flexible"], "pid")
 
 
 def test_a_slip_out_of_presliding_is_refused():

@@ -173,3 +173,19 @@ def test_bad_mode_and_actuator_are_refused():
         Dynamics(modes=[{"frequency_hz": 500.0, "damping_ratio": 1.5, "modal_mass": 1.0}])
     with pytest.raises(ValueError, match="delay"):
         Dynamics(actuator={"delay": -1e-4})
+
+
+def test_bad_filters_and_excitation_are_refused_naming_them():
+    with pytest.raises(ValueError, match="command_filters must be a list"):
+        simulate(PID(), duration=0.1, command_filters="notch")
+    with pytest.raises(ValueError, match=r"(?s)command_filters\[0\].*frequency_hz"):
+        simulate(PID(), duration=0.1, command_filters=[{"kind": "notch"}])
+    with pytest.raises(ValueError, match="excitation must be real"):
+        simulate(PID(), duration=0.1, excitation=np.zeros(1000) * 1j)
+    with pytest.raises(ValueError, match="one value per sample"):
+        simulate(PID(), duration=0.1, excitation=np.zeros(10))
+    with pytest.raises(ValueError, match="open_loop_force prescribes the force"):
+        simulate(open_loop_force=([0.0, 1.0], [0.0, 0.0]), duration=0.1,
+                 command_filters=[{"kind": "low-pass", "frequency_hz": 100.0}])  # fmt: skip
+    with pytest.raises(ValueError, match=r"actuator\.bandwidth_hz"):
+        simulate(PID(), duration=0.1, dynamics={"actuator": {"bandwidth_hz": 1e8}})

@@ -11,6 +11,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+import pytest
 from sweep_spec_cases import BASE, _error
 
 from servogantry.models.friction import LuGre
@@ -94,3 +95,28 @@ def test_the_example_sweep_file_expands_as_documented():
     runs = list(spec.iter_runs())
     assert [r["run_id"] for r in runs] == list(range(48))
     assert {r["controller"] for r in runs} == {"pid", "asmc"}
+
+
+def test_a_filter_and_a_mode_are_swept_by_index():
+    """``command_filters.<i>.<field>`` and ``dynamics.modes.<i>.<field>`` reach the run."""
+    from servogantry.models.base import ParameterError
+
+    base = {"scenario": "flexible-notch", "controllers": ["pid"], "duration": 0.1}
+    spec = parse_sweep({**base, "grid": {"command_filters.0.frequency_hz": [280.0, 320.0],
+                                         "command_filters.0.width": [0.4]}})  # fmt: skip
+    runs = list(spec.iter_runs())
+    assert len(runs) == 2
+    kwargs, _ = build_run(spec.context(), runs[1])
+    (notch,) = kwargs["command_filters"]
+    assert notch.frequency_hz == 320.0 and notch.width == 0.4 and notch.depth_db == -40.0
+    assert kwargs["dynamics"].two_mass.resonance_hz == pytest.approx(300.0)
+    with_mode = {"fixed": {"dynamics.modes": [{"frequency_hz": 900.0, "modal_mass": 3.0}]}}
+    spec = parse_sweep({**BASE, "controllers": ["pid"], **with_mode,
+                        "grid": {"dynamics.modes.0.damping_ratio": [0.01, 0.05]}})  # fmt: skip
+    kwargs, _ = build_run(spec.context(), list(spec.iter_runs())[1])
+    assert kwargs["dynamics"].modes[0].damping_ratio == 0.05
+    cases = (("command_filters.1.width", "1 entries; index 1"),
+             ("command_filters.frequency_hz", "command_filters.<index>.<field>"))  # fmt: skip
+    for bad, match in cases:
+        with pytest.raises(ParameterError, match=match):
+            parse_sweep({**base, "grid": {bad: [0.3]}})

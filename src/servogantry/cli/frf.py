@@ -197,6 +197,19 @@ def frf(
                 "--data: give the log alone, without a SCENARIO or --controller (the loop "
                 "is the one that ran)"
             )
+        simulated_only = {
+            "--regime": regime != "sliding", "--velocity": velocity is not None,
+            "--amplitude": amplitude is not None, "--periods": periods != 3,
+            "--f-min": f_min != 2.0, "--f-max": f_max is not None, "--tones": tones != 300,
+            "--no-disturbance": not disturbance, "--params": params is not None,
+        }  # fmt: skip
+        given = [name for name, on in simulated_only.items() if on]
+        if given:
+            _fail(
+                f"{', '.join(given)}: they shape the simulated experiment; a log's periods, "
+                "tones and regime are those it was measured with (with --data: --period, "
+                "--transient-periods, --columns, --units)"
+            )
         time, command, position, r = _read_log(data, columns, units)
         try:
             with limits(max_memory):

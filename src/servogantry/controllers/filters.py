@@ -122,8 +122,11 @@ def filter_from_dict(data, field: str = "command_filters") -> CommandFilter:
     kind = data.pop("kind", None)
     if kind not in FILTER_KINDS:
         raise ParameterError(f"{field}.kind = {kind!r}: must be one of {sorted(FILTER_KINDS)}")
-    FILTER_KINDS[kind].check_keys(data)
-    return FILTER_KINDS[kind](**data)
+    try:
+        FILTER_KINDS[kind].check_keys(data)
+        return FILTER_KINDS[kind](**data)
+    except ParameterError as err:
+        raise ParameterError(f"{field}: {err}") from None
 
 
 def tustin_section(filt: CommandFilter, Ts: float) -> np.ndarray:

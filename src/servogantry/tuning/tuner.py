@@ -124,9 +124,12 @@ class TuningResult:
 
 
 def nominal_scenario(scenario: Scenario) -> Scenario:
-    """The scenario with the true plant replaced by the controllers' nominal model."""
+    """The scenario with the true plant replaced by the controllers' nominal model. A
+    flexible stage (``dynamics``) keeps its axis: the controllers' rigid model cannot
+    carry the two masses, and the stage with its modes is the machine being tuned."""
+    flexible = not scenario.dynamics.is_rigid
     return scenario.replace(
-        axis=scenario.nominal_axis or scenario.axis,
+        axis=scenario.axis if flexible else (scenario.nominal_axis or scenario.axis),
         friction=scenario.nominal_friction or scenario.friction,
         nominal_axis=None,
         nominal_friction=None,
@@ -172,17 +175,22 @@ def activity_budget(
 
 def _backed_off(nominal, base, names, x0, exponents, budget) -> np.ndarray:
     """The start ``x0`` (log gains), its bandwidth halved until the loop keeps the Ms limit
-    (at most :data:`BACKOFF_STEPS` times); ``x0`` itself if it does or if no limit."""
+    (at most :data:`BACKOFF_STEPS` times); ``x0`` itself if it does or if no limit. When no
+    halving reaches the limit: the one with the lowest measured Ms (the search's penalty
+    then leads on from a loop it can measure), or the last one if none could be measured."""
     if budget.max_sensitivity_db is None:
         return x0
     x = np.array(x0, dtype=float)
+    best, best_ms = x, math.inf
     for _ in range(BACKOFF_STEPS + 1):
         gains = {g: float(np.exp(v)) for g, v in zip(names, x, strict=True)}
         ms = sensitivity_peak_db(nominal, type(base)(**{**base.model_dump(), **gains}))
         if ms <= budget.max_sensitivity_db:
             return x
+        if ms < best_ms or not math.isfinite(best_ms):
+            best, best_ms = x, ms if math.isfinite(ms) else best_ms
         x = x - math.log(2.0) * np.asarray(exponents)
-    return np.array(x0, dtype=float)
+    return best
 
 
 def _start_gains(controller) -> dict[str, float]:

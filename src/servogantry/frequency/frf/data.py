@@ -102,11 +102,15 @@ def frf_from_log(
     y = _column(position, "position", n_all, source)
     r = None if excitation is None else _column(excitation, "excitation", n_all, source)
     Ts = _sample_time(t, source)
-    if not (isinstance(transient_periods, int) and transient_periods >= 0):
+    if isinstance(transient_periods, bool) or not (
+        isinstance(transient_periods, int) and transient_periods >= 0
+    ):
         raise ParameterError(f"transient_periods = {transient_periods!r}: an integer >= 0")
     if not 0 < tone_threshold < 1:
         raise ParameterError(f"tone_threshold = {tone_threshold!r}: must be in (0, 1)")
     if period is not None:
+        if isinstance(period, bool) or not isinstance(period, int | float):
+            raise ParameterError(f"period (--period) = {period!r}: a number of seconds > 0")
         if not (np.isfinite(period) and period > 0):
             raise ParameterError(f"period (--period) = {period!r}: must be > 0 [s]")
         n = round(period / Ts)
@@ -136,6 +140,13 @@ def frf_from_log(
         bins = inner[amp > COMMAND_TONE_RATIO * np.median(amp)]
     if bins.size == 0:
         raise ParameterError(f"{source}: no excited tone found (is the excitation periodic?)")
+    power = np.abs(period_spectra(u, n, transient_periods, periods).mean(axis=0))[bins]
+    if not np.all(power > 0.0):
+        raise ParameterError(
+            f"{source}: the command column has no power at {int(np.sum(power <= 0))} of the "
+            f"{bins.size} excited tones: is it the applied command u, excitation included "
+            "(--columns command=...)?"
+        )
     est = estimate_periodic(u, y, r, n, Ts, bins, transient_periods, periods)
     context = {
         "source": source,

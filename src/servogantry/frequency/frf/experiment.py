@@ -57,6 +57,7 @@ from servogantry.frequency.frf.estimate import estimate_periodic, period_spectra
 from servogantry.frequency.frf.excitation import Traverse, shaped_multisine, tone_bins
 from servogantry.frequency.frf.result import FrfResult
 from servogantry.models.base import ParameterError, Params
+from servogantry.models.friction import DYNAMIC
 from servogantry.models.parameters import Disturbance
 from servogantry.simulation import Hold, Scenario, load_scenario, simulate
 from servogantry.simulation.results import package_version
@@ -75,6 +76,9 @@ BASE_PERIOD, MAX_PERIOD = 0.5, 4.0
 VELOCITY_BUDGET, Z_BUDGET, VOLTAGE_BUDGET = 1 / 3, 1 / 200, 0.5
 #: Presliding check: largest |z| allowed, a tenth of Fc / sigma0.
 Z_LIMIT = 0.1
+#: Sliding check (dynamic friction): least bristle deflection, as a fraction of its
+#: sliding value min(Fc, Fs) / sigma0.
+SLIDING_Z_FRACTION = 0.9
 #: Farthest the traverse may go [m] (the 1 m position limit, with room).
 TRAVERSE_LIMIT = 0.9
 #: Band edge below which the margins may miss a crossover [fraction of the sample rate].
@@ -128,6 +132,10 @@ class FrfSettings(Params):
 
 
 def _scenario(scenario) -> Scenario:
+    if not isinstance(scenario, Scenario | str | Path):
+        raise ParameterError(
+            f"scenario: a Scenario, a built-in name or a .yaml file, got {type(scenario).__name__}"
+        )
     sc = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
     if sc.is_gantry:
         raise ParameterError(f"scenario {sc.name!r} is an X-Y gantry: the FRF needs one axis")
@@ -229,6 +237,12 @@ def measure_frf(
     """
     if settings is not None and options:
         raise ParameterError("give settings or keyword options, not both")
+    if isinstance(settings, dict):
+        settings = FrfSettings(**settings)
+    if settings is not None and not isinstance(settings, FrfSettings):
+        raise ParameterError(
+            f"settings: an FrfSettings or a mapping of its fields, got {type(settings).__name__}"
+        )
     s = settings or FrfSettings(**options)
     sc = _scenario(scenario)
     law, name = _controller(sc, controller)
@@ -302,7 +316,8 @@ def measure_frf(
                 "loop does not hold the stage: lower amplitude (--amplitude) or check the "
                 "controller"
             )
-        return r, result, *_regime(result, first, sliding, v0, z_scale, exc.peak)
+        return r, result, *_regime(result, first, sliding, v0, z_scale, exc.peak, fp,
+                                   sc.axis.u_max)  # fmt: skip
 
     nominal = _nominal_response(sc, s.regime, bins * df)
     budgets = (
@@ -357,15 +372,45 @@ def measure_frf(
 
 
 def _regime(
-    result, first: int, sliding: bool, v0: float, z_scale: float, peak: float
+    result, first: int, sliding: bool, v0: float, z_scale: float, peak: float, fp, u_max: float
 ) -> tuple[dict, str | None]:
     """Whether the regime held over the measured periods: (checks, None) or (checks,
-    the error naming the options)."""
+    the error naming the options). The applied command must stay off the clip (the
+    loop is then linear in the excitation). Sliding: with a dynamic friction model
+    the bristle deflection ``z`` of the mass that carries the friction (the motor
+    of a two-mass stage, which the logged encoder-point velocity does not show)
+    stays at least :data:`SLIDING_Z_FRACTION` of its sliding value ``min(Fc, Fs) /
+    sigma0`` (a reversal, or a slow-down to the Stribeck range, pulls it down);
+    with a static model the logged velocity keeps its sign."""
     t = result.time[first:]
+    u = np.abs(result["command"][first:])
+    clipped = float(np.mean(u >= u_max * (1 - 1e-12)))
+    if clipped > 0:
+        return {"clipped_fraction": clipped}, (
+            f"the applied command reached the clip u_max = {u_max:g} V in "
+            f"{100 * clipped:.3g} % of the measured samples: the loop is not linear in the "
+            f"excitation; lower amplitude (--amplitude, now {peak:.3g} V) or check the "
+            "controller (a loop that oscillates at the clip has no margins to measure)"
+        )
     if sliding:
         v = result["velocity"][first:]
         i = int(np.argmin(v))
         checks = {"min_velocity": float(v[i]), "max_velocity": float(np.max(v))}
+        if fp[0] == DYNAMIC:
+            z = result["z"][first:]
+            j = int(np.argmin(z))
+            z_slide = min(fp[4], fp[5]) / fp[1]
+            checks |= {"min_z": float(z[j]), "sliding_z": float(z_slide)}
+            if z[j] >= SLIDING_Z_FRACTION * z_slide:
+                return checks, None
+            return checks, (
+                f"the friction left the sliding regime in the measured periods (bristle "
+                f"deflection z = {z[j]:.3g} m at t = {t[j]:.4g} s, below "
+                f"{SLIDING_Z_FRACTION:g} of its sliding value {z_slide:.3g} m: the mass that "
+                f"carries the friction slowed to the Stribeck range or reversed; traverse "
+                f"{v0:g} m/s); lower amplitude (--amplitude, now {peak:.3g} V) or raise "
+                "velocity (--velocity)"
+            )
         if v[i] > 0:
             return checks, None
         return checks, (

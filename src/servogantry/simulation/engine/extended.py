@@ -139,6 +139,14 @@ def _run_extended_custom(
     return k1 - k0, 0
 
 
+def _iterable(value) -> bool:
+    try:
+        iter(value or ())
+    except TypeError:
+        return False
+    return True
+
+
 def is_extended(dynamics, command_filters, excitation) -> bool:
     """Whether a run needs this path (anything beyond the rigid plant's loop)."""
     rigid = dynamics is None or (isinstance(dynamics, Dynamics) and dynamics.is_rigid)
@@ -149,17 +157,17 @@ def check_extended(context: str, dynamics, command_filters, excitation, n: int, 
     """Convert and check the three inputs of this path before anything runs:
     ``(Dynamics, packed filters, their state, excitation array)``."""
     dyn = check_params(context, "dynamics", dynamics, Dynamics) or Dynamics()
-    try:
-        filters = list(command_filters or ())
-    except TypeError:
+    if isinstance(command_filters, str | bytes | dict) or not _iterable(command_filters):
         raise ParameterError(
-            f"{context}: command_filters must be a sequence of filters, got "
-            f"{describe(command_filters)}"
-        ) from None
-    ffp, ffs = pack_filters(filters, Ts)
+            f"{context}: command_filters must be a list of filters (Notch, LowPass or "
+            f"mappings {{kind: ...}}), got {describe(command_filters)}"
+        )
+    ffp, ffs = pack_filters(list(command_filters or ()), Ts)
     if excitation is None:
         exc = np.zeros(0)
     else:
+        if np.iscomplexobj(excitation):
+            raise ParameterError(f"{context}: excitation must be real volts, got complex values")
         try:
             exc = np.ascontiguousarray(excitation, dtype=np.float64)
         except (TypeError, ValueError):
@@ -183,9 +191,11 @@ def extended_substeps(dyn: Dynamics, integrator, Ts: float, substeps: int) -> in
     steps = dyn.fastest_rate() * Ts / integrator.max_rate_step
     if not steps <= MAX_SUBSTEPS:
         raise ParameterError(
-            f"dynamics: the fastest mode ({dyn.fastest_rate():.6g} rad/s) needs {steps:.4g} "
-            f"sub-steps per sample (Ts = {Ts:g} s), beyond the limit of {MAX_SUBSTEPS}: check "
-            "the units of the stiffness, the masses and the frequencies"
+            f"dynamics: the fastest rate ({dyn.fastest_rate():.6g} 1/s: the coupling mode, a "
+            f"further mode or actuator.bandwidth_hz) needs {steps:.4g} sub-steps per sample "
+            f"(Ts = {Ts:g} s), beyond the limit of {MAX_SUBSTEPS}: check the units of "
+            "two_mass.stiffness and the masses, modes[i].frequency_hz and "
+            "actuator.bandwidth_hz"
         )
     return max(substeps, math.ceil(steps))
 

@@ -333,6 +333,11 @@ def simulate(
         limit_x = float(position_limit)
     limit = check_command_limit(command_limit)
     dynamics = check_params("simulate", "dynamics", dynamics, Dynamics)
+    if mode == OPEN_LOOP_FORCE and (command_filters or excitation is not None):
+        raise ParameterError(
+            "simulate: open_loop_force prescribes the force itself: command_filters and "
+            "excitation act on a controller's command, give them with a controller instead"
+        )
     extended = is_extended(dynamics, command_filters, excitation)
     if extended:
         dyn, ffp, ffs, exc = check_extended("simulate", dynamics, command_filters, excitation,

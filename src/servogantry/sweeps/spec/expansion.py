@@ -25,10 +25,16 @@ from servogantry.sweeps.spec.paths import SweptPath, _coerce
 FORMAT_VERSION = 1
 
 
-def _with(tree: dict, parts: list[str] | tuple[str, ...], value: Any) -> dict:
-    """Copy of the nested mapping ``tree`` with ``tree[p0][p1]... = value`` (copy on write)."""
-    out = dict(tree)
+def _with(tree, parts: list[str] | tuple[str, ...], value: Any):
+    """Copy of the nested mapping ``tree`` with ``tree[p0][p1]... = value`` (copy on write);
+    a part that is a whole number indexes a list (``command_filters.0.frequency_hz``)."""
     head = parts[0]
+    if isinstance(tree, list | tuple):
+        out = list(tree)
+        i = int(head)
+        out[i] = value if len(parts) == 1 else _with(out[i], parts[1:], value)
+        return out
+    out = dict(tree)
     out[head] = value if len(parts) == 1 else _with(tree.get(head) or {}, parts[1:], value)
     return out
 

@@ -42,8 +42,12 @@ class SweptPath:
 
 
 def _walk(obj: BaseModel, parts: tuple[str, ...], key: str) -> Any:
-    """Annotation of the field at ``parts`` below the model ``obj``."""
-    for i, name in enumerate(parts):
+    """Annotation of the field at ``parts`` below the model ``obj``; a whole-number part
+    indexes a list of parameter sets (``command_filters.0.frequency_hz``,
+    ``dynamics.modes.1.damping_ratio``)."""
+    i = 0
+    while i < len(parts):
+        name = parts[i]
         fields = type(obj).model_fields
         owner = type(obj).__name__
         if name not in fields:
@@ -56,6 +60,20 @@ def _walk(obj: BaseModel, parts: tuple[str, ...], key: str) -> Any:
         value = getattr(obj, name)
         if value is None and name.startswith("nominal_"):
             value = getattr(obj, name.removeprefix("nominal_"))
+        if isinstance(value, tuple) and value and isinstance(value[0], BaseModel):
+            if i + 1 == len(parts):  # the whole list, as a value (fixed: or a grid of lists)
+                return fields[name].annotation
+            if not parts[i + 1].isdigit():
+                raise ParameterError(
+                    f"{key}: {name} is a list of {len(value)} parameter sets; sweep a field of "
+                    f"one of them: {name}.<index>.<field>, index 0 to {len(value) - 1}"
+                )
+            index = int(parts[i + 1])
+            if index >= len(value):
+                raise ParameterError(
+                    f"{key}: {name} has {len(value)} entries; index {index} is beyond it"
+                )
+            value, name, i = value[index], f"{name}.{index}", i + 1
         last = i == len(parts) - 1
         if last and isinstance(value, BaseModel):
             sub = ", ".join(type(value).model_fields)
@@ -64,12 +82,13 @@ def _walk(obj: BaseModel, parts: tuple[str, ...], key: str) -> Any:
                 f"fields: {sub}"
             )
         if last:
-            return fields[name].annotation
+            return fields[parts[i]].annotation
         if not isinstance(value, BaseModel):
             raise ParameterError(
                 f"{key}: {owner}.{name} is a value; it has no field {parts[i + 1]!r}"
             )
         obj = value
+        i += 1
     raise AssertionError("unreachable")  # pragma: no cover
 
 

@@ -1,7 +1,7 @@
 format: servogantry-gains
 version: 1
 servogantry_version: 0.1.0
-created: '2026-12-23T16:49:04+00:00'
+created: '2026-12-23T17:14:18+00:00'
 scenario:
   name: flexible-notch
   sha256: e2b2605203d275763d049ffa44a57babe6aa4aab0b3f2cf6f804ed1e7ad077dd
@@ -46,26 +46,33 @@ controllers:
   asmc:
     gains:
       surface: first-order
-      lam: 251.32741228718353
-      k1: 251.32741228718353
-      phi: 0.0010000000000000002
+      lam: 3.9269908169872405
+      k1: 3.9269908169872405
+      phi: 0.06400000000000004
     metrics:
-      rms_error: 0.0006032011371200312
-      max_error: 0.0011892983756970612
-      mean_abs_error: 0.0004959419987720846
-      rms_error_steady: 0.000604418018603022
-      max_error_steady: 0.0011621615705192023
-      rms_u: 9.984673758510356
-      u_total_variation_per_s: 11756.583041749025
+      rms_error: 0.000801626320397355
+      max_error: 0.0020267396185486954
+      mean_abs_error: 0.00064930839734838
+      rms_error_steady: 0.0008223143098343358
+      max_error_steady: 0.0020267396185486954
+      rms_u: 9.90625318431884
+      u_total_variation_per_s: 11636.78276984066
       sensitivity_peak_db: .inf
     feasible: false
-    evaluations: 196
+    evaluations: 176
   asmc-integral:
     gains:
-      lam: 251.32741228718353
-      k1: 251.32741228718353
-      phi: 0.0010000000000000002
+      lam: 3.9269908169872405
+      k1: 3.9269908169872405
+      phi: 0.06400000000000004
     metrics:
-      rms_error: .inf
+      rms_error: 0.00043425905300017585
+      max_error: 0.0023114653432840864
+      mean_abs_error: 0.0002832338173839287
+      rms_error_steady: 0.00044188173030478613
+      max_error_steady: 0.0023114653432840864
+      rms_u: 9.66814421342458
+      u_total_variation_per_s: 4938.324615778919
+      sensitivity_peak_db: .inf
     feasible: false
-    evaluations: 49
+    evaluations: 44

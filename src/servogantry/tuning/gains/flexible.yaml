@@ -1,7 +1,7 @@
 format: servogantry-gains
 version: 1
 servogantry_version: 0.1.0
-created: '2026-12-23T16:49:15+00:00'
+created: '2026-12-23T17:14:48+00:00'
 scenario:
   name: flexible
   sha256: d8bba1a1de59b125b2dea5c9434f5474e61b728407355b8eab1a11b754c685d1
@@ -29,43 +29,50 @@ controllers:
     evaluations: 60
   smc:
     gains:
-      lam: 251.32741228718353
-      k1: 251.32741228718353
-      phi: 0.0010000000000000002
+      lam: 16.752350957327245
+      k1: 4.298343845369482
+      phi: 0.1611443398517451
     metrics:
-      rms_error: 0.0005936886259433953
-      max_error: 0.000915666472289443
-      mean_abs_error: 0.0005333816367240582
-      rms_error_steady: 0.0005953406973366449
-      max_error_steady: 0.000915666472289443
-      rms_u: 9.726398389491356
-      u_total_variation_per_s: 11896.887530430478
-      sensitivity_peak_db: .inf
-    feasible: false
-    evaluations: 49
+      rms_error: 0.0007025422881047479
+      max_error: 0.001001340199809015
+      mean_abs_error: 0.0006324238757082712
+      rms_error_steady: 0.0007029802585324493
+      max_error_steady: 0.001001340199809015
+      rms_u: 0.04084418051582234
+      u_total_variation_per_s: 1.9216681184471363
+      sensitivity_peak_db: 5.9811579716451195
+    feasible: true
+    evaluations: 60
   asmc:
     gains:
       surface: first-order
-      lam: 251.32741228718353
-      k1: 251.32741228718353
-      phi: 0.0010000000000000002
+      lam: 3.9269908169872405
+      k1: 3.9269908169872405
+      phi: 0.06400000000000004
     metrics:
-      rms_error: 0.0005555602786465808
-      max_error: 0.0011842104482112144
-      mean_abs_error: 0.0004943445379250723
-      rms_error_steady: 0.0005563874762768395
-      max_error_steady: 0.0011842104482112144
-      rms_u: 9.946780726053067
-      u_total_variation_per_s: 12300.462585399799
+      rms_error: 0.0011624533708150097
+      max_error: 0.0029019605754112194
+      mean_abs_error: 0.0009432683756286424
+      rms_error_steady: 0.0011887776502857458
+      max_error_steady: 0.0029019605754112194
+      rms_u: 9.954449910255859
+      u_total_variation_per_s: 12095.251563937996
       sensitivity_peak_db: .inf
     feasible: false
-    evaluations: 196
+    evaluations: 176
   asmc-integral:
     gains:
-      lam: 251.32741228718353
-      k1: 251.32741228718353
-      phi: 0.0010000000000000002
+      lam: 3.9269908169872405
+      k1: 3.9269908169872405
+      phi: 0.06400000000000004
     metrics:
-      rms_error: .inf
+      rms_error: 0.0004965919178817571
+      max_error: 0.0021589267355139018
+      mean_abs_error: 0.0003733693016573741
+      rms_error_steady: 0.000499329722693749
+      max_error_steady: 0.002100710699261638
+      rms_u: 9.785328161695714
+      u_total_variation_per_s: 3630.014460617316
+      sensitivity_peak_db: .inf
     feasible: false
-    evaluations: 49
+    evaluations: 44

@@ -1,7 +1,7 @@
 format: servogantry-gains
 version: 1
 servogantry_version: 0.1.0
-created: '2026-12-23T16:36:06+00:00'
+created: '2026-12-23T17:15:00+00:00'
 scenario:
   name: point-to-point
   sha256: bdb3cf51daa8c4273a2c51d78d6b0efb3226ea8bc64d0ab114d1e5b716474ff6

@@ -1,7 +1,7 @@
 format: servogantry-gains
 version: 1
 servogantry_version: 0.1.0
-created: '2026-12-23T16:23:12+00:00'
+created: '2026-12-23T17:11:54+00:00'
 scenario:
   name: sine
   sha256: ec4909248e86a7db15f5f823d43eb0141e0292f75c8ac83e7fe8cba0d5c40aff

@@ -1,7 +1,7 @@
 format: servogantry-gains
 version: 1
 servogantry_version: 0.1.0
-created: '2026-12-23T16:36:26+00:00'
+created: '2026-12-23T17:13:50+00:00'
 scenario:
   name: slow-sine
   sha256: bb19495559f281171867676470b0fdcfeac5c558d106b48cb18a831c38745859
