@@ -489,6 +489,28 @@ def _public_path(cls: type) -> str:
     return ".".join([*cls.__module__.split(".")[:2], cls.__name__])
 
 
+def parameter_sections() -> dict[str, type]:
+    """Anchor of the scenario reference's section of each nested parameter set."""
+    from servogantry.controllers import VelocityEstimator
+    from servogantry.models import Actuator, Axis, Disturbance, Dynamics, Mode, Sensor, TwoMass
+    from servogantry.realtime import SupervisorConfig
+    from servogantry.simulation import Coupling, Integrator
+
+    return {
+        "axis": Axis,
+        "sensor": Sensor,
+        "disturbance": Disturbance,
+        "integrator": Integrator,
+        "coupling": Coupling,
+        "dynamics": Dynamics,
+        "two-mass": TwoMass,
+        "mode": Mode,
+        "actuator": Actuator,
+        "velocity": VelocityEstimator,
+        "supervisor": SupervisorConfig,
+    }
+
+
 def scenario_file_reference() -> str:
     """The scenario-file reference page (Markdown), generated from the models."""
     from servogantry.controllers import CONTROLLERS, VelocityEstimator
@@ -509,19 +531,7 @@ def scenario_file_reference() -> str:
     ctx = SchemaContext()
     one_d, two_d = _trajectory_registries()
     segments = _segment_models()
-    for cls, anchor in (
-        (Axis, "axis"),
-        (Sensor, "sensor"),
-        (Disturbance, "disturbance"),
-        (Integrator, "integrator"),
-        (Coupling, "coupling"),
-        (Dynamics, "dynamics"),
-        (TwoMass, "two-mass"),
-        (Mode, "mode"),
-        (Actuator, "actuator"),
-        (VelocityEstimator, "velocity"),
-        (SupervisorConfig, "supervisor"),
-    ):
+    for anchor, cls in parameter_sections().items():
         ctx.sections[cls] = anchor
     for cls in segments:
         ctx.sections[cls] = f"segment-{cls.model_fields['type'].default}"
@@ -676,36 +686,13 @@ def scenario_file_reference() -> str:
 
 def scenario_reference_keys() -> dict[str, list[str]]:
     """What the scenario reference must document: section anchor -> field names (tests)."""
-    from servogantry.controllers import CONTROLLERS, VelocityEstimator
+    from servogantry.controllers import CONTROLLERS
     from servogantry.controllers.filters import FILTER_KINDS
-    from servogantry.models import (
-        FRICTION_MODELS,
-        Actuator,
-        Axis,
-        Disturbance,
-        Dynamics,
-        Mode,
-        Sensor,
-        TwoMass,
-    )
-    from servogantry.realtime import SupervisorConfig
-    from servogantry.simulation import Coupling, Integrator, Scenario
+    from servogantry.models import FRICTION_MODELS
+    from servogantry.simulation import Scenario
 
     one_d, two_d = _trajectory_registries()
-    models: dict[str, type] = {
-        "top-level": Scenario,
-        "axis": Axis,
-        "sensor": Sensor,
-        "disturbance": Disturbance,
-        "integrator": Integrator,
-        "coupling": Coupling,
-        "dynamics": Dynamics,
-        "two-mass": TwoMass,
-        "mode": Mode,
-        "actuator": Actuator,
-        "velocity": VelocityEstimator,
-        "supervisor": SupervisorConfig,
-    }
+    models: dict[str, type] = {"top-level": Scenario, **parameter_sections()}
     models |= {f"friction-{k}": c for k, c in FRICTION_MODELS.items()}
     models |= {f"filter-{k}": c for k, c in FILTER_KINDS.items()}
     models |= {f"trajectory-{k}": c for k, c in {**one_d, **two_d}.items()}
