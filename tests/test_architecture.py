@@ -10,8 +10,6 @@ from __future__ import annotations
 import ast
 from pathlib import Path
 
-import pytest
-
 import servogantry
 
 PACKAGE = Path(servogantry.__file__).resolve().parent
@@ -21,6 +19,7 @@ PACKAGE = Path(servogantry.__file__).resolve().parent
 LAYERS = (
     ("compiled",),
     ("models",),
+    ("records",),
     ("controllers",),
     ("simulation",),
     ("frequency",),
@@ -29,9 +28,6 @@ LAYERS = (
     ("cli",),
 )
 LAYER_OF = {pkg: i for i, names in enumerate(LAYERS) for pkg in names}
-
-#: Old import paths kept as thin re-exports of a module that moved up a layer.
-COMPATIBILITY_REEXPORTS = {"servogantry.simulation.compare": "servogantry.comparison"}
 
 MAX_LINES = 450
 
@@ -143,17 +139,8 @@ def test_layers_point_down():
             if dst is None:
                 upward.append(f"{name} -> {dep} (the top-level package)")
             elif dst != src and LAYER_OF[dst] >= LAYER_OF[src]:
-                if COMPATIBILITY_REEXPORTS.get(name) == dep:
-                    continue
                 upward.append(f"{name} -> {dep}")
     assert upward == []
-
-
-@pytest.mark.parametrize("name", sorted(COMPATIBILITY_REEXPORTS))
-def test_compatibility_paths_only_reexport(name):
-    tree = ast.parse(MODULES[name].read_text(encoding="utf-8"))
-    body = [n for n in tree.body if not isinstance(n, ast.Expr)]  # docstring
-    assert all(isinstance(n, (ast.ImportFrom, ast.Assign)) for n in body)
 
 
 def test_no_module_over_the_line():

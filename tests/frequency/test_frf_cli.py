@@ -156,8 +156,9 @@ def test_a_log_without_the_named_columns(runner, measured_log, tmp_path):
     path, _, _ = measured_log
     result = runner.invoke(app, ["frf", "--data", str(path), "--out", str(tmp_path / "x")])
     assert result.exit_code == 2
-    assert "no column 'time' for time" in flat(result.output)
-    assert "--columns time=COLUMN" in flat(result.output)
+    # time is found under its alias t; command is not, and the remedy is the option
+    assert "log.csv: no column 'command' for command (columns: t, u, y, r)" in flat(result.output)
+    assert "--columns command=COLUMN" in flat(result.output)
     result = runner.invoke(
         app,
         [
@@ -170,7 +171,7 @@ def test_a_log_without_the_named_columns(runner, measured_log, tmp_path):
             "time=t,command=u,position=y,excitation=exc",
         ],
     )
-    assert result.exit_code == 2 and "no column 'exc' for the excitation" in flat(result.output)
+    assert result.exit_code == 2 and "no column 'exc' for excitation" in flat(result.output)
     result = runner.invoke(
         app,
         [
@@ -183,7 +184,7 @@ def test_a_log_without_the_named_columns(runner, measured_log, tmp_path):
             "time=t,command=cmd,position=y",
         ],
     )
-    assert result.exit_code == 2 and "command='cmd'" in flat(result.output)
+    assert result.exit_code == 2 and "no column 'cmd' for command" in flat(result.output)
 
 
 def test_a_log_without_excitation_needs_the_period(runner, measured_log, tmp_path):

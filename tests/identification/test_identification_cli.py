@@ -139,7 +139,8 @@ def test_bad_data_exits_2_naming_column_and_row(runner, tmp_path):
     df.to_csv(path, index=False)
     done = runner.invoke(app, ["identify", "plant", str(path), "--out", str(tmp_path / "p.yaml")])
     assert done.exit_code == 2
-    assert "bad.csv: column 'command' row 7 is NaN" in flat(done.output)
+    # the empty field pandas writes for NaN, named at its line (header = line 1, row 7 = line 9)
+    assert "bad.csv: line 9, column 'command' is empty: expected a number" in flat(done.output)
     assert not (tmp_path / "p.yaml").exists()
 
 

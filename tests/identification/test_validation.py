@@ -10,6 +10,8 @@ has the documented keys.
 
 from __future__ import annotations
 
+import hashlib
+
 import json
 import warnings
 
@@ -37,7 +39,7 @@ from servogantry.models.base import ParameterError
 #: Keys of validate.json (docs/validation.md).
 JSON_KEYS = {
     "source", "mode", "position_fit_percent", "command_fit_percent", "residual_rms_m",
-    "samples", "caveat", "notes", "residual_spectrum",
+    "samples", "caveat", "notes", "residual_spectrum", "record",
 }  # fmt: skip
 #: A short plant experiment: a 0.3 s fade-in (dropped), then one 2 s period.
 SHORT = PlantExperiment(periods=1, fade_time=0.3)
@@ -150,6 +152,9 @@ def test_cli_writes_validate_json_with_the_documented_keys(
     doc = json.loads((tmp_path / "v" / "validate.json").read_text())
     assert set(doc) == JSON_KEYS
     assert doc["mode"] == "open" and doc["position_fit_percent"] > 95.0
+    # how the log was read: the file, its checksum (servogantry.records)
+    digest = hashlib.sha256(log.read_bytes()).hexdigest()
+    assert [f["sha256"] for f in doc["record"]["files"]] == [digest]
     spectrum = doc["residual_spectrum"]
     assert set(spectrum) == {"frequency_hz", "psd_m2_per_hz", "peak_frequency_hz"}
     assert len(spectrum["frequency_hz"]) == len(spectrum["psd_m2_per_hz"]) > 10

@@ -34,7 +34,8 @@ from servogantry.models.base import ParameterError
 #: The log's column of the excitation r, beside the documented ones of ``identify``.
 EXCITATION = "excitation"
 #: Units of the excitation column: how many make one volt.
-EXCITATION_UNITS = {"V": 1.0, "mV": 1e3}
+#: The quantities of a measured loop log, SI.
+LOG_QUANTITIES = {"time": "s", "command": "V", "position": "m", EXCITATION: "V"}
 
 
 def _split_excitation(text: str | None, option: str) -> tuple[str | None, str | None]:
@@ -56,53 +57,22 @@ def _split_excitation(text: str | None, option: str) -> tuple[str | None, str | 
 
 
 def _read_log(data: Path, columns: str | None, units: str | None):
-    """(time, command, position, excitation or None) of the log, in SI."""
-    import pandas as pd
-
+    """(time, command, position, excitation or None) of the log, in SI (servogantry.records)."""
     from servogantry.identification.columns import column_spec
-    from servogantry.identification.schema import DataError
+    from servogantry.records import DataError, read_record
 
     exc_col, columns = _split_excitation(columns, "--columns")
     exc_unit, units = _split_excitation(units, "--units")
-    if exc_unit is not None and exc_unit not in EXCITATION_UNITS:
-        _fail(f"--units: excitation={exc_unit!r}: the known units are V, mV")
     try:
         spec = column_spec(columns, units, what=("--columns", "--units"))
+        cols = {**spec.columns, **({EXCITATION: exc_col} if exc_col else {})}
+        unit_map = {**spec.units, **({EXCITATION: exc_unit} if exc_unit else {})}
+        record = read_record(data, LOG_QUANTITIES, required={"time", "command", "position"},
+                             columns=cols, units=unit_map)  # fmt: skip
     except DataError as err:
         _fail(str(err))
-    if not data.is_file():
-        _fail(f"--data {str(data)!r}: no such file")
-    try:
-        if data.suffix.lower() in {".parquet", ".pq"}:
-            raw = pd.read_parquet(data)
-        else:
-            raw = pd.read_csv(data)
-    except (OSError, ValueError, ImportError) as err:
-        _fail(f"--data {str(data)!r}: not a readable CSV or Parquet table ({err})")
-    try:
-        df = spec.apply(raw, data.name)
-    except DataError as err:
-        _fail(str(err))
-    found = ", ".join(map(str, raw.columns)) or "none"
-    for name in ("time", "command", "position"):
-        if name not in df.columns:
-            _fail(
-                f"{data.name}: no column {spec.source(name)!r} for {name} (found: {found}); "
-                f"name it {name!r} or map it with --columns {name}=COLUMN"
-            )
-    source = exc_col or EXCITATION
-    if source in raw.columns:
-        r = pd.to_numeric(raw[source], errors="coerce").to_numpy(dtype=float)
-        r = r / EXCITATION_UNITS[exc_unit or "V"]
-    elif exc_col is not None or exc_unit is not None:
-        _fail(f"{data.name}: no column {source!r} for the excitation (found: {found})")
-    else:
-        r = None
-    cols = [
-        pd.to_numeric(df[n], errors="coerce").to_numpy(dtype=float)
-        for n in ("time", "command", "position")
-    ]
-    return (*cols, r)
+    c = record.columns
+    return c["time"], c["command"], c["position"], c.get(EXCITATION)
 
 
 def _report(result) -> None:

@@ -8,8 +8,11 @@ writes the parameter file (``servogantry run --params`` reads it) and a
 PNG figure ``<out stem>-<experiment>.png`` next to it. ``DATA`` is CSV,
 Parquet or MATLAB ``.mat``; ``--columns time=t,position=pos,command=u`` maps
 the file's column names and ``--units time=ms,position=mm`` converts to SI
-(:mod:`servogantry.identification.columns`). Usage and data errors exit with
-code 2 and a message.
+(:mod:`servogantry.identification.columns`); a record file (``.yaml``,
+:mod:`servogantry.records.spec`) describes several files, their clocks, units
+and gains. ``--set axis.M=24.7`` sets a field of the prior model
+(:mod:`~servogantry.cli.settings`). Usage and data errors exit with code 2 and
+a message.
 """
 
 from __future__ import annotations
@@ -33,6 +36,7 @@ from servogantry.cli.output import (
     write_errors,
 )
 from servogantry.cli.output import fail as _fail
+from servogantry.cli.settings import SET_HELP, apply_settings
 from servogantry.models.base import ParameterError, describe_value
 
 EXPERIMENTS = ("plant", "static", "dynamic")
@@ -99,19 +103,24 @@ def experiment(
     console.print(f"data written to {out.resolve()}", highlight=False)
 
 
-def _prior(params: Path | None):
-    """(raw mapping, Axis, friction or None) of a prior parameter file."""
+def _prior(params: Path | None, settings: list[str] | None = None):
+    """(raw mapping, Axis, friction or None) of a prior parameter file and ``--set``."""
     from servogantry.identification import read_parameter_file
     from servogantry.models.parameters import Axis
     from servogantry.simulation.scenario import PARAMETER_FILE_KEYS, Scenario
 
-    if params is None:
+    raw = {}
+    if params is not None:
+        try:
+            raw = read_parameter_file(params)
+        except ParameterError as err:
+            _fail(str(err))
+    raw = apply_settings(raw, settings)
+    if not raw:
         return {}, Axis(), None
-    where = f"--params {str(params)!r}"
-    try:
-        raw = read_parameter_file(params)
-    except ParameterError as err:
-        _fail(str(err))
+    where = f"--params {str(params)!r}" if params is not None else "--set"
+    if settings and params is not None:
+        where += " with --set"
     try:
         if not any(k in raw for k in (*PARAMETER_FILE_KEYS, "identification")):
             _fail(f"{where}: none of the keys axis, friction, identification")
@@ -149,7 +158,11 @@ def _table(report) -> Table:
 def identify(
     kind: Annotated[str, typer.Argument(help="plant, static or dynamic")],
     data: Annotated[
-        Path, typer.Argument(help="data file, .csv, .parquet or .mat (SI unless --units)")
+        Path,
+        typer.Argument(
+            help="record file (.yaml: files, columns, units, gains, clocks) or one data file: "
+            ".csv/.tsv/.txt, .parquet, .mat, .tdms, .mf4 (SI unless --units)"
+        ),
     ],
     out: Annotated[Path, typer.Option(help="parameter file to write (YAML)")] = Path("params.yaml"),
     params: Annotated[
@@ -165,18 +178,19 @@ def identify(
     columns: Annotated[
         str | None,
         typer.Option(
-            help="the file's column (or .mat variable) for each documented one, "
-            "NAME=COLUMN,...: time=t,position=pos,command=u[,velocity=v][,force=f]; "
-            "unmapped names are looked up as they are"
+            help="one data file: its column (#N for the N-th, or a .mat variable) for each "
+            "documented one, NAME=COLUMN,...: time=t,position=pos,command=u[,velocity=v]"
+            "[,force=f]; unmapped names are looked up as they are"
         ),
     ] = None,
     units: Annotated[
         str | None,
         typer.Option(
-            help="units of the file's columns, NAME=UNIT,... (others SI): time s|ms|us, "
-            "position m|mm|um|nm, command V|mV, velocity m/s|mm/s|um/s, force N|mN"
+            help="one data file: the logged unit of its columns, NAME=UNIT,... (others SI): "
+            "any unit pint knows, e.g. time=ms,position=in,force=kN; gains need a record file"
         ),
     ] = None,
+    settings: Annotated[list[str] | None, typer.Option("--set", help=SET_HELP)] = None,
     figures: Annotated[bool, typer.Option(help="write the PNG figure")] = True,
     max_memory: Annotated[float | None, typer.Option(help=MAX_MEMORY_HELP)] = None,
 ) -> None:
@@ -200,7 +214,7 @@ def identify(
     check_output_path(out, "file")
     if figures:
         check_output_path(out.with_name(f"{out.stem}-{kind}.png"), "file")
-    raw, axis, friction = _prior(params)
+    raw, axis, friction = _prior(params, settings)
     changes = {}
     if force_constant is not None:
         changes["K_F"] = force_constant
@@ -210,7 +224,7 @@ def identify(
         axis = axis.replace(**changes) if changes else axis
     except ParameterError as err:
         _fail(str(err))
-    if params is None:
+    if params is None and not raw.get("axis"):
         console.print(
             f"[yellow]note:[/yellow] no --params: the stage is taken as Axis() defaults "
             f"(M = {axis.M:g} kg, C = {axis.C:g} N s/m, K = {axis.K:g} N/m, K_F K_u = "

@@ -4,7 +4,9 @@ Prints the position fit (NRMSE, docs/validation.md) and writes
 ``DIR/validate.json`` and the overlay figure ``DIR/validate.png``. A log
 written by ``servogantry experiment`` carries what the replay needs; for
 other logs name ``--mode`` (and, closed loop, ``--controller``, ``--gains``
-and ``--reference``). Usage and data errors exit with code 2 and a message.
+and ``--reference``). The log is read as ``identify`` reads a record (a record
+file, or one data file with ``--columns``/``--units``); ``--set`` changes a
+field of the model. Usage and data errors exit with code 2 and a message.
 """
 
 from __future__ import annotations
@@ -26,6 +28,7 @@ from servogantry.cli.output import (
     write_errors,
 )
 from servogantry.cli.output import fail as _fail
+from servogantry.cli.settings import SET_HELP, apply_settings
 from servogantry.models.base import ParameterError
 
 #: Longest JSON option text [characters].
@@ -53,7 +56,13 @@ def _fmt(x: float | None, unit: str = " %") -> str:
 
 def validate(
     params: Annotated[Path, typer.Argument(help="parameter file (YAML) from identify")],
-    log: Annotated[Path, typer.Argument(help="logged experiment, .csv or .parquet (SI columns)")],
+    log: Annotated[
+        Path,
+        typer.Argument(
+            help="logged experiment: a record file (.yaml) or one data file (.csv/.tsv/.txt, "
+            ".parquet, .mat, .tdms, .mf4; SI unless --units)"
+        ),
+    ],
     out: Annotated[Path, typer.Option(help="folder for validate.json and validate.png")] = Path(
         "validation"
     ),
@@ -71,12 +80,21 @@ def validate(
         str | None,
         typer.Option(help="closed loop: the logged reference, JSON with kind (t = 0 at row 0)"),
     ] = None,
+    columns: Annotated[
+        str | None,
+        typer.Option(help="one data file: NAME=COLUMN,... as for identify (#N for the N-th)"),
+    ] = None,
+    units: Annotated[
+        str | None, typer.Option(help="one data file: NAME=UNIT,... as for identify (pint units)")
+    ] = None,
+    settings: Annotated[list[str] | None, typer.Option("--set", help=SET_HELP)] = None,
     figures: Annotated[bool, typer.Option(help="write the PNG figure")] = True,
     max_memory: Annotated[float | None, typer.Option(help=MAX_MEMORY_HELP)] = None,
 ) -> None:
     """Replay a logged experiment on an identified model; report the position fit."""
     from servogantry.controllers import controller_class
-    from servogantry.identification import DataError, load_data
+    from servogantry.identification import DataError, load_data, read_parameter_file
+    from servogantry.identification.columns import column_spec
     from servogantry.identification.validation import MODES, plot_validation, validate_model
     from servogantry.simulation.style import save_png
 
@@ -93,13 +111,18 @@ def validate(
     except ParameterError as err:
         _fail(str(err))
     ref = _mapping(reference, "--reference", '{"kind": "sine", "amplitude": 0.001}')
+    try:
+        spec = column_spec(columns, units, what=("--columns", "--units"))
+        model = apply_settings(read_parameter_file(params), settings) if settings else params
+    except (DataError, ParameterError) as err:
+        _fail(str(err))
     check_output_path(out, "dir")
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         try:
             with limits(max_memory):
-                data = load_data(log)
-                result = validate_model(params, data, mode=mode, controller=ctrl, trajectory=ref)
+                data = load_data(log, columns=spec.columns, units=spec.units)
+                result = validate_model(model, data, mode=mode, controller=ctrl, trajectory=ref)
         except (DataError, ParameterError) as err:
             _fail(str(err))
     for w in caught:

@@ -1,31 +1,32 @@
-"""Measured data for identification: columns, loading, validation.
+"""Measured data for identification: the record read, validated, derived.
 
-A data file is CSV, Parquet or MATLAB ``.mat`` (:mod:`~.matfile`) with one row
-per sample and these columns, SI units unless a column map and units say
-otherwise (:mod:`~.columns`; docs/identification.md):
+A record is read by the reading layer (:func:`servogantry.records.read_record`:
+a record file, or one CSV/TSV/Parquet/MATLAB/TDMS/MDF file with the
+``--columns``/``--units`` shorthand) onto one time grid in SI, then checked here.
+Its quantities, SI units:
 
-========== ====== ========= ==========================================
-column     unit   required  meaning
-========== ====== ========= ==========================================
-time       s      yes       sample instants, strictly increasing
-position   m      yes       measured (encoder) position
-command    V      yes       amplifier input ``u`` of eq. (1), as held
-velocity   m/s    no        measured or estimated velocity (checked only)
-force      N      no        actuator force ``K_F K_u u`` if measured
-========== ====== ========= ==========================================
+========== ====== ======================= ==========================================
+column     unit   needed                  meaning
+========== ====== ======================= ==========================================
+time       s      yes                     sample instants, strictly increasing
+position   m      position or velocity    measured (encoder) position
+command    V      command or force        amplifier input ``u`` of eq. (1), as held
+velocity   m/s    no                      measured velocity
+force      N      no                      actuator force ``K_F K_u u`` if measured
+========== ====== ======================= ==========================================
 
-Other columns are ignored. A CSV file may start with comment lines ``# ...``;
-a first line ``# {json}`` is read as metadata (what
-:meth:`ExperimentData.to_csv` writes; Parquet keeps it in the schema
-under ``servogantry``). :func:`validate_frame` checks, in this order, each
-with the message listed in docs/identification.md: missing columns, too few
-rows, non-numeric values, NaN/inf (naming column and row), strictly
-increasing time, a plausible sample period (seconds), a plausible position
-range (metres), then warns about uneven sampling (and resamples), a
-constant position, a command beyond 100 V, a force beyond 10 kN and a
-velocity column inconsistent with the position. A ``dynamic`` record spans
-at most 1 mm. A file must be a regular file of at most 1 GiB, a CSV file
-UTF-8 text, checked before it is parsed (:mod:`servogantry.models.files`).
+Without a position, it is the trapezoidal integral of the velocity from 0 m
+(:func:`servogantry.records.integrate`; stated in the metadata under
+``derived`` and in a :class:`DataWarning`); without a command the fits use the
+measured force. Other columns are ignored. A servogantry CSV's first line
+``# {json}`` and a Parquet schema's ``servogantry`` entry are its metadata; the
+record's provenance goes under ``record``. :func:`validate_frame` checks, in
+this order, each with the message listed in docs/identification.md: missing
+columns, too few rows, non-numeric values, NaN/inf (naming column and row),
+strictly increasing time, a plausible sample period (seconds), a plausible
+position range (metres), then warns about uneven sampling (and resamples), a
+constant position, a command beyond 100 V, a force beyond 10 kN and a velocity
+column inconsistent with the position. A ``dynamic`` record spans at most 1 mm.
 """
 
 from __future__ import annotations
@@ -39,10 +40,15 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from servogantry.identification.columns import ColumnSpec, column_spec
-from servogantry.identification.schema import COLUMNS, OPTIONAL_COLUMNS, REQUIRED_COLUMNS, DataError
-from servogantry.models.base import ParameterError
-from servogantry.models.files import check_data_file
+from servogantry.identification.columns import column_spec
+from servogantry.identification.schema import (
+    ALTERNATIVES,
+    COLUMNS,
+    OPTIONAL_COLUMNS,
+    REQUIRED_COLUMNS,
+    DataError,
+)
+from servogantry.records import DataWarning, integrate, read_record
 from servogantry.simulation.engine.checks import check_work
 
 __all__ = [
@@ -71,14 +77,10 @@ MAX_FORCE = 1e4
 PERIOD_JITTER = 1e-3
 
 
-class DataWarning(UserWarning):
-    """Data that was used, with a caveat or a repair (e.g. resampled)."""
-
-
 def _columns_text() -> str:
     req = ", ".join(f"{c} [{COLUMNS[c]}]" for c in REQUIRED_COLUMNS)
-    opt = ", ".join(f"{c} [{COLUMNS[c]}]" for c in OPTIONAL_COLUMNS)
-    return f"required columns: {req}; optional: {opt}"
+    alt = "; ".join(f"{a} [{COLUMNS[a]}] or {b} [{COLUMNS[b]}]" for a, b in ALTERNATIVES)
+    return f"required columns: {req}; {alt}"
 
 
 @dataclass(frozen=True)
@@ -91,8 +93,9 @@ class ExperimentData:
         Sample instants [s], uniformly spaced.
     position : array, shape (n,)
         Measured position [m].
-    command : array, shape (n,)
-        Amplifier command ``u`` [V], eq. (1).
+    command : array, shape (n,), or None
+        Amplifier command ``u`` [V], eq. (1); None when only the force is
+        measured.
     velocity : array, shape (n,), optional
         Velocity [m/s].
     force : array, shape (n,), optional
@@ -102,15 +105,19 @@ class ExperimentData:
         and the ``true`` stage here.
     source : str
         Where the data came from (file name), for messages.
+    provenance : dict or None
+        How it was read: the record's files, checksums and conversions
+        (:func:`servogantry.records.read_record`); parameter files carry it.
     """
 
     time: np.ndarray
     position: np.ndarray
-    command: np.ndarray
+    command: np.ndarray | None
     velocity: np.ndarray | None = None
     force: np.ndarray | None = None
     metadata: dict = field(default_factory=dict)
     source: str = "data"
+    provenance: dict | None = None
 
     @property
     def Ts(self) -> float:
@@ -132,8 +139,8 @@ class ExperimentData:
             keep &= self.time >= start - 1e-9 * abs(start)
         if stop is not None:
             keep &= self.time < stop
-        cut = {k: getattr(self, k)[keep] for k in ("time", "position", "command")}
-        for k in OPTIONAL_COLUMNS:
+        cut = {k: getattr(self, k)[keep] for k in ("time", "position")}
+        for k in ("command", *OPTIONAL_COLUMNS):
             if getattr(self, k) is not None:
                 cut[k] = getattr(self, k)[keep]
         return replace(self, **cut)
@@ -176,87 +183,62 @@ class ExperimentData:
         return path
 
 
-def _metadata(raw: str | bytes) -> dict:
-    try:  # optional: empty when unreadable
-        return meta if isinstance(meta := json.loads(raw), dict) else {}
-    except (ValueError, RecursionError):
-        return {}
-
-
-def _read(path: Path, spec: ColumnSpec) -> tuple[pd.DataFrame, dict]:
-    suffix = path.suffix.lower()
-    if not path.exists():
-        raise DataError(f"{path}: no such file")
-    try:
-        check_data_file(path, "data file")
-    except ParameterError as err:
-        raise DataError(str(err)) from None
-    if suffix in {".parquet", ".pq"}:
-        import pyarrow.parquet as pq
-
-        try:
-            table = pq.read_table(path)
-            raw = (table.schema.metadata or {}).get(b"servogantry")
-            return table.to_pandas(), _metadata(raw) if raw else {}
-        except Exception as err:  # pyarrow raises several types
-            raise DataError(f"{path}: cannot read as Parquet ({str(err)[:300]})") from None
-    if suffix == ".csv":
-        with path.open(encoding="utf-8-sig") as fh:
-            first = fh.readline(1 << 20)
-        meta = _metadata(first[2:]) if first.startswith("# {") else {}
-        try:
-            df = pd.read_csv(path, comment="#", skipinitialspace=True, encoding="utf-8-sig")
-        except (pd.errors.ParserError, pd.errors.EmptyDataError, ValueError) as err:
-            raise DataError(f"{path}: cannot read as CSV ({str(err)[:300]})") from None
-        return df, meta
-    if suffix == ".mat":
-        from servogantry.identification.matfile import read_mat
-
-        return read_mat(path, spec.sources()), {}
-    raise DataError(f"{path}: unknown data format {suffix!r}; use .csv or .parquet, or .mat")
-
-
 def load_data(
     path: str | Path, *, experiment: str | None = None, columns: str | dict | None = None,
     units: str | dict | None = None,
 ) -> ExperimentData:  # fmt: skip
-    """Read and validate a CSV, Parquet or MATLAB data file.
+    """Read a record (record file or data file) and validate it.
 
     Parameters
     ----------
     path : str or Path
-        ``.csv``, ``.parquet`` or ``.mat`` file with the documented columns
-        (module docstring), or the columns that ``columns`` names.
+        A record file (``.yaml``, :mod:`servogantry.records.spec`) or one data
+        file of any format the reading layer knows (CSV, TSV, semicolon text,
+        Parquet, MATLAB ``.mat``, TDMS, MDF 4) with the documented columns
+        (module docstring) or the ones ``columns`` names.
     experiment : str, optional
         What the data is fitted as, for its unit checks (default: metadata).
     columns : str or dict, optional
-        Column map, documented name -> file column (or ``.mat`` variable):
-        ``"time=t,position=pos,command=u"`` (:func:`~.columns.parse_columns`).
+        A data file's column map, documented name -> file column (``#N`` for
+        the N-th): ``"time=t,position=pos,command=u"`` (:func:`~.columns.parse_columns`).
     units : str or dict, optional
-        Units of the file's columns, converted to SI: ``"time=ms,position=mm"``
-        (:data:`~.columns.UNITS`); default SI.
+        A data file's logged units, converted to SI: ``"time=ms,position=in"``
+        (any unit pint knows); default SI or the file's units row.
 
     Returns
     -------
     ExperimentData
-        Validated, uniformly sampled, SI.
+        Validated, uniformly sampled, SI; ``metadata["record"]`` holds the
+        provenance (files, checksums, conversions).
 
     Raises
     ------
     DataError
-        Unreadable file, bad column map or units, or data that fails a
-        check; the message names the column (and row) and the remedy.
+        Unreadable file or record file, bad column map, units or gains, or
+        data that fails a check; the message names the file, column (and
+        line) and the remedy.
 
     Warns
     -----
     DataWarning
-        Uneven sampling (resampled), suspicious units or values.
+        Uneven sampling (resampled), a derived position, suspicious units or
+        values, a grid cut to the span every file covers.
     """
     spec = column_spec(columns, units)  # bad maps fail before the file is read
-    path = Path(path)
-    df, meta = _read(path, spec)
-    df = spec.apply(df, source=path.name)
-    return validate_frame(df, source=path.name, metadata=meta, experiment=experiment)
+    # a servogantry simulation trace: its encoder signal, not the true position
+    names = {"position": ("measured_position", "position")}
+    record = read_record(path, COLUMNS, columns=spec.columns, units=spec.units, names=names)
+    if record.provenance["files"][0]["columns"].get("position") == "measured_position":
+        warnings.warn(
+            f"{record.source}: looks like a servogantry simulation trace; using its encoder "
+            "signal 'measured_position' as position (the true position is not measurable)",
+            DataWarning,
+            stacklevel=2,
+        )
+    data = validate_frame(record.to_frame(), source=record.source, metadata=record.metadata,
+                          experiment=experiment)  # fmt: skip
+    repairs = {k: data.metadata[k] for k in ("derived", "resampled_from") if k in data.metadata}
+    return replace(data, provenance={**record.provenance, **repairs})
 
 
 def _finite_column(df: pd.DataFrame, name: str, source: str) -> np.ndarray:
@@ -332,6 +314,8 @@ def validate_frame(
         )
         df = df.drop(columns=["position"]).rename(columns={"measured_position": "position"})
     missing = [c for c in REQUIRED_COLUMNS if c not in df.columns]
+    missing += [" or ".join(map(repr, pair)).replace("'", "") for pair in ALTERNATIVES
+                if not any(c in df.columns for c in pair)]  # fmt: skip
     if missing:
         raise DataError(
             f"{source}: missing column(s) {', '.join(repr(c) for c in missing)}; "
@@ -359,6 +343,10 @@ def validate_frame(
             f"{lo:g} s to {hi:g} s (1 MHz to 100 Hz): time must be in seconds "
             f"(is it in {hint}?)"
         )
+    if "position" not in arrays:
+        arrays["position"], how = integrate(t, arrays["velocity"])
+        meta.setdefault("derived", {})["position"] = how
+        warnings.warn(f"{source}: no position column: {how}", DataWarning, stacklevel=2)
     span = float(np.ptp(arrays["position"]))
     if span > MAX_POSITION_SPAN:
         raise DataError(
@@ -395,7 +383,7 @@ def validate_frame(
             DataWarning,
             stacklevel=2,
         )
-    umax = float(np.max(np.abs(arrays["command"])))
+    umax = float(np.max(np.abs(arrays["command"]))) if "command" in arrays else 0.0
     if umax > MAX_COMMAND:
         warnings.warn(
             f"{source}: command reaches {umax:.6g}, more than {MAX_COMMAND:g} V: command must be "
@@ -412,12 +400,12 @@ def validate_frame(
                 DataWarning,
                 stacklevel=2,
             )
-    if "velocity" in arrays:
+    if "velocity" in arrays and "position" in present:
         _check_velocity(arrays, source)
     return ExperimentData(
         time=arrays["time"],
         position=arrays["position"],
-        command=arrays["command"],
+        command=arrays.get("command"),
         velocity=arrays.get("velocity"),
         force=arrays.get("force"),
         metadata=meta,

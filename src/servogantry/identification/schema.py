@@ -1,13 +1,16 @@
 """The documented columns of a data file and the error for unusable data.
 
-Shared by :mod:`~servogantry.identification.data` (validation),
-:mod:`~servogantry.identification.columns` (column map, units) and
-:mod:`~servogantry.identification.matfile` (MATLAB files).
+Shared by :mod:`~servogantry.identification.data` (validation) and
+:mod:`~servogantry.identification.columns` (the ``--columns``/``--units``
+shorthand); :class:`DataError` is the reading layer's
+(:mod:`servogantry.records`).
 """
 
 from __future__ import annotations
 
-__all__ = ["COLUMNS", "OPTIONAL_COLUMNS", "REQUIRED_COLUMNS", "DataError"]
+from servogantry.records.errors import DataError
+
+__all__ = ["ALTERNATIVES", "COLUMNS", "OPTIONAL_COLUMNS", "REQUIRED_COLUMNS", "DataError"]
 
 #: Documented columns and their SI units.
 COLUMNS: dict[str, str] = {
@@ -17,9 +20,8 @@ COLUMNS: dict[str, str] = {
     "velocity": "m/s",
     "force": "N",
 }
-REQUIRED_COLUMNS: tuple[str, ...] = ("time", "position", "command")
+#: Always needed; besides, position or velocity, and command or force.
+REQUIRED_COLUMNS: tuple[str, ...] = ("time",)
+#: Each pair: the first is derived from the second when the record lacks it.
+ALTERNATIVES: tuple[tuple[str, str], ...] = (("position", "velocity"), ("command", "force"))
 OPTIONAL_COLUMNS: tuple[str, ...] = ("velocity", "force")
-
-
-class DataError(ValueError):
-    """Unusable data; the message names column, row and remedy."""

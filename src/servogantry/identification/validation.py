@@ -106,6 +106,8 @@ class ValidationResult:
         Why a fit may mislead ("" if none).
     notes : list of str
         Warnings of the replay (an unstable model run open loop, a stopped run).
+    provenance : dict or None
+        How the log was read (files, checksums, conversions), if from a file.
     """
 
     mode: str
@@ -121,6 +123,7 @@ class ValidationResult:
     source: str = "data"
     caveat: str = ""
     notes: list[str] = field(default_factory=list)
+    provenance: dict | None = None
 
     @property
     def residual_rms(self) -> float:
@@ -145,6 +148,7 @@ class ValidationResult:
                 "psd_m2_per_hz": self.residual_psd[::step].tolist(),
                 "peak_frequency_hz": float(self.frequency[peak]) if self.frequency.size else None,
             },
+            "record": self.provenance,
         }
 
 
@@ -208,6 +212,13 @@ def _spectrum(residual: np.ndarray, Ts: float) -> tuple[np.ndarray, np.ndarray]:
 
     f, p = welch(residual - residual.mean(), fs=1.0 / Ts, nperseg=min(residual.size, 4096))
     return f, p
+
+
+def _command(data: ExperimentData, axis: Axis) -> np.ndarray:
+    """The logged command [V], or the measured force over ``K_F K_u`` without one."""
+    if data.command is not None:
+        return data.command
+    return data.force / (axis.K_F * axis.K_u)
 
 
 def validate_model(
@@ -287,7 +298,7 @@ def validate_model(
             notes.append("the model is not open-loop stable (K > 0, C + sigma2 > 0 fail)")
         quiet = sensor.replace(noise_rms=0.0) if sensor else None
         run = simulate_open_loop(
-            data.command, data.Ts, model_axis, model_friction, sensor=quiet,
+            _command(data, model_axis), data.Ts, model_axis, model_friction, sensor=quiet,
             initial_state=_initial_state(data, model_friction, replay),
         )  # fmt: skip
         offset = 0
@@ -316,15 +327,20 @@ def validate_model(
     return ValidationResult(
         mode=mode,
         position_fit_percent=fit_percent(y, y_model),
-        command_fit_percent=fit_percent(data.command[:n], u_model) if u_model is not None else None,
+        command_fit_percent=(
+            fit_percent(data.command[:n], u_model)
+            if u_model is not None and data.command is not None
+            else None
+        ),
         time=data.time[:n],
         measured=y,
         model=y_model,
-        command=data.command[:n],
+        command=_command(data, model_axis)[:n],
         model_command=u_model,
         frequency=f,
         residual_psd=psd,
         source=data.source,
+        provenance=data.provenance,
         caveat=CLOSED_LOOP_CAVEAT if mode == "closed" else "",
         notes=notes,
     )

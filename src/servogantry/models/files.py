@@ -241,6 +241,10 @@ def check_utf8_file(path: str | Path, what: str, max_bytes: int = DATA_MAX_BYTES
         raise ParameterError(f"{where}: cannot read ({err.strerror or err})") from None
 
 
+#: Data files read as binary (not decoded as text).
+BINARY_DATA_SUFFIXES = frozenset({".parquet", ".pq", ".mat", ".tdms", ".mf4", ".mdf"})
+
+
 def check_data_file(path: str | Path, what: str, max_bytes: int = DATA_MAX_BYTES) -> None:
     """Check a data file before a parser reads it: a regular file within ``max_bytes``,
     and, for a ``.csv`` (any other text), UTF-8 (:func:`check_utf8_file`).
@@ -248,7 +252,8 @@ def check_data_file(path: str | Path, what: str, max_bytes: int = DATA_MAX_BYTES
     Parameters
     ----------
     path : str or Path
-        The file; ``.parquet``/``.pq``/``.mat`` files are binary (not decoded).
+        The file; ``.parquet``/``.pq``/``.mat``/``.tdms``/``.mf4``/``.mdf`` files are
+        binary (not decoded).
     what : str
         How messages name it.
     max_bytes : int
@@ -259,7 +264,7 @@ def check_data_file(path: str | Path, what: str, max_bytes: int = DATA_MAX_BYTES
     ParameterError
         As :func:`check_regular_file` and :func:`check_utf8_file`.
     """
-    if Path(path).suffix.lower() in {".parquet", ".pq", ".mat"}:
+    if Path(path).suffix.lower() in BINARY_DATA_SUFFIXES:
         check_regular_file(path, what, max_bytes)
     else:
         check_utf8_file(path, what, max_bytes)

@@ -70,35 +70,39 @@ def test_csv_smoothing_parameter_is_the_documented_low_pass(tmp_path):
 
 BAD_CSVS = [
     pytest.param(None, ["missing.csv", "cannot read"], id="missing-file"),
-    pytest.param("t,y\n0,0\n1,1\n2,2\n3,3\n4,4\n", ["column x missing", "t, y"], id="no-x"),
-    pytest.param("x,y\n0,0\n1,1\n2,2\n3,3\n4,4\n", ["column t missing"], id="no-t"),
+    pytest.param(
+        "t,y\n0,0\n1,1\n2,2\n3,3\n4,4\n", ["no column 'x' for x (columns: t, y)"], id="no-x"
+    ),
+    pytest.param(
+        "x,y\n0,0\n1,1\n2,2\n3,3\n4,4\n", ["no column 'time' for time (columns: x, y)"], id="no-t"
+    ),
     pytest.param("t,x,y\n0,0,0\n1,1,1\n2,2,2\n", ["3 data rows", "at least 5"], id="too-few"),
     pytest.param(
         "t,x,y\n0,0,0\n1,1,1\n1,2,2\n3,3,3\n4,4,4\n",
-        ["column t, data row 3", "t = 1.0 s is not after 1.0 s", "strictly increasing"],
+        ["not strictly increasing at line 4 (1.0 s after 1.0 s)"],
         id="repeated-time",
     ),
     pytest.param(
         "t,x,y\n0,0,0\n2,1,1\n1,2,2\n3,3,3\n4,4,4\n",
-        ["data row 3", "strictly increasing"],
+        ["not strictly increasing at line 4 (1.0 s after 2.0 s)"],
         id="decreasing-time",
     ),
     pytest.param(
         "t,x,y\n0,0,0\n1,nan,1\n2,2,2\n3,3,3\n4,4,4\n",
-        ["column x, data row 2", "nan is not a finite number"],
+        ["x (column 'x') at line 3 is nan", "must be finite"],
         id="nan-position",
     ),
     pytest.param(
         "t,x,y\n0,0,0\n1,1,1\n2,abc,2\n3,3,3\n4,4,4\n",
-        ["column x, data row 3", "'abc' is not a finite number"],
+        ["line 4, column 'x' has 'abc': expected a number"],
         id="not-a-number",
     ),
     pytest.param(
         "t,x,y\ninf,0,0\n1,1,1\n2,2,2\n3,3,3\n4,4,4\n",
-        ["column t, data row 1", "finite"],
+        ["time (column 't') at line 2 is inf", "finite"],
         id="infinite-time",
     ),
-    pytest.param("", ["not a readable CSV"], id="empty-file"),
+    pytest.param("", ["bad.csv: the file is empty"], id="empty-file"),
 ]
 
 
@@ -120,5 +124,5 @@ def test_bad_csv_files_give_clear_errors(tmp_path, cls, text, expected):
 def test_csv_path_needs_a_y_column(tmp_path):
     path = _write_csv(tmp_path / "x.csv", {"t": np.arange(6.0), "x": np.zeros(6)})
     CsvTrajectory(path=str(path))  # fine in 1-D
-    with pytest.raises(ParameterError, match="column y missing"):
+    with pytest.raises(ParameterError, match="no column 'y' for y"):
         CsvPath(path=str(path))

@@ -242,6 +242,7 @@ def fit_dynamic(
         message=str(res.message),
         nfev=int(res.nfev),
         source=data.source,
+        provenance=data.provenance,
         curves={
             "time": data.time,
             "measured": y,

@@ -150,7 +150,9 @@ def fit_plant(
     )
     assumed: dict[str, float] = {}
     kfku = axis.K_F * axis.K_u
-    if data.force is not None:
+    if data.force is not None and data.command is None:
+        assumed.update(K_F=axis.K_F, K_u=axis.K_u)  # force measured, no command logged
+    elif data.force is not None:
         # K_F K_u = F / u by least squares where the command is not ~0
         u = data.command
         kfku = float(force @ u / (u @ u)) if np.any(u) else kfku
@@ -170,7 +172,7 @@ def fit_plant(
         "M": Mv,
         "C": max(Cv, 0.0),
         "K": max(Kv, 0.0),
-        "K_F": axis.K_F if data.force is None else kfku / axis.K_u,
+        "K_F": axis.K_F if data.force is None or data.command is None else kfku / axis.K_u,
         "K_u": axis.K_u,
     }
     for name, v in (("C", Cv), ("K", Kv)):
@@ -194,6 +196,7 @@ def fit_plant(
         message=str(res.message),
         nfev=int(res.nfev),
         source=data.source,
+        provenance=data.provenance,
         curves={
             "time": t_f[ok],
             "measured": rhs,

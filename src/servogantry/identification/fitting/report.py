@@ -119,6 +119,9 @@ class FitReport:
         Data source name.
     curves : dict of str to array
         Data for the figures (:mod:`.figures`).
+    provenance : dict or None
+        The record's files, checksums and conversions
+        (:func:`servogantry.records.read_record`), written to the parameter file.
     """
 
     experiment: str
@@ -135,6 +138,7 @@ class FitReport:
     nfev: int
     source: str
     curves: dict[str, np.ndarray] = field(default_factory=dict)
+    provenance: dict[str, Any] | None = None
 
     def __getitem__(self, name: str) -> Estimate:
         return self.estimates[name]
@@ -168,6 +172,7 @@ class FitReport:
             "residual_unit": self.residual_unit,
             "n_used": int(self.n_used),
             "converged": bool(self.success),
+            **({"record": self.provenance} if self.provenance else {}),
         }
 
     def summary(self) -> str:

@@ -345,6 +345,7 @@ def fit_static(
         message=str(res.message),
         nfev=int(res.nfev),
         source=data.source,
+        provenance=data.provenance,
         curves={
             "v": v_j,
             "force": F_j,

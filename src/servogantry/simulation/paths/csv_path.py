@@ -16,7 +16,8 @@ from servogantry.simulation.trajectories import check_sample_times, fit_csv
 class CsvPath(Trajectory2D):
     """Sampled (t, x, y) positions from a CSV file, spline-smoothed.
 
-    The file has a header row with columns ``t`` [s], ``x`` and ``y`` [m];
+    The file (any format of :mod:`servogantry.records`, or a record file)
+    has columns ``t`` [s], ``x`` and ``y`` [m] (other units with ``units``);
     the checks of :func:`servogantry.simulation.trajectories.fit_csv` run at
     construction. Each axis gets a cubic smoothing spline (velocity and
     acceleration are its derivatives); outside the file's time range the
@@ -30,6 +31,9 @@ class CsvPath(Trajectory2D):
     ----------
     path : str
         The CSV file (relative paths: to the working directory).
+    units : dict
+        Logged units, ``{"time": "ms", "x": "mm", "y": "mm"}`` (any unit
+        pint knows); default SI.
     lam : float or None
         Smoothing parameter [s^3], >= 0: 0 (default) interpolates,
         ``1 / (h (2 pi f_c)^4)`` filters above about ``f_c`` [Hz] (``h``
@@ -40,6 +44,7 @@ class CsvPath(Trajectory2D):
     kind: ClassVar[str] = "csv-path"
     path: str
     lam: float | None = Field(0.0, ge=0, description="smoothing parameter [s^3]")
+    units: dict[str, str] = Field(default_factory=dict, description="logged units")
 
     @field_validator("path", mode="before")
     @classmethod
@@ -58,7 +63,7 @@ class CsvPath(Trajectory2D):
         -------
         servogantry.simulation.trajectories.CsvFit
         """
-        return fit_csv(self.path, ("x", "y"), self.lam)
+        return fit_csv(self.path, ("x", "y"), self.lam, self.units)
 
     def sample(self, t: np.ndarray) -> np.ndarray:
         """Positions, velocities and accelerations at ``t``.

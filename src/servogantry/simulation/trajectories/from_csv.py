@@ -16,7 +16,6 @@ from typing import ClassVar
 import numpy as np
 from pydantic import Field, field_validator, model_validator
 
-from servogantry.models.files import check_data_file
 from servogantry.simulation.trajectories.base import Trajectory, check_sample_times
 
 #: Fewest rows a CSV trajectory may have (the smoothing spline needs 5).
@@ -72,62 +71,40 @@ class CsvFit:
         return out
 
 
-def _read_csv_columns(path: str, columns: tuple[str, ...]) -> tuple[np.ndarray, np.ndarray]:
-    """Time and position columns of a CSV with a header row, validated."""
-    import pandas as pd
+def _read_columns(
+    path: str, columns: tuple[str, ...], units: tuple[tuple[str, str], ...] = ()
+) -> tuple[np.ndarray, np.ndarray]:
+    """Time and position columns of a record (servogantry.records), SI, validated."""
+    from servogantry.records import DataError, read_record
 
-    where = f"file {path!r}"
-    check_data_file(path, "file")  # a regular UTF-8 file within the size limit
+    quantities = {"time": "s", **dict.fromkeys(columns, "m")}
+    wanted = ("time", *columns)
     try:
-        frame = pd.read_csv(path, comment="#", skipinitialspace=True, encoding="utf-8-sig")
-    except OSError as err:
-        raise ValueError(f"{where}: cannot read ({err.strerror or err})") from None
-    except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as err:
-        raise ValueError(f"{where}: not a readable CSV table ({err})") from None
-    names = {str(c).strip().lower(): c for c in frame.columns}
-    wanted = ("t", *columns)
-    missing = [c for c in wanted if c not in names]
+        record = read_record(path, quantities, required=set(wanted), units=dict(units))
+    except DataError as err:
+        raise ValueError(str(err)) from None
+    n = record.columns["time"].size
+    if n < MIN_CSV_SAMPLES:
+        raise ValueError(
+            f"{record.source}: {n} data rows: at least {MIN_CSV_SAMPLES} samples are needed"
+        )
+    missing = [c for c in wanted if c not in record.columns]
     if missing:
-        found = ", ".join(str(c) for c in frame.columns) or "none"
-        raise ValueError(
-            f"{where}: column {', '.join(missing)} missing (columns found: {found}); "
-            f"a header row {','.join(wanted)} is required"
-        )
-    if len(frame) < MIN_CSV_SAMPLES:
-        raise ValueError(
-            f"{where}: {len(frame)} data rows: at least {MIN_CSV_SAMPLES} samples are needed"
-        )
-    data = []
-    for c in wanted:
-        raw = frame[names[c]]
-        values = pd.to_numeric(raw, errors="coerce").to_numpy(dtype=np.float64)
-        bad = np.flatnonzero(~np.isfinite(values))
-        if bad.size:
-            i = int(bad[0])
-            shown = raw.iloc[i]
-            shown = float(shown) if isinstance(shown, np.floating) else shown
-            raise ValueError(
-                f"{where}: column {c}, data row {i + 1}: {shown!r} is not a finite number"
-            )
-        data.append(values)
-    t = data[0]
-    back = np.flatnonzero(np.diff(t) <= 0)
-    if back.size:
-        i = int(back[0])
-        raise ValueError(
-            f"{where}: column t, data row {i + 2}: t = {float(t[i + 1])!r} s is not after "
-            f"{float(t[i])!r} s (row {i + 1}): times must be strictly increasing"
-        )
-    return t, np.column_stack(data[1:])
+        raise ValueError(f"{record.source}: column {', '.join(missing)} missing")
+    return record.columns["time"], np.column_stack([record.columns[c] for c in columns])
 
 
 @functools.lru_cache(maxsize=16)
 def _fit_csv_cached(
-    path: str, columns: tuple[str, ...], lam: float | None, stamp: tuple[int, int]
+    path: str,
+    columns: tuple[str, ...],
+    lam: float | None,
+    stamp: tuple[int, int],
+    units: tuple[tuple[str, str], ...] = (),
 ) -> CsvFit:
     from scipy.interpolate import make_smoothing_spline
 
-    t, raw = _read_csv_columns(path, columns)
+    t, raw = _read_columns(path, columns, units)
     splines = []
     for j in range(raw.shape[1]):
         spline = make_smoothing_spline(t, raw[:, j], lam=lam)
@@ -138,13 +115,19 @@ def _fit_csv_cached(
     return CsvFit(t=t, raw=raw, smoothed=smoothed, splines=tuple(splines))
 
 
-def fit_csv(path: str, columns: tuple[str, ...], lam: float | None = None) -> CsvFit:
-    """Read, validate and spline-fit a CSV of sampled positions.
+def fit_csv(
+    path: str, columns: tuple[str, ...], lam: float | None = None, units: dict | None = None
+) -> CsvFit:
+    """Read, validate and spline-fit a file of sampled positions.
 
-    The file has a header row naming (case-insensitively) a time column
-    ``t`` [s] and the position columns [m]; ``#`` starts a comment. Checks:
-    readable, columns present, at least ``MIN_CSV_SAMPLES`` rows, every
-    value a finite number, ``t`` strictly increasing. Each position column
+    The file is read by the reading layer (:func:`servogantry.records.read_record`):
+    any format it knows (CSV, TSV, semicolon text with metadata lines, Parquet,
+    MATLAB, TDMS, MDF 4), or a record file (``.yaml``) that names the columns,
+    their units and gains. A data file names (case-insensitively) a time column
+    ``t`` or ``time`` [s] and the position columns [m] in its header row (or as
+    ``#N`` in a record file). Checks: readable, columns present, at least
+    ``MIN_CSV_SAMPLES`` rows, every value a finite number, time strictly
+    increasing, no gap (each message names the file, column and line). Each position column
     gets the cubic smoothing spline of
     :func:`scipy.interpolate.make_smoothing_spline`, which minimises
     ``sum_i (x_i - x(t_i))^2 + lam int x''(t)^2 dt``. For samples spaced
@@ -160,6 +143,9 @@ def fit_csv(path: str, columns: tuple[str, ...], lam: float | None = None) -> Cs
         The CSV file.
     columns : tuple of str
         Position column names, lower case (``("x",)`` or ``("x", "y")``).
+    units : dict, optional
+        Logged units of a data file's columns, ``{"time": "ms", "x": "mm"}``
+        (any unit pint knows); default SI.
     lam : float or None
         Smoothing parameter [s^3], >= 0: 0 interpolates, larger is
         smoother; None chooses it by generalised cross-validation (slow:
@@ -178,14 +164,15 @@ def fit_csv(path: str, columns: tuple[str, ...], lam: float | None = None) -> Cs
         st = os.stat(path)
     except OSError as err:
         raise ValueError(f"file {path!r}: cannot read ({err.strerror or err})") from None
-    return _fit_csv_cached(path, tuple(columns), lam, (st.st_mtime_ns, st.st_size))
+    stamp = (st.st_mtime_ns, st.st_size)
+    return _fit_csv_cached(path, tuple(columns), lam, stamp, tuple(sorted((units or {}).items())))
 
 
 class CsvTrajectory(Trajectory):
     """Sampled positions from a CSV file, smoothed by a spline.
 
-    The file (UTF-8 text, at most 1 GiB; lines starting with ``#`` are
-    comments) has a header row and one row per set-point:
+    The file (at most 1 GiB; any format of :mod:`servogantry.records`, or a
+    record file) has one row per set-point:
 
     ========== ====== ======== ==========================================
     column     unit   required meaning
@@ -198,8 +185,8 @@ class CsvTrajectory(Trajectory):
 
     Header names are matched case-insensitively (surrounding spaces
     ignored); other columns are ignored. At least 5 rows, every value a
-    finite number; units are SI, no conversion (see :func:`fit_csv` for
-    the checks, run at construction, and their messages). Between the
+    finite number; units SI unless ``units`` says otherwise (see
+    :func:`fit_csv` for the checks, run at construction, and their messages). Between the
     samples the reference is the cubic smoothing spline through them
     (``lam = 0``: it passes through every sample); velocity and
     acceleration are its derivatives. Outside the file's time range the
@@ -212,6 +199,9 @@ class CsvTrajectory(Trajectory):
         The CSV file (relative paths: to the working directory).
     column : str
         Position column used, e.g. ``"x"`` or ``"y"`` (case-insensitive).
+    units : dict
+        Logged units, ``{"time": "ms", "x": "mm"}`` (any unit pint knows);
+        default SI. A record file (``path: run.yaml``) gives them per file.
     lam : float or None
         Smoothing parameter [s^3], >= 0: 0 (default) interpolates the
         samples (for clean, planned positions), ``1 / (h (2 pi f_c)^4)``
@@ -224,6 +214,7 @@ class CsvTrajectory(Trajectory):
     path: str
     column: str = "x"
     lam: float | None = Field(0.0, ge=0, description="smoothing parameter [s^3]")
+    units: dict[str, str] = Field(default_factory=dict, description="logged units")
 
     @field_validator("path", mode="before")
     @classmethod
@@ -242,7 +233,7 @@ class CsvTrajectory(Trajectory):
         -------
         CsvFit
         """
-        return fit_csv(self.path, (self.column.strip().lower(),), self.lam)
+        return fit_csv(self.path, (self.column.strip().lower(),), self.lam, self.units)
 
     def sample(self, t: np.ndarray) -> np.ndarray:
         """Position, velocity and acceleration at ``t``.
