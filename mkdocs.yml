@@ -99,6 +99,7 @@ nav:
       - Comparison protocols: protocols.md
       - Outputs and the HTML report: report.md
       - The X-Y gantry and paths: gantry.md
+      - "Real logs: the record file": records.md
       - Identification: identification.md
       - Validation: validation.md
       - Sweeps: sweeps.md
@@ -127,6 +128,7 @@ nav:
           - servogantry.frequency: api/servogantry.frequency.md
           - servogantry.comparison: api/servogantry.comparison.md
           - servogantry.tuning: api/servogantry.tuning.md
+          - servogantry.records: api/servogantry.records.md
           - servogantry.identification: api/servogantry.identification.md
           - servogantry.sweeps: api/servogantry.sweeps.md
           - servogantry.codegen: api/servogantry.codegen.md

@@ -24,7 +24,7 @@ LAYERS = (
     ("simulation",),
     ("frequency",),
     ("tuning", "identification", "sweeps", "realtime", "codegen"),
-    ("comparison",),
+    ("comparison", "envs"),
     ("cli",),
 )
 LAYER_OF = {pkg: i for i, names in enumerate(LAYERS) for pkg in names}

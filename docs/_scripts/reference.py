@@ -36,6 +36,7 @@ PUBLIC_PACKAGES = (
     "servogantry.frequency",
     "servogantry.comparison",
     "servogantry.tuning",
+    "servogantry.records",
     "servogantry.identification",
     "servogantry.sweeps",
     "servogantry.codegen",
@@ -56,6 +57,8 @@ PACKAGE_SUMMARIES = {
     "measurement with margins",
     "servogantry.comparison": "run and write comparisons under both protocols, figures",
     "servogantry.tuning": "the equal-activity tuner (protocol 2) and stored tuned gains",
+    "servogantry.records": "the reading layer of measured records: record files; text, "
+    "Parquet, MATLAB, TDMS, MDF 4; units and gains (pint); one time grid; provenance",
     "servogantry.identification": "experiments, data checks, fits of plant and friction",
     "servogantry.sweeps": "sweep files: parsing, validation, expansion",
     "servogantry.codegen": "C99 code generation from the controller kernels, C in the loop",

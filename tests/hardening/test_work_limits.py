@@ -194,8 +194,10 @@ def test_cli_refuses_work_beyond_the_limits(tmp_path):
         (["realtime", "sine", "--hw", "udp://127.0.0.1:9", "--rate", "1e9"], ("--rate",)),
         (["realtime", "sine", "--hw", "udp://127.0.0.1:9", "--duration", "1e9"],
          ("1e+12 samples", "limit of 2 GiB")),
+        # the reading layer refuses the 1e5 s step as a gap (GAP_FACTOR) before any
+        # resampling is sized; the resampling limit itself: test_resampling_is_bounded
         (["identify", "plant", str(data), "--out", str(tmp_path / "p.yaml")],
-         ("far.csv", "limit of 2 GiB")),
+         ("far.csv: a gap of 99999.8 s", "before line 2002 at t = 100000 s")),
     ]  # fmt: skip
     for args, match in cases:
         proc = _cli(*args)

@@ -1,9 +1,11 @@
 """Measured data in the user's layout (identification/columns.py, matfile.py).
 
-Spec (docs/identification.md, "Your own measurements"): ``columns`` /
-``--columns`` maps each documented column to the file's column, ``units`` /
-``--units`` converts from a documented set of units to SI; unknown names
-and units, and mapped columns missing from the file, are errors naming the
+Spec (docs/identification.md, "Your own measurements"; identification/columns.py):
+``columns`` / ``--columns`` maps each documented column to the file's column,
+``units`` / ``--units`` gives the unit each is logged in, any unit pint knows,
+converted to SI; a unit of another kind (a force in metres, a speed in rpm, which
+needs a gain and so a record file) and an unknown unit are errors naming the column;
+unknown names, and mapped columns missing from the file, are errors naming the
 allowed values. MATLAB ``.mat`` files (v4-v7 with scipy.io; v7.3 with h5py
 where installed, else refused with a message) hold one vector per column.
 """
@@ -21,7 +23,7 @@ from text import flat
 
 from servogantry.cli.main import app
 from servogantry.identification import COLUMNS, DataError, fit_plant, load_data
-from servogantry.identification.columns import UNITS, column_spec, parse_units
+from servogantry.identification.columns import column_spec, parse_units
 
 #: The SI and mapped files differ by a unit conversion and back (a rounding
 #: of at most 1 ulp per value), so the estimates agree to far better than this
@@ -80,39 +82,87 @@ def _assert_same_estimates(a, b):
 # --- parsing -------------------------------------------------------------------------
 
 
-def test_every_documented_column_has_units_with_si_first():
-    # the unit table covers exactly the documented columns, each with its SI unit at factor 1
-    assert set(UNITS) == set(COLUMNS)
-    for name, si in COLUMNS.items():
-        assert UNITS[name][si] == 1.0
-
-
-def test_text_and_mapping_forms_parse_alike_and_micro_signs_are_u():
+def test_text_and_mapping_forms_parse_alike(tmp_path):
     text = column_spec(" Time = t , position=pos,command=u", "position=µm,time=μs")
     mapping = column_spec({"time": "t", "position": "pos", "command": "u"},
-                          {"position": "um", "time": "us"})  # fmt: skip
+                          {"position": "µm", "time": "μs"})  # fmt: skip
     assert text == mapping
-    assert text.units == {"position": "um", "time": "us"}
-    assert parse_units("velocity=µm/s") == {"velocity": "um/s"}
+    # the units are kept as written: pint reads them when the file is converted
+    assert text.units == {"position": "µm", "time": "μs"}
+    assert parse_units("velocity=µm/s") == {"velocity": "µm/s"}
+
+
+@pytest.mark.parametrize("micro", ["µ", "μ", "u"], ids=["micro-sign", "greek-mu", "u"])
+def test_every_spelling_of_micro_converts_alike(tmp_path, micro):
+    si = _record()[["time", "position", "command"]]
+    scaled = si.assign(time=si["time"] * 1e6, position=si["position"] * 1e6)
+    units = f"time={micro}s,position={micro}m"
+    got = load_data(_write_csv(tmp_path / "d.csv", scaled), units=units)
+    np.testing.assert_allclose(got.time, si["time"], rtol=3e-16, atol=0)
+    np.testing.assert_allclose(got.position, si["position"], rtol=3e-16, atol=0)
 
 
 @pytest.mark.parametrize(
-    ("units", "known"),
+    "units",
+    ["position=inch", "position=in", "position=ft", "position=nm", "time=min", "time=µs",
+     "force=kN", "force=lbf", "command=kV", "velocity=km/h", "velocity=in/s"],
+)  # fmt: skip
+def test_any_pint_unit_of_the_columns_kind_is_accepted(units):
+    name, unit = units.split("=")
+    assert parse_units(units) == {name: unit}
+
+
+@pytest.mark.parametrize(
+    ("units", "factor"),
+    [("position=inch", 0.0254), ("position=in", 0.0254), ("force=kN", 1e3), ("time=µs", 1e-6),
+     ("velocity=in/s", 0.0254), ("command=mV", 1e-3)],
+)  # fmt: skip
+def test_pint_units_convert_to_si(tmp_path, units, factor):
+    name, unit = units.split("=")
+    si = _record()
+    logged = si.assign(**{name: si[name] / factor})
+    got = load_data(_write_csv(tmp_path / "d.csv", logged), units=units)
+    # x / factor printed with 17 digits, read and multiplied by pint's factor: a few ulps
+    np.testing.assert_allclose(getattr(got, name), si[name], rtol=5e-16, atol=0)
+    conv = got.provenance["files"][0]["conversions"][name]
+    assert conv["unit"] == unit and conv["factor"] == pytest.approx(factor, rel=1e-15)
+
+
+def test_rpm_is_refused_without_a_gain():
+    # rpm is an angular speed: to m/s only with the travel per revolution (a record's scale)
+    with pytest.raises(DataError) as err:
+        parse_units("velocity=rpm")
+    assert str(err.value) == (
+        "units: velocity='rpm': unit 'rpm' gives rpm, which is not m/s ([length] / [time]); an "
+        "angle is left over: give the travel per revolution, e.g. '20 mm/rev'"
+    )
+
+
+@pytest.mark.parametrize(
+    ("units", "si"),
     [
-        ("time=min", "s, ms, us (µs)"),
-        ("position=inch", "m, mm, um (µm), nm"),
-        ("force=kN", "N, mN"),
-        ("command=kV", "V, mV"),
-        ("velocity=km/h", "m/s, mm/s, um/s (µm/s)"),
-        ("position=MM", "m, mm, um (µm), nm"),  # units are case-sensitive
+        ("force=m", "N ([mass] * [length] / [time] ** 2)"),
+        ("time=mm", "s ([time])"),
+        ("position=s", "m ([length])"),
+        ("command=N", "V ([mass] * [length] ** 2 / [time] ** 3 / [current])"),
+        ("velocity=m", "m/s ([length] / [time])"),
+        ("position=MM", "m ([length])"),  # units are case-sensitive: MM is not mm
     ],
 )
-def test_unknown_unit_is_an_error_listing_the_known_ones(units, known):
+def test_a_unit_of_the_wrong_kind_is_refused_naming_the_column(units, si):
     name, unit = units.split("=")
     with pytest.raises(DataError) as err:
         parse_units(units)
-    assert f"{name}='{unit}': unknown unit for {name}; the known units are {known}" in str(
-        err.value
+    assert str(err.value).startswith(f"units: {name}={unit!r}: unit {unit!r} gives {unit}, "
+                                     f"which is not {si}")  # fmt: skip
+
+
+def test_an_unknown_unit_is_refused_naming_the_column():
+    with pytest.raises(DataError) as err:
+        parse_units("position=bananas")
+    assert str(err.value) == (
+        "units: position='bananas': unit: 'bananas' is not a unit pint knows ('bananas' is not "
+        "defined in the unit registry)"
     )
 
 
@@ -181,37 +231,48 @@ def test_mapped_column_missing_from_the_file_is_an_error_listing_its_columns(tmp
     with pytest.raises(DataError) as err:
         load_data(path, columns="time=t,position=x,command=u", units=UNITS_TEXT)
     assert flat(str(err.value)) == flat(
-        "d.csv: column map position='x': no such column in the file (found: t, pos, u, v, f, "
-        "other); map each documented column to one of the file's columns"
+        "d.csv: no column 'x' for position (columns: t, pos, u, v, f, other); map it with "
+        "--columns position=COLUMN (#N for the N-th column)"
     )
 
 
 def test_unmapped_required_column_missing_is_the_usual_missing_column_error(tmp_path):
     path = _write_csv(tmp_path / "d.csv", _mapped(_record()))
-    with pytest.raises(DataError, match=r"missing column\(s\) 'command'; required columns"):
+    with pytest.raises(DataError, match=r"missing column\(s\) 'command or force'; required col"):
         load_data(path, columns="time=t,position=pos", units="time=ms,position=mm")
 
 
 def test_unit_for_a_column_the_file_lacks_is_an_error(tmp_path):
     path = _write_csv(tmp_path / "d.csv", _record()[["time", "position", "command"]])
-    with pytest.raises(
-        DataError, match="units given for force, but the file has no column 'force'"
-    ):
+    with pytest.raises(DataError) as err:
         load_data(path, units="force=mN")
+    assert str(err.value) == (
+        "d.csv: no column 'force' for force (columns: time, position, command); map it with "
+        "--columns force=COLUMN (#N for the N-th column)"
+    )
 
 
-def test_non_numeric_value_in_a_converted_column_keeps_its_row_message(tmp_path):
+def test_non_numeric_value_in_a_converted_column_names_its_line(tmp_path):
     frame = _mapped(_record()).astype({"pos": object})
     frame.loc[5, "pos"] = "abc"
     path = _write_csv(tmp_path / "d.csv", frame)
-    with pytest.raises(DataError, match=r"column 'position' row 5 is not a number \('abc'\)"):
+    # the header is line 1, row 0 line 2: row 5 is line 7, as an editor shows it
+    assert path.read_text().splitlines()[7 - 1].split(",")[1] == "abc"
+    with pytest.raises(DataError) as err:
         load_data(path, columns=MAP, units=UNITS_TEXT)
+    assert str(err.value) == (
+        "d.csv: line 7, column 'pos' has 'abc': expected a number (decimal '.')"
+    )
 
 
-def test_bad_map_fails_before_the_file_is_read(tmp_path):
+@pytest.mark.parametrize(
+    ("units", "message"),
+    [("time=m", "which is not s"), ("time=bananas", "is not a unit pint knows")],
+)
+def test_bad_map_fails_before_the_file_is_read(tmp_path, units, message):
     # the file does not exist: the map's error comes first
-    with pytest.raises(DataError, match="unknown unit for time"):
-        load_data(tmp_path / "absent.csv", units="time=h")
+    with pytest.raises(DataError, match=message):
+        load_data(tmp_path / "absent.csv", units=units)
 
 
 # --- MATLAB ------------------------------------------------------------------------------
@@ -251,9 +312,10 @@ def test_mat_file_with_documented_names_and_units_needs_no_map(tmp_path):
 @pytest.mark.parametrize(
     ("variables", "message"),
     [
+        # command is one of command or force: the usual missing-column error
         ({"time": np.arange(20.0), "position": np.zeros(20)},
-         "no variable 'command' for column 'command' (variables: time (1x20 double), "
-         "position (1x20 double))"),
+         "missing column(s) 'command or force'; required columns: time [s]; position [m] or "
+         "velocity [m/s]; command [V] or force [N] (found: time, position)"),
         ({"time": np.arange(20.0), "position": np.zeros((20, 2)), "command": np.zeros(20)},
          "variable 'position' (column 'position') is 20x2 double: must be a real numeric vector"),
         ({"time": np.arange(20.0), "position": "abc", "command": np.zeros(20)},
@@ -338,11 +400,12 @@ def test_cli_identify_with_columns_and_units_writes_the_si_parameters(runner, pl
 @pytest.mark.parametrize(
     ("args", "message"),
     [
-        (["--units", "time=h"],
-         "--units: time='h': unknown unit for time; the known units are s, ms, us (µs)"),
+        (["--units", "time=m"], "--units: time='m': unit 'm' gives m, which is not s ([time])"),
+        (["--units", "velocity=rpm"], "--units: velocity='rpm': unit 'rpm' gives rpm, which is "
+                                      "not m/s ([length] / [time]); an angle is left over"),
         (["--columns", "tim=t"], "--columns: 'tim' is not a documented column"),
         (["--columns", "time=t,position=x,command=u", "--units", "time=ms"],
-         "column map position='x': no such column in the file"),
+         "d.csv: no column 'x' for position (columns: t, pos, u, v, f, other)"),
     ],
 )  # fmt: skip
 def test_cli_bad_columns_or_units_exit_2_with_the_message(runner, tmp_path, args, message):

@@ -111,10 +111,17 @@ def test_missing_column_lists_the_allowed_ones():
     with pytest.raises(DataError) as err:
         validate_frame(_frame().drop(columns=["command"]), source="bench.csv")
     msg = flat(err.value)
-    assert "bench.csv: missing column(s) 'command'" in msg
-    assert "required columns: time [s], position [m], command [V]" in msg
-    assert "optional: velocity [m/s], force [N]" in msg
-    assert "(found: time, position)" in msg
+    # command or force: either drives the fit (position or velocity likewise)
+    assert msg == (
+        "bench.csv: missing column(s) 'command or force'; required columns: time [s]; "
+        "position [m] or velocity [m/s]; command [V] or force [N] (found: time, position)"
+    )
+    with pytest.raises(DataError) as err:
+        validate_frame(_frame().drop(columns=["command", "position"]), source="bench.csv")
+    assert "missing column(s) 'position or velocity', 'command or force'; " in flat(err.value)
+    with pytest.raises(DataError) as err:
+        validate_frame(_frame().drop(columns=["time"]), source="bench.csv")
+    assert "missing column(s) 'time'; " in flat(err.value)
 
 
 def test_too_few_rows():
@@ -181,8 +188,12 @@ def test_position_in_millimetres():
 def test_unreadable_and_unknown_files(tmp_path):
     with pytest.raises(DataError, match="no such file"):
         load_data(tmp_path / "missing.csv")
+    (tmp_path / "d.xlsx").write_text("time,position,command\n")
+    with pytest.raises(DataError, match=r"unknown data format '\.xlsx'; the formats are \.asc, "):
+        load_data(tmp_path / "d.xlsx")
+    # .txt is text now: a header without data lines is refused as such
     (tmp_path / "d.txt").write_text("time,position,command\n")
-    with pytest.raises(DataError, match=r"unknown data format '\.txt'; use \.csv or \.parquet"):
+    with pytest.raises(DataError, match=r"^d\.txt: no block of numeric data lines found"):
         load_data(tmp_path / "d.txt")
     (tmp_path / "bad.parquet").write_text("not parquet")
     with pytest.raises(DataError, match="cannot read as Parquet"):

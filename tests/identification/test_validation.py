@@ -11,7 +11,6 @@ has the documented keys.
 from __future__ import annotations
 
 import hashlib
-
 import json
 import warnings
 

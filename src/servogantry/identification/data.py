@@ -19,8 +19,8 @@ Without a position, it is the trapezoidal integral of the velocity from 0 m
 (:func:`servogantry.records.integrate`; stated in the metadata under
 ``derived`` and in a :class:`DataWarning`); without a command the fits use the
 measured force. Other columns are ignored. A servogantry CSV's first line
-``# {json}`` and a Parquet schema's ``servogantry`` entry are its metadata; the
-record's provenance goes under ``record``. :func:`validate_frame` checks, in
+``# {json}`` and a Parquet schema's ``servogantry`` entry are its metadata; how
+the record was read is :attr:`ExperimentData.provenance`. :func:`validate_frame` checks, in
 this order, each with the message listed in docs/identification.md: missing
 columns, too few rows, non-numeric values, NaN/inf (naming column and row),
 strictly increasing time, a plausible sample period (seconds), a plausible
@@ -208,8 +208,8 @@ def load_data(
     Returns
     -------
     ExperimentData
-        Validated, uniformly sampled, SI; ``metadata["record"]`` holds the
-        provenance (files, checksums, conversions).
+        Validated, uniformly sampled, SI; ``provenance`` holds how it was read
+        (files, checksums, conversions, derived signals).
 
     Raises
     ------

@@ -194,9 +194,8 @@ def _parquet(path: Path, refs, required, options, hint) -> FileColumns:
 def _mat(path: Path, refs, required, options, hint) -> FileColumns:
     from servogantry.records.matfile import read_mat
 
-    names = {q: c[0] for q, c in refs.items()}
-    frame = read_mat(path, names, required)
-    chosen = {q: v for q, v in names.items() if v in frame.columns}
+    frame = read_mat(path, {q: tuple(c) for q, c in refs.items()}, required)
+    chosen = frame.attrs["chosen"]
     return FileColumns(
         values={q: frame[v].to_numpy() for q, v in chosen.items()}, names=chosen, layout="MATLAB"
     )
@@ -249,6 +248,17 @@ def _tdms_channels(path, tdms, refs, required, hint, check_size) -> FileColumns:
     for full, ch in channels.items():
         plain.setdefault(ch.name, []).append(full)
     names = list(channels) + [n for n, fulls in plain.items() if len(fulls) == 1]
+    folded = {}
+    for n, fulls in plain.items():
+        folded.setdefault(n.lower(), []).extend(fulls)
+    for q, candidates in refs.items():
+        if q not in required:  # an optional quantity under an ambiguous name: not read
+            continue
+        for ref in candidates:
+            groups = folded.get(ref.strip().lower(), ())
+            if len(groups) > 1 and ref not in channels:
+                raise DataError(f"{path.name}: channel {ref!r} is in several groups "
+                                f"({', '.join(groups)}): name it as group/channel")  # fmt: skip
     chosen = _pick(refs, names, required, path.name, hint)
     chosen = {q: c if c in channels else plain[c][0] for q, c in chosen.items()}
     check_size(path, sum(len(channels[c]) for c in set(chosen.values())))
@@ -262,33 +272,61 @@ def _tdms_channels(path, tdms, refs, required, hint, check_size) -> FileColumns:
         labels[q] = str(ch.properties.get("unit_string", ""))
         if q != "time" and "wf_increment" in ch.properties:
             times[c] = np.asarray(ch.time_track(), dtype=np.float64)
-    return FileColumns(values=values, labels=labels, names=chosen, layout="TDMS",
-                       own_time=_same_base(times, path))  # fmt: skip
+    own = _same_base(times, path)
+    if own is not None and "time" not in chosen:
+        chosen["time"] = "the channels' time base (wf_increment)"
+    return FileColumns(values=values, labels=labels, names=chosen, layout="TDMS", own_time=own)
 
 
 def _mdf(path: Path, refs, required, options, hint) -> FileColumns:
+    from servogantry.records.matfile import check_size
+
     asammdf = _optional("asammdf", "mdf", path)
     try:
         mdf = asammdf.MDF(path)
     except Exception as err:
         raise DataError(f"{path.name}: cannot read as MDF ({str(err)[:300]})") from None
     try:
-        names = list(mdf.channels_db)
-        chosen = _pick(refs, names, required, path.name, hint)
-        values, labels, times = {}, {}, {}
-        for q, c in chosen.items():
-            sig = mdf.get(c)
-            try:
-                values[q] = np.asarray(sig.samples, dtype=np.float64)
-            except (TypeError, ValueError):
-                raise DataError(f"{path.name}: channel {c!r} is not numeric") from None
-            labels[q] = str(sig.unit or "")
-            if q != "time":
-                times[c] = np.asarray(sig.timestamps, dtype=np.float64)
+        return _mdf_channels(path, mdf, refs, required, hint, check_size)
+    except DataError:
+        raise
+    except Exception as err:  # asammdf's own exceptions for a damaged or odd file
+        raise DataError(f"{path.name}: cannot read as MDF ({str(err)[:300]})") from None
     finally:
         mdf.close()
-    return FileColumns(values=values, labels=labels, names=chosen, layout="MDF",
-                       own_time=_same_base(times, path))  # fmt: skip
+
+
+def _mdf_channels(path, mdf, refs, required, hint, check_size) -> FileColumns:
+    masters = dict(mdf.masters_db)  # group -> index of its master (time) channel
+    entries = {
+        name: [(g, c) for g, c in where if masters.get(g) != c]
+        for name, where in mdf.channels_db.items()
+    }
+    entries = {name: where for name, where in entries.items() if where}  # masters: the time
+    chosen = _pick(refs, list(entries), required, path.name, hint)
+    values, labels, times = {}, {}, {}
+    for q, c in list(chosen.items()):
+        if len(entries[c]) > 1 and q not in required:
+            del chosen[q]  # an optional quantity under a name several groups hold: not read
+            continue
+        if len(entries[c]) > 1:
+            groups = ", ".join(str(g) for g, _ in entries[c])
+            raise DataError(f"{path.name}: channel {c!r} is in data groups {groups}: the file "
+                            "holds it several times; export the one you mean")  # fmt: skip
+        group, index = entries[c][0]
+        check_size(path, int(mdf.groups[group].channel_group.cycles_nr), f"channel {c!r}")
+        sig = mdf.get(c, group=group, index=index)
+        try:
+            values[q] = np.asarray(sig.samples, dtype=np.float64)
+        except (TypeError, ValueError):
+            raise DataError(f"{path.name}: channel {c!r} is not numeric") from None
+        labels[q] = str(sig.unit or "")
+        if q != "time":
+            times[c] = np.asarray(sig.timestamps, dtype=np.float64)
+    own = _same_base(times, path)
+    if own is not None and "time" not in chosen:
+        chosen["time"] = "the channels' master (time) channel"
+    return FileColumns(values=values, labels=labels, names=chosen, layout="MDF", own_time=own)
 
 
 _READERS = {"text": _text, "parquet": _parquet, "mat": _mat, "tdms": _tdms, "mdf": _mdf}

@@ -17,7 +17,7 @@ file, size) by :func:`~servogantry.models.files.check_data_file` first.
 from __future__ import annotations
 
 import re
-from collections.abc import Callable, Collection, Mapping
+from collections.abc import Callable, Collection, Mapping, Sequence
 from pathlib import Path
 
 import numpy as np
@@ -158,7 +158,7 @@ def _describe(shape: tuple[int, ...], cls: str) -> str:
 
 
 def read_mat(
-    path: str | Path, names: Mapping[str, str], required: Collection[str] = ()
+    path: str | Path, names: Mapping[str, str | Sequence[str]], required: Collection[str] = ()
 ) -> pd.DataFrame:
     """The named variables of a ``.mat`` file as a table.
 
@@ -167,15 +167,16 @@ def read_mat(
     path : str or Path
         The ``.mat`` file.
     names : mapping
-        Quantity -> variable name; the variables of the ``required``
-        quantities must exist, the others are read if present.
+        Quantity -> variable name, or the names to try in order; the variables
+        of the ``required`` quantities must exist, the others are read if present.
     required : collection of str
         The quantities whose variables must exist.
 
     Returns
     -------
     pandas.DataFrame
-        One column per variable read, named as the variable, float64.
+        One column per variable read, named as the variable, float64;
+        ``attrs["chosen"]`` maps each quantity found to the variable read.
 
     Raises
     ------
@@ -204,10 +205,23 @@ def read_mat(
     held = ", ".join(f"{n} ({_describe(*v)})" for n, v in inventory.items()) or "none"
     wanted: dict[str, str] = {}
     walked: dict[str, np.ndarray] = {}
-    for column, var in names.items():
+    chosen: dict[str, str] = {}
+    for column, candidates in names.items():
+        if isinstance(candidates, str):
+            candidates = (candidates,)
+        # the first candidate the file holds (a plain name, or a struct/matrix reference)
+        var = next(
+            (
+                c
+                for c in candidates
+                if (m := _REF.match(c.replace(" ", ""))) and m["top"] in inventory
+            ),
+            candidates[0],
+        )
         match = _REF.match(var.replace(" ", ""))
         if match and (match["fields"] or match["rows"]) and match["top"] in inventory:
             walked[var] = _walk(path, major, var, match)
+            chosen[column] = var
             continue
         if var not in inventory:
             if column in required:
@@ -224,6 +238,7 @@ def read_mat(
                 f"{', '.join(sorted(NUMERIC_CLASSES))}"
             )
         wanted[column] = var
+        chosen[column] = var
     lengths = {var: int(np.prod(inventory[var][0])) for var in wanted.values()}
     check_size(path, sum(lengths[v] for v in dict.fromkeys(wanted.values())))
     lengths.update({var: arr.size for var, arr in walked.items()})
@@ -241,4 +256,6 @@ def read_mat(
         if np.iscomplexobj(arr) or arr.dtype.kind not in "fiu":
             raise DataError(f"{path.name}: variable {var!r} is {arr.dtype}: must be real numbers")
     out = {var: arr.astype(np.float64).ravel() for var, arr in arrays.items()}
-    return pd.DataFrame({**out, **walked})
+    frame = pd.DataFrame({**out, **walked})
+    frame.attrs["chosen"] = chosen
+    return frame

@@ -188,11 +188,13 @@ def _read_file(
     f = spec.files[i]
     path = spec.file_path(f)
     where = f"{spec.source}: {f.path}" if spec.source != path.name else path.name
+    # a quantity another file maps is not looked up here by its name
+    elsewhere = {q for j, g in enumerate(spec.files) if j != i for q in g.columns} - {"time"}
     refs: dict[str, tuple[str, ...]] = {}
     for q in quantities:
         if q in f.columns:
             refs[q] = (f.columns[q],)
-        elif i == 0 or q == "time":
+        elif (i == 0 and q not in elsewhere) or q == "time":
             refs[q] = names.get(q, (q, *ALIASES.get(q, ())))
     # a unit, gain or tare given names a column that must be there
     must = set(f.columns) | set(f.units) | set(f.scale) | set(f.tare)
@@ -201,8 +203,13 @@ def _read_file(
         must.discard("time")
     if f.sample_period is None and FORMATS.get(path.suffix.lower()) not in OWN_TIME_FORMATS:
         must.add("time")
-    fc = read_columns(path, refs, must, skip_rows=f.skip_rows, header_rows=f.header_rows,
-                      hint="options" if spec.from_options else "record")  # fmt: skip
+    try:
+        fc = read_columns(path, refs, must, skip_rows=f.skip_rows, header_rows=f.header_rows,
+                          hint="options" if spec.from_options else "record")  # fmt: skip
+    except DataError as err:
+        if spec.from_options:
+            raise
+        raise DataError(f"{spec.source}: files[{i}]: {err}") from None
     n = next(iter(fc.values.values())).size if fc.values else 0
     if f.sample_period is not None:
         fc.values.pop("time", None)
@@ -237,7 +244,10 @@ def _read_file(
         "sha256": _sha256(path),
         "bytes": path.stat().st_size,
         "layout": fc.layout,
-        "columns": {q: fc.names.get(q, "sample_period" if q == "time" else q) for q in values},
+        "columns": {
+            **{q: fc.names.get(q, q) for q in values},
+            **({"time": f"sample_period {f.sample_period} s"} if f.sample_period else {}),
+        },
         "samples": int(values["time"].size),
         "span_s": [float(values["time"][0]), float(values["time"][-1])],
     }

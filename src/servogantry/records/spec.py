@@ -12,7 +12,7 @@ A record file describes one measurement made of one or more data files::
         columns: {time: Time, velocity: Analog 1}
         units: {time: ms, velocity: rpm}
         scale: {velocity: "-20 mm/rev"}
-        offset: 0.004                       # [s] added to this file's clock
+        offset: -0.004                      # [s] added to this file's clock
 
 Each file entry (:class:`FileSpec`) names its columns for the quantities the
 command reads (``time``, ``position``, ``velocity``, ``command``, ``force`` for
@@ -208,7 +208,7 @@ def read_record_file(path: str | Path) -> RecordSpec:
     """
     path = Path(path)
     try:
-        raw = read_yaml_mapping(path, "record file")
+        raw = read_yaml_mapping(path, "record file")  # its messages name the file
         if "files" not in raw:
             raise DataError(f"{path.name}: a record file needs files: (a list of data files, "
                             "each with path:)")  # fmt: skip
@@ -216,9 +216,23 @@ def read_record_file(path: str | Path) -> RecordSpec:
         if extra:
             raise DataError(f"{path.name}: unknown key(s) {', '.join(extra)}; a record file "
                             "has files: only")  # fmt: skip
-        return RecordSpec(files=raw["files"], base=str(path.parent), source=path.name)
+        files = raw["files"]
+        if not isinstance(files, list) or not 1 <= len(files) <= MAX_FILES:
+            raise DataError(f"{path.name}: files must be a list of 1 to {MAX_FILES} data files, "
+                            "each a mapping with at least path:")  # fmt: skip
+        entries = []
+        for i, f in enumerate(files):
+            if not isinstance(f, dict):
+                raise DataError(f"{path.name}: files[{i}] must be a mapping with at least path:")
+            try:
+                entries.append(FileSpec.from_dict(f))
+            except ParameterError as err:
+                detail = str(err).removeprefix("invalid parameters:").strip()
+                raise DataError(f"{path.name}: files[{i}]: {detail}") from None
+        return RecordSpec(files=tuple(entries), base=str(path.parent), source=path.name)
     except ParameterError as err:
-        raise DataError(f"{path.name}: {err}") from None
+        text = str(err)
+        raise DataError(text if path.name in text[:200] else f"{path.name}: {text}") from None
 
 
 def single_file(

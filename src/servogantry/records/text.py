@@ -21,6 +21,7 @@ number.
 from __future__ import annotations
 
 import csv
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -36,6 +37,8 @@ HEAD_LINES = 400
 HEAD_BYTES = 1 << 20
 #: Fewest numeric lines that make a data block.
 MIN_DATA_LINES = 3
+#: pandas' message for a line with too many fields.
+_RAGGED = re.compile(r"Expected (?P<expected>\d+) fields in line (?P<line>\d+), saw (?P<saw>\d+)")
 _DELIMITERS = {",": "comma", "\t": "tab", ";": "semicolon", " ": "blanks"}
 
 
@@ -130,8 +133,20 @@ def _numeric_run(lines: list[list[str]], decimal: str) -> tuple[int, int]:
         end -= 1
     if end == 0:
         return len(lines), 0
-    width = len(lines[end - 1])
+    # the data's width: the commonest field count of the last lines (one ragged line at
+    # the end of the head is then reported, not taken for the width)
+    counts = [len(f) for f in lines[:end][-50:] if f and any(_is_number(x, decimal) for x in f)]
+    if not counts:
+        return len(lines), 0
+    width = max(set(counts), key=counts.count)
     i = end
+    if len(lines[end - 1]) != width:
+        i = end - 1  # the block still ends at the last line: read_text_table refuses it
+        while i > 0 and (not lines[i - 1] or _data_like(lines[i - 1], width, decimal)):
+            i -= 1
+        while i < end and not (lines[i] and all(_is_number(f, decimal) for f in lines[i])):
+            i += 1
+        return (i, width) if i < end else (len(lines), 0)
     while i > 0 and (not lines[i - 1] or _data_like(lines[i - 1], width, decimal)):
         i -= 1
     while i < end and not (lines[i] and all(_is_number(f, decimal) for f in lines[i])):
@@ -140,10 +155,13 @@ def _numeric_run(lines: list[list[str]], decimal: str) -> tuple[int, int]:
 
 
 def _head(path: Path) -> tuple[list[str], bool]:
-    with path.open(encoding="utf-8-sig", newline="") as fh:
+    # universal newlines (\n, \r\n, \r): the lines counted here are those readline gives
+    with path.open(encoding="utf-8-sig", newline=None) as fh:
         text = fh.read(HEAD_BYTES)
         at_end = fh.read(1) == ""
-    lines = text.splitlines()
+    lines = text.split("\n")
+    if lines and lines[-1] == "":
+        lines = lines[:-1]
     if not at_end and lines:
         lines = lines[:-1]  # the last line may be cut
     if len(lines) > HEAD_LINES:
@@ -207,6 +225,16 @@ def detect_layout(
             score = (count, width > 1, width, decimal == ".")
             if width and (best is None or score > best[0]):
                 best = (score, delimiter, decimal, first, width, lines)
+    if best is not None:
+        _, delimiter, decimal, first, width, lines = best
+        header = [i for i in range(first) if lines[i] and not raw[i].lstrip().startswith("#")]
+        if skip_rows is None and header and all(_is_number(f, decimal) for f in lines[header[-1]]):
+            i = header[-1]
+            raise DataError(
+                f"{path.name}: line {i + 1} has {len(lines[i])} fields, the data lines after it "
+                f"{width}: every data line needs the same fields (or, if the lines above line "
+                f"{first + 1} are not data, give skip_rows in a record file)"
+            )
     if best is None or best[0][0] < min(MIN_DATA_LINES, len(raw)):
         where = f"line {skip_rows + (header_rows or 0) + 1}" if skip_rows is not None else ""
         raise DataError(
@@ -214,15 +242,15 @@ def detect_layout(
             f" (looked at {len(raw)} lines, delimiters comma, tab, semicolon, blanks): a data "
             "file needs one sample per line, numbers separated by one of those"
         )
-    _, delimiter, decimal, first, width, lines = best
-    header = [i for i in range(first) if lines[i] and not raw[i].lstrip().startswith("#")]
     names: list[str] | None = None
     units: list[str] = []
     if header_rows is not None:
         rows = header[-header_rows:] if header_rows else []
         if len(rows) < header_rows:
-            raise DataError(f"{path.name}: header_rows {header_rows}: only {len(header)} "
-                            f"lines above the data (line {first + 1})")  # fmt: skip
+            raise DataError(
+                f"{path.name}: header_rows {header_rows}: the data start at line {first + 1} "
+                f"with {len(header)} non-blank line(s) above"
+            )
         for i in rows:
             if len(lines[i]) != width:
                 raise DataError(
@@ -247,6 +275,20 @@ def detect_layout(
     if len(set(names)) != len(names):
         raise DataError(f"{path.name}: the header row repeats a column name ({names})")
     meta_lines = header[: len(header) - used] if used else header
+    # a line of the data's width, all numbers, above the table: a second table (appended)
+    numeric = [
+        i
+        for i in meta_lines
+        if len(lines[i]) == width and all(_is_number(f, decimal) for f in lines[i])
+    ]
+    if skip_rows is None and numeric:
+        start = header[len(header) - used] if used else first
+        raise DataError(
+            f"{path.name}: line {numeric[0] + 1} holds a row of numbers above the table that "
+            f"starts at line {start + 1} (data from line {first + 1}): the file holds more than "
+            "one table (sessions appended?); cut it into one file per table, or give skip_rows "
+            "in a record file"
+        )
     return TextLayout(
         delimiter=delimiter,
         decimal=decimal,
@@ -257,6 +299,39 @@ def detect_layout(
         metadata=tuple(raw[i][:200] for i in meta_lines[:20]),
         comments=tuple(raw[i] for i in range(first) if raw[i].lstrip().startswith("#")),
     )
+
+
+def _parse(fh, sep: str, layout: TextLayout, path: Path):
+    """The data lines from the open file ``fh`` (at the first one) as text columns."""
+    import pandas as pd
+
+    try:
+        return pd.read_csv(  # every column: a line with too many fields is refused
+            fh,
+            sep=sep,
+            header=None,
+            decimal=layout.decimal,
+            skip_blank_lines=False,
+            skipinitialspace=True,
+            dtype=str,
+            keep_default_na=False,
+            na_filter=False,
+            engine="c",
+            on_bad_lines="error",
+        )
+    except pd.errors.ParserError as err:
+        found = _RAGGED.search(str(err))  # pandas counts from the first data line
+        what = (
+            f"line {layout.data_line + int(found['line'])} has {found['saw']} fields, the data "
+            f"lines before it {found['expected']}"
+            if found
+            else str(err)[:200]
+        )
+        raise DataError(
+            f"{path.name}: {what}: every data line needs the same fields ({layout.describe()})"
+        ) from None
+    except (pd.errors.EmptyDataError, ValueError) as err:
+        raise DataError(f"{path.name}: cannot read the data lines ({str(err)[:200]})") from None
 
 
 def read_text_table(path: Path, layout: TextLayout, wanted: list[str]) -> dict[str, np.ndarray]:
@@ -272,32 +347,10 @@ def read_text_table(path: Path, layout: TextLayout, wanted: list[str]) -> dict[s
 
     index = [layout.names.index(n) for n in wanted]
     sep = r"\s+" if layout.delimiter == " " else layout.delimiter
-    try:
-        frame = pd.read_csv(
-            path,
-            sep=sep,
-            header=None,
-            skiprows=layout.data_line,
-            usecols=sorted(set(index)),
-            decimal=layout.decimal,
-            encoding="utf-8-sig",
-            skip_blank_lines=False,
-            skipinitialspace=True,
-            dtype=str,
-            keep_default_na=False,
-            na_filter=False,
-            engine="c",
-            on_bad_lines="error",
-        )
-    except pd.errors.ParserError as err:
-        text = str(err)
-        raise DataError(
-            f"{path.name}: cannot read the data lines ({text[:200]}; lines counted from line "
-            f"{layout.data_line + 1}): every data line needs {layout.width} fields "
-            f"({layout.describe()})"
-        ) from None
-    except (pd.errors.EmptyDataError, ValueError) as err:
-        raise DataError(f"{path.name}: cannot read the data lines ({str(err)[:200]})") from None
+    with path.open(encoding="utf-8-sig", newline=None) as fh:
+        for _ in range(layout.data_line):  # the lines counted as the head counts them
+            fh.readline()
+        frame = _parse(fh, sep, layout, path)
     # a file whose last lines are blank: drop them (and only them)
     blank = (frame.apply(lambda c: c.str.strip()) == "").all(axis=1).to_numpy()
     end = len(blank)
@@ -305,6 +358,9 @@ def read_text_table(path: Path, layout: TextLayout, wanted: list[str]) -> dict[s
         end -= 1
     frame = frame.iloc[:end]
     out: dict[str, np.ndarray] = {}
+    if frame.shape[1] < layout.width:
+        raise DataError(f"{path.name}: the data lines have {frame.shape[1]} fields, the head "
+                        f"{layout.width} ({layout.describe()})")  # fmt: skip
     for name, k in zip(wanted, index, strict=True):
         raw = frame[k]
         text = raw.str.strip()

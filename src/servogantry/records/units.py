@@ -95,8 +95,8 @@ def conversion_factor(unit: str | None, gain, si: str, where: str) -> float:
     Parameters
     ----------
     unit : str or None
-        Logged unit of the column (None: the SI unit when no gain is given,
-        dimensionless when one is).
+        Logged unit of the column (None: the SI unit when no gain or a plain
+        number is given, dimensionless when the gain has units).
     gain : str, float or None
         ``physical = gain x logged`` (:func:`parse_gain`); None: 1.
     si : str
@@ -118,20 +118,28 @@ def conversion_factor(unit: str | None, gain, si: str, where: str) -> float:
     if unit is None and gain is None:
         return 1.0
     reg = registry()
-    logged = _unit(unit, f"{where}: unit") if unit is not None else reg.Quantity(1.0)
-    q = logged if gain is None else parse_gain(gain, f"{where}: scale") * logged
+    g = None if gain is None else parse_gain(gain, f"{where}: scale")
+    if unit is not None:
+        logged = _unit(unit, f"{where}: unit")
+    elif g is not None and g.dimensionless:
+        logged = reg.Quantity(1.0, si)  # a plain gain on an SI column (a sign flip, a factor)
+    else:
+        logged = reg.Quantity(1.0)
+    q = logged if g is None else g * logged
     target = reg.Quantity(1.0, si)
     _, root = reg.get_root_units(q.units)
     _, root_si = reg.get_root_units(target.units)
-    shown = f"unit {unit!r}" + (f" x scale {gain!r}" if gain is not None else "")
+    shown = (f"unit {unit!r}" if unit is not None else "no unit") + (
+        f" x scale {gain!r}" if gain is not None else ""
+    )
     if root != root_si:
         hint = ""
         if "radian" in dict(root._units):
             hint = "; an angle is left over: give the travel per revolution, e.g. '20 mm/rev'"
-        elif gain is None:
-            hint = "; give a scale that converts it (e.g. '-200 N/V')"
+        elif gain is None and (logged.dimensionless or "[current]" in logged.dimensionality):
+            hint = "; a sensor's raw signal needs a gain (a record file's scale, e.g. '-200 N/V')"
         raise DataError(
-            f"{where}: {shown} gives {q.units:~P}, which is not {si} "
+            f"{where}: {shown} gives {f'{q.units:~P}' or 'a plain number'}, which is not {si} "
             f"({target.dimensionality}){hint}"
         )
     return float(q.to(si).magnitude)

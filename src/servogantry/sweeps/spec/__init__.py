@@ -21,8 +21,8 @@ key), ``grid`` (grid axes), ``distributions`` (random keys), ``paths``
 :func:`build_run`) and ``schema`` (:func:`parse_sweep`, :func:`load_sweep`).
 """
 
-from servogantry.sweeps.spec.distributions import DISTRIBUTIONS, Distribution
-from servogantry.sweeps.spec.expansion import FORMAT_VERSION, SweepSpec, build_run
+from servogantry.sweeps.spec.distributions import DISTRIBUTIONS, Distribution, parse_distribution
+from servogantry.sweeps.spec.expansion import FORMAT_VERSION, SweepSpec, build_run, with_value
 from servogantry.sweeps.spec.grid import GRID_HELPERS
 from servogantry.sweeps.spec.paths import RESERVED_COLUMNS, SweptPath, resolve_path
 from servogantry.sweeps.spec.schema import CONTROLLER_MODELS, TOP_KEYS, load_sweep, parse_sweep
@@ -39,6 +39,8 @@ __all__ = [
     "SweptPath",
     "build_run",
     "load_sweep",
+    "parse_distribution",
     "parse_sweep",
     "resolve_path",
+    "with_value",
 ]

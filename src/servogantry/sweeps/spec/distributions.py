@@ -56,7 +56,7 @@ class Distribution:
         return x.tolist()
 
 
-def _distribution(value: Any, key: str) -> Distribution:
+def parse_distribution(value: Any, key: str) -> Distribution:
     """Parse ``{name: args[, clip: [low, high]]}``."""
     if not isinstance(value, dict):
         raise ParameterError(

@@ -25,17 +25,17 @@ from servogantry.sweeps.spec.paths import SweptPath, _coerce
 FORMAT_VERSION = 1
 
 
-def _with(tree, parts: list[str] | tuple[str, ...], value: Any):
+def with_value(tree, parts: list[str] | tuple[str, ...], value: Any):
     """Copy of the nested mapping ``tree`` with ``tree[p0][p1]... = value`` (copy on write);
     a part that is a whole number indexes a list (``command_filters.0.frequency_hz``)."""
     head = parts[0]
     if isinstance(tree, list | tuple):
         out = list(tree)
         i = int(head)
-        out[i] = value if len(parts) == 1 else _with(out[i], parts[1:], value)
+        out[i] = value if len(parts) == 1 else with_value(out[i], parts[1:], value)
         return out
     out = dict(tree)
-    out[head] = value if len(parts) == 1 else _with(tree.get(head) or {}, parts[1:], value)
+    out[head] = value if len(parts) == 1 else with_value(tree.get(head) or {}, parts[1:], value)
     return out
 
 
@@ -255,14 +255,14 @@ def build_run(context: dict, run: dict) -> tuple[dict, float]:
         if parts[0] == "gains":
             gains.append((parts[2:], value))
         else:
-            tree = _with(tree, parts, value)
+            tree = with_value(tree, parts, value)
     sc = Scenario(**tree)
     name = run["controller"]
     if gains:
         cls = CONTROLLERS[name]
         data = cls(**sc.gains.get(name, {})).model_dump()
         for parts, value in gains:
-            data = _with(data, parts, value)
+            data = with_value(data, parts, value)
         controller = cls(**data)
     else:
         controller = sc.controller(name)

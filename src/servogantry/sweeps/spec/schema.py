@@ -12,8 +12,8 @@ from servogantry.models.files import read_yaml_mapping
 from servogantry.simulation.engine import check_timing
 from servogantry.simulation.scenario import BUILTIN_SCENARIOS, Scenario, load_scenario
 from servogantry.sweeps.spec.checks import _clean, _integer, _number, _positive
-from servogantry.sweeps.spec.distributions import _distribution
-from servogantry.sweeps.spec.expansion import SweepSpec, _with
+from servogantry.sweeps.spec.distributions import parse_distribution
+from servogantry.sweeps.spec.expansion import SweepSpec, with_value
 from servogantry.sweeps.spec.grid import _grid_values
 from servogantry.sweeps.spec.paths import SweptPath, _coerce, resolve_path
 
@@ -78,10 +78,10 @@ def _fixed_tree(tree: dict, overrides: list[tuple[SweptPath, Any]]) -> dict:
     for p, value in overrides:
         if p.controller is not None:
             gains = dict(tree["gains"])
-            gains[p.controller] = _with(gains.get(p.controller, {}), p.parts[2:], value)
+            gains[p.controller] = with_value(gains.get(p.controller, {}), p.parts[2:], value)
             tree = {**tree, "gains": gains}
         else:
-            tree = _with(tree, p.parts, value)
+            tree = with_value(tree, p.parts, value)
     return tree
 
 
@@ -171,7 +171,7 @@ def parse_sweep(data: dict, base_dir: Path = Path("."), name: str = "sweep") -> 
         grid[text] = [_coerce(p, v) for v in _grid_values(value, f"grid.{text}")]
     random = {}
     for text, value in sections["random"].items():
-        dist = _distribution(value, f"random.{text}")
+        dist = parse_distribution(value, f"random.{text}")
         if dist.is_float and paths[text].accepts_int_only:
             raise ParameterError(
                 f"random.{text}: {dist.kind} draws real numbers but {text} is an integer; "
