@@ -103,6 +103,7 @@ nav:
       - Identification: identification.md
       - Validation: validation.md
       - Sweeps: sweeps.md
+      - "Gymnasium environments": envs.md
       - Flexible stages and actuators: dynamics.md
       - Command filters: filters.md
       - Frequency response and margins: frequency.md
@@ -127,6 +128,7 @@ nav:
           - servogantry.models.friction: api/servogantry.models.friction.md
           - servogantry.frequency: api/servogantry.frequency.md
           - servogantry.comparison: api/servogantry.comparison.md
+          - servogantry.envs: api/servogantry.envs.md
           - servogantry.tuning: api/servogantry.tuning.md
           - servogantry.records: api/servogantry.records.md
           - servogantry.identification: api/servogantry.identification.md

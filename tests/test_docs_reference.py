@@ -48,6 +48,8 @@ REQUIRED_PACKAGES = {
     "servogantry.codegen",
     "servogantry.tuning",
     "servogantry.comparison",
+    "servogantry.records",
+    "servogantry.envs",
 }
 
 

@@ -35,6 +35,7 @@ PUBLIC_PACKAGES = (
     "servogantry.models.friction",
     "servogantry.frequency",
     "servogantry.comparison",
+    "servogantry.envs",
     "servogantry.tuning",
     "servogantry.records",
     "servogantry.identification",
@@ -56,6 +57,7 @@ PACKAGE_SUMMARIES = {
     "servogantry.frequency": "linear models (python-control) and frequency-response "
     "measurement with margins",
     "servogantry.comparison": "run and write comparisons under both protocols, figures",
+    "servogantry.envs": "Gymnasium environments on the compiled loop",
     "servogantry.tuning": "the equal-activity tuner (protocol 2) and stored tuned gains",
     "servogantry.records": "the reading layer of measured records: record files; text, "
     "Parquet, MATLAB, TDMS, MDF 4; units and gains (pint); one time grid; provenance",

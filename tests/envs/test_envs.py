@@ -87,9 +87,14 @@ def test_spaces_hold_what_the_docs_list():
     assert residual.action_space.high[0] == 0.5
 
 
-def test_commands_replayed_through_simulate_reproduce_the_episode():
+@pytest.mark.parametrize(
+    "randomize",
+    [{}, {"sensor.noise_rms": {"uniform": [1e-8, 2e-8]}, "axis.M": {"uniform": [0.8, 1.2]}}],
+    ids=["nominal", "noisy-randomised"],
+)
+def test_commands_replayed_through_simulate_reproduce_the_episode(randomize):
     env = gym.make("servogantry/Axis-v0", scenario="sine", duration=0.2, record=True,
-                   decimation=7)  # fmt: skip
+                   decimation=7, randomize=randomize)  # fmt: skip
     env.reset(seed=3)
     rng = np.random.default_rng(0)
     (_, _, terminated, truncated, info), steps = _run(env, lambda k: rng.uniform(-0.5, 0.5, 1))

@@ -63,7 +63,7 @@ def test_identify_plant_from_a_bad_record_file_exits_2_naming_it(runner, short_p
     out = tmp_path / "p.yaml"
     done = _identify(runner, record, out)
     assert done.exit_code == 2, done.output
-    assert ("record.yaml: cell.csv: force (column 'F [V]'): unit 'm' gives m, which is not N"
-            in flat(done.output))  # fmt: skip
+    expected = "record.yaml: files[1]: cell.csv: force (column 'F [V]'): unit 'm' gives m, which is"
+    assert expected in flat(done.output)
     assert "Traceback" not in done.output
     assert not out.exists()

@@ -203,15 +203,15 @@ def test_a_missing_column_of_a_file_without_header_lists_the_numbers(s4, short_p
 
 def test_an_unknown_unit(s4):
     assert _record(s4, {"path": "s4.csv", "units": {"position": "furlong_per_x"}}) == (
-        "rec.yaml: s4.csv: position (column 'position'): unit: 'furlong_per_x' is not a unit "
-        "pint knows ('furlong_per_x' is not defined in the unit registry)"
+        "rec.yaml: files[0]: s4.csv: position (column 'position'): unit: 'furlong_per_x' is not "
+        "a unit pint knows ('furlong_per_x' is not defined in the unit registry)"
     )
 
 
 def test_a_unit_of_the_wrong_kind(s4):
     assert _record(s4, {"path": "s4.csv", "units": {"force": "m"}}).startswith(
-        "rec.yaml: s4.csv: force (column 'force'): unit 'm' gives m, which is not N ([mass] * "
-        "[length] / [time] ** 2)"
+        "rec.yaml: files[0]: s4.csv: force (column 'force'): unit 'm' gives m, which is not N "
+        "([mass] * [length] / [time] ** 2)"
     )
 
 
@@ -222,28 +222,30 @@ def test_rpm_without_a_travel_per_revolution_leaves_an_angle(s4, scale, shown):
         entry["scale"] = {"velocity": scale}
     given = "unit 'rpm'" + (f" x scale {scale!r}" if scale else "")
     assert _record(s4, entry) == (
-        f"rec.yaml: s4.csv: velocity (column 'position'): {given} gives {shown}, which is not "
-        "m/s ([length] / [time]); an angle is left over: give the travel per revolution, e.g. "
-        "'20 mm/rev'"
+        f"rec.yaml: files[0]: s4.csv: velocity (column 'position'): {given} gives {shown}, which "
+        "is not m/s ([length] / [time]); an angle is left over: give the travel per revolution, "
+        "e.g. '20 mm/rev'"
     )
 
 
 @pytest.mark.parametrize("gain", [0, "0 N/V", "nan", "inf N/V", "-0.0"])
 def test_a_zero_or_not_finite_gain(s4, gain):
     msg = _record(s4, {"path": "s4.csv", "units": {"force": "V"}, "scale": {"force": gain}})
-    assert msg == (f"rec.yaml: s4.csv: force (column 'force'): scale: {gain!r}: a gain must be "
+    assert msg == (f"rec.yaml: files[0]: s4.csv: force (column 'force'): scale: {gain!r}: a "
+                   f"gain must be "
                    "finite and non-zero").replace("scale: 0:", "scale: 0.0:")  # fmt: skip
 
 
 def test_a_gain_that_is_not_a_quantity(s4):
     msg = _record(s4, {"path": "s4.csv", "units": {"force": "V"}, "scale": {"force": "abc"}})
-    assert msg.startswith("rec.yaml: s4.csv: force (column 'force'): scale: 'abc' is not a gain "
+    assert msg.startswith("rec.yaml: files[0]: s4.csv: force (column 'force'): scale: 'abc' "
+                          "is not a gain "
                           "such as '-200 N/V' or 0.001")  # fmt: skip
 
 
 def test_a_gain_of_the_wrong_kind(s4):
     msg = _record(s4, {"path": "s4.csv", "units": {"force": "V"}, "scale": {"force": "-200 m/V"}})
-    assert msg.startswith("rec.yaml: s4.csv: force (column 'force'): unit 'V' x scale "
+    assert msg.startswith("rec.yaml: files[0]: s4.csv: force (column 'force'): unit 'V' x scale "
                           "'-200 m/V' gives ")  # fmt: skip
     assert "which is not N" in msg
 
@@ -253,7 +255,8 @@ def test_the_records_unit_against_the_files_label(s4, short_plant):
     write_rows(s4 / "lab.csv", ["time,position,command", "s,mm,V"],
                [d.time, d.position * 1e3, d.command])  # fmt: skip
     assert _record(s4, {"path": "lab.csv", "units": {"position": "in"}}) == (
-        "rec.yaml: lab.csv: position (column 'position'): the record says unit 'in', the file "
+        "rec.yaml: files[0]: lab.csv: position (column 'position'): the record says unit "
+        "'in', the file "
         "labels the column 'mm': correct one of them"
     )
 
@@ -270,7 +273,8 @@ def test_the_shorthand_units_are_checked_before_any_file_is_read(tmp_path):
 def test_a_tare_window_with_no_sample(s4, short_plant):
     t = short_plant.time
     assert _record(s4, {"path": "s4.csv", "tare": {"force": [5.0, 6.0]}}) == (
-        f"rec.yaml: s4.csv: tare.force = [5.0, 6.0] s holds no sample (the file's time runs "
+        f"rec.yaml: files[0]: s4.csv: tare.force = [5.0, 6.0] s holds no sample (the file's "
+        f"time runs "
         f"{t[0]:.6g} to {t[-1]:.6g} s, after its offset)"
     )
     # between two samples

@@ -83,8 +83,8 @@ def test_tdms_without_a_time_needs_sample_period(short_plant, tmp_path):
     with pytest.raises(DataError) as err:
         load_data(rec)
     assert str(err.value) == (
-        "record.yaml: n.tdms: no time column: name it (columns: time: NAME or #N), or give "
-        "sample_period [s]"
+        "record.yaml: files[0]: n.tdms: no time column: name it (columns: time: NAME or #N), or "
+        "give sample_period [s]"
     )
 
 

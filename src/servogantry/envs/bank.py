@@ -171,7 +171,11 @@ class StageBank:
         self.X = np.zeros((N, N_STATES))
         self.AP, self.FP, self.DP = (np.zeros((N, a.size)) for a in (ap, fp, dp))
         self.REF_ROW = np.zeros(N, dtype=np.int64)
-        self.NOISE = np.zeros((N, n))
+        # each stage's noise sequence (8 bytes a sample), or one zero row for noise-free stages
+        noisy = self.scenario.sensor.noise_rms > 0 or any(
+            p.startswith("sensor.noise_rms") for p in self.distributions
+        )
+        self.NOISE = np.zeros((N if noisy else 1, n))
         self.Q = np.zeros(N)
         self.DELAY = np.zeros((N, run.delay_buf.size))
         self.NDELAY = np.zeros(N, dtype=np.int64)
@@ -236,7 +240,8 @@ class StageBank:
             raise ParameterError("randomize: a draw changed the friction or disturbance model")
         self.X[i] = run.x
         self.AP[i], self.FP[i], self.DP[i] = ap, fp, dp
-        self.NOISE[i] = run.noise
+        if self.NOISE.shape[0] > 1:
+            self.NOISE[i] = run.noise
         self.Q[i] = run.sensor.resolution
         self.DELAY[i] = 0.0
         self.NDELAY[i] = run.delay_buf.size - 1

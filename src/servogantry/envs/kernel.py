@@ -50,9 +50,11 @@ STEP_SUMS = 3
 
 @nb.njit(**HOT)
 def _sample(i, k, Ts, X, AP, FP, DP, REF, NOISE, Q, DELAY, NDELAY, VP, VSTATE):
-    """Encoder reading and velocity estimate of stage ``i`` at sample ``k``."""
+    """Encoder reading and velocity estimate of stage ``i`` at sample ``k`` (one row of
+    ``NOISE`` is every stage's when the stages are noise-free)."""
     x = X[i]
-    y = sense_encoder(k, x, NOISE[i], Q[i], DELAY[i, : NDELAY[i] + 1])
+    noise = NOISE[i] if NOISE.shape[0] > 1 else NOISE[0]
+    y = sense_encoder(k, x, noise, Q[i], DELAY[i, : NDELAY[i] + 1])
     return y, estimate_velocity(VP[i], VSTATE[i], y, x[1])
 
 

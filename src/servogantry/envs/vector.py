@@ -66,7 +66,7 @@ class AxisVectorEnv(gym.vector.VectorEnv):
         self.single_observation_space = observation_bounds(self.bank.observation_size())
         self.observation_space = batch_space(self.single_observation_space, num_envs)
         self.render_mode = render_mode
-        self._rngs = [np.random.default_rng(i) for i in range(num_envs)]
+        self._rngs = [np.random.default_rng() for _ in range(num_envs)]  # unseeded: fresh entropy
         self._ended = np.zeros(num_envs, dtype=np.bool_)
 
     def reset(self, *, seed=None, options=None):

@@ -82,6 +82,17 @@ def record_spec(
 ) -> RecordSpec:
     """The record that ``source`` names: a record file, a data file, or a spec.
 
+    Parameters
+    ----------
+    source : str, Path or RecordSpec
+        A record file (``.yaml``/``.yml``), a data file, or a record already built.
+    columns, units : mapping, optional
+        A data file's column map and logged units (the shorthand).
+
+    Returns
+    -------
+    RecordSpec
+
     Raises
     ------
     DataError
@@ -187,7 +198,8 @@ def _read_file(
 ) -> tuple[dict[str, np.ndarray], dict]:  # fmt: skip
     f = spec.files[i]
     path = spec.file_path(f)
-    where = f"{spec.source}: {f.path}" if spec.source != path.name else path.name
+    # one way to name the file in every message: the record, the entry, the file
+    where = path.name if spec.from_options else f"{spec.source}: files[{i}]: {path.name}"
     # a quantity another file maps is not looked up here by its name
     elsewhere = {q for j, g in enumerate(spec.files) if j != i for q in g.columns} - {"time"}
     refs: dict[str, tuple[str, ...]] = {}
@@ -206,7 +218,7 @@ def _read_file(
     try:
         fc = read_columns(path, refs, must, skip_rows=f.skip_rows, header_rows=f.header_rows,
                           hint="options" if spec.from_options else "record")  # fmt: skip
-    except DataError as err:
+    except DataError as err:  # the readers name the file itself
         if spec.from_options:
             raise
         raise DataError(f"{spec.source}: files[{i}]: {err}") from None

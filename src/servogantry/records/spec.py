@@ -200,6 +200,16 @@ class RecordSpec(Params):
 def read_record_file(path: str | Path) -> RecordSpec:
     """Read a record file (YAML, safe loader, size and nesting limits).
 
+    Parameters
+    ----------
+    path : str or Path
+        The record file (``.yaml``); its data files' relative paths start from
+        its folder.
+
+    Returns
+    -------
+    RecordSpec
+
     Raises
     ------
     DataError
@@ -240,7 +250,27 @@ def single_file(
     columns: Mapping[str, str] | None = None,
     units: Mapping[str, str] | None = None,
 ) -> RecordSpec:
-    """The record of one data file with a column map and units (``--columns``, ``--units``)."""
+    """The record of one data file with a column map and units (``--columns``, ``--units``).
+
+    Parameters
+    ----------
+    path : str or Path
+        The data file.
+    columns : mapping, optional
+        Quantity -> the file's column (a header name or ``#N``).
+    units : mapping, optional
+        Quantity -> its logged unit (any unit pint knows).
+
+    Returns
+    -------
+    RecordSpec
+        With ``from_options`` set (messages then name the options).
+
+    Raises
+    ------
+    DataError
+        A map or units that are not text.
+    """
     path = Path(path)
     try:
         f = FileSpec(path=str(path), columns=dict(columns or {}), units=dict(units or {}))

@@ -1,21 +1,29 @@
 """Delimited text logs as they come: metadata lines, header or none, a units row.
 
-A vendor's CSV, TSV, semicolon or whitespace-separated file is read in two
+A vendor's CSV, TSV, semicolon or whitespace-separated file (UTF-8, an optional
+byte-order mark, ``\n``, ``\r\n`` or lone ``\r`` line ends) is read in two
 passes. The first looks at the head of the file (at most :data:`HEAD_LINES`
 lines) and finds, for each candidate delimiter (``,``, tab, ``;``, runs of
-blanks; with ``;``, tab or blanks a decimal comma too), the block of numeric
-lines that runs to the end of the head; the delimiter whose block is longest
-(then widest) wins, and the data start at that block's first line. Of the
-lines before it (blank and ``#`` lines passed over), the nearest ones of the
-data's width that are all text are the header: a *names row* has non-empty,
-distinct entries; a text row of the same width below it is a *units row*
-(its entries are the columns' labelled units). Without a names row the
-columns are ``#1``, ``#2``, ...; everything above is free-text metadata.
-``skip_rows`` (lines before the header, or before the data when
-``header_rows`` is 0) and ``header_rows`` (0, 1 names, 2 names and units)
-override the detection. The second pass parses the data lines with pandas
-and names the first line (1-based, as an editor shows it) that is not a
-number.
+blanks; with ``;``, tab or blanks a decimal comma too), the data block at the
+end of the head: its width is the commonest field count of the last 50 lines
+holding a number, and it runs up over the lines of that width with at least one
+number (so that a bad value inside the data is reported at its line) to its
+first line of numbers only. The delimiter whose block is longest wins (then one
+of more than one column, then the widest, then a decimal point), and the data
+start at that block's first line. Of the lines before it (blank and ``#`` lines
+passed over), the nearest ones of the data's width that are all text are the
+header: a *names row* has non-empty, distinct entries; a text row of the same
+width below it is a *units row* (its entries are the columns' labelled units).
+Without a names row the columns are ``#1``, ``#2``, ...; everything above is
+free-text metadata. Refused, naming the line: a line of numbers only, of
+another width, just above the data (a broken data line); a line of the data's
+width, numbers only, above the header (a second table: sessions appended); a
+lone number in the metadata (a version, a rate) is fine. ``skip_rows`` (lines
+before the header, or before the data when ``header_rows`` is 0) and
+``header_rows`` (0, 1 names, 2 names and units) override the detection and
+these checks. The second pass parses the data lines with pandas from a handle
+positioned at the first of them and names the first line (1-based, as an
+editor shows it) with another number of fields or a value that is not a number.
 """
 
 from __future__ import annotations
