@@ -66,6 +66,13 @@ def test_check_env_passes_on_the_axis_environment(options):
 
 
 @pytest.mark.filterwarnings("ignore:.*Box (observation|action) space:UserWarning")
+def test_check_env_passes_on_a_flexible_stage_with_a_notch():
+    env = gym.make("servogantry/Axis-v0", scenario="flexible-notch", duration=DURATION,
+                   action="residual", base="asmc-integral")  # fmt: skip
+    check_env(env.unwrapped, skip_render_check=True)
+
+
+@pytest.mark.filterwarnings("ignore:.*Box (observation|action) space:UserWarning")
 def test_check_env_passes_on_the_gantry_environment():
     env = gym.make("servogantry/Gantry-v0", scenario="circle", duration=DURATION)
     check_env(env.unwrapped, skip_render_check=True)
@@ -95,29 +102,49 @@ def test_spaces_hold_what_the_docs_list():
 def test_commands_replayed_through_simulate_reproduce_the_episode(randomize):
     env = gym.make("servogantry/Axis-v0", scenario="sine", duration=0.2, record=True,
                    decimation=7, randomize=randomize)  # fmt: skip
+    _check_replay(env, 0.5)
+
+
+def test_law_commands_replayed_reproduce_a_flexible_stage_with_a_notch():
+    # the extended path: the actions are the law's commands, the notch shapes them
+    env = gym.make("servogantry/Axis-v0", scenario="flexible-notch", duration=0.2, record=True,
+                   decimation=7)  # fmt: skip
+    _check_replay(env, 0.05)
+
+
+def _check_replay(env, amplitude):
     env.reset(seed=3)
     rng = np.random.default_rng(0)
-    (_, _, terminated, truncated, info), steps = _run(env, lambda k: rng.uniform(-0.5, 0.5, 1))
+    (_, _, terminated, truncated, info), steps = _run(
+        env, lambda k: rng.uniform(-amplitude, amplitude, 1)
+    )
     assert truncated and not terminated and steps == int(np.ceil(2000 / 7))
     log = env.unwrapped.episode_log()
     assert log["command"].size == 2000
-    replay = sg.simulate(OpenLoopCommand(command=tuple(log["command"])),
+    replay = sg.simulate(OpenLoopCommand(command=tuple(log["law_command"])),
                          **_replay_kwargs(env, info, 0.2))  # fmt: skip
+    assert np.max(np.abs(replay["command"] - log["command"])) <= 1e-12  # applied, filtered
     assert replay.success
     for name in ("position", "velocity", "z"):
         assert np.max(np.abs(replay[name] - log[name])) <= REPLAY_TOL, name
 
 
-@pytest.mark.parametrize("base", ["pid", "asmc", "asmc-integral"])
-def test_a_zero_residual_is_the_base_controllers_run(base):
-    env = gym.make("servogantry/Axis-v0", scenario="sine", duration=0.2, record=True,
+@pytest.mark.parametrize(
+    ("scenario", "base"),
+    [("sine", "pid"), ("sine", "asmc"), ("sine", "asmc-integral"), ("mismatch", "asmc"),
+     ("flexible-notch", "pid"), ("flexible", "asmc-integral")],
+)  # fmt: skip
+def test_a_zero_residual_is_the_base_controllers_run(scenario, base):
+    # flexible and flexible-notch take the simulator's extended path (two-mass stage, notch)
+    env = gym.make("servogantry/Axis-v0", scenario=scenario, duration=0.2, record=True,
                    action="residual", base=base)  # fmt: skip
     env.reset(seed=4)
-    (_, _, _, truncated, info), _ = _run(env, lambda k: np.zeros(1))
-    assert truncated
+    (_, _, terminated, truncated, info), _ = _run(env, lambda k: np.zeros(1))
+    assert truncated or terminated  # the bare flexible stage may go unstable: the same stop
     log = env.unwrapped.episode_log()
     sc = env.unwrapped.stage_scenario()
     run = sg.simulate(sc.controller(base), **_replay_kwargs(env, info, 0.2))
+    assert run.status.name == info["status"] and run["position"].size == log["position"].size
     assert np.max(np.abs(run["position"] - log["position"])) <= REPLAY_TOL
     assert np.max(np.abs(run["command"] - log["command"])) <= 1e-12
     # the episode metrics are the comparison's metrics of that run
@@ -189,8 +216,6 @@ def test_bad_options_are_refused_naming_the_field():
         gym.make("servogantry/Axis-v0", scenario="circle")
     with pytest.raises(ParameterError, match="Axis-v0"):
         gym.make("servogantry/Gantry-v0", scenario="sine")
-    with pytest.raises(ParameterError, match="dynamics"):
-        gym.make("servogantry/Axis-v0", scenario="flexible")
 
 
 def test_the_vector_environment_steps_each_stage_as_the_single_one():

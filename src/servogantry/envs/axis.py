@@ -106,7 +106,10 @@ class AxisEnv(gym.Env):
         }
 
     def episode_log(self) -> dict[str, np.ndarray]:
-        """This episode's samples so far (``record=True``): time, command, state."""
+        """This episode's samples so far (``record=True``): ``time`` [s], the applied
+        ``command`` [V], the encoder point's ``position``, ``velocity``, ``z`` [m, m/s, m],
+        and the ``law_command`` [V] before the command filters (the same as ``command``
+        on a stage without filters: replay it through ``simulate`` as an ``OpenLoopCommand``)."""
         b = self.bank
         if not b.config.record:
             raise ParameterError("episode_log: make the environment with record=True")
@@ -114,7 +117,7 @@ class AxisEnv(gym.Env):
         log = b.LOG[0, :n]
         return {"time": np.arange(n) * b.Ts, "command": log[:, 0].copy(),
                 "position": log[:, 1].copy(), "velocity": log[:, 2].copy(),
-                "z": log[:, 3].copy()}  # fmt: skip
+                "z": log[:, 3].copy(), "law_command": log[:, 4].copy()}  # fmt: skip
 
     def stage_scenario(self):
         """The scenario this episode's stage runs (randomised values applied)."""

@@ -5,7 +5,9 @@ reads and writes, for ``N`` stages of one scenario, allocated once. Resetting
 stage ``i`` draws its randomised parameters and its sensor-noise seed from a
 generator, builds its loop arrays with the simulator's own
 :func:`~servogantry.simulation.engine.prepare_axis` and copies them into row ``i``,
-so a stage starts exactly as :func:`~servogantry.simulation.simulate` would.
+so a stage starts exactly as :func:`~servogantry.simulation.simulate` would. A
+scenario with flexible dynamics or command filters takes the simulator's extended
+path (:mod:`~servogantry.envs.kernel_extended`), as ``simulate`` does.
 
 Observation of stage ``i`` at sample ``k`` (float64; what a controller on the
 machine sees): encoder position ``y_k`` [m], reference ``r, r', r''`` at ``t_k``
@@ -31,6 +33,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from servogantry.controllers import PID
+from servogantry.controllers.filters import pack_filters
 from servogantry.controllers.velocity import VELOCITY_STATE_SIZE
 from servogantry.envs.config import EnvConfig
 from servogantry.envs.kernel import (
@@ -41,9 +44,16 @@ from servogantry.envs.kernel import (
     step_stages,
     step_stages_parallel,
 )
+from servogantry.envs.kernel_extended import (
+    sense_first_extended,
+    step_extended_stages,
+    step_extended_stages_parallel,
+)
 from servogantry.models.base import ParameterError
+from servogantry.models.flexible_plant import EXT_WORK_ROWS
 from servogantry.models.plant import METHODS, N_STATES, WORK_ROWS, is_lugre_with_sines
 from servogantry.simulation.engine import check_work, prepare_axis, simulate
+from servogantry.simulation.engine.extended import prepare_extended
 from servogantry.simulation.metrics import (
     ACCUMULATOR_SIZE,
     finish_metrics,
@@ -121,18 +131,19 @@ class StageBank:
         self, config: EnvConfig, scenario: Scenario, num: int,
         reference: np.ndarray | None = None, randomize: dict | None = None,
     ) -> None:  # fmt: skip
-        if not scenario.dynamics.is_rigid or scenario.command_filters:
-            raise ParameterError(
-                f"scenario {scenario.name!r}: the environments run the rigid stage without "
-                "command filters (dynamics and command_filters are not supported yet)"
-            )
         self.config = config
         self.scenario = scenario
         self.num = num
         self.keep_log = reference is not None  # a gantry axis: the contour needs the samples
         # a gantry axis starts on the path (as simulate_gantry), a single axis at 0 (as simulate)
         self.x0 = float(reference[0, 0]) if reference is not None else 0.0
-        self._kernel = step_stages_parallel if num >= PARALLEL_FROM else step_stages
+        # flexible dynamics or command filters: the simulator's extended path
+        self.extended = not scenario.dynamics.is_rigid or bool(scenario.command_filters)
+        parallel = num >= PARALLEL_FROM
+        if self.extended:
+            self._kernel = step_extended_stages_parallel if parallel else step_extended_stages
+        else:
+            self._kernel = step_stages_parallel if parallel else step_stages
         self.Ts = scenario.Ts
         duration = config.duration or scenario.duration
         self.n = max(1, round(duration / self.Ts))
@@ -203,7 +214,9 @@ class StageBank:
         self.STATUS = np.zeros(N, dtype=np.int64)
         self.DONE = np.zeros(N, dtype=np.int64)
         self.EVALS = np.zeros((N, 1), dtype=np.int64)
-        self.LOG = np.zeros((N, n if self.config.record or self.keep_log else 0, 4))
+        self.LOG = np.zeros((N, n if self.config.record or self.keep_log else 0, 5))
+        if self.extended:
+            self._allocate_extended(run)
         self.WEIGHTS = np.zeros(3)
         self.OBS_FLAGS = np.array(
             [self.config.observe_velocity, self.config.observe_state], dtype=np.int64
@@ -213,6 +226,21 @@ class StageBank:
         self.REWARD = np.zeros(N)
         self.seeds = np.zeros(N, dtype=np.int64)
         self.parameters: list[dict] = [{} for _ in range(N)]
+
+    def _allocate_extended(self, run) -> None:
+        """The extended path's arrays (its state replaces ``X``)."""
+        N, sc = self.num, self.scenario
+        self.ffp, self.ffs0 = pack_filters(list(sc.command_filters), self.Ts)
+        xp, _, wi, _ = prepare_extended(run, self.Ts, sc.dynamics)
+        self.X = np.zeros((N, run.x.size))
+        self.XP = np.zeros((N, xp.size))
+        self.XV = np.zeros((N, 3))
+        self.HIST = np.zeros((N, self.n + 1))
+        self.FFP = np.tile(self.ffp, (N, 1))
+        self.FFS = np.tile(self.ffs0, (N, 1))
+        self.WI = np.full(N, wi, dtype=np.int64)
+        self.U_LAW = np.zeros(N)
+        self.WORK = np.zeros((N, EXT_WORK_ROWS, run.x.size))
 
     def draw(self, rng: np.random.Generator) -> tuple[Scenario, dict]:
         """A scenario with this bank's randomised values drawn, and the values."""
@@ -238,6 +266,11 @@ class StageBank:
         ap, fp, dp = run.plant_arrays()
         if (ap.size, fp.size, dp.size, run.cp.size, run.cs.size) != self.widths:
             raise ParameterError("randomize: a draw changed the friction or disturbance model")
+        if self.extended:
+            xp, substeps, _, u_law = prepare_extended(run, self.Ts, sc.dynamics)
+            self.XP[i], self.U_LAW[i], self.SUBSTEPS[i] = xp, u_law, substeps
+            self.FFS[i] = self.ffs0
+            self.HIST[i] = 0.0
         self.X[i] = run.x
         self.AP[i], self.FP[i], self.DP[i] = ap, fp, dp
         if self.NOISE.shape[0] > 1:
@@ -249,7 +282,8 @@ class StageBank:
         self.VSTATE[i] = 0.0
         self.SIG[i] = 0.0
         self.METHOD[i] = METHODS[run.integrator.method]
-        self.SUBSTEPS[i] = run.substeps
+        if not self.extended:
+            self.SUBSTEPS[i] = run.substeps
         self.MAX_RATE[i] = run.integrator.max_rate_step
         self.LUGRE_SINES[i] = is_lugre_with_sines.py_func(fp, dp)
         self.ACTION[i] = 0.0
@@ -260,10 +294,14 @@ class StageBank:
         self.EVALS[i] = 0
         self.seeds[i] = seed
         self.parameters[i] = {"values": values, "sensor_seed": seed, "scenario": sc}
-        sense_first(
-            i, self.Ts, self.X, self.AP, self.FP, self.DP, self.reference, self.NOISE, self.Q,
-            self.DELAY, self.NDELAY, self.VP, self.VSTATE, self.Y, self.V,
-        )  # fmt: skip
+        if self.extended:
+            sense_first_extended(i, self.X, self.XP, self.XV, self.NOISE, self.Q, self.DELAY,
+                                 self.NDELAY, self.VP, self.VSTATE, self.Y, self.V)  # fmt: skip
+        else:
+            sense_first(
+                i, self.Ts, self.X, self.AP, self.FP, self.DP, self.reference, self.NOISE,
+                self.Q, self.DELAY, self.NDELAY, self.VP, self.VSTATE, self.Y, self.V,
+            )  # fmt: skip
         self.observe(i)
 
     # -- stepping ---------------------------------------------------------------------
@@ -282,6 +320,18 @@ class StageBank:
         but those ``skip`` marks; then :attr:`OBS` and :attr:`REWARD` hold the result."""
         self.ACTION[:] = actions
         self.SKIP[:] = False if skip is None else skip
+        if self.extended:
+            self._kernel(
+                self.config.decimation, self.n, self.Ts, self.X, self.AP, self.FP, self.DP,
+                self.XP, self.XV, self.reference, self.REF_ROW, self.NOISE, self.Q, self.DELAY,
+                self.NDELAY, self.KIND, self.CP, self.CS, self.WI, self.U_LAW, self.FFP,
+                self.FFS, self.VP, self.VSTATE, self.SIG, self.HIST, self.WORK, self.METHOD,
+                self.SUBSTEPS, self.MAX_RATE, self.POS_LIMIT, self.RESIDUAL, self.ACTION,
+                self.Y, self.V, self.U_PREV, self.ACC, self.STEADY, self.SUMS, self.STATUS,
+                self.DONE, self.EVALS, self.LOG, self.WEIGHTS, self.OBS_FLAGS, self.SKIP,
+                self.OBS, self.REWARD,
+            )  # fmt: skip
+            return
         self._kernel(
             self.config.decimation, self.n, self.Ts, self.X, self.AP, self.FP, self.DP,
             self.reference, self.REF_ROW, self.NOISE, self.Q, self.DELAY, self.NDELAY,

@@ -90,6 +90,11 @@ class GantryEnv(gym.Env):
         config, sc = load_config(scenario, options)
         if not sc.is_gantry:
             raise ParameterError(f"scenario {sc.name!r} has one axis: use servogantry/Axis-v0")
+        if not sc.dynamics.is_rigid or sc.command_filters:
+            raise ParameterError(
+                f"scenario {sc.name!r}: the gantry's axes are rigid, without command filters "
+                "(as simulate_gantry runs them)"
+            )
         if sc.coupling.active:
             raise ParameterError(
                 f"scenario {sc.name!r}: a cross-coupled gantry is not supported by the "

@@ -100,16 +100,17 @@ def _step_stages(
     SKIP, OBS, REWARD,
 ):  # fmt: skip
     """Advance every running stage by ``decimation`` samples from its ``DONE[i]``
-    (module docstring).
+        (module docstring).
 
-    ``REF[REF_ROW[i]]`` is stage ``i``'s reference ``(n, 3)``; ``ACC[i]`` its episode
-    metrics (:func:`~servogantry.simulation.metrics.accumulate_metrics`); ``SUMS[i]``
-    the step's reward sums (reset here); ``LOG`` ``(N, n, 4)`` or ``(N, 0, 4)``:
-    ``[u, x1, x2, z]`` at each sample when it has rows. A stage stops with a
-    ``Status`` code in ``STATUS[i]`` and its samples done in ``DONE[i]``. Then the
-    step's reward ``REWARD[i]`` (:func:`reward`, ``WEIGHTS``) and the next
-    observation ``OBS[i]`` (:func:`observe`, ``OBS_FLAGS``); stages with ``SKIP[i]``
-    are left as they are (just reset by the caller).
+        ``REF[REF_ROW[i]]`` is stage ``i``'s reference ``(n, 3)``; ``ACC[i]`` its episode
+        metrics (:func:`~servogantry.simulation.metrics.accumulate_metrics`); ``SUMS[i]``
+        the step's reward sums (reset here); ``LOG`` ``(N, n, 4)`` or ``(N, 0, 4)``:
+        ``[u, x1, x2, z, u]`` at each sample when it has rows (the last: the law's command,
+    as the extended step logs it). A stage stops with a
+        ``Status`` code in ``STATUS[i]`` and its samples done in ``DONE[i]``. Then the
+        step's reward ``REWARD[i]`` (:func:`reward`, ``WEIGHTS``) and the next
+        observation ``OBS[i]`` (:func:`observe`, ``OBS_FLAGS``); stages with ``SKIP[i]``
+        are left as they are (just reset by the caller).
     """
     for i in nb.prange(X.shape[0]):  # a plain range in the serial build
         SUMS[i, 0] = 0.0
@@ -149,6 +150,7 @@ def _step_stages(
                 LOG[i, k, 1] = x[0]
                 LOG[i, k, 2] = x[1]
                 LOG[i, k, 3] = x[2]
+                LOG[i, k, 4] = u
             empty = LOG[i, :0]
             ap, fp, dp = AP[i], FP[i], DP[i]
             if LUGRE_SINES[i] and METHOD[i] == DP5:

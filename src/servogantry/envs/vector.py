@@ -88,8 +88,7 @@ class AxisVectorEnv(gym.vector.VectorEnv):
         b = self.bank
         b.step(a, skip=restart)
         b.REWARD[restart] = 0.0
-        terminated = b.STATUS != 0
-        truncated = (b.n <= b.DONE) & ~terminated
+        terminated, truncated = b.terminated(), b.truncated()
         terminated[restart] = False
         truncated[restart] = False
         self._ended = terminated | truncated

@@ -47,7 +47,7 @@ CLOSED_LOOP = 0
 
 
 @nb.njit(**INLINE)
-def _sense(k, x, xp, xv, noise, q, delay_buf, vp, vstate):
+def sense_extended(k, x, xp, xv, noise, q, delay_buf, vp, vstate):
     """Encoder sample and velocity estimate at ``t_k``; ``xv`` gets the encoder
     point's position and velocity and the bristle deflection (the logged state)."""
     yt, vt = encoder_point(x, xp)
@@ -59,7 +59,7 @@ def _sense(k, x, xp, xv, noise, q, delay_buf, vp, vstate):
 
 
 @nb.njit(**INLINE)
-def _log_and_advance(k, Ts, x, xv, u, y, v_est, ap, fp, dp, xp, ref, hist, linear, method,
+def log_and_advance(k, Ts, x, xv, u, y, v_est, ap, fp, dp, xp, ref, hist, linear, method,
                      substeps, max_rate_step, position_limit, log, counters, work):  # fmt: skip
     """Log row ``k`` (state at ``t_k``), then one period of the plant; returns a
     ``Status`` code (1 diverged, 2 beyond the position limit)."""
@@ -89,7 +89,7 @@ def _run_extended(
     work = np.empty((EXT_WORK_ROWS, x.shape[0]))
     xv = np.empty(3)
     for k in range(k0, k1):
-        y, v_est = _sense(k, x, xp, xv, noise, q, delay_buf, vp, vstate)
+        y, v_est = sense_extended(k, x, xp, xv, noise, q, delay_buf, vp, vstate)
         if mode == CLOSED_LOOP:
             r = excitation[k] if excitation.shape[0] > 0 else 0.0
             lo, hi = set_window(cs, window_index, ffp, ffs, u_law, r)
@@ -102,7 +102,7 @@ def _run_extended(
             hist[k] = ap[3] * u
         else:
             u = hist[k] / ap[3]
-        code = _log_and_advance(k, Ts, x, xv, u, y, v_est, ap, fp, dp, xp, ref, hist,
+        code = log_and_advance(k, Ts, x, xv, u, y, v_est, ap, fp, dp, xp, ref, hist,
                                 mode != CLOSED_LOOP, method, substeps, max_rate_step,
                                 position_limit, log, counters, work)  # fmt: skip
         if code != 0:
@@ -121,7 +121,7 @@ def _run_extended_custom(
     work = np.empty((EXT_WORK_ROWS, x.shape[0]))
     xv = np.empty(3)
     for k in range(k0, k1):
-        y, v_est = _sense(k, x, xp, xv, noise, q, delay_buf, vp, vstate)
+        y, v_est = sense_extended(k, x, xp, xv, noise, q, delay_buf, vp, vstate)
         r = excitation[k] if excitation.shape[0] > 0 else 0.0
         lo, hi = set_window(cs, -1, ffp, ffs, ap[4], r)
         c = step(cp, cs, y, v_est, k * Ts, ref[k], log[k, N_CORE:])
@@ -131,7 +131,7 @@ def _run_extended_custom(
             return k - k0, 4
         u = shape_command(c, lo, hi, ffp, ffs, r, ap[4])
         hist[k] = ap[3] * u
-        code = _log_and_advance(k, Ts, x, xv, u, y, v_est, ap, fp, dp, xp, ref, hist, False,
+        code = log_and_advance(k, Ts, x, xv, u, y, v_est, ap, fp, dp, xp, ref, hist, False,
                                 method, substeps, max_rate_step, position_limit, log,
                                 counters, work)  # fmt: skip
         if code != 0:
@@ -209,25 +209,34 @@ def initial_extended_state(dyn: Dynamics, initial_state) -> np.ndarray:
     return x
 
 
-def extended_span(run, Ts, dyn, ffp, ffs, exc, mode, force_table, position_limit, command_limit):
-    """``run_span(k0, k1)`` of this path for the prepared axis ``run``
-    (:func:`~servogantry.simulation.engine.axis_run.prepare_axis`); the state
-    ``run.x`` becomes the extended one."""
-    n = run.times.size
+def prepare_extended(run, Ts: float, dyn: Dynamics) -> tuple[np.ndarray, int, int, float]:
+    """The prepared axis ``run`` (:func:`~servogantry.simulation.engine.axis_run.prepare_axis`)
+    made ready for this path: ``run.x`` the extended state and ``run.substeps`` those the
+    added dynamics need; returns ``(plant parameters xp, sub-steps, the law's window
+    index or -1, the window's bound u_law [V])``."""
     xp = dyn.to_array(Ts)
-    x = initial_extended_state(dyn, run.initial_state)
-    run.x = x
+    run.x = initial_extended_state(dyn, run.initial_state)
     substeps = extended_substeps(dyn, run.integrator, Ts, run.substeps)
     if dyn.two_mass is not None:  # the sticking bristle mode acts on the motor mass alone
         motor = run.axis.replace(M=dyn.two_mass.motor_mass)
         substeps = max(substeps, minimum_substeps(run.integrator, motor, run.friction, Ts))
     run.substeps = substeps
+    wi = run.compiled.window_index if run.compiled is not None else -1
+    u_law = float(run.cs[wi + 1]) if wi >= 0 else float(run.axis.u_max)
+    return xp, substeps, wi, u_law
+
+
+def extended_span(run, Ts, dyn, ffp, ffs, exc, mode, force_table, position_limit, command_limit):
+    """``run_span(k0, k1)`` of this path for the prepared axis ``run``
+    (:func:`~servogantry.simulation.engine.axis_run.prepare_axis`); the state
+    ``run.x`` becomes the extended one."""
+    n = run.times.size
+    xp, substeps, wi, u_law = prepare_extended(run, Ts, dyn)
+    x = run.x
     ap, fp, dp = run.plant_arrays()
     hist = np.zeros(n + 1) if force_table is None else force_table
     q = run.sensor.resolution
     max_rate = run.integrator.max_rate_step
-    wi = run.compiled.window_index if run.compiled is not None else -1
-    u_law = float(run.cs[wi + 1]) if wi >= 0 else float(ap[4])
     if run.kind == CUSTOM_KIND:
 
         def span(k0, k1):
