@@ -121,8 +121,6 @@ def run_pid_loop(port: int, scenario, n: int, rate: float):
     """The scenario's PID in a :class:`RealtimeLoop` against the stage on ``port``
     (loopback) for ``n`` releases at ``rate`` [Hz], limits no stall of a shared core
     reaches first (5 mm following error, 0.2 s stale); BYE at the end."""
-    import gc
-
     import numpy as np
 
     from servogantry.realtime import RealtimeLoop, Supervisor, SupervisorConfig, UdpHardware
@@ -135,15 +133,8 @@ def run_pid_loop(port: int, scenario, n: int, rate: float):
     loop = RealtimeLoop(hw, compile_for(scenario, "pid", T), Supervisor(cfg, T, scenario.axis),
                         scenario.trajectory.sample(np.arange(n) * T), rate,
                         log=MemorySink())  # fmt: skip
-    # The loop collects garbage (GIL held) just before it starts; late in a long test session
-    # the heap is large and that collection can outlast the stage's session timeout, which a
-    # stage in a thread of this process then spends without the GIL. Collected and frozen
-    # here, before the session opens, the loop's collection sees only what is new.
-    gc.collect()
-    gc.freeze()
     hw.open()
     try:
         return loop.run()
     finally:
         hw.close()  # BYE
-        gc.unfreeze()

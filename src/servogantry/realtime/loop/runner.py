@@ -269,7 +269,10 @@ class RealtimeLoop:
         gc_enabled = gc.isenabled()
         if realtime:
             sys.setswitchinterval(self.switch_interval)
-            gc.collect()
+            # no collector pause in the loop: the heap as it is set aside (gc.freeze, cheap),
+            # not collected (gc.collect holds the GIL for a time that grows with the heap, and
+            # the hardware's session is open: a large heap outlasted a stage's 1-s timeout)
+            gc.freeze()
             gc.disable()
         try:
             stats = self._run(hw, realtime, writer)
@@ -279,6 +282,7 @@ class RealtimeLoop:
             finally:
                 if realtime:
                     sys.setswitchinterval(old_switch)
+                    gc.unfreeze()
                     if gc_enabled:
                         gc.enable()
                 if in_main:
