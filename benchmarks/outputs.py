@@ -19,8 +19,9 @@ line with
   other work on the machine held the cores),
 - ``load_before``, ``load_after``: the 1-minute load average around the
   measurement (the machine is shared: a write time means little without it),
-- ``bytes``: the folder's total size (target <= 25 MB = 25e6 bytes for the
-  default run), ``files``: each file's size.
+- ``bytes``: the folder's total size, ``trace_bytes``: the traces' (target <= 8.5 MB
+  = 8.5e6 bytes times the number of controllers, at full resolution),
+  ``trace_budget_used``: ``trace_bytes`` over that budget, ``files``: each file's size.
 """
 
 from __future__ import annotations
@@ -80,6 +81,7 @@ def main() -> None:
         )  # fmt: skip
         runs.append(json.loads(done.stdout.strip().splitlines()[-1]))
     files = runs[-1]["files"]
+    traces = sum(size for name, size in files.items() if name.startswith("traces/"))
     print(json.dumps({
         "scenario": runs[-1]["scenario"], "controllers": runs[-1]["controllers"],
         "traces": args.traces, "repeat": args.repeat,
@@ -88,7 +90,9 @@ def main() -> None:
         "write_s_all": [round(r["write_s"], 3) for r in runs],
         "write_cpu_s": round(min(r["write_cpu_s"] for r in runs), 3),
         "load_before": round(load_before, 2), "load_after": round(os.getloadavg()[0], 2),
-        "bytes": sum(files.values()), "files": files,
+        "bytes": sum(files.values()), "trace_bytes": traces,
+        "trace_budget_used": round(traces / (8.5e6 * len(runs[-1]["controllers"])), 4),
+        "files": files,
     }))  # fmt: skip
 
 

@@ -90,8 +90,8 @@ def _curve(steps, returns, seed):
     fig = new_figure(6.4, 3.6)
     ax = fig.add_subplot()
     ax.plot(steps, returns, marker="o", lw=1)
-    ax.set_xlabel("training steps [1] (actions at 1 kHz)")
-    ax.set_ylabel("episode return [1]")
+    ax.set_xlabel("training steps [-] (actions at 1 kHz)")
+    ax.set_ylabel("episode return [-]")
     ax.set_title(f"SAC residual on the PID, scenario sine, seed {seed}: "
                  "-(RMS e / e_PID)^2 - 0.1 TV u / TV_budget", fontsize=8)  # fmt: skip
     fig.tight_layout()

@@ -11,17 +11,21 @@ Checks on the sources only (the build itself is the CI step
 - ``mkdocs.yml`` needs no network (no remote fonts, inventories or plugins
   that fetch), builds into a folder git ignores, and lists every page;
 - CI installs the docs extra and runs the strict build; the README says how
-  to build and serve the site.
+  to build and serve the site;
+- wide tables and code stay in the content column: the theme's stylesheet
+  has the rules (the site adds no stylesheet of its own).
 """
 
 from __future__ import annotations
 
 import importlib.util
+import re
 import shutil
 import subprocess
 import sys
 from pathlib import Path
 
+import pytest
 import yaml
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -157,3 +161,31 @@ def test_ci_builds_the_docs_strictly():
         assert f'"{package}' in pyproject, package
     readme = (ROOT / "README.md").read_text()
     assert 'pip install -e ".[docs]"' in readme and "mkdocs serve" in readme
+
+
+def test_wide_tables_and_code_stay_in_the_content_column():
+    """The theme's own stylesheet keeps wide content in the column, so the site adds none:
+    a wide table scrolls in its own box (the wrapper the theme's script puts around it, or
+    the table itself without the script), a long code line scrolls in its block, long
+    inline code and links wrap, a figure shrinks to the column. Measured on the built site
+    at 320 to 1600 px wide: nothing of a page reaches past the column outside such a box.
+    A theme upgrade that drops one of these rules fails here."""
+    material = pytest.importorskip("material")
+    sheets = Path(material.__file__).parent / "templates" / "assets" / "stylesheets"
+    css = "".join(p.read_text() for p in sheets.glob("main.*.min.css"))
+    css = re.sub(r"\s*([{};:,>])\s*", r"\1", css)  # minified or not
+    rules = {
+        "table wrapper scrolls": r"\.md-typeset__scrollwrap\{[^}]*overflow-x:auto",
+        "table scrolls": (
+            r"\.md-typeset table:not\(\[class\]\)\{[^}]*max-width:100%;[^}]*overflow:auto"
+        ),
+        "code block scrolls": r"\.md-typeset pre>code\{[^}]*overflow:auto",
+        "inline code wraps": r"\.md-typeset code\{[^}]*word-break:break-word",
+        "text wraps": r"\.md-typeset\{[^}]*overflow-wrap:break-word",
+        "figures shrink": r"\.md-typeset img,[^{]*\{[^}]*max-width:100%",
+    }
+    missing = [what for what, rule in rules.items() if not re.search(rule, css)]
+    assert css and not missing, f"the theme's stylesheet no longer has: {missing}"
+    # the rules apply to tables without a class: no page writes its own table or <pre>
+    raw = [p.name for p in _pages() if re.search(r"<(table|pre)\b", p.read_text())]
+    assert not raw, f"raw HTML tables or <pre> (not covered by the theme's rules): {raw}"

@@ -58,8 +58,9 @@ def table(doc: dict, infeasible: frozenset = frozenset()) -> list[str]:
     """The metrics table; a controller of ``infeasible`` (no stored gains within the tuner's
     limits: its row is the tuner's best attempt) is marked."""
     rows = [
-        "| controller | RMS e [µm] | max abs e [µm] | steady RMS e [µm] | RMS u [V] | TV u [V/s] |",
-        "|---|---|---|---|---|---|",
+        "| controller | RMS e [µm] | max abs e [µm] | steady RMS e [µm] | RMS u [V] | TV u [V/s] "
+        "| status |",
+        "|---|---|---|---|---|---|---|",
     ]
     for run in doc["runs"]:
         m = run["metrics"]
@@ -69,9 +70,22 @@ def table(doc: dict, infeasible: frozenset = frozenset()) -> list[str]:
         rows.append(
             f"| {label} | {m['rms_error'] * 1e6:.4f} | {m['max_error'] * 1e6:.3f} "
             f"| {m['rms_error_steady'] * 1e6:.4f} | {m['rms_u']:.4f} "
-            f"| {m['u_total_variation_per_s']:.1f} |"
+            f"| {m['u_total_variation_per_s']:.1f} | {run['status']} |"
         )
     return rows
+
+
+def status_lines(doc: dict) -> list[str]:
+    """The verdict, then why each run that is not OK is not."""
+    lines = [f"Verdict: {doc['verdict']['text']}.", ""]
+    bad = [r for r in doc["runs"] if r["status"] != "OK"]
+    if bad:
+        lines += [
+            *(f"- {r['controller']}{' (' + r['axis'] + ')' if doc.get('gantry') else ''}: "
+              f"{r['status']}: {r['message']}" for r in bad),
+            "",
+        ]  # fmt: skip
+    return lines
 
 
 def frontier_section(work: Path, figures: Path) -> list[str]:
@@ -117,11 +131,13 @@ def main() -> None:
     ]
     for scenario in SCENARIOS:
         out = args.work / scenario
-        subprocess.run(
+        done = subprocess.run(
             ["servogantry", "run", scenario, "--protocol", "both", "--out", str(out)],
-            check=True,
+            check=False,
             stdout=subprocess.DEVNULL,
         )
+        if done.returncode not in (0, 3):  # 3: a run finished but saturated or unstable
+            raise SystemExit(f"servogantry run {scenario} failed (exit {done.returncode})")
         lines += [f"## `{scenario}`", ""]
         for protocol in ("bandwidth", "activity"):  # figures of an older layout
             for stale in figures.glob(f"{scenario}-{protocol}-*.png"):
@@ -134,7 +150,8 @@ def main() -> None:
                 name for name, entry in (stored.controllers.items() if stored else ())
                 if not entry.feasible
             )  # fmt: skip
-            lines += [f"### {PROTOCOL_TITLE[protocol]}", "", *table(doc, infeasible), ""]
+            lines += [f"### {PROTOCOL_TITLE[protocol]}", "", *table(doc, infeasible), "",
+                      *status_lines(doc)]  # fmt: skip
             if doc["gantry"]:
                 lines += ["Contour error:", "", *contour_table(doc), ""]
             for name in FIGURES:

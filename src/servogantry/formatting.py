@@ -36,9 +36,8 @@ def engineering(value: float | None, unit: str = "", digits: int = 4) -> str:
     :data:`NO_PREFIX` (dB, %, degrees, none) are printed in plain fixed or
     scientific notation instead.
     """
-    if value is None or (isinstance(value, float) and math.isnan(value)):
+    if value is None or math.isnan(value := float(value)):
         return "n/a"
-    value = float(value)
     tail = f" {unit}" if unit else ""
     if math.isinf(value):
         return f"{'-' if value < 0 else ''}inf{tail}"

@@ -30,7 +30,7 @@ from servogantry.simulation.metrics import METRIC_NAMES
 from servogantry.simulation.scenario import BUILTIN_SCENARIOS, load_scenario
 
 METRIC_KEYS = set(METRIC_NAMES)
-DEFAULT_CONTROLLERS = ["pid", "smc", "asmc"]
+DEFAULT_CONTROLLERS = ["pid", "smc", "asmc", "asmc-integral"]
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 
 # 0.5 s at 10 kHz keeps each run well under a second once the kernels are cached
@@ -97,7 +97,7 @@ def test_run_metrics_json_schema(tiny_run):
     assert result.exit_code == 0, result.output
     doc = _metrics(out)
     Draft202012Validator(_schema()).validate(doc)  # the documented, shipped schema
-    assert doc["schema_version"] == 2
+    assert doc["schema_version"] == 3
     assert doc["scenario"]["name"] == "tiny"
     assert len(doc["scenario"]["sha256"]) == 64
     assert doc["units"]["rms_error"] == "m" and doc["units"]["u_total_variation_per_s"] == "V/s"
@@ -333,13 +333,16 @@ def test_show_scenario_unknown_name_exits_2(runner):
 
 
 @pytest.mark.slow
-def test_default_run_sine_three_controllers(runner, tmp_path):
+def test_default_run_sine_four_controllers(runner, tmp_path):
     result = runner.invoke(app, ["run", "--out", str(tmp_path)])
     assert result.exit_code == 0, result.output
     doc = _metrics(tmp_path)
-    # the budget: the default run writes at most 25 MB
+    # the budget grows with the controllers: full-resolution traces take at most 8.5 MB each
+    # on average, and the rest (figures, report, metrics) stays small
+    traces = sum(p.stat().st_size for p in (tmp_path / "traces").iterdir())
     size = sum(p.stat().st_size for p in tmp_path.rglob("*") if p.is_file())
-    assert size <= 25e6, size
+    assert traces <= 8.5e6 * len(DEFAULT_CONTROLLERS), traces
+    assert size - traces <= 2e6, size - traces
     names = {str(p.relative_to(tmp_path)) for p in tmp_path.rglob("*") if p.is_file()}
     expected = {".servogantry-run", "metrics.json", "report.html",
                 *(f"traces/{n}.parquet" for n in DEFAULT_CONTROLLERS),
@@ -357,6 +360,14 @@ def test_default_run_sine_three_controllers(runner, tmp_path):
     # below SMC, so this only fails on a real regression, not on small tuning changes
     rms = {name: m["rms_error"] for name, m in metrics.items()}
     assert rms["asmc"] < 0.5 * min(rms["pid"], rms["smc"]), rms
+    # every run OK, and the verdict names the lowest steady error among them
+    assert {run["status"] for run in doc["runs"]} == {"OK"}
+    steady = {name: m["rms_error_steady"] for name, m in metrics.items()}
+    best, second = sorted(steady, key=steady.get)[:2]
+    verdict = doc["verdict"]
+    assert (verdict["winner"], verdict["runner_up"]) == (best, second)
+    assert verdict["ratio"] == pytest.approx(steady[second] / steady[best], rel=1e-12)
+    assert f"verdict: {best} wins" in " ".join(result.output.split())
 
 
 # --- papercuts ----------------------------------------------------------------------------------

@@ -9,7 +9,7 @@ import shlex
 
 import pandas as pd
 import pytest
-from text import flat
+from text import YAML_ALIAS_BOMB, flat
 
 from servogantry.cli.main import app
 from servogantry.comparison.frontier import COLUMNS, at_bandwidth
@@ -40,11 +40,16 @@ def test_tune_states_its_budget_and_keeps_to_it(tuned):
     result, out = tuned
     assert result.exit_code == 0, result.output
     stated = int(re.search(r"at most (\d+) simulations in all", flat(result.output))[1])
-    assert stated == 1 + 5 * 1 + 5 * 4 == total_evaluations("pid", 5) + total_evaluations(
+    # each controller tuned as itself, one variant each (asmc: the paper's law)
+    assert stated == 1 + 5 * 1 + 5 * 1 == total_evaluations("pid", 5) + total_evaluations(
         "asmc", 5) - 1  # fmt: skip
     spent = int(re.search(r"(\d+) simulations; budget", flat(result.output))[1])
     gains = read_gains_file(out)
     assert spent == 1 + sum(c.evaluations for c in gains.controllers.values()) <= stated
+    # every tuned run is judged, printed and recorded
+    assert {c.status for c in gains.controllers.values()} == {"OK"}
+    assert flat(result.output).count(", OK;") == 2 and "warning" not in result.output
+    assert "surface" not in gains.gains("asmc") and "compensation" not in gains.gains("asmc")
 
 
 def test_the_command_tune_suggests_works(runner, tuned, tmp_path):
@@ -159,3 +164,80 @@ def test_frontier_bad_bandwidths_are_refused(runner, mine, tmp_path):
     assert result.exit_code == 2 and "(0, 2000] Hz" in flat(result.output)
     gantry = runner.invoke(app, ["frontier", "circle", "--out", str(tmp_path / "g")])
     assert gantry.exit_code == 2 and "gantry" in flat(gantry.output)
+
+
+def _write(tmp_path, name: str, text: str):
+    path = tmp_path / name
+    path.write_text(text)
+    return path
+
+
+@pytest.mark.parametrize(
+    ("stage", "message"),
+    [("axis: {M: 1.0e-6}\n", r"63\d{3} plant sub-steps per sample.*axis\.M = 1e-06 kg.*--max-work"),
+     ("axis: {M: 1.0e6}\n", r"reference design .* is UNSTABLE.*axis\.M = 1e\+06 kg"),
+     ("axis: {u_max: 1.0e-6}\n", r"reference design .* is UNSTABLE.*axis\.u_max = 1e-06 V")],
+)  # fmt: skip
+def test_tune_refuses_a_stage_it_cannot_tune(runner, tmp_path, stage, message):
+    """A stage whose simulations would take hours (it ran for hours), or that the
+    reference design cannot drive (a ZeroDivisionError): exit 2, a clear message."""
+    path = _write(tmp_path, "extreme.yaml", MINE.replace("axis: {M: 1.4}\n", stage))
+    result = runner.invoke(app, ["tune", str(path), "--controllers", "pid,asmc",
+                                 "--out", str(tmp_path / "t.yaml")])  # fmt: skip
+    assert result.exit_code == 2, result.output
+    assert re.search(message, flat(result.output)), result.output
+    assert result.exception is None or isinstance(result.exception, SystemExit)
+    assert not (tmp_path / "t.yaml").exists()
+
+
+def test_tune_refuses_a_gantry_scenario(runner, tmp_path):
+    result = runner.invoke(app, ["tune", "circle"])
+    assert result.exit_code == 2
+    text = flat(result.output)
+    assert "gantry scenario" in text and "single-axis" in text and "sine's stored gains" in text
+
+
+def test_tune_max_work_must_be_positive(runner, mine):
+    result = runner.invoke(app, ["tune", str(mine), "--max-work", "-1"])
+    assert result.exit_code == 2 and "--max-work = -1.0: must be a finite number > 0" in flat(
+        result.output)  # fmt: skip
+
+
+def test_a_tuned_controller_that_is_not_ok_is_a_warning_and_exit_3(runner, tmp_path):
+    """A mode of tiny modal mass: every run stops at the position limit (it was a
+    KeyError). The status is printed, recorded (JSON too, with its inf) and exit 3."""
+    stage = MINE + "dynamics:\n  modes: [{frequency_hz: 300.0, modal_mass: 1.0e-9}]\n"
+    path = _write(tmp_path, "tiny-mode.yaml", stage)
+    out = tmp_path / "tuned.json"
+    result = runner.invoke(app, ["tune", str(path), "--controller", "pid",
+                                 "--max-evaluations", "2", "--out", str(out)])  # fmt: skip
+    assert result.exit_code == 3, result.output
+    text = flat(result.output)
+    assert "warning: pid: the tuned run is POSITION_LIMIT, so not feasible" in text
+    assert "position limit 1 m reached" in text and "not OK: pid: POSITION_LIMIT" in text
+    entry = read_gains_file(out).controllers["pid"]
+    assert (entry.status, entry.feasible) == ("POSITION_LIMIT", False)
+    assert entry.metrics["rms_error"] == float("inf") and "position limit" in entry.reasons[0]
+
+
+@pytest.mark.parametrize(
+    ("data", "message"),
+    [(YAML_ALIAS_BOMB.encode(), "aliases (*name) expand to more than 50000 values"),
+     (b"format: !!python/object:os.system {}\n", "could not determine a constructor"),
+     (b"format: servogantry-gains\nversion: 1\nscenario: {name: \xff}\n", "not UTF-8 text"),
+     (None, "controllers.pid.evaluations = 'abc': must be a whole number >= 0"),
+     (None, "controllers.pid.feasible = 'maybe': must be true or false")],
+)  # fmt: skip
+def test_run_with_a_bad_gains_file_is_a_clear_error(runner, tuned, tmp_path, data, message):
+    _, good = tuned
+    if data is None:  # a field of the tune output spoilt
+        field = "evaluations: abc" if "evaluations" in message else "feasible: maybe"
+        key = field.split(":")[0]
+        data = re.sub(rf"{key}: \S+", field, good.read_text(), count=1).encode()
+    path = tmp_path / "bad.yaml"
+    path.write_bytes(data)
+    result = runner.invoke(app, ["run", "sine", "--controllers", "pid", "--gains", str(path),
+                                 "--no-figures", "--out", str(tmp_path / "o")])  # fmt: skip
+    assert result.exit_code == 2, result.output
+    assert "error: --gains: gains file" in flat(result.output)
+    assert message in flat(result.output) and "Traceback" not in result.output

@@ -28,6 +28,8 @@ from servogantry.simulation import BUILTIN_SCENARIOS, Hold, simulate
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 PLANT_COLUMNS = ["frequency_hz", "plant_magnitude", "plant_phase_deg", "coherence"]
 LOOP_COLUMNS = ["open_loop_magnitude", "open_loop_phase_deg", "sensitivity_magnitude"]
+#: With the encoder's step known (a scenario's sensor, or --resolution with --data).
+FLAG_COLUMNS = ["quantisation_limited"]
 MARGINS = [
     "gain_margin_db",
     "phase_margin_deg",
@@ -48,7 +50,8 @@ def test_loop_outputs(pid_run):
     result, out = pid_run
     assert result.exit_code == 0, result.output
     table = pd.read_csv(out / "frf.csv")
-    assert list(table.columns) == PLANT_COLUMNS + LOOP_COLUMNS
+    assert list(table.columns) == PLANT_COLUMNS + LOOP_COLUMNS + FLAG_COLUMNS
+    assert set(table["quantisation_limited"]) <= {0, 1}
     assert table["frequency_hz"].iloc[-1] >= 0.45 * 1e4 * (1 - 1e-9)
     assert (table["coherence"].between(0, 1)).all()
     summary = json.loads((out / "frf.json").read_text())
@@ -70,6 +73,9 @@ def test_loop_outputs(pid_run):
     ):
         assert key in summary
     assert summary["controller"] == "pid" and summary["regime"] == "sliding"
+    assert summary["loop_stable"] is True and summary["oscillation"]["unstable"] is False
+    # the sine PID is robust (Ms 0.9 dB, |GM| 19 dB): no margin warning
+    assert not any("sensitivity peak" in w or "gain margin" in w for w in summary["warnings"])
     assert (out / "bode.png").read_bytes()[:8] == PNG_MAGIC
     assert "phase margin" in flat(result.output)
 
@@ -78,7 +84,7 @@ def test_plant_only_without_a_controller(runner, tmp_path):
     out = tmp_path / "plant"
     result = runner.invoke(app, ["frf", "sine", "--out", str(out), "--no-figures"])
     assert result.exit_code == 0, result.output
-    assert list(pd.read_csv(out / "frf.csv").columns) == PLANT_COLUMNS
+    assert list(pd.read_csv(out / "frf.csv").columns) == PLANT_COLUMNS + FLAG_COLUMNS
     summary = json.loads((out / "frf.json").read_text())
     assert all(summary[k] is None for k in MARGINS)
     assert not (out / "bode.png").exists()
@@ -216,6 +222,7 @@ def test_bad_input_exits_2(runner, tmp_path):
         (["frf", "sine", "--amplitude", "8", "--f-max", "20", "--out", out], "--amplitude"),
         (["frf", "sine", "--data", "log.csv", "--out", out], "without a SCENARIO"),
         (["frf", "sine", "--columns", "time=t", "--out", out], "with --data"),
+        (["frf", "sine", "--resolution", "1e-7", "--out", out], "--resolution"),
     ]
     for args, text in cases:
         result = runner.invoke(app, args)
@@ -248,6 +255,9 @@ def test_a_log_whose_command_has_no_power_is_refused():
         frf_from_log(t, r, 1e-6 * r, r, period="a")
     with pytest.raises(ParameterError, match="transient_periods"):
         frf_from_log(t, r, 1e-6 * r, r, transient_periods=True)
+    for bad in (0.0, -1e-7, float("nan"), "1e-7"):
+        with pytest.raises(ParameterError, match=r"resolution \(--resolution\)"):
+            frf_from_log(t, r, 1e-6 * r, r, period=0.02, resolution=bad)
 
 
 def test_the_python_api_names_bad_arguments():
@@ -260,3 +270,40 @@ def test_the_python_api_names_bad_arguments():
         measure_frf("sine", None, 3)
     with pytest.raises(ParameterError, match="regime"):
         measure_frf("sine", None, {"regime": "fast"})
+
+
+def test_frf_reads_servogantry_s_own_csv_log(runner, tmp_path):
+    """``servogantry experiment``'s CSV (``# {json}`` first, then the header) through
+    ``frf --data``: the metadata line is not the header. Reference: the plant Y / U at the
+    experiment's tones from the file's numbers read with numpy (two lines skipped) and
+    averaged over the periods independently; tolerance 1e-9 relative (the same numbers)."""
+    from servogantry.identification import PlantExperiment, run_plant_experiment
+
+    experiment = PlantExperiment(f_min=2.0, f_max=40.0, n_tones=8, periods=3, fade_time=0.2,
+                                 Ts=5e-4)  # fmt: skip
+    path = run_plant_experiment(experiment).write(tmp_path / "plant.csv")
+    assert path.read_text().startswith("# {")
+    out = tmp_path / "frf"
+    result = runner.invoke(app, ["frf", "--data", str(path), "--period", "0.5",
+                                 "--transient-periods", "0", "--resolution", "1e-7",
+                                 "--out", str(out), "--no-figures"])  # fmt: skip
+    assert result.exit_code == 0, result.output
+    summary = json.loads((out / "frf.json").read_text())
+    assert summary["source"] == "plant.csv" and summary["periods"] == 3
+    assert summary["quantisation"]["resolution"] == 1e-7
+    table = pd.read_csv(out / "frf.csv")
+    assert list(table.columns) == PLANT_COLUMNS + FLAG_COLUMNS
+    raw = np.loadtxt(path, delimiter=",", skiprows=2)  # time, position, command
+    n = 1000  # 0.5 s at 2 kHz
+
+    def spectra(column: int) -> np.ndarray:
+        x = raw[: 3 * n, column].reshape(3, n)
+        slope = np.polyfit(np.arange(3), x.mean(axis=1), 1)[0] / n  # the trend, as documented
+        return np.fft.rfft(x - slope * np.arange(3 * n).reshape(3, n), axis=1).mean(axis=0)
+
+    Y, U = spectra(1), spectra(2)
+    for f_hz in (2.0, 8.0, 26.0, 40.0):
+        row = table.index[np.isclose(table["frequency_hz"], f_hz)]
+        assert row.size == 1, f_hz
+        k = round(f_hz * 0.5)
+        assert table["plant_magnitude"][row[0]] == pytest.approx(abs(Y[k] / U[k]), rel=1e-9)

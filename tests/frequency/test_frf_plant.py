@@ -51,7 +51,9 @@ def test_sliding_plant_of_the_sine_stage(delay):
     ref = _zoh(a.K_F * a.K_u, [a.M, a.C + fr.sigma2, a.K], res.frequencies_hz, sc.Ts, delay)
     mag, phase, coherence = _compare(res, ref, (20, 500))
     assert mag < 0.5 and phase < 2.0 and coherence > 0.99
-    assert res.context["regime"] == "sliding" and res.context["v0"] == pytest.approx(0.02)
+    # the default traverse: 20 vs = 0.02 m/s, raised by less than one encoder step per period
+    assert res.context["regime"] == "sliding"
+    assert 0.02 <= res.context["v0"] < 0.02 + sc.sensor.resolution / res.context["period"]
     assert res.context["checks"]["min_velocity"] > 0
     assert res.frequencies_hz[-1] >= 0.45 / sc.Ts * (1 - 1e-9)
     assert not res.context["report_loop"]
@@ -150,10 +152,11 @@ def test_the_sliding_check_watches_the_mass_that_carries_the_friction():
     assert res.context["checks"]["min_z"] >= 0.9 * min(fr.Fc, fr.Fs) / fr.sigma0
 
 
-def test_a_loop_at_the_clip_is_refused():
-    """The protocol-1 PID on the bare flexible stage oscillates at the clip: no margins."""
-    with pytest.raises(ParameterError, match=r"clip|left the sliding regime"):
-        measure_frf(BUILTIN_SCENARIOS["flexible"], "pid")
+def test_a_stable_loop_at_the_clip_is_refused():
+    """A stable loop driven to the clip by the excitation (not oscillating on its own) is
+    an error naming --amplitude: the loop is not linear in the excitation."""
+    with pytest.raises(ParameterError, match=r"clip.*--amplitude"):
+        measure_frf(SINE, "pd", amplitude=9.9, f_min=500.0, n_tones=20)
 
 
 def test_a_slip_out_of_presliding_is_refused():

@@ -28,6 +28,15 @@ CIRCLE = sg.Circle(radius=1e-3, frequency=0.5)
     ("kwargs", "named", "accepts"),
     [
         ({"axis": 1.0}, "axis", "Axis or a mapping of its fields"),
+        ({"axis": "abc"}, "axis", "Axis or a mapping of its fields"),
+        ({"axis": 3}, "axis", "Axis or a mapping of its fields"),
+        ({"axis": sg.Sensor()}, "axis", "Axis or a mapping of its fields"),
+        ({"axis": sg.Axis}, "axis", "Axis or a mapping of its fields"),
+        ({"friction": sg.Axis()}, "friction", "friction model"),
+        ({"sensor": sg.Axis()}, "sensor", "Sensor or a mapping"),
+        ({"dynamics": "abc"}, "dynamics", "Dynamics or a mapping"),
+        ({"command_filters": "abc"}, "command_filters", "list of filters"),
+        ({"excitation": "abc"}, "excitation", "1-D array of volts"),
         ({"axis": {"mass": 1.0}}, "axis", "unknown key"),
         ({"axis": {"M": -1.0}}, "axis", "Axis.M"),
         ({"friction": 1.0}, "friction", "friction model"),
@@ -49,6 +58,19 @@ def test_simulate_names_the_bad_argument(kwargs, named, accepts):
         sg.simulate(PID(), **SHORT, **kwargs)
     text = str(err.value)
     assert text.startswith("simulate: ") and named in text and accepts in text
+
+
+@pytest.mark.parametrize("axis", ["abc", 3, 1.0, [1.0], sg.LuGre()])
+def test_a_wrong_axis_type_is_a_value_error_naming_axis(axis):
+    """``simulate(axis=<wrong type>)`` never returns: a ValueError (ParameterError)
+    naming ``axis`` and the type it takes, open loop too."""
+    with pytest.raises(ValueError, match=r"^simulate: axis must be an Axis or a mapping"):
+        sg.simulate(PID(), **SHORT, axis=axis)
+    force = (np.array([0.0, 1.0]), np.array([0.0, 0.0]))
+    with pytest.raises(ValueError, match=r"^simulate: axis must be an Axis"):
+        sg.simulate(open_loop_force=force, **SHORT, axis=axis)
+    with pytest.raises(ValueError, match=r"^simulate_gantry: axes\[1\] must be an Axis"):
+        sg.simulate_gantry((PID(), PID()), CIRCLE, **SHORT, axes=(None, axis))
 
 
 def test_simulate_controller_and_open_loop_force_are_checked():

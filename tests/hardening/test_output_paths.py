@@ -56,13 +56,16 @@ def _files(tmp_path):
     return a_file, folder
 
 
-def _refused(runner, args, option, path):
+def _refused(runner, args, option, path, why=""):
+    """The command exits 2 naming ``option`` (with ``path``, or any path and ``why``),
+    before any work and without a traceback."""
     result = runner.invoke(app, args)
     text = flat(result.output)
     assert result.exit_code == 2, (args, text)
     assert result.exception is None or isinstance(result.exception, SystemExit), text
     assert "Traceback" not in text
-    assert f"{option} '{path}'" in text, text
+    named = f"{option} '{path}'" if path is not None else f"error: {option} '"
+    assert named in text and why in text, text
     # refused before the work: no simulation, fit or sweep started
     assert "simulating" not in text and "residual" not in text and "runs in" not in text
     return text
@@ -120,3 +123,100 @@ def test_a_folder_without_write_permission_is_refused(tmp_path, monkeypatch):
     monkeypatch.setattr(tempfile, "mkstemp", denied)
     assert "cannot be written" in output_problem(tmp_path / "out.yaml", "file")
     assert "Permission denied" in output_problem(tmp_path / "run", "dir")
+
+
+# names the file system cannot hold, or the writers cannot encode: refused by the check
+
+#: A file or folder name of 300 bytes: more than the 255 a file system allows.
+LONG = "a" * 300
+#: A name with byte 0xff, which is not UTF-8 (as a shell passes it: surrogate-escaped).
+NOT_UTF8 = "bad\udcff"
+
+
+def test_output_problem_refuses_names_too_long_for_the_file_system(tmp_path):
+    assert "300 bytes long" in output_problem(tmp_path / LONG, "dir")
+    assert "304 bytes long" in output_problem(tmp_path / f"{LONG}.csv", "file")
+    assert "at most 255 bytes" in output_problem(tmp_path / LONG / "x.csv", "file")
+    assert "256 bytes long" in output_problem(tmp_path / ("é" * 128), "dir")  # 2 bytes each
+    deep = tmp_path.joinpath(*["b" * 200] * 25)  # every name fits, the path does not
+    assert "the path is" in output_problem(deep / "x.csv", "file")
+    # the longest name allowed, and a UTF-8 name that is not ASCII, are fine
+    assert output_problem(tmp_path / ("c" * 251 + ".csv"), "file") is None
+    assert output_problem(tmp_path / "µm-run", "dir") is None
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_output_problem_refuses_names_that_are_not_utf8_text(tmp_path):
+    why = output_problem(tmp_path / f"{NOT_UTF8}.csv", "file")
+    assert "not valid UTF-8" in why and "ff" in why
+    assert "not valid UTF-8" in output_problem(tmp_path / NOT_UTF8 / "run", "dir")
+    assert "NUL character" in output_problem(tmp_path / "a\0b.csv", "file")
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_output_problem_kinds(tmp_path):
+    a_file = tmp_path / "file.txt"
+    a_file.write_text("x")
+    assert "is not a folder" in output_problem(a_file, "folder")  # "folder" is "dir"
+    assert output_problem(tmp_path / "new", "folder") is None
+    with pytest.raises(ValueError, match="kind = 'directory'"):
+        output_problem(tmp_path / "new", "directory")
+
+
+def _commands_with_an_output(tmp_path, name):
+    """Every command that writes (its option, its arguments), with ``name`` as the output."""
+    sweep = tmp_path / "s.yaml"
+    sweep.write_text("scenario: sine\ncontrollers: [pd]\nduration: 0.01\n")
+    data = tmp_path / "d.csv"
+    data.write_text("time,command,position\n0,0,0\n")
+    params = tmp_path / "p.yaml"
+    params.write_text("axis: {M: 1.0}\n")
+    results = tmp_path / "r.parquet"
+    results.write_text("")
+    out = str(tmp_path / name)
+    return [
+        (["run", "sine", "--controllers", "pd", "--out", out], "--out"),
+        (["report", str(tmp_path), "--out", f"{out}.html"], "--out"),
+        (["experiment", "plant", "--out", f"{out}.csv"], "--out"),
+        (["identify", "plant", str(data), "--out", f"{out}.yaml"], "--out"),
+        (["validate", str(params), str(data), "--out", out], "--out"),
+        (["codegen", "pid", "--out", out], "--out"),
+        (["runner-log", str(data), "--out", f"{out}.csv"], "--out"),
+        (["fmu", "pid", "--out", out], "--out"),
+        (["frf", "sine", "--controller", "pid", "--out", out], "--out"),
+        (["tune", "sine", "--controller", "pid", "--out", f"{out}.yaml"], "--out"),
+        (["frontier", "sine", "--controllers", "pd", "--out", out], "--out"),
+        (["sweep", str(sweep), "--out", f"{out}.parquet"], "--out"),
+        (["sweep-report", str(results), "--out", out], "--out"),
+        (["realtime", "sine", "--hw", "udp://127.0.0.1:9", "--log", f"{out}.csv"], "--log"),
+        (["virtual-hw", "--port", "0", "--backend", "c", "--out", out], "--out"),
+    ]
+
+
+@pytest.mark.parametrize(
+    ("name", "why"),
+    [(LONG, "a file or folder name may have at most 255 bytes"), (NOT_UTF8, "not valid UTF-8")],
+    ids=["300-byte name", "not UTF-8"],
+)
+def test_every_command_refuses_an_unusable_output_name(runner, tmp_path, name, why):
+    for args, option in _commands_with_an_output(tmp_path, name):
+        _refused(runner, args, option, None, why)
+    assert not [p for p in tmp_path.iterdir() if p.name.startswith(name[:3])]
+
+
+def test_a_non_utf8_out_from_the_shell_is_refused_before_the_experiment(tmp_path):
+    """As a shell passes it: the bytes of the name, not UTF-8, in a real process."""
+    import subprocess
+    import sys
+
+    code = "import sys; from servogantry.cli.main import app; sys.argv[0] = 'servogantry'; app()"
+    out = os.fsencode(f"{NOT_UTF8}.csv")  # b"bad\xff.csv"
+    done = subprocess.run(
+        [os.fsencode(sys.executable), b"-c", code.encode(), b"experiment", b"plant", b"--out", out],
+        cwd=tmp_path, capture_output=True, timeout=300, env={**os.environ, "COLUMNS": "400"},
+    )  # fmt: skip
+    text = flat(done.stdout.decode("utf-8", "replace") + done.stderr.decode("utf-8", "replace"))
+    assert done.returncode == 2, text
+    assert "error: --out 'bad\\udcff.csv': the name is not valid UTF-8 (byte(s) ff" in text
+    assert "Traceback" not in text and "experiment:" not in text
+    assert list(tmp_path.iterdir()) == []

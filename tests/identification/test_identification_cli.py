@@ -150,3 +150,81 @@ def test_bad_parameter_file_exits_2(runner, tmp_path):
     done = runner.invoke(app, ["identify", "plant", "x.csv", "--params", str(bad)])
     assert done.exit_code == 2
     assert "Axis.M" in flat(done.output)
+
+
+def test_identify_refuses_an_all_zero_command(runner, chain, tmp_path):
+    d, _ = chain
+    frame = pd.read_csv(d / "plant.csv", comment="#")
+    frame["command"] = 0.0
+    data = tmp_path / "zero.csv"
+    frame.to_csv(data, index=False)
+    out = tmp_path / "p.yaml"
+    done = runner.invoke(app, ["identify", "plant", str(data), "--out", str(out)])
+    text = flat(done.output)
+    assert done.exit_code == 2, text
+    assert "Traceback" not in text
+    assert done.exception is None or isinstance(done.exception, SystemExit)
+    assert (
+        f"error: plant fit: zero.csv: command is constant (0 V in all {len(frame)} samples): "
+        "the record carries no excitation" in text
+    ), text
+    assert not out.exists() and "residual RMS" not in text
+
+
+def _tiny_dynamic(d, tmp_path):
+    """20 samples around the first force step: the fit runs and names nothing identified,
+    with intervals spanning decades (lopsided) and long notes."""
+    frame = pd.read_csv(d / "dynamic.csv", comment="#")
+    step = int(np.flatnonzero(np.diff(frame["command"].to_numpy()))[0])
+    data = tmp_path / "tiny.csv"
+    frame.iloc[step - 5 : step + 15].to_csv(data, index=False)
+    return data
+
+
+def test_identify_table_reads_at_80_columns(chain, tmp_path):
+    from typer.testing import CliRunner
+
+    d, _ = chain
+    narrow = CliRunner(env={"COLUMNS": "80"})
+    runs = [
+        ["plant", str(d / "plant.csv")],
+        ["static", str(d / "static.csv")],
+        ["dynamic", str(d / "dynamic.csv")],
+        ["dynamic", str(_tiny_dynamic(d, tmp_path))],
+    ]
+    outputs = []
+    for args in runs:
+        done = narrow.invoke(app, ["identify", *args, "--out", str(tmp_path / "p.yaml"),
+                                   "--params", str(d / "params.yaml"), "--no-figures"])  # fmt: skip
+        assert done.exit_code == 0, done.output
+        long = [line for line in done.output.splitlines() if len(line) > 80]
+        assert not long, "\n".join(long)
+        assert "…" not in done.output  # no number cut short
+        outputs.append(done.output)
+    plant, static, dynamic, tiny = outputs
+    # every value in engineering notation, its unit in the cell, the interval as +-
+    assert "│ M         │ " in plant and " 1.000 kg │" in plant
+    assert "95 % interval" in plant and "± " in plant and "m/(s^2 V)" in plant
+    assert " s^-1 " in plant and " s^-2 " in plant
+    assert " mm/s " in static and " kN/m " in dynamic
+    assert "NOT IDENTIFIED" in tiny and " +" in tiny  # lopsided: -below +above
+    assert "notes:" in plant and "b: K_F K_u / M, eq. (2)" in flat(plant)
+
+
+def test_identify_table_cells():
+    from servogantry.cli.identify import _interval, _quantity
+    from servogantry.identification.fitting.report import Estimate
+
+    assert _quantity(1.0, "kg") == "1.000 kg"
+    assert _quantity(0.5, "kg") == "500.0 g"
+    assert _quantity(24.7, "kg") == "24.70 kg"
+    assert _quantity(5.837e-4, "m") == "583.7 µm"
+    assert _quantity(0.4, "1/s") == "0.4 s^-1"
+    assert _quantity(1.234e7, "1/s^2") == "1.234e+07 s^-2"
+    assert _quantity(1e5, "N/m") == "100.0 kN/m"
+    symmetric = Estimate("M", 1.0, 0.01, 0.98, 1.02, "kg")
+    assert _interval(symmetric) == "± 20.00 g"
+    lopsided = Estimate("beta0", 1e5, 0.5, 5e4, 4e5, "N/m")
+    assert _interval(lopsided) == "-50.00 kN/m +300.0 kN/m"
+    assert _interval(Estimate("x", 1.0, float("inf"), float("-inf"), float("inf"), "N")) == "-"
+    assert _interval(Estimate("x", 1.0, 1.0, 0.0, float("inf"), "N")) == "-1.000 N +inf N"

@@ -57,3 +57,25 @@ def test_saved_fit_figure_is_a_palette_png_and_leaves_no_pyplot_figure(fits, tmp
         assert image.format == "PNG" and image.mode == "P" and image.size == (800, 700)
     pyplot = sys.modules.get("matplotlib.pyplot")
     assert pyplot is None or not pyplot.get_fignums()
+
+
+def test_every_axis_with_ticks_names_its_unit(fits):
+    """Every axis that shows tick labels, of every fit figure and of the validation figure,
+    has a label with a bracketed unit (the shared x axis: on the panel that shows it)."""
+    from figure_axes import axes_without_units
+
+    from servogantry.identification import (
+        PlantExperiment,
+        parameter_file,
+        plot_validation,
+        run_plant_experiment,
+        validate_model,
+    )
+
+    record = run_plant_experiment(PlantExperiment(periods=1, fade_time=0.3), axis=AXIS,
+                                  friction=VISCOUS)  # fmt: skip
+    validation = validate_model(parameter_file(list(fits.values())), record)
+    figures = {kind: plot_fit(report) for kind, report in fits.items()}
+    figures["validation"] = plot_validation(validation)
+    missing = {kind: axes_without_units(fig) for kind, fig in figures.items()}
+    assert not any(missing.values()), missing

@@ -179,3 +179,112 @@ def test_cli_errors_name_the_option(cli, runner, identified, fresh, tmp_path):
         assert done.exit_code == 2, (extra, done.output)
         assert message in " ".join(done.output.split()), (extra, done.output)
     assert not (tmp_path / "x").exists()
+
+
+# the replay metadata: every field checked before the replay, the error naming it
+
+
+def _with_replay(data: ExperimentData, **fields) -> ExperimentData:
+    import dataclasses
+
+    meta = json.loads(json.dumps(data.metadata))
+    meta["replay"].update(fields)
+    return dataclasses.replace(data, metadata=meta)
+
+
+@pytest.fixture
+def no_replay(monkeypatch):
+    """Any replay (open or closed loop) fails the test: the checks come first."""
+    import servogantry.identification.validation as validation
+
+    def ran(*args, **kwargs):
+        raise AssertionError("the replay ran")
+
+    monkeypatch.setattr(validation, "simulate_open_loop", ran)
+    monkeypatch.setattr(validation, "simulate", ran)
+
+
+@pytest.mark.parametrize(
+    ("fields", "message"),
+    [
+        ({"loop": "bogus"}, "loop = 'bogus': must be one of open, closed"),
+        ({"loop": 1}, "loop = 1: must be one of open, closed"),
+        ({"Ts": -1}, "Ts = -1: must be a finite number > 0 s"),
+        ({"Ts": 0}, "Ts = 0: must be a finite number > 0 s"),
+        ({"Ts": float("inf")}, "Ts = inf: must be a finite number > 0 s"),
+        ({"Ts": "1e-4"}, "Ts = '1e-4': must be a finite number > 0 s"),
+        ({"Ts": True}, "Ts = True: must be a finite number > 0 s"),
+        ({"Ts": 1e-3}, "Ts = 0.001 s disagrees with the log's median sample period 0.0001 s"),
+        ({"Ts": 1.02e-4}, "more than 0.01"),
+        ({"start_time": float("nan")}, "start_time = nan: must be a finite number [s]"),
+        ({"start_time": "0"}, "start_time = '0': must be a finite number [s]"),
+        ({"start_time": 99.0}, "start_time = 99 s is after the log's first sample"),
+        ({"initial_state": [0.0, 0.0]}, "initial_state = [0.0, 0.0]: must be 3 finite numbers"),
+        ({"initial_state": [0, "a", 0]}, "initial_state = [0, 'a', 0]: must be 3 finite"),
+        ({"initial_state": [0, float("nan"), 0]}, "must be 3 finite numbers"),
+        ({"sensor": "encoder"}, "sensor = 'encoder': must be a mapping of field: value"),
+        ({"sensor": {"resolution": -1}}, "replay metadata sensor: invalid parameters"),
+        ({"controller": [1, 2]}, "controller = [1, 2]: must be a mapping"),
+        ({"controller": {"name": "nope"}}, "controller: {'name': 'nope'} must be a mapping with"),
+        ({"trajectory": {"kind": "zigzag"}}, "trajectory: {'kind': 'zigzag'} must be a mapping"),
+        ({"nominal_axis": {"M": -1}}, "replay metadata nominal_axis: invalid parameters"),
+        ({"nominal_friction": 3}, "nominal_friction = 3: must be a mapping"),
+    ],
+)
+def test_replay_metadata_fields_are_checked(identified, fresh, no_replay, fields, message):
+    from servogantry.identification import DataError
+
+    with pytest.raises(DataError) as err:
+        validate_model(identified, _with_replay(fresh, **fields))
+    text = str(err.value)
+    assert text.startswith(f"{fresh.source}: replay metadata") and message in text, text
+
+
+def test_replay_metadata_not_a_mapping_is_refused(identified, fresh, no_replay):
+    import dataclasses
+
+    from servogantry.identification import DataError
+
+    bad = dataclasses.replace(fresh, metadata={**fresh.metadata, "replay": [1, 2]})
+    with pytest.raises(DataError, match=r"replay metadata: \[1, 2\] must be a mapping"):
+        validate_model(identified, bad)
+
+
+def test_valid_replay_metadata_is_accepted(identified, fresh):
+    from servogantry.identification.validation import check_replay
+
+    assert check_replay(fresh) == fresh.metadata["replay"]
+    # a Ts within the tolerance, null fields: the defaults
+    assert check_replay(_with_replay(fresh, Ts=1.005e-4, sensor=None, loop=None))["Ts"] == 1.005e-4
+    result = validate_model(identified, _with_replay(fresh, initial_state=None, start_time=None))
+    assert result.mode == "open" and result.position_fit_percent > 95.0
+
+
+def test_a_start_time_far_before_the_log_is_refused_naming_it(identified, fresh):
+    from servogantry.identification import DataError
+
+    with pytest.raises(DataError, match=r"start_time = -1e\+07 s: the closed-loop replay runs"):
+        validate_model(identified, _with_replay(fresh, start_time=-1e7), mode="closed")
+
+
+def test_cli_refuses_bad_replay_metadata_before_the_replay(
+    cli, runner, identified, fresh, tmp_path
+):
+    import yaml
+
+    params = tmp_path / "params.yaml"
+    params.write_text(yaml.safe_dump(identified))
+    cases = [
+        ({"loop": "bogus"}, "replay metadata: loop = 'bogus': must be one of open, closed"),
+        ({"Ts": -1}, "replay metadata: Ts = -1: must be a finite number > 0 s"),
+        ({"Ts": 1e-3}, "Ts = 0.001 s disagrees with the log's median sample period 0.0001 s"),
+        ({"start_time": float("nan")}, "replay metadata: start_time = nan: must be a finite"),
+    ]
+    for fields, message in cases:
+        log = _with_replay(fresh, **fields).write(tmp_path / "log.csv")
+        out = tmp_path / "v"
+        done = runner.invoke(cli, ["validate", str(params), str(log), "--out", str(out)])
+        text = " ".join(done.output.split())
+        assert done.exit_code == 2, (fields, text)
+        assert "Traceback" not in text and message in text, (fields, text)
+        assert not out.exists() and "fit (NRMSE)" not in text

@@ -115,11 +115,13 @@ def test_frontier_report_in_the_browser(browser, frontier_folder):
     found = check_report(browser, frontier_folder / "report.html")
     assert found["problems"] == []
     assert {f["name"] for f in found["figures"]} == {"frontier"}
-    frame = pd.read_csv(frontier_folder / "frontier.csv")
+    frame = pd.read_csv(frontier_folder / "frontier.csv", keep_default_na=False)
     rows = found["tables"]["frontier"]["rows"]
     assert len(rows) == len(frame) == 4
+    numeric = list(frame.columns[1:-2])  # between the controller and status, reason
     for row, (_, expected) in zip(rows, frame.iterrows(), strict=True):
-        assert row[0] == expected["controller"] and row[-1] == expected["status"]
-        assert [float(v) for v in row[1:-1]] == [float(v) for v in expected.iloc[1:-1]]
+        assert row[0] == expected["controller"]
+        assert row[-2:] == [expected["status"], expected["reason"]]
+        assert [float(v) for v in row[1:-2]] == [float(expected[c]) for c in numeric]
     text = (frontier_folder / "report.html").read_text()
     assert "vs pid&#x27;s frontier" in text or "vs pid's frontier" in text

@@ -48,11 +48,16 @@ def test_report_of_a_sweep_result(runner, sweep_results):
     _self_contained(text)
     assert _headings(text)[:3] == ["Warnings", "Reproduce", "Per controller (statistics over "
                                    "the OK runs)"]  # fmt: skip
-    for heading in ("Figures", "Worst runs", "Runs that did not finish", "Sensitivity"):
+    for heading in (
+        "Figures",
+        "Worst runs",
+        "Runs not OK (stopped, saturated or unstable)",
+        "Sensitivity",
+    ):
         assert heading in _headings(text)
     pngs = _inline_pngs(text)
     assert len(pngs) == 2 and all(p.startswith(PNG_MAGIC) for p in pngs)
-    assert "1 runs did not finish" in text  # the warning
+    assert "1 runs not OK" in text  # the warning
     assert f'<td data-value="{float(FAILED_RUN)!r}">{FAILED_RUN}</td>' in text
     # errors shown in µm, the metres kept in data-value
     summary = build_report(sweep_results).summary

@@ -257,9 +257,10 @@ def test_builtin_names():
 
 
 @pytest.mark.parametrize("name", list(BUILTIN_SCENARIOS))
-def test_every_builtin_compares_pid_smc_asmc_at_10_khz(name):
+def test_every_builtin_compares_the_paper_s_three_and_asmc_integral_at_10_khz(name):
     sc = BUILTIN_SCENARIOS[name]
-    assert sorted(sc.controllers) == ["asmc", "pid", "smc"]
+    # the paper's PID, SMC and ASMC, and the recommended ASMC beside them
+    assert list(sc.controllers) == ["pid", "smc", "asmc", "asmc-integral"]
     assert sc.Ts == 1e-4  # exact: "control period Ts 100 us"
     assert sc.gains == {}
 

@@ -76,6 +76,17 @@ def test_report_statistics(synthetic):
     assert report.failed["run_id"].tolist() == [59]
 
 
+def test_report_tables_read_at_80_columns(synthetic, runner, tmp_path):
+    result = runner.invoke(app, ["sweep-report", str(synthetic), "--out", str(tmp_path / "r"),
+                                 "--no-figures"], env={"COLUMNS": "80"})  # fmt: skip
+    assert result.exit_code == 0, result.output
+    lines = result.output.splitlines()
+    assert max(len(line) for line in lines) <= 80
+    statistics = result.output.split("max |e| over the OK runs")[0]
+    assert "…" not in statistics  # the statistics' numbers are never cut
+    assert " nm" in statistics or " µm" in statistics  # engineering notation, with units
+
+
 def test_report_command_writes_figures_and_tables(synthetic, runner, tmp_path):
     out = tmp_path / "rep"
     result = runner.invoke(app, ["sweep-report", str(synthetic), "--out", str(out), "--worst", "3"])
@@ -83,10 +94,10 @@ def test_report_command_writes_figures_and_tables(synthetic, runner, tmp_path):
     text = flat(result.output)
     for controller in ("pid", "asmc"):
         assert f"│ {controller} " in result.output
-    assert "RMS e median [µm]" in text and "worst 3 runs by RMS error" in text
+    assert "RMS error over the OK runs" in text and "worst 3 runs by RMS error" in text
     assert "[um]" not in text
     assert "friction.Fs = 1.8" in text  # worst cases with their parameters
-    assert "1 runs did not finish" in text and "position beyond position_limit" in text
+    assert "1 runs not OK" in text and "position beyond position_limit" in text
     assert "friction.Fs *" in text  # the most influential parameter is marked
     for name in ("rms_error_by_controller.png", "rms_error_vs_friction.Fs.png"):
         assert (out / name).read_bytes()[:8] == PNG_MAGIC
@@ -173,3 +184,21 @@ def test_report_figures_share_the_style_and_label_units(synthetic, tmp_path, mon
 )  # fmt: skip
 def test_parameter_units_come_from_the_models(path, unit):
     assert parameter_unit(path, ["circle"] if "radius" in path else ["sine"]) == unit
+
+
+def test_every_axis_with_ticks_names_its_unit(synthetic, tmp_path, monkeypatch):
+    """Both sweep figures: every axis that shows numbers has a bracketed unit (the box plot's
+    controller axis shows names, no unit)."""
+    from figure_axes import axes_without_units
+
+    missing = {}
+    original = sweep_report.save_png
+
+    def check(fig, path):
+        missing[path.stem] = axes_without_units(fig)
+        return original(fig, path)
+
+    monkeypatch.setattr(sweep_report, "save_png", check)
+    sweep_report.write_report(build_report(synthetic), tmp_path)
+    assert set(missing) == {"rms_error_by_controller", "rms_error_vs_friction.Fs"}
+    assert not any(missing.values()), missing

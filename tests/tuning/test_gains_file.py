@@ -3,9 +3,11 @@ stage they were tuned on; the stored gains of the built-in scenarios in the same
 
 from __future__ import annotations
 
+import dataclasses
 import json
 
 import pytest
+from text import YAML_ALIAS_BOMB
 
 import servogantry as sg
 from servogantry.comparison import run_comparison
@@ -95,6 +97,11 @@ def test_the_older_tune_json_is_read_with_a_warning(tuned, tmp_path):
     assert "no scenario hash" in check_gains_apply(gains, SHORT)[0]
 
 
+#: A valid file's head, for the malformed files below.
+HEAD = "format: servogantry-gains\nversion: 1\nscenario: {name: s}\n"
+PID = "controllers:\n  pid:\n    gains: {kp: 1.0e6}\n"
+
+
 @pytest.mark.parametrize(
     ("text", "message"),
     [("format: other\nversion: 1\n", "format"),
@@ -106,7 +113,35 @@ def test_the_older_tune_json_is_read_with_a_warning(tuned, tmp_path):
      ("format: servogantry-gains\nversion: 1\nscenario: {name: s}\ncontrollers:\n"
       "  pid: {gains: {kp: -1.0}}\n", "kp"),
      ("[1, 2]\n", "a mapping expected"),
-     ("{a: 1}\n", "neither a gains file")],
+     ("{a: 1}\n", "neither a gains file"),
+     (HEAD + PID + "    evaluations: abc\n",
+      r"controllers\.pid\.evaluations = 'abc': must be a whole number >= 0"),
+     (HEAD + PID + "    evaluations: -3\n", r"controllers\.pid\.evaluations = -3"),
+     (HEAD + PID + "    feasible: maybe\n",
+      r"controllers\.pid\.feasible = 'maybe': must be true or false"),
+     (HEAD + PID + "    feasible: 1\n", r"controllers\.pid\.feasible = 1"),
+     (HEAD + PID + "    status: FINE\n", r"controllers\.pid\.status = 'FINE': must be one of OK"),
+     (HEAD + PID + "    feasible: true\n    status: UNSTABLE\n",
+      r"feasible is true but controllers\.pid\.status = UNSTABLE"),
+     (HEAD + PID + "    status: SATURATED\n    feasible: false\n    reasons: clipped\n",
+      r"controllers\.pid\.reasons = 'clipped': must be a list of strings"),
+     (HEAD + PID + "    metrics: {rms_error: small}\n",
+      r"controllers\.pid\.metrics\.rms_error = 'small': must be a number"),
+     (HEAD + PID + "    gain: {kp: 1.0}\n", r"controllers\.pid: unknown key 'gain'"),
+     (HEAD + "controllers:\n  pid: {metrics: {}}\n", r"controllers\.pid\.gains is missing"),
+     (HEAD + PID + "budget: {rms_u: -1.0, tv_u: 2.0}\n",
+      r"budget\.rms_u = -1\.0: must be a finite number > 0 \[V\]"),
+     (HEAD + PID + "budget: {rms_u: 1.0}\n", r"budget: tv_u is missing"),
+     (HEAD + PID + "budget: {rms_u: 1.0, tv_u: 2.0, rms_e: 1.0}\n", r"budget: unknown key 'rms_e'"),
+     (HEAD.replace("{name: s}", "{name: s, sha256: xyz}") + PID, r"scenario\.sha256 = 'xyz'"),
+     (HEAD.replace("{name: s}", "{name: 7}") + PID, r"scenario\.name = 7"),
+     (HEAD.replace("version: 1", "version: true") + PID, r"version = True"),
+     (HEAD + PID + "created: [2026]\n", r"created = \[2026\]: must be a string"),
+     (HEAD + PID + "extra: 1\n", r"the file: unknown key 'extra'"),
+     ('{"scenario": "s", "controller": "pid", "gains": {"kp": 1.0}, "evaluations": "x"}',
+      r"evaluations = 'x'"),
+     ('{"scenario": "s", "controller": "pid", "gains": {"kp": 1.0}, "extra": 1}',
+      r"unknown key 'extra'")],
 )  # fmt: skip
 def test_a_malformed_gains_file_is_a_clear_error(tmp_path, text, message):
     path = tmp_path / "bad.yaml"
@@ -126,3 +161,79 @@ def test_stored_gains_apply_only_to_the_unchanged_builtin():
     assert stored_gains(changed) is None
     with pytest.raises(NoGainsError, match=r"servogantry tune FILE\.yaml"):
         run_comparison(changed, ["pid"], "activity")
+
+
+@pytest.mark.parametrize(
+    ("data", "message"),
+    [(YAML_ALIAS_BOMB.encode(), "aliases .* expand to more than"),
+     (b"format: !!python/object:os.system {}\n", "could not determine a constructor"),
+     (b"format: servogantry-gains\nversion: 1\nscenario: {name: \xff\xfe}\n",
+      "not UTF-8 text: byte 0xff at line 3"),
+     (b"", "a mapping expected, got None")],
+)  # fmt: skip
+def test_the_safe_readers_refusals_are_gains_file_errors(tmp_path, data, message):
+    """The YAML reader's own refusals are this file's errors (``run --gains`` turns them
+    into a clear exit 2; they were tracebacks)."""
+    path = tmp_path / "bad.yaml"
+    path.write_bytes(data)
+    with pytest.raises(GainsFileError, match=message) as err:
+        read_gains_file(path)
+    assert "bad.yaml" in str(err.value)
+
+
+def test_the_status_of_each_tuned_run_is_recorded_and_read_back(tuned, tmp_path):
+    results, path = tuned
+    read = read_gains_file(path)
+    for name, result in results.items():
+        entry = read.controllers[name]
+        assert entry.status == result.status == "OK" and entry.reasons == ()
+    assert "status: OK" in path.read_text()
+    # a controller whose tuned run is not OK: recorded as such, with its reasons
+    bad = dataclasses.replace(results["smc"], feasible=False, status="UNSTABLE",
+                              reasons=("steady max|e| 900 µm is 0.9 x the amplitude",))  # fmt: skip
+    doc = gains_file(SHORT, {"pid": results["pid"], "smc": bad})
+    written = write_gains_file(tmp_path / "mixed.yaml", doc)
+    entry = read_gains_file(written).controllers["smc"]
+    assert (entry.feasible, entry.status, entry.reasons) == (False, "UNSTABLE", bad.reasons)
+
+
+def test_a_file_without_statuses_is_still_read(tuned, tmp_path):
+    """Files written before statuses were recorded (the older stored gains) read, their
+    status unknown."""
+    _, path = tuned
+    text = "".join(line for line in path.read_text().splitlines(keepends=True)
+                   if not line.lstrip().startswith(("status:", "reasons:")))  # fmt: skip
+    old = tmp_path / "old.yaml"
+    old.write_text(text)
+    read = read_gains_file(old)
+    assert {c.status for c in read.controllers.values()} == {None}
+    assert read.gains("pid") == read_gains_file(path).gains("pid")
+
+
+def test_the_json_of_tune_out_reads_back_with_infinite_metrics(tuned, tmp_path):
+    """``tune --out FILE.json`` writes ``Infinity`` for a loop it could not measure; it
+    reads back as inf (and an unquoted YAML date as text)."""
+    results, _ = tuned
+    doc = gains_file(SHORT, results, created="2026-01-02T03:04:05+00:00").to_dict()
+    doc["controllers"]["smc"]["metrics"]["sensitivity_peak_db"] = float("inf")
+    path = tmp_path / "tuned.json"
+    path.write_text(json.dumps(doc, indent=2))
+    assert "Infinity" in path.read_text()
+    read = read_gains_file(path)
+    assert read.controllers["smc"].metrics["sensitivity_peak_db"] == float("inf")
+    assert read.gains("pid") == results["pid"].gains
+    unquoted = tmp_path / "date.yaml"
+    unquoted.write_text(HEAD + PID + "created: 2026-01-02T03:04:05+00:00\n")
+    assert read_gains_file(unquoted).created.startswith("2026-01-02T03:04:05")
+
+
+def test_circle_takes_sines_stored_gains_without_a_warning(tmp_path):
+    """The built-in circle's stored gains are sine's (by name): no "tuned on another stage"
+    warning for them; the same file handed over as --gains is checked as any file."""
+    circle = BUILTIN_SCENARIOS["circle"]
+    stored = stored_gains(circle)
+    assert check_gains_apply(stored, circle) == []
+    copy = tmp_path / "sine.yaml"
+    write_gains_file(copy, stored)
+    with pytest.raises(GainsFileError, match="tuned on another stage"):
+        check_gains_apply(read_gains_file(copy), circle)

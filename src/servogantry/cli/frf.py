@@ -6,8 +6,14 @@ multisine at the plant input of the loop, whole periods averaged; writes
 ``frf.csv``, ``frf.json`` and ``bode.png``. ``servogantry frf --data LOG.csv
 --out DIR`` estimates the same from a measured log (time, command, position
 and, for the loop, the excitation), its columns mapped and converted by
-``--columns`` / ``--units`` as for ``identify``. Usage and data errors exit
-with code 2 and a message.
+``--columns`` / ``--units`` as for ``identify``.
+
+Exit codes: 0 when the loop was stable (warnings, such as a sensitivity peak
+above 6 dB or quantisation-limited tones, are printed as ``warning: ...``
+and listed in ``frf.json``); 1 when the loop was unstable (it oscillates on
+its own: the outputs are written, with the oscillation, the nearest plant
+mode and the remedy in the warning, and no margins); 2 for usage and data
+errors (a message, nothing written).
 """
 
 from __future__ import annotations
@@ -75,6 +81,10 @@ def _read_log(data: Path, columns: str | None, units: str | None):
     return c["time"], c["command"], c["position"], c.get(EXCITATION)
 
 
+#: Exit code of a run whose loop was unstable (outputs written; 2 is bad input).
+EXIT_UNSTABLE = 1
+
+
 def _report(result) -> None:
     ctx = result.context
     coh = result.coherence
@@ -85,7 +95,23 @@ def _report(result) -> None:
         highlight=False,
         markup=False,
     )
-    if result.has_loop and ctx.get("report_loop"):
+    quant = result.quantisation
+    if quant is not None:
+        console.print(
+            f"encoder floor {quant['floor']:.3g} m per line (step {quant['resolution']:.3g} m): "
+            f"{quant['flagged_tones']} of {ctx['tones']} tones quantisation-limited",
+            highlight=False,
+            markup=False,
+        )
+    if not result.stable:
+        osc = result.oscillation
+        console.print(
+            f"unstable loop: it oscillates at {osc.frequency_hz:.4g} Hz; no margins "
+            "(the responses are those of the oscillating loop)",
+            highlight=False,
+            markup=False,
+        )
+    elif result.has_loop and ctx.get("report_loop"):
         m = result.margins
         console.print(
             f"gain margin {m.gain_margin_db:.2f} dB at {m.phase_crossover_hz:.4g} Hz, phase "
@@ -154,10 +180,21 @@ def frf(
     params: Annotated[
         Path | None, typer.Option(help="parameter file (YAML: axis, friction, ...)")
     ] = None,
+    resolution: Annotated[
+        float | None,
+        typer.Option(
+            help="--data: the encoder's step in m (flags the tones its quantisation limits)"
+        ),
+    ] = None,
     figures: Annotated[bool, typer.Option(help="write bode.png")] = True,
     max_memory: Annotated[float | None, typer.Option(help=MAX_MEMORY_HELP)] = None,
 ) -> None:
-    """Measure the FRF of a stage (and its loop's margins), or estimate it from a log."""
+    """Measure the FRF of a stage (and its loop's margins), or estimate it from a log.
+
+    Exit code 0: done (warnings printed and in frf.json); 1: the loop was unstable
+    (outputs written, the oscillation and the remedy in the warning, no margins);
+    2: bad input.
+    """
     from servogantry.frequency.frf import FrfSettings, frf_from_log, measure_frf, write_frf
 
     check_output_path(out, "dir")
@@ -190,6 +227,7 @@ def frf(
                     r,
                     period=period,
                     transient_periods=transient_periods,
+                    resolution=resolution,
                     source=data.name,
                 )
         except ParameterError as err:
@@ -197,6 +235,11 @@ def frf(
     else:
         if columns is not None or units is not None:
             _fail("--columns, --units: they map the columns of a log; use them with --data")
+        if resolution is not None:
+            _fail(
+                "--resolution: the encoder's step of a log, with --data; a scenario's "
+                "encoder step is its sensor.resolution"
+            )
         if regime not in ("sliding", "presliding"):
             _fail(f"--regime = {regime!r}: must be sliding or presliding")
         sc = load_scenario_argument(scenario or "sine", params)
@@ -243,3 +286,5 @@ def frf(
     with write_errors("--out", out):
         write_frf(result, out, figures=figures)
     console.print(f"results written to {out.resolve()}", highlight=False, markup=False)
+    if not result.stable:
+        raise typer.Exit(code=EXIT_UNSTABLE)

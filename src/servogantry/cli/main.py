@@ -6,7 +6,6 @@ from pathlib import Path
 from typing import Annotated
 
 import typer
-from rich import box
 from rich.markup import escape
 from rich.progress import Progress
 from rich.table import Table
@@ -22,6 +21,7 @@ from servogantry.cli.output import (
 )
 from servogantry.cli.output import fail as _fail
 from servogantry.cli.scenarios import gains_for_run, load_scenario_argument, load_scenario_source
+from servogantry.cli.tables import contour_table, metrics_table, verdict_line
 from servogantry.models.base import ParameterError
 
 app = typer.Typer(
@@ -29,8 +29,6 @@ app = typer.Typer(
     no_args_is_help=False,
     add_completion=False,
 )
-
-_UM = 1e6
 
 
 def _kernels_ready(sc) -> bool:
@@ -41,40 +39,6 @@ def _kernels_ready(sc) -> bool:
     if sc.is_gantry:
         return gantry_kernels_cached()
     return kernels_cached(sc.integrator, sc.friction, sc.disturbance)
-
-
-def _table(comparison) -> Table:
-    """The metrics per controller; fits 80 columns (SI values scaled to µm, V, V/s)."""
-    table = Table(title=f"{comparison.scenario.name}: {comparison.protocol} protocol",
-                  caption=escape(f"gains: {comparison.gains_source}"), caption_justify="left",
-                  box=box.SIMPLE_HEAD, pad_edge=False, padding=(0, 1))  # fmt: skip
-    for col in ("controller", "RMS e [µm]", "max|e| [µm]", "mean|e| [µm]", "steady RMS e [µm]",
-                "RMS u [V]", "TV u [V/s]", "status"):  # fmt: skip
-        first = col == "controller"
-        table.add_column(escape(col), justify="left" if first else "right", no_wrap=first)
-    for name, metrics in comparison.metrics.items():
-        rows = ({f"{name} {a}": metrics[a] for a in ("x", "y")} if comparison.is_gantry
-                else {name: metrics})  # fmt: skip
-        for label, m in rows.items():
-            table.add_row(
-                label, f"{m['rms_error'] * _UM:.4f}", f"{m['max_error'] * _UM:.3f}",
-                f"{m['mean_abs_error'] * _UM:.4f}", f"{m['rms_error_steady'] * _UM:.4f}",
-                f"{m['rms_u']:.4f}", f"{m['u_total_variation_per_s']:.1f}",
-                str(comparison.results[name].status),
-            )  # fmt: skip
-    return table
-
-
-def _contour_table(comparison) -> Table:
-    table = Table(title=f"{comparison.scenario.name}: contour ({comparison.protocol} protocol)",
-                  box=box.SIMPLE_HEAD, pad_edge=False)  # fmt: skip
-    for col in ("controller", "contour RMS [µm]", "contour max [µm]", "reversal peak [µm]"):
-        table.add_column(escape(col), justify="right" if col != "controller" else "left")
-    for name, metrics in comparison.metrics.items():
-        m = metrics["xy"]
-        table.add_row(name, f"{m['contour_rms'] * _UM:.4f}", f"{m['contour_max'] * _UM:.3f}",
-                      f"{m['reversal_peak'] * _UM:.3f}")  # fmt: skip
-    return table
 
 
 def _names() -> tuple[str, str]:
@@ -145,6 +109,7 @@ def run(
         commit_folder,
         staging_folder,
     )
+    from servogantry.simulation.assessment import EXIT_NOT_OK
     from servogantry.simulation.results import Status
 
     sc = load_scenario_argument(scenario, params)
@@ -174,6 +139,7 @@ def run(
         _fail(str(err))
     staging = None
     diverged: list[str] = []
+    not_ok: list[str] = []
     try:
         for proto in protocols:
             if not _SIMULATED and not _kernels_ready(sc):
@@ -199,14 +165,18 @@ def run(
                 except (KeyError, ParameterError) as err:
                     _fail(str(err).strip('"'))
             _SIMULATED = True
-            console.print(_table(comparison))
+            console.print(metrics_table(comparison))
             if comparison.is_gantry:
-                console.print(_contour_table(comparison))
+                console.print(contour_table(comparison))
             for text in comparison.warnings:
                 warn(text)
+            console.print(escape(verdict_line(comparison)), highlight=False)
             diverged += [f"{name} [{proto}]: {result.status} ({result.status.message})"
                          for name, result in comparison.results.items()
                          if result.status != Status.OK]  # fmt: skip
+            not_ok += [f"{name} [{proto}]: {comparison.status(name).status}"
+                       for name in comparison.results
+                       if comparison.status(name).status in ("SATURATED", "UNSTABLE")]  # fmt: skip
             with write_errors("--out", out_dir):
                 staging = staging or staging_folder(out_dir)
                 target = staging if len(protocols) == 1 else staging / proto
@@ -224,10 +194,14 @@ def run(
 
             shutil.rmtree(staging, ignore_errors=True)
     console.print(f"results written to {out_dir.resolve()}", highlight=False, markup=False)
+    for line in diverged:
+        console.print(f"[red]diverged:[/red] {escape(line)}", highlight=False)
+    for line in not_ok:
+        console.print(f"[red]not OK:[/red] {escape(line)}", highlight=False)
     if diverged:
-        for line in diverged:
-            console.print(f"[red]diverged:[/red] {escape(line)}", highlight=False)
         raise typer.Exit(code=1)
+    if not_ok:
+        raise typer.Exit(code=EXIT_NOT_OK)
 
 
 @app.command()

@@ -60,14 +60,69 @@ def _writable(folder: Path) -> str | None:
     return None
 
 
+#: Longest file or folder name [bytes] and whole path [bytes] (Linux, macOS: 255, 4096).
+NAME_MAX = 255
+PATH_MAX = 4096
+#: The kinds of :func:`output_problem` (``"folder"`` is ``"dir"``).
+_KINDS = {"file": "file", "dir": "dir", "folder": "dir"}
+
+
+def _name_problem(path: Path, absolute: Path) -> str | None:
+    """Why the text of ``path`` cannot name a file (None: it can): not UTF-8, a NUL
+    character, a name longer than :data:`NAME_MAX` bytes or a path longer than
+    :data:`PATH_MAX`. Looks at the text only (no file system call)."""
+    for text, what in ((str(path), "the name"), (str(absolute), "the current folder")):
+        try:
+            text.encode("utf-8")
+        except UnicodeEncodeError as err:
+            raw = os.fsencode(text[err.start : err.end])
+            return (
+                f"{what} is not valid UTF-8 (byte(s) {raw.hex(' ')} at character "
+                f"{err.start}): choose a file name in UTF-8"
+            )
+    if "\0" in str(path):
+        return "contains a NUL character: choose a file name without it"
+    for part in absolute.parts:
+        size = len(os.fsencode(part))
+        if size > NAME_MAX:
+            return (
+                f"a name in it is {size} bytes long ({part[:24]!r}...); a file or folder "
+                f"name may have at most {NAME_MAX} bytes"
+            )
+    size = len(os.fsencode(str(absolute)))
+    if size >= PATH_MAX:
+        return f"the path is {size} bytes long; at most {PATH_MAX - 1} bytes"
+    return None
+
+
 def output_problem(path: Path | str, kind: str = "file") -> str | None:
-    """Why ``path`` cannot be written as a ``kind`` (``"file"`` or ``"dir"``),
-    or None: not under /dev, /proc or /sys; not an existing folder where a file
-    is wanted (nor a file where a folder is); the nearest existing folder above
-    it is a folder and writable (checked by creating and removing a temporary
-    file). Creates nothing that stays."""
+    """Why ``path`` cannot be written as a ``kind`` (``"file"`` or ``"dir"``, also
+    ``"folder"``), or None: its name is UTF-8 text without NUL, each file or folder
+    name at most :data:`NAME_MAX` bytes and the path under :data:`PATH_MAX`; not
+    under /dev, /proc or /sys; not an existing folder where a file is wanted (nor
+    a file where a folder is); the nearest existing folder above it is a folder
+    and writable (checked by creating and removing a temporary file). Creates
+    nothing that stays."""
+    if kind not in _KINDS:
+        raise ValueError(f"output_problem: kind = {kind!r}: one of {', '.join(_KINDS)}")
+    kind = _KINDS[kind]
     path = Path(path)
-    absolute = Path(os.path.abspath(path))
+    try:
+        absolute = Path(os.path.abspath(path))
+    except OSError as err:  # the current folder was removed
+        return f"cannot be checked: the current folder: {err.strerror or err}"
+    why = _name_problem(path, absolute)
+    if why is not None:
+        return why
+    try:
+        return _place_problem(path, absolute, kind)
+    except (OSError, ValueError) as err:  # e.g. a symbolic link loop on the way
+        reason = err.strerror if isinstance(err, OSError) and err.strerror else str(err)
+        return f"cannot be checked: {reason}"
+
+
+def _place_problem(path: Path, absolute: Path, kind: str) -> str | None:
+    """The file system part of :func:`output_problem`."""
     resolved = absolute.resolve()
     for root in _SPECIAL:
         if _under(absolute, root) or _under(resolved, root):

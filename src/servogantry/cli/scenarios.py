@@ -55,18 +55,20 @@ def gains_for_run(path, sc, names, source, params, protocol, force):
     )
     try:
         gains = read_gains_file(path) if path is not None else builtin_gains(sc)
-        if gains is None:
-            _fail(
-                f"--protocol {protocol}: no stored protocol-2 gains for this scenario "
-                f"(they belong to the built-in scenarios, unchanged): run {tune_hint}"
-            )
+    except GainsFileError as err:  # unreadable or malformed: forcing cannot help
+        _fail(f"--gains: {err}")
+    if gains is None:
+        _fail(
+            f"--protocol {protocol}: no stored protocol-2 gains for this scenario "
+            f"(they belong to the built-in scenarios, unchanged): run {tune_hint}"
+        )
+    try:
         for text in check_gains_apply(gains, sc, force) if path is not None else []:
             warn(text)
-        missing = [n for n in names if n not in gains.controllers]
-        if missing:
-            _fail(f"--gains: {gains.source} has no gains for {', '.join(missing)} (it has "
-                  f"{', '.join(gains.controllers)}): run {tune_hint}")  # fmt: skip
-    except GainsFileError as err:
-        _fail(f"--gains: {err}" + ("" if path is None else f" (--force-gains uses it anyway; "
-                                   f"or run {tune_hint})"))  # fmt: skip
+    except GainsFileError as err:  # tuned on another stage
+        _fail(f"--gains: {err} (--force-gains uses it anyway; or run {tune_hint})")
+    missing = [n for n in names if n not in gains.controllers]
+    if missing:
+        _fail(f"--gains: {gains.source} has no gains for {', '.join(missing)} (it has "
+              f"{', '.join(gains.controllers)}): run {tune_hint}")  # fmt: skip
     return gains

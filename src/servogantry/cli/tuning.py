@@ -4,13 +4,15 @@ error-activity trade-off across design bandwidths), on any scenario."""
 from __future__ import annotations
 
 import json
+import math
 from pathlib import Path
 from typing import Annotated
 
 import typer
+from rich.markup import escape
 from rich.progress import Progress
 
-from servogantry.cli.output import check_output_path, console, write_errors
+from servogantry.cli.output import check_output_path, console, warn, write_errors
 from servogantry.cli.output import fail as _fail
 from servogantry.cli.scenarios import load_scenario_argument, same_stage_args
 from servogantry.models.base import ParameterError
@@ -39,7 +41,7 @@ def tune(
         typer.Option(help="comma-separated controllers to tune (default: the scenario's)"),
     ] = None,
     max_evaluations: Annotated[
-        int, typer.Option(min=1, help="simulations per controller variant (the ASMC has 4)")
+        int, typer.Option(min=1, help="simulations per controller (the search's evaluations)")
     ] = 60,
     params: Annotated[Path | None, typer.Option(help=PARAMS_HELP)] = None,
     out: Annotated[
@@ -55,9 +57,25 @@ def tune(
     robustness: Annotated[
         bool, typer.Option(help="measure Ms and keep it within --max-sensitivity-db")
     ] = True,
+    max_work: Annotated[
+        float | None,
+        typer.Option(
+            help="slope evaluations the tuning's simulations may take in all, estimated "
+            "before they start (a time limit; default 1e10, tens of minutes)"
+        ),
+    ] = None,
 ) -> None:
     """Tune gains to equal-activity caps (comparison protocol 2) and a robustness limit
-    (the measured sensitivity peak Ms), and write a gains file."""
+    (the measured sensitivity peak Ms), and write a gains file.
+
+    Each controller is tuned as itself (asmc: the paper's law). Every tuned run is
+    judged: OK, SATURATED, UNSTABLE or the simulator's stop; one that is not OK is not
+    feasible, its status is recorded in the gains file and printed as a warning.
+    Exit code 0: every tuned controller OK; 2: bad input, refused before any
+    simulation (a gantry scenario, a tuning too long for --max-work, a stage whose
+    reference design is not OK); 3: a tuned controller is not OK."""
+    from servogantry.simulation.assessment import EXIT_NOT_OK
+    from servogantry.simulation.engine import work_limits
     from servogantry.tuning import (
         TUNABLE,
         activity_budget,
@@ -66,46 +84,43 @@ def tune(
         write_gains_file,
     )
     from servogantry.tuning import tune as run_tune
+    from servogantry.tuning.tuner import check_tuning
 
     if controller is not None and controllers is not None:
         _fail("--controller and --controllers: give one of them")
+    if max_work is not None and not (math.isfinite(max_work) and max_work > 0):
+        _fail(f"--max-work = {max_work!r}: must be a finite number > 0 (slope evaluations)")
     sc = load_scenario_argument(scenario, params)
-    tunable = sorted(TUNABLE)
+    tunable = list(TUNABLE)
     default = [n for n in sc.controllers if n in TUNABLE]
     names = _names("--controller" if controller else "--controllers", controller or controllers,
                    tunable, default)  # fmt: skip
     if out is not None:
         check_output_path(out, "file")
-    total = sum(total_evaluations(n, max_evaluations) - 1 for n in names) + 1
-    console.print(
-        f"tuning {', '.join(names)} on {sc.name}: at most {total} simulations in all "
-        f"({max_evaluations} per variant; "
-        + ", ".join(f"{n} {len(TUNABLE[n]['variants'])}" for n in names)
-        + " variants; 1 for the activity budget)",
-        highlight=False, markup=False,
-    )  # fmt: skip
-    results = {}
-    with Progress(console=console, transient=True) as bar:
-        task = bar.add_task(f"tuning on {sc.name}", total=total)
-        budget = activity_budget(sc, max_sensitivity_db=max_sensitivity_db if robustness else None)
-        done = 1
-        bar.update(task, completed=done)
-        for name in names:
-            results[name] = run_tune(
-                sc, name, budget, max_evaluations=max_evaluations,
-                progress=lambda n, cost, base=done: bar.update(task, completed=base + n),
-            )  # fmt: skip
-            done += results[name].evaluations
-    spent = 1 + sum(r.evaluations for r in results.values())
-    for name, r in results.items():
+    with work_limits(evaluations=max_work):
+        try:
+            check_tuning(sc, names, max_evaluations)
+        except ParameterError as err:
+            _fail(str(err))
+        total = sum(total_evaluations(n, max_evaluations) - 1 for n in names) + 1
         console.print(
-            f"{name:14s} RMS e {r.metrics['rms_error'] * 1e6:.4f} µm, RMS u "
-            f"{r.metrics['rms_u']:.4f} V, TV u {r.metrics['u_total_variation_per_s']:.1f} V/s"
-            + (f", Ms {r.metrics['sensitivity_peak_db']:.2f} dB"
-               if "sensitivity_peak_db" in r.metrics else "")
-            + f"{'' if r.feasible else ' (NOT within the budget)'}; {r.gains}",
+            f"tuning {', '.join(names)} on {sc.name}: at most {total} simulations in all "
+            f"({max_evaluations} per controller; 1 for the activity budget)",
             highlight=False, markup=False,
         )  # fmt: skip
+        results = _run(sc, names, total, max_evaluations, max_sensitivity_db, robustness,
+                       activity_budget, run_tune)  # fmt: skip
+    budget = next(iter(results.values())).budget
+    spent = 1 + sum(r.evaluations for r in results.values())
+    not_ok = []
+    for name, r in results.items():
+        console.print(_line(name, r), highlight=False, markup=False)
+        if r.status != "OK":
+            not_ok.append(f"{name}: {r.status}")
+            warn(
+                f"{name}: the tuned run is {r.status}, so not feasible (no gains tried gave "
+                f"an OK run within the limits): {'; '.join(r.reasons) or 'no reason given'}"
+            )
     robust = ("" if budget.max_sensitivity_db is None
               else f", Ms <= {budget.max_sensitivity_db:g} dB (measured FRF)")  # fmt: skip
     console.print(f"{spent} simulations; budget RMS u <= {budget.rms_u:.4g} V, TV u <= "
@@ -124,6 +139,47 @@ def tune(
             highlight=False,
             markup=False,
         )
+    for line in not_ok:
+        console.print(f"[red]not OK:[/red] {escape(line)}", highlight=False)
+    if not_ok:
+        raise typer.Exit(code=EXIT_NOT_OK)
+
+
+def _run(sc, names, total, max_evaluations, max_sensitivity_db, robustness, budget_of, tune_one):
+    """The activity budget, then each controller's tuning, under one progress bar; a
+    refusal (:class:`ParameterError`) exits 2."""
+    results = {}
+    with Progress(console=console, transient=True) as bar:
+        task = bar.add_task(f"tuning on {sc.name}", total=total)
+        try:
+            budget = budget_of(sc, max_sensitivity_db=max_sensitivity_db if robustness else None)
+            done = 1
+            bar.update(task, completed=done)
+            for name in names:
+                results[name] = tune_one(
+                    sc, name, budget, max_evaluations=max_evaluations,
+                    progress=lambda n, cost, base=done: bar.update(task, completed=base + n),
+                )  # fmt: skip
+                done += results[name].evaluations
+        except ParameterError as err:
+            bar.stop()
+            _fail(str(err))
+    return results
+
+
+def _line(name: str, r) -> str:
+    """One controller's printed result: its metrics and gains (or why no run finished)."""
+    m = r.metrics
+    if "rms_u" not in m:  # every run stopped: the simulator's status is all there is
+        return f"{name:14s} no run finished ({r.status}); {r.gains}"
+    return (
+        f"{name:14s} RMS e {m['rms_error'] * 1e6:.4f} µm, RMS u {m['rms_u']:.4f} V, TV u "
+        f"{m['u_total_variation_per_s']:.1f} V/s"
+        + (f", Ms {m['sensitivity_peak_db']:.2f} dB" if "sensitivity_peak_db" in m else "")
+        + f", {r.status}"
+        + ("" if r.feasible or r.status != "OK" else " (NOT within the budget)")
+        + f"; {r.gains}"
+    )
 
 
 def frontier(
@@ -140,7 +196,9 @@ def frontier(
     ] = None,
 ) -> None:
     """Every controller at every design bandwidth: frontier.csv and frontier.png (RMS error
-    against control total variation), and where each controller is on the frontier."""
+    against control total variation), and where each controller is on the frontier. Runs
+    that saturate or go unstable are marked and left out of the frontier. Exit codes: 0
+    (at least one run OK), 1 (no run OK), 2 (bad input)."""
     from servogantry.comparison.frontier import check_bandwidths, run_frontier, write_frontier
     from servogantry.comparison.report import write_frontier_report
     from servogantry.controllers import CONTROLLERS
@@ -169,3 +227,8 @@ def frontier(
     for line in json.loads(written[-1].read_text())["verdicts"]:
         console.print(line, highlight=False, markup=False)
     console.print(f"results written to {out_dir.resolve()}", highlight=False, markup=False)
+    counts = frame["status"].value_counts()
+    if "OK" not in counts.index:
+        summary = ", ".join(f"{n} {status}" for status, n in counts.items())
+        console.print(f"[red]error:[/red] no run is OK ({escape(summary)})", highlight=False)
+        raise typer.Exit(code=1)

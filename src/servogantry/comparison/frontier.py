@@ -25,7 +25,7 @@ from servogantry.simulation.style import UM, controller_style, new_figure, save_
 DEFAULT_BANDWIDTHS = (20.0, 30.0, 40.0, 60.0, 80.0, 100.0, 120.0, 150.0)
 #: Columns of ``frontier.csv`` (SI units: m, V, V/s).
 COLUMNS = ("controller", "bandwidth_hz", "rms_error", "max_error_steady", "rms_u", "tv_u",
-           "status")  # fmt: skip
+           "status", "reason")  # fmt: skip
 #: Gains that override the bandwidth rule: cleared so that ``bandwidth_hz`` sets them.
 BANDWIDTH_GAINS = ("kp", "ki", "kd", "lam", "k1")
 
@@ -44,13 +44,20 @@ def at_bandwidth(scenario: Scenario, name: str, bandwidth_hz: float) -> Controll
 
 
 def check_bandwidths(bandwidths: Sequence[float]) -> tuple[float, ...]:
-    """The bandwidths as floats: each finite and in (0, 2000] Hz, at least one."""
+    """The bandwidths as floats: each finite and in (0, 2000] Hz, at least one, none
+    repeated (a repeated one would run twice)."""
     values = tuple(float(b) for b in bandwidths)
     bad = [b for b in values if not (np.isfinite(b) and 0.0 < b <= 2000.0)]
     if not values or bad:
         raise ParameterError(
             f"bandwidths: {', '.join(f'{b:g}' for b in bad) or 'none given'}: each must be "
             "a design bandwidth in (0, 2000] Hz"
+        )
+    repeated = sorted({b for b in values if values.count(b) > 1})
+    if repeated:
+        raise ParameterError(
+            f"bandwidths: {', '.join(f'{b:g}' for b in repeated)} Hz given more than once: "
+            "each bandwidth runs once, list it once"
         )
     return values
 
@@ -81,6 +88,7 @@ def run_frontier(
         "controller": name, "bandwidth_hz": b, "rms_error": row["rms_error"],
         "max_error_steady": row.get("max_error_steady", np.nan), "rms_u": row["rms_u"],
         "tv_u": row["u_total_variation_per_s"], "status": row["status"].upper(),
+        "reason": row["reason"],
     } for (name, b), row in zip(configs, rows, strict=True)]  # fmt: skip
     return pd.DataFrame(table, columns=list(COLUMNS))
 
@@ -101,7 +109,7 @@ def pareto_points(frame: pd.DataFrame) -> pd.Series:
 def below(frame: pd.DataFrame, name: str, reference: str) -> pd.Series:
     """For each bandwidth of ``name``: whether its RMS error lies below ``reference``'s
     frontier at the same TV u (log-log interpolation between ``reference``'s points;
-    NaN where its TV u is outside their range or a run did not finish)."""
+    NaN where its TV u is outside their range or a run is not OK)."""
     own = frame[frame["controller"] == name]
     ref = frame[(frame["controller"] == reference) & (frame["status"] == "OK")]
     ref = ref.sort_values("tv_u")
@@ -122,11 +130,13 @@ def dominance_lines(frame: pd.DataFrame) -> list[str]:
     lines = []
     for name, group in frame.groupby("controller", sort=False):
         on = group[front[group.index]]["bandwidth_hz"].tolist()
-        failed = group[group["status"] != "OK"]["bandwidth_hz"].tolist()
+        failed = group[group["status"] != "OK"]
         text = (f"{name}: on the frontier at {', '.join(f'{b:g}' for b in on)} Hz" if on
-                else f"{name}: dominated at every bandwidth")  # fmt: skip
-        if failed:
-            text += f" (did not finish at {', '.join(f'{b:g}' for b in failed)} Hz)"
+                else f"{name}: dominated at every bandwidth" if len(failed) < len(group)
+                else f"{name}: not OK at any bandwidth")  # fmt: skip
+        if len(failed):
+            where = ", ".join(f"{r.bandwidth_hz:g} Hz {r.status}" for r in failed.itertuples())
+            text += f" (not OK, left out: {where})"
         lines.append(text)
     return lines
 
@@ -146,6 +156,12 @@ def frontier_figure(frame: pd.DataFrame, path: Path, title: str) -> Path:
             ax.annotate(f"{row['bandwidth_hz']:g}", (row["tv_u"], row["rms_error"] * UM),
                         textcoords="offset points", xytext=(3, 3), fontsize=6,
                         color=style["color"])  # fmt: skip
+        bad = group[group["status"] != "OK"]
+        if len(bad):
+            ax.scatter(bad["tv_u"], bad["rms_error"] * UM, marker="x", s=28, lw=1.0,
+                       color=style["color"], zorder=3)  # fmt: skip
+    if (frame["status"] != "OK").any():
+        ax.scatter([], [], marker="x", color="0.3", label="not OK (saturated, unstable, stopped)")
     on = frame[front]
     ax.scatter(on["tv_u"], on["rms_error"] * UM, s=70, facecolors="none", edgecolors="0.3",
                lw=0.8, label="frontier of all runs", zorder=3)  # fmt: skip

@@ -58,13 +58,17 @@ def steady_limits(t, ys, start: float, pad: float = 0.08):
 
 
 def caption(comparison, run) -> str:
-    """Scenario, Ts, encoder, where the gains came from and what the shading is."""
+    """Scenario, Ts, encoder, where the gains came from, what the shading is, and which
+    controllers' runs are not OK (their status: saturated, unstable or stopped)."""
     p = run.params
+    bad = [f"{n} {comparison.status(n).status}" for n in comparison.results
+           if not comparison.status(n).ok]  # fmt: skip
     return (
         f"{comparison.scenario.name}, Ts = {p['Ts'] * 1e6:g} µs, encoder resolution "
         f"{p['sensor']['resolution'] * 1e9:g} nm, noise {p['sensor']['noise_rms'] * 1e9:g} nm "
         f"RMS; gains: {comparison.gains_source}; shaded: steady window "
         f"t ≥ {comparison.scenario.steady_after:g} s"
+        + (f"; NOT OK: {', '.join(bad)}" if bad else "")
     )
 
 

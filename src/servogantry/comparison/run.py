@@ -13,7 +13,9 @@ import sys
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
+from servogantry.comparison.verdict import verdict
 from servogantry.controllers import Controller
+from servogantry.simulation.assessment import ASSESSED, Assessment, assess_result
 from servogantry.simulation.engine import simulate
 from servogantry.simulation.gantry import GantryResult, simulate_gantry
 from servogantry.simulation.metrics import METRIC_UNITS, tracking_metrics
@@ -50,7 +52,7 @@ class NoGainsError(GainsFileError):
 
 
 #: Version of the metrics.json layout (servogantry/comparison/metrics.schema.json).
-SCHEMA_VERSION = 2
+SCHEMA_VERSION = 3
 #: Units of the contour metrics of a gantry run.
 CONTOUR_UNITS = {"contour_rms": "m", "contour_max": "m", "reversal_peak": "m"}
 
@@ -70,6 +72,10 @@ class Comparison:
     metrics : dict
         Single axis: ``{name: tracking_metrics}``. Gantry:
         ``{name: {"x": ..., "y": ..., "xy": contour metrics}}``.
+    assessments : dict
+        ``{name: {axis: Assessment}}``: each run's status (``OK``, ``SATURATED``,
+        ``UNSTABLE`` or the simulator's stop, :mod:`servogantry.simulation.assessment`);
+        :meth:`status` gives a controller's worst, :attr:`verdict` who won.
     """
 
     scenario: Scenario
@@ -78,6 +84,27 @@ class Comparison:
     metrics: dict[str, dict]
     warnings: list[str] = field(default_factory=list)
     gains: GainsFile | None = None
+    #: Each controller's :class:`Assessment` per axis (``"x"``; a gantry's ``"x"``, ``"y"``).
+    assessments: dict[str, dict[str, Assessment]] = field(default_factory=dict)
+
+    def status(self, name: str) -> Assessment:
+        """Controller ``name``'s verdict: the worse of its axes' (a stop is the worst)."""
+        return max(self.assessments[name].values(), key=_severity)
+
+    @property
+    def verdict(self) -> dict:
+        """Who won, by how much, at what activity (:func:`~.verdict.verdict`)."""
+        if self.is_gantry:
+            errors = {n: m["xy"]["contour_rms"] for n, m in self.metrics.items()}
+            activity = {n: m["x"] for n, m in self.metrics.items()}
+            resolution = max(self.scenario.sensor.resolution, self.scenario.sensor_y.resolution)
+            metric = "contour_rms"
+        else:
+            errors = {n: m["rms_error_steady"] for n, m in self.metrics.items()}
+            activity = self.metrics
+            resolution, metric = self.scenario.sensor.resolution, "rms_error_steady"
+        statuses = {n: self.status(n) for n in self.metrics}
+        return verdict(self.protocol, errors, activity, statuses, resolution, metric)
 
     @property
     def gains_source(self) -> str:
@@ -113,9 +140,11 @@ class Comparison:
                          else settings.settle_floor)  # fmt: skip
                 motion, moves = motion_metrics(run, trajectory, steady, settings.moving_window,
                                                settings.settle_fraction, floor)  # fmt: skip
+                judged = self.assessments[name][axis]
                 runs.append({
                     "controller": name, "axis": axis, "protocol": self.protocol,
-                    "status": run.status.name, "message": run.status.message,
+                    "status": judged.status, "message": _message(run, judged),
+                    "assessment": judged.to_dict(),
                     "Ts": p["Ts"], "duration": p["duration"],
                     "samples": int(run.time.size),
                     "steady_window": [self.scenario.steady_after, p["duration"]],
@@ -127,7 +156,7 @@ class Comparison:
                     "moves": moves,
                 })  # fmt: skip
             if self.is_gantry:
-                contour.append({"controller": name, "status": result.status.name,
+                contour.append({"controller": name, "status": self.status(name).status,
                                 "window": self.scenario.contour_window,
                                 "metrics": self.metrics[name]["xy"]})  # fmt: skip
         doc = {
@@ -158,11 +187,22 @@ class Comparison:
                 **(CONTOUR_UNITS if self.is_gantry else {}),
             },
             "runs": runs,
+            "verdict": self.verdict,
             "warnings": list(self.warnings),
         }
         if self.is_gantry:
             doc["contour"] = contour
         return doc
+
+
+def _severity(judged: Assessment) -> int:
+    """Rank of a status: OK < SATURATED < UNSTABLE < a stop of the simulator."""
+    return ASSESSED.index(judged.status) if judged.status in ASSESSED else len(ASSESSED)
+
+
+def _message(run: SimulationResult, judged: Assessment) -> str:
+    """A run's message: the simulator's outcome, then the assessment's reasons."""
+    return "; ".join([run.status.message, *judged.reasons])
 
 
 def protocol_controller(
@@ -227,17 +267,22 @@ def run_comparison(
                 f"{', '.join(gains.controllers)}): tune them, or leave them out of the "
                 "controllers"
             )
-    results, metrics = {}, {}
+    results, metrics, assessments = {}, {}, {}
+    steady = scenario.steady_after
     for name in names:
         if scenario.is_gantry:
             pair = tuple(protocol_controller(scenario, name, protocol, gains) for _ in "xy")
             result = simulate_gantry(pair, **scenario.gantry_kwargs())
             metrics[name] = gantry_metrics(scenario, result)
+            assessments[name] = {
+                a: assess_result(r, steady) for a, r in (("x", result.x), ("y", result.y))
+            }
         else:
             result = simulate(
                 protocol_controller(scenario, name, protocol, gains), **scenario.simulate_kwargs()
             )
             metrics[name] = tracking_metrics(result, steady_after=scenario.steady_after)
+            assessments[name] = {"x": assess_result(result, steady)}
         results[name] = result
         if on_done is not None:
             on_done(name, result)
@@ -246,4 +291,10 @@ def run_comparison(
         for name, r in results.items()
         if not r.success
     ]
-    return Comparison(scenario, protocol, results, metrics, warnings, gains)
+    comparison = Comparison(scenario, protocol, results, metrics, warnings, gains, assessments)
+    for name in names:
+        for axis, judged in assessments[name].items():
+            if judged.status in ASSESSED[1:]:
+                where = f"{name} ({axis} axis)" if scenario.is_gantry else name
+                warnings.append(f"{where}: {judged.status}: {judged.message}")
+    return comparison

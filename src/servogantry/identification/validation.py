@@ -27,6 +27,7 @@ from servogantry.controllers import CONTROLLERS, Controller
 from servogantry.identification.data import DataError, ExperimentData, load_data
 from servogantry.identification.experiments.references import Multisine, VelocitySweep
 from servogantry.identification.experiments.virtual import simulate_open_loop
+from servogantry.identification.replay import LOOPS, TS_TOLERANCE, check_replay
 from servogantry.models.base import ParameterError, describe_value
 from servogantry.models.friction import FRICTION_MODELS, FrictionModel
 from servogantry.models.parameters import Axis, Disturbance, Sensor
@@ -34,7 +35,16 @@ from servogantry.simulation.engine import simulate
 from servogantry.simulation.style import MODEL_COLOUR, TRUE_COLOUR, UM, new_figure, styled
 from servogantry.simulation.trajectories import TRAJECTORIES, Trajectory
 
-__all__ = ["MODES", "ValidationResult", "fit_percent", "plot_validation", "validate_model"]
+__all__ = [
+    "LOOPS",
+    "MODES",
+    "TS_TOLERANCE",
+    "ValidationResult",
+    "check_replay",
+    "fit_percent",
+    "plot_validation",
+    "validate_model",
+]
 
 #: Replay modes: ``auto`` (open loop where the model is open-loop stable, else the
 #: logged loop), ``open`` (the logged command), ``closed`` (the logged loop).
@@ -187,6 +197,14 @@ def _tagged(record, key: str, registry: dict, what: str):
     return registry[record[key]](**{k: v for k, v in record.items() if k != key})
 
 
+def _from_metadata(where: str, build):
+    """``build()``, its error prefixed by ``where`` (a field of the metadata)."""
+    try:
+        return build()
+    except (ParameterError, TypeError) as err:  # TypeError: keys that are not field names
+        raise DataError(f"{where}: {err}") from None
+
+
 def _open_loop_stable(axis: Axis, friction: FrictionModel) -> bool:
     """Whether ``M s^2 + (C + sigma2) s + K`` of eq. (1) has both roots in the left half plane."""
     return axis.K > 0 and axis.C + float(friction.to_array()[7]) > 0
@@ -195,9 +213,9 @@ def _open_loop_stable(axis: Axis, friction: FrictionModel) -> bool:
 def _initial_state(data: ExperimentData, friction: FrictionModel, replay: Mapping):
     """Logged state at the first sample, else a cubic fit to the first ``INITIAL_WINDOW``."""
     t0 = float(data.time[0])
-    if replay.get("initial_state") is not None and abs(t0 - replay.get("start_time", 0.0)) < (
-        0.5 * data.Ts
-    ):
+    start = replay.get("start_time")
+    start = 0.0 if start is None else float(start)
+    if replay.get("initial_state") is not None and abs(t0 - start) < 0.5 * data.Ts:
         return tuple(float(x) for x in replay["initial_state"])
     n = min(max(8, round(INITIAL_WINDOW / data.Ts)), len(data))
     tau = data.time[:n] - t0
@@ -260,8 +278,8 @@ def validate_model(
     ValidationResult
     """
     data = log if isinstance(log, ExperimentData) else load_data(log)
-    replay = data.metadata.get("replay")
-    replay = replay if isinstance(replay, Mapping) else {}
+    replay = check_replay(data)
+    where = f"{data.source}: replay metadata"
     if mode is None:
         if not replay:
             raise ParameterError(
@@ -271,27 +289,41 @@ def validate_model(
         mode = "auto"
     if mode not in MODES:
         raise ParameterError(f"mode: {mode!r} must be one of {', '.join(MODES)}")
-    if controller is None and replay.get("controller"):
-        controller = replay["controller"]
-    if trajectory is None and replay.get("trajectory"):
-        trajectory = replay["trajectory"]
-    ctrl = _tagged(controller, "name", CONTROLLERS, "controller") if controller else None
-    ref = _tagged(trajectory, "kind", _REFERENCES, "trajectory") if trajectory else None
+    ctrl = ref = None
+    if controller is not None:
+        ctrl = _tagged(controller, "name", CONTROLLERS, "controller") if controller else None
+    elif replay.get("controller"):
+        ctrl = _from_metadata(
+            where, lambda: _tagged(replay["controller"], "name", CONTROLLERS, "controller")
+        )
+    if trajectory is not None:
+        ref = _tagged(trajectory, "kind", _REFERENCES, "trajectory") if trajectory else None
+    elif replay.get("trajectory"):
+        ref = _from_metadata(
+            where, lambda: _tagged(replay["trajectory"], "kind", _REFERENCES, "trajectory")
+        )
     model_axis, model_friction = _model(params)
     model_axis, model_friction = axis or model_axis, friction or model_friction
-    nominal = nominal_axis if nominal_axis is not None else replay.get("nominal_axis")
-    if isinstance(nominal, Mapping):
+    nominal = nominal_axis
+    if nominal is None and replay.get("nominal_axis") is not None:
+        nominal = _from_metadata(f"{where} nominal_axis", lambda: Axis(**replay["nominal_axis"]))
+    elif isinstance(nominal, Mapping):
         nominal = Axis(**nominal)
     nominal_friction = replay.get("nominal_friction")
     if nominal_friction is not None:
-        nominal_friction = _tagged(nominal_friction, "model", FRICTION_MODELS, "nominal_friction")
+        nominal_friction = _from_metadata(
+            where,
+            lambda: _tagged(nominal_friction, "model", FRICTION_MODELS, "nominal_friction"),
+        )
     stable = _open_loop_stable(model_axis, model_friction)
     if mode == "auto":
         mode = "open" if stable or ctrl is None or ref is None else "closed"
     if mode == "closed" and (ctrl is None or ref is None):
         missing = "controller" if ctrl is None else "trajectory (the reference)"
         raise ParameterError(f"mode closed: the log carries no {missing}; name it")
-    sensor = Sensor(**replay["sensor"]) if isinstance(replay.get("sensor"), Mapping) else None
+    sensor = None
+    if replay.get("sensor") is not None:
+        sensor = _from_metadata(f"{where} sensor", lambda: Sensor(**replay["sensor"]))
     notes = []
     if mode == "open":
         if not stable:
@@ -303,18 +335,27 @@ def validate_model(
         )  # fmt: skip
         offset = 0
     else:
-        start = float(replay.get("start_time", data.time[0])) if replay else float(data.time[0])
+        start = replay.get("start_time")
+        start = float(data.time[0]) if start is None else float(start)
         offset = round((float(data.time[0]) - start) / data.Ts)
         if offset < 0:
             raise DataError(f"{data.source}: log starts before the logged run's start_time")
         init = replay.get("initial_state") or _initial_state(data, model_friction, {})
-        run = simulate(
-            ctrl, trajectory=ref, duration=(offset + len(data)) * data.Ts, Ts=data.Ts,
-            axis=model_axis, friction=model_friction, sensor=sensor,
-            disturbance=Disturbance.none(), nominal_axis=nominal or model_axis,
-            nominal_friction=nominal_friction or model_friction,
-            initial_state=tuple(init),
-        )  # fmt: skip
+        try:
+            run = simulate(
+                ctrl, trajectory=ref, duration=(offset + len(data)) * data.Ts, Ts=data.Ts,
+                axis=model_axis, friction=model_friction, sensor=sensor,
+                disturbance=Disturbance.none(), nominal_axis=nominal or model_axis,
+                nominal_friction=nominal_friction or model_friction,
+                initial_state=tuple(init),
+            )  # fmt: skip
+        except ParameterError as err:
+            if offset == 0:
+                raise
+            raise DataError(
+                f"{where}: start_time = {start:.6g} s: the closed-loop replay runs from it, "
+                f"{offset} samples before the log's first ({data.time[0]:.6g} s): {err}"
+            ) from None
     if not run.success:
         notes.append(f"replay stopped: {run.message}")
     n = min(len(data), run.time.size - offset)
@@ -373,6 +414,7 @@ def plot_validation(result: ValidationResult, dpi: int = 100):
     a.set(ylabel="position [µm]", title=f"validation: {result.source}")
     a.legend(loc="upper right")
     b.sharex(a)
+    a.tick_params(labelbottom=False)  # the time axis is named below
     b.plot(t, (result.measured - result.model) * UM, color=TRUE_COLOUR, lw=0.5)
     b.axhline(0.0, color="0.4", lw=0.8)
     b.set(xlabel="time [s]", ylabel="data - model [µm]")

@@ -1,5 +1,6 @@
 """Sampled-data loop, trajectories, results and metrics."""
 
+from servogantry.simulation.assessment import Assessment, assess_result
 from servogantry.simulation.batch import simulate_batch
 from servogantry.simulation.contour import contour_metrics
 from servogantry.simulation.engine import Integrator, rebuild_simulation, simulate, work_limits
@@ -29,6 +30,7 @@ from servogantry.simulation.trajectories import (
 __all__ = [
     "BUILTIN_SCENARIOS",
     "CORE_SIGNALS",
+    "Assessment",
     "Chirp",
     "Circle",
     "Coupling",
@@ -47,6 +49,7 @@ __all__ = [
     "Status",
     "Trajectory",
     "Trajectory2D",
+    "assess_result",
     "contour_metrics",
     "load_scenario",
     "rebuild_simulation",

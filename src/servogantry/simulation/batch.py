@@ -28,6 +28,13 @@ from servogantry.models.base import ParameterError
 from servogantry.models.friction import LuGre
 from servogantry.models.parameters import Axis, Disturbance
 from servogantry.models.plant import N_STATES, WORK_ROWS
+from servogantry.simulation.assessment import (
+    Assessment,
+    accumulated_stats,
+    assess,
+    assess_result,
+    reference_amplitude,
+)
 from servogantry.simulation.engine import (
     AxisRun,
     Integrator,
@@ -47,6 +54,7 @@ from servogantry.simulation.metrics import (
     METRIC_NAMES,
     accumulate_metrics,
     finish_metrics,
+    new_accumulator,
     steady_start_index,
     tracking_metrics,
 )
@@ -137,9 +145,9 @@ def _extended_row(run: dict, command_limit, steady_after: float, trace_every: in
     kwargs["command_limit"] = None if math.isinf(command_limit) else command_limit
     result = simulate(**kwargs)
     done = result.time.size
+    verdict = assess_result(result, steady_after)
     row = {
-        "status": result.status.name.lower(),
-        "reason": "" if result.status == Status.OK else f"{result.message}",
+        **_status_columns(verdict, "" if result.status == Status.OK else result.message),
         "samples": done,
         **tracking_metrics(result, steady_after),
         "rhs_evaluations": int(result.stats["rhs_evaluations"]),
@@ -150,6 +158,19 @@ def _extended_row(run: dict, command_limit, steady_after: float, trace_every: in
             trace[name] = np.ascontiguousarray(result[name][::trace_every])
         row["trace"] = trace
     return row
+
+
+def _status_columns(verdict: Assessment, stop_reason: str) -> dict:
+    """A row's ``status`` (lower case), ``reason`` ("" when ok) and the assessment's
+    numbers (:mod:`~servogantry.simulation.assessment`)."""
+    reasons = [r for r in (stop_reason, *verdict.reasons) if r]
+    return {
+        "status": verdict.status.lower(),
+        "reason": "; ".join(reasons),
+        "clip_share": verdict.clip_share,
+        "error_ratio": verdict.error_ratio,
+        "growth": verdict.growth,
+    }
 
 
 def _padded(rows: list[np.ndarray], dtype=np.float64) -> np.ndarray:
@@ -274,6 +295,7 @@ def _run_chunk(
     n_max = int(n.max())
     REF = np.zeros((R, n_max, 3))
     NOISE = np.zeros((R, n_max))
+    ACC = np.zeros((R, ACCUMULATOR_SIZE))
     small: dict[str, list] = {key: [] for key in (
         "x", "ap", "fp", "dp", "q", "delay", "kind", "cp", "cs", "vp", "method", "substeps",
         "max_rate", "steady",
@@ -291,10 +313,10 @@ def _run_chunk(
             ("steady", steady_start_index(run.times, steady_after)),
         ):  # fmt: skip
             small[key].append(value)
+        ACC[r] = new_accumulator(int(n[r]), small["steady"][-1], float(ap[4]))
         del run
     n_trace = (n_max + trace_every - 1) // trace_every if trace_every > 0 else 0
     TRACE = np.full((R, max(n_trace, 1), len(TRACE_SIGNALS)), np.nan)
-    ACC = np.zeros((R, ACCUMULATOR_SIZE))
     DONE = np.zeros(R, dtype=np.int64)
     STATUS = np.zeros(R, dtype=np.int64)
     EVALS = np.zeros(R, dtype=np.int64)
@@ -311,11 +333,11 @@ def _run_chunk(
     for r in range(R):
         status = Status(int(STATUS[r]))
         done = int(DONE[r])
+        stop = "" if status == Status.OK else f"{status.message} at t = {done * Ts[r]:.6g} s"
+        amplitude = reference_amplitude(REF[r, :done, 0])  # over what ran, as from a log
+        verdict = assess(accumulated_stats(ACC[r], amplitude), status.name)
         row = {
-            "status": status.name.lower(),
-            "reason": ""
-            if status == Status.OK
-            else f"{status.message} at t = {done * Ts[r]:.6g} s",
+            **_status_columns(verdict, stop),
             "samples": done,
             **finish_metrics(ACC[r], done, float(Ts[r])),
             "rhs_evaluations": int(EVALS[r]),

@@ -45,15 +45,43 @@ METRIC_DESCRIPTIONS = {
     "rms_u": "RMS of the applied command u",
     "u_total_variation_per_s": "sum |u_k - u_(k-1)| divided by the duration",
 }
-#: Length of the accumulator array of :func:`accumulate_metrics`.
-ACCUMULATOR_SIZE = 8
+#: Length of the accumulator array of :func:`accumulate_metrics`: the sums of the metrics
+#: (slots 0-7), the settings of the steady window's assessment written by
+#: :func:`new_accumulator` (8-10) and its counts (11-15; see :mod:`.assessment`).
+ACCUMULATOR_SIZE = 16
+
+
+def new_accumulator(samples: int = 0, steady_start: int = 0, u_max: float = 0.0) -> np.ndarray:
+    """A zeroed accumulator for a run of ``samples`` samples whose steady window starts at
+    ``steady_start``, with the command clip ``u_max`` [V] (0: the clip and the thirds of
+    the steady window are not counted)."""
+    acc = np.zeros(ACCUMULATOR_SIZE)
+    if u_max > 0.0:
+        acc[8] = clip_level(u_max)
+        acc[9], acc[10] = steady_thirds(steady_start, samples)
+    return acc
+
+
+def clip_level(u_max: float) -> float:
+    """|u| [V] from which a command counts as at the clip ``u_max`` [V] (rounding spared)."""
+    return u_max * (1.0 - 1e-12)
+
+
+def steady_thirds(steady_start: int, samples: int) -> tuple[int, int]:
+    """Sample indices ``(end of the first third, start of the last third)`` of the steady
+    window ``steady_start <= k < samples``."""
+    third = (samples - steady_start) // 3
+    return steady_start + third, samples - third
 
 
 @nb.njit(**HOT)
 def accumulate_metrics(acc, k, e, u, u_prev, steady_start):
     """Add sample ``k`` (error ``e`` [m], command ``u`` [V]) to ``acc``:
     ``[sum e^2, max |e|, sum |e|, sum e^2 (k >= steady_start), n steady,
-    sum u^2, sum |u_k - u_(k-1)|, max |e| (k >= steady_start)]``."""
+    sum u^2, sum |u_k - u_(k-1)|, max |e| (k >= steady_start)]``, then, when
+    :func:`new_accumulator` set a clip ``acc[8]``, the steady samples at the clip
+    ``acc[11]`` and ``sum e^2, n`` of the steady window's first ``acc[12:14]`` and last
+    third ``acc[14:16]``."""
     ae = abs(e)
     acc[0] += e * e
     if ae > acc[1]:
@@ -64,6 +92,15 @@ def accumulate_metrics(acc, k, e, u, u_prev, steady_start):
         acc[4] += 1.0
         if ae > acc[7]:
             acc[7] = ae
+        if acc[8] > 0.0:
+            if abs(u) >= acc[8]:
+                acc[11] += 1.0
+            if k < acc[9]:
+                acc[12] += e * e
+                acc[13] += 1.0
+            elif k >= acc[10]:
+                acc[14] += e * e
+                acc[15] += 1.0
     acc[5] += u * u
     if k > 0:
         acc[6] += abs(u - u_prev)

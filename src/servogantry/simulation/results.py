@@ -28,6 +28,36 @@ CORE_SIGNALS: tuple[str, ...] = (
     "error",  # x1 - yd [m]
 )
 
+#: SI unit of each of :data:`CORE_SIGNALS` (the axis labels of :meth:`SimulationResult.plot`).
+SIGNAL_UNITS: dict[str, str] = {
+    "reference": "m",
+    "reference_velocity": "m/s",
+    "reference_acceleration": "m/s²",
+    "position": "m",
+    "velocity": "m/s",
+    "z": "m",
+    "friction_force": "N",
+    "disturbance": "N",
+    "command": "V",
+    "measured_position": "m",
+    "velocity_estimate": "m/s",
+    "error": "m",
+}
+
+
+def signal_label(name: str) -> str:
+    """``"name [unit]"``: the unit of a core signal (:data:`SIGNAL_UNITS`) or of a built-in
+    controller's signal (its law's ``FIELD_DOCS``); a signal of unknown unit keeps its name."""
+    if name in SIGNAL_UNITS:
+        return f"{name} [{SIGNAL_UNITS[name]}]"
+    from servogantry.controllers.registry import LAW_MODULES
+
+    for module in LAW_MODULES.values():
+        doc = getattr(module, "FIELD_DOCS", {}).get(name, "")
+        if name in getattr(module, "SIGNALS", ()) and "[" in doc:
+            return f"{name} [{doc.rsplit('[', 1)[1].split(']', 1)[0]}]"
+    return name
+
 
 class Status(enum.IntEnum):
     """Outcome of a run; ``str(status)`` and ``print(status)`` give the name (``OK``), the one
@@ -232,13 +262,14 @@ class SimulationResult:
         )
 
     def plot(self, signals: tuple[str, ...] = ("reference", "position", "error", "command")):
-        """Figure with one panel per signal; returns the matplotlib Figure."""
+        """Figure with one panel per signal (SI units, in each axis label); returns the
+        matplotlib Figure."""
         import matplotlib.pyplot as plt
 
         fig, axes = plt.subplots(len(signals), 1, sharex=True, figsize=(8, 2 * len(signals)))
         for ax, name in zip(np.atleast_1d(axes), signals, strict=True):
             ax.plot(self.time, self[name], lw=0.8)
-            ax.set_ylabel(name)
+            ax.set_ylabel(signal_label(name))
             ax.grid(True, alpha=0.3)
         np.atleast_1d(axes)[-1].set_xlabel("time [s]")
         fig.tight_layout()

@@ -114,7 +114,7 @@ class Scenario(Params):
     sensor: Sensor = Field(default_factory=Sensor)
     disturbance: Disturbance = Field(default_factory=Disturbance)
     integrator: Integrator = Field(default_factory=Integrator)
-    controllers: tuple[str, ...] = ("pid", "smc", "asmc")
+    controllers: tuple[str, ...] = ("pid", "smc", "asmc", "asmc-integral")
     gains: dict[str, dict[str, Any]] = Field(default_factory=dict)
     steady_after: float = Field(1.0, ge=0, description="steady-state window start [s]")
     axis_y: Axis = Field(default_factory=y_axis)

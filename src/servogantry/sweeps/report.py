@@ -1,7 +1,9 @@
 """Summary of a sweep's results: statistics per controller, worst runs, sensitivity, figures.
 
-Statistics are over the runs that finished (status ``ok``); runs stopped as
-diverged are counted and listed apart (their metrics cover only what ran).
+Statistics are over the runs whose status is ``OK``; runs stopped as diverged, and
+runs that finished but are ``SATURATED`` or ``UNSTABLE``
+(:mod:`servogantry.simulation.assessment`), are counted and listed apart with their
+reason (a stopped run's metrics cover only what ran).
 The most influential swept parameter is the one with the largest absolute
 Spearman rank correlation with ``rms_error`` over the ok runs, averaged over
 the controllers (each controller's correlation over the runs where the
@@ -19,9 +21,11 @@ import numpy as np
 import pandas as pd
 import pyarrow as pa
 import pyarrow.parquet as pq
+from rich import box
 from rich.markup import escape
 from rich.table import Table
 
+from servogantry.formatting import engineering
 from servogantry.simulation.style import (
     UM,
     marker_style,
@@ -61,7 +65,7 @@ class SweepReport:
     worst : DataFrame
         The ok runs of largest ``rms_error`` with their swept parameters.
     failed : DataFrame
-        Runs that did not finish (status, reason, parameters).
+        Runs not OK: stopped, saturated or unstable (status, reason, parameters).
     sensitivity : DataFrame
         Spearman rho of each numeric parameter (seeds excepted) with
         ``rms_error`` per controller, and ``mean_abs_rho`` over controllers.
@@ -87,30 +91,33 @@ class SweepReport:
     def rich_tables(self) -> list[Table]:
         """Per-controller statistics (µm), worst runs, failed runs, sensitivity."""
         tables = []
-        stats = Table(title=f"{self.source.name}: {len(self.frame)} runs (statistics over ok runs)")
-        for col in self.groups:
-            stats.add_column(col)
-        for col in ("runs", "OK", "RMS e median [µm]", "RMS e p95 [µm]", "RMS e worst [µm]",
-                    "max |e| median [µm]", "max |e| p95 [µm]", "max |e| worst [µm]"):  # fmt: skip
-            stats.add_column(escape(col), justify="right")
-        for _, row in self.summary.iterrows():
-            values = [f"{row[f'{m}_{s}'] * UM:.4g}" for m in STATISTICS
-                      for s in ("median", "p95", "worst")]  # fmt: skip
-            stats.add_row(*(str(row[g]) for g in self.groups), str(row["runs"]), str(row["OK"]),
-                          *values)  # fmt: skip
-        tables.append(stats)
+        for metric, label in zip(STATISTICS, ("RMS error", "max |e|"), strict=True):
+            stats = Table(title=f"{self.source.name}: {len(self.frame)} runs, {label} over the "
+                          "OK runs", box=box.SIMPLE_HEAD)  # fmt: skip
+            for col in self.groups:
+                stats.add_column(col, no_wrap=True)
+            for col in ("runs", "OK", "median", "p95", "worst"):
+                stats.add_column(col, justify="right", no_wrap=True)
+            for _, row in self.summary.iterrows():
+                values = [
+                    engineering(row[f"{metric}_{s}"], "m") for s in ("median", "p95", "worst")
+                ]
+                stats.add_row(*(str(row[g]) for g in self.groups), str(row["runs"]),
+                              str(row["OK"]), *values)  # fmt: skip
+            tables.append(stats)
         if len(self.worst):
             worst = Table(title=f"worst {len(self.worst)} runs by RMS error")
-            for col in ("run_id", *self.groups, "RMS e [µm]", "max |e| [µm]", "parameters"):
-                right = "[" in col or col == "run_id"
+            for col in ("run_id", *self.groups, "RMS e", "max |e|", "parameters"):
+                right = col in ("run_id", "RMS e", "max |e|")
                 worst.add_column(escape(col), justify="right" if right else "left")
             for _, row in self.worst.iterrows():
                 worst.add_row(str(row["run_id"]), *(str(row[g]) for g in self.groups),
-                              f"{row['rms_error'] * UM:.4g}", f"{row['max_error'] * UM:.4g}",
+                              engineering(row["rms_error"], "m"),
+                              engineering(row["max_error"], "m"),
                               _params_text(row, self.parameters))  # fmt: skip
             tables.append(worst)
         if len(self.failed):
-            failed = Table(title=f"{len(self.failed)} runs did not finish")
+            failed = Table(title=f"{len(self.failed)} runs not OK")
             for col in ("run_id", *self.groups, "status", "reason", "parameters"):
                 failed.add_column(col)
             for _, row in self.failed.head(50).iterrows():
@@ -386,7 +393,7 @@ def write_report(report: SweepReport, out_dir: str | Path, figures: bool = True)
         "Errors in metres (SI); statistics over the ok runs.", "",
         "## Per controller", "", _markdown(report.summary),
         f"## Worst {len(report.worst)} runs by RMS error", "", _markdown(report.worst),
-        "## Runs that did not finish", "", _markdown(report.failed),
+        "## Runs not OK (stopped, saturated or unstable)", "", _markdown(report.failed),
         "## Sensitivity (Spearman rho with rms_error)", "", influential, "",
         _markdown(report.sensitivity, index=True),
     ])  # fmt: skip

@@ -28,6 +28,8 @@ figure{margin:1em 0;break-inside:avoid;page-break-inside:avoid}
 figure img{max-width:100%;height:auto;border:1px solid #eee}
 figcaption{font-size:.85em;color:#555}
 .warn{background:#fff4e0;border-left:4px solid #e69f00;padding:.4em .8em}
+.verdict{background:#eef6ee;border-left:4px solid #009e73;padding:.4em .8em;font-weight:600}
+td.bad{color:#b00020;font-weight:600}
 .missing{background:#fde8e8;border-left:4px solid #d55e00;padding:.4em .8em}
 .meta{color:#555;font-size:.9em}
 @media print{body{max-width:none;margin:0}h2{break-after:avoid}pre{white-space:pre-wrap}}
@@ -71,6 +73,12 @@ def text_cell(value) -> str:
     return f'<td class="text">{esc(value)}</td>'
 
 
+def status_cell(status) -> str:
+    """A status cell, marked when the status is not ``OK``."""
+    bad = "" if status == "OK" else " bad"
+    return f'<td class="text{bad}">{esc(status)}</td>'
+
+
 def figure(path: Path, caption: str = "") -> str:
     """The PNG at ``path`` inline; a visible *missing figure* block when it is absent (the
     ``<img>`` then has no source, renders with zero size, and the report check fails)."""
@@ -89,10 +97,22 @@ def figure(path: Path, caption: str = "") -> str:
     )
 
 
+def _verdict(text: str) -> str:
+    if not text:
+        return ""
+    return f'<section><h2>Verdict</h2><p class="verdict" data-verdict>{esc(text)}</p></section>'
+
+
 def page(
-    title: str, subtitle: str, sections: list[tuple[str, str]], warnings: list[str], command: str
+    title: str,
+    subtitle: str,
+    sections: list[tuple[str, str]],
+    warnings: list[str],
+    command: str,
+    verdict: str = "",
 ) -> str:
-    """The whole document; ``sections`` are (heading, HTML body)."""
+    """The whole document; ``sections`` are (heading, HTML body); ``verdict`` (text) goes at
+    the top, before the warnings."""
     warn = "".join(f'<p class="warn">warning: {esc(w)}</p>' for w in warnings)
     vers = table(
         ["package", "version"],
@@ -105,6 +125,7 @@ def page(
 <meta name="viewport" content="width=device-width, initial-scale=1">
 <title>{esc(title)}</title><style>{CSS}</style></head>
 <body><header><h1>{esc(title)}</h1><p class="meta">{esc(subtitle)}</p></header>
+{_verdict(verdict)}
 <section><h2>Warnings</h2>{warn or "<p>none</p>"}</section>
 <section><h2>Reproduce</h2><pre data-command>{esc(command)}</pre></section>
 {body}

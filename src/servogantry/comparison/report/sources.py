@@ -10,7 +10,16 @@ from pathlib import Path
 
 import numpy as np
 
-from servogantry.comparison.report.html import esc, figure, number, page, table, text_cell
+from servogantry.comparison.report.html import (
+    esc,
+    figure,
+    number,
+    page,
+    status_cell,
+    table,
+    text_cell,
+)
+from servogantry.comparison.report.inputs import ReportSourceError, read_metrics
 from servogantry.models.base import ParameterError
 from servogantry.models.files import load_yaml_text, read_text_file
 from servogantry.simulation.metrics import METRIC_DESCRIPTIONS, METRIC_NAMES
@@ -19,10 +28,6 @@ from servogantry.simulation.motion_metrics import MOTION_METRIC_DESCRIPTIONS, MO
 #: Display scale and unit of each metric (metrics.json stays SI).
 DISPLAY = {"m": (1e6, "µm"), "V": (1.0, "V"), "V/s": (1.0, "V/s"), "s": (1e3, "ms"),
            "%": (1.0, "%")}  # fmt: skip
-
-
-class ReportSourceError(Exception):
-    """The given path is not a run folder, a sweep result or an identification output."""
 
 
 def _save(out: Path | None, default: Path, html_text: str) -> Path:
@@ -56,7 +61,7 @@ def _metrics_table(doc: dict, keys=METRIC_NAMES, descriptions=METRIC_DESCRIPTION
         headers.append(f"{key} [{unit}]")
     rows = []
     for run in doc["runs"]:
-        cells = [text_cell(run["controller"]), text_cell(run["axis"]), text_cell(run["status"])]
+        cells = [text_cell(run["controller"]), text_cell(run["axis"]), status_cell(run["status"])]
         for key in keys:
             scale, _ = DISPLAY.get(units[key], (1.0, units[key]))
             cells.append(number(run["metrics"].get(key), scale))
@@ -94,7 +99,7 @@ def _contour_table(doc: dict) -> str:
     rows = [
         [
             text_cell(c["controller"]),
-            text_cell(c["status"]),
+            status_cell(c["status"]),
             *(number(c["metrics"].get(k), 1e6) for k in keys),
         ]
         for c in doc["contour"]
@@ -132,9 +137,7 @@ def write_run_report(folder: Path, out: Path | None = None) -> Path:
     path = folder / "metrics.json"
     if not path.is_file():
         raise ReportSourceError(f"{folder}: no metrics.json, not a servogantry run folder")
-    doc = json.loads(path.read_text())
-    if doc.get("schema") != "servogantry-metrics":
-        raise ReportSourceError(f"{path}: not a servogantry metrics.json (schema_version 2)")
+    doc = read_metrics(path)
     first = doc["runs"][0]
     sc = doc["scenario"]
     timing = (
@@ -183,6 +186,7 @@ def write_run_report(folder: Path, out: Path | None = None) -> Path:
             sections,
             doc.get("warnings", []),
             _command_line(doc.get("command", [])),
+            verdict=(doc.get("verdict") or {}).get("text", ""),
         ),
     )
 
@@ -227,14 +231,18 @@ def write_sweep_report(results: Path, out: Path | None = None) -> Path:
     sections = [
         ("Per controller (statistics over the OK runs)", _frame_table(report.summary, "summary")),
         ("Worst runs", _frame_table(report.worst, "worst")),
-        ("Runs that did not finish", _frame_table(report.failed, "failed")),
+        ("Runs not OK (stopped, saturated or unstable)", _frame_table(report.failed, "failed")),
         ("Sensitivity", _frame_table(report.sensitivity, "sensitivity", index=True)),
     ]
     if figs:
         sections.insert(1, ("Figures", figs))
     frame = report.frame
     n_ok = int((frame["status"] == "OK").sum())
-    warnings = [] if n_ok == len(frame) else [f"{len(frame) - n_ok} runs did not finish"]
+    warnings = (
+        []
+        if n_ok == len(frame)
+        else [f"{len(frame) - n_ok} runs not OK (stopped, saturated or unstable)"]
+    )
     return _save(
         out,
         results.with_name(f"{results.stem}-report.html"),
@@ -335,7 +343,7 @@ def write_frontier_report(folder: Path, out: Path | None = None) -> Path:
 
     folder = Path(folder)
     try:
-        frame = pd.read_csv(folder / "frontier.csv")
+        frame = pd.read_csv(folder / "frontier.csv", keep_default_na=False, na_values=["nan"])
         meta = json.loads(read_text_file(folder / "frontier.json", "frontier.json"))
     except (OSError, ValueError, ParameterError) as err:
         raise ReportSourceError(f"{folder}: not a readable frontier folder ({err})") from None
@@ -346,7 +354,9 @@ def write_frontier_report(folder: Path, out: Path | None = None) -> Path:
         ("Runs (errors in µm; SI in each cell's data-value)", _frame_table(frame, "frontier")),
     ]
     failed = frame[frame["status"] != "OK"]
-    warnings = [f"{r.controller} at {r.bandwidth_hz:g} Hz: {r.status}" for r in failed.itertuples()]
+    warnings = [f"{r.controller} at {r.bandwidth_hz:g} Hz: {r.status}"
+                + (f" ({r.reason})" if getattr(r, "reason", "") else "")
+                for r in failed.itertuples()]  # fmt: skip
     scenario = meta.get("scenario", {})
     return _save(
         out,

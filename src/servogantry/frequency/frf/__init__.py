@@ -8,6 +8,13 @@ and the margins. :func:`measure_loop` is the same for a given controller
 (``result.sensitivity_peak_db`` is ``Ms``); :func:`frf_from_log` estimates
 the same from a measured log. :func:`write_frf` writes ``frf.csv``,
 ``frf.json`` and ``bode.png``.
+
+Every result says when it cannot be trusted: ``result.stable`` is False for
+a loop that oscillates on its own (:func:`detect_oscillation`; no margins
+then), ``result.warnings`` names a sensitivity peak above
+:data:`SENSITIVITY_PEAK_LIMIT_DB` or a gain margin within
+:data:`GAIN_MARGIN_LIMIT_DB`, and ``result.quantisation_limited`` flags the
+lines within 26 dB of the encoder's floor (:func:`quantisation_floor`).
 """
 
 from servogantry.frequency.frf.data import frf_from_log
@@ -21,16 +28,28 @@ from servogantry.frequency.frf.experiment import (
 )
 from servogantry.frequency.frf.margins import Margins, frd, loop_margins
 from servogantry.frequency.frf.output import write_frf
+from servogantry.frequency.frf.quantisation import QUANTISATION_MARGIN, quantisation_floor
 from servogantry.frequency.frf.result import FrfResult
+from servogantry.frequency.frf.stability import (
+    GAIN_MARGIN_LIMIT_DB,
+    SENSITIVITY_PEAK_LIMIT_DB,
+    Oscillation,
+    detect_oscillation,
+)
 
 __all__ = [
     "DEFAULT_LOOP",
+    "GAIN_MARGIN_LIMIT_DB",
+    "QUANTISATION_MARGIN",
+    "SENSITIVITY_PEAK_LIMIT_DB",
     "FrfResult",
     "FrfSettings",
     "Margins",
     "Multisine",
+    "Oscillation",
     "PeriodicEstimate",
     "Traverse",
+    "detect_oscillation",
     "detect_period",
     "estimate_periodic",
     "frd",
@@ -38,6 +57,7 @@ __all__ = [
     "loop_margins",
     "measure_frf",
     "measure_loop",
+    "quantisation_floor",
     "shaped_multisine",
     "tone_bins",
     "write_frf",

@@ -9,6 +9,13 @@ repeats). The tones are the bins where ``|R|`` exceeds ``tone_threshold``
 times its largest tone; without ``r`` the bins where the averaged command
 stands 40 dB above its median bin (a sparse multisine), and only the plant
 ``P = Y / U`` is estimated.
+
+The command is checked for an oscillation of its own
+(:func:`~servogantry.frequency.frf.stability.detect_oscillation`): an
+unstable loop is a warning, and its margins are not given. With the
+encoder's step ``resolution`` the lines its quantisation limits are flagged
+(:mod:`~servogantry.frequency.frf.quantisation`; the log's own noise is not
+known and not counted).
 """
 
 from __future__ import annotations
@@ -16,7 +23,9 @@ from __future__ import annotations
 import numpy as np
 
 from servogantry.frequency.frf.estimate import detect_period, estimate_periodic, period_spectra
+from servogantry.frequency.frf.quantisation import quantisation_floor
 from servogantry.frequency.frf.result import FrfResult
+from servogantry.frequency.frf.stability import detect_oscillation, instability_warning
 from servogantry.models.base import ParameterError
 from servogantry.simulation.results import package_version
 
@@ -68,6 +77,7 @@ def frf_from_log(
     period: float | None = None,
     transient_periods: int = 1,
     tone_threshold: float = 1e-4,
+    resolution: float | None = None,
     source: str = "log",
 ) -> FrfResult:
     """Estimate the FRF of a log (module docstring).
@@ -89,6 +99,9 @@ def frf_from_log(
         Whole periods dropped first; >= 0. Default 1.
     tone_threshold : float
         Tones: bins where ``|R|`` exceeds this fraction of its largest; in (0, 1).
+    resolution : float, optional
+        The encoder's step [m]; > 0. Given: the lines its quantisation limits are
+        flagged. Default: not known, no flags.
     source : str
         Name of the log in messages.
 
@@ -108,6 +121,15 @@ def frf_from_log(
         raise ParameterError(f"transient_periods = {transient_periods!r}: an integer >= 0")
     if not 0 < tone_threshold < 1:
         raise ParameterError(f"tone_threshold = {tone_threshold!r}: must be in (0, 1)")
+    if resolution is not None and not (
+        isinstance(resolution, int | float)
+        and not isinstance(resolution, bool)
+        and np.isfinite(resolution)
+        and resolution > 0
+    ):
+        raise ParameterError(
+            f"resolution (--resolution) = {resolution!r}: the encoder's step, a number > 0 [m]"
+        )
     if period is not None:
         if isinstance(period, bool) or not isinstance(period, int | float):
             raise ParameterError(f"period (--period) = {period!r}: a number of seconds > 0")
@@ -148,6 +170,11 @@ def frf_from_log(
             "(--columns command=...)?"
         )
     est = estimate_periodic(u, y, r, n, Ts, bins, transient_periods, periods)
+    osc = detect_oscillation(u, n, transient_periods, periods, Ts)
+    warn = [instability_warning(osc, simulated=False)] if osc.unstable else []
+    quant = None
+    if resolution is not None:
+        quant = quantisation_floor(y, n, transient_periods, periods, float(resolution))
     context = {
         "source": source,
         "controller": None,
@@ -164,4 +191,4 @@ def frf_from_log(
         "report_loop": r is not None,
         "package_version": package_version(),
     }
-    return FrfResult.build(est, Ts, context)
+    return FrfResult.build(est, Ts, context, warn, oscillation=osc, quantisation=quant)

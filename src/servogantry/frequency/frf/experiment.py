@@ -11,8 +11,13 @@ Friction makes the response depend on the amplitude; two regimes:
 
 - ``"sliding"`` (default): the stage traverses at a constant ``velocity``
   ``v0`` (default :data:`STRIBECK_MULTIPLE` = 20 times the friction's
-  Stribeck velocity ``vs``, 1e-3 m/s when the model has none: 0.02 m/s),
-  the excitation riding on it. While the velocity keeps its sign and stays
+  Stribeck velocity ``vs``, 1e-3 m/s when the model has none: 0.02 m/s,
+  raised to the least velocity that moves a whole number of encoder steps
+  plus ``1 / periods`` per period, so that the quantisation error changes
+  from period to period: :mod:`~servogantry.frequency.frf.quantisation`;
+  when the loop's tracking makes the stage travel otherwise, one more run
+  at a velocity retargeted from the measured travel), the excitation
+  riding on it. While the velocity keeps its sign and stays
   far above ``vs`` the LuGre force only adds ``sigma2 v``: the stage is
   linear, with ``a1 = (C + sigma2) / M``. The logged velocity is checked
   over the measured periods: a reversal is an error naming the options.
@@ -41,6 +46,16 @@ margins need the loop up to near Nyquist; beyond Nyquist is refused).
 
 A nonlinear loop (ASMC, SMC) is measured the same way: its margins are
 those of its measured small-signal response about the operating point.
+
+**An unstable loop** (:mod:`~servogantry.frequency.frf.stability`: the
+command oscillates on its own, at the clip or not) is not an error: the
+result says so (``stable`` False, the oscillation, the nearest mode of the
+scenario's ``dynamics`` and the remedy in the first warning), its margins
+are not given (``Ms`` infinite), and the regime's checks, which such a loop
+fails too, are not raised. The regime's checks and a run that stops remain
+errors otherwise. The result also flags the lines the encoder's
+quantisation limits, and warns of a fragile loop (``Ms`` above 6 dB, a gain
+margin within 6 dB).
 """
 
 from __future__ import annotations
@@ -53,11 +68,21 @@ import numpy as np
 from pydantic import Field, model_validator
 
 from servogantry.controllers import PD, Controller, controller_class
+from servogantry.frequency.frf.checks import regime_check
 from servogantry.frequency.frf.estimate import estimate_periodic, period_spectra
 from servogantry.frequency.frf.excitation import Traverse, shaped_multisine, tone_bins
+from servogantry.frequency.frf.quantisation import (
+    dither_factor,
+    dithering_velocity,
+    quantisation_floor,
+)
 from servogantry.frequency.frf.result import FrfResult
+from servogantry.frequency.frf.stability import (
+    detect_oscillation,
+    instability_warning,
+    plant_modes,
+)
 from servogantry.models.base import ParameterError, Params
-from servogantry.models.friction import DYNAMIC
 from servogantry.models.parameters import Disturbance
 from servogantry.simulation import Hold, Scenario, load_scenario, simulate
 from servogantry.simulation.results import package_version
@@ -74,11 +99,6 @@ DEFAULT_VS = 1e-3
 BASE_PERIOD, MAX_PERIOD = 0.5, 4.0
 #: Design budgets: velocity swing / v0, |z| / (Fc / sigma0), excitation peak / u_max.
 VELOCITY_BUDGET, Z_BUDGET, VOLTAGE_BUDGET = 1 / 3, 1 / 200, 0.5
-#: Presliding check: largest |z| allowed, a tenth of Fc / sigma0.
-Z_LIMIT = 0.1
-#: Sliding check (dynamic friction): least bristle deflection, as a fraction of its
-#: sliding value min(Fc, Fs) / sigma0.
-SLIDING_Z_FRACTION = 0.9
 #: Farthest the traverse may go [m] (the 1 m position limit, with room).
 TRAVERSE_LIMIT = 0.9
 #: Band edge below which the margins may miss a crossover [fraction of the sample rate].
@@ -93,7 +113,9 @@ class FrfSettings(Params):
     regime : {"sliding", "presliding"}
         Traverse at ``velocity`` (default) or hold still with a small excitation.
     velocity : float, optional
-        Traverse velocity ``v0`` [m/s] (sliding); >= 20 ``vs``. Default 20 ``vs``.
+        Traverse velocity ``v0`` [m/s] (sliding); >= 20 ``vs``. Default 20 ``vs``, raised
+        to a whole number of encoder steps plus ``1 / periods`` per period (module
+        docstring).
     amplitude : float, optional
         Peak of the excitation [V]; in (0, u_max). Default: designed (module docstring).
     period : float, optional
@@ -233,7 +255,8 @@ def measure_frf(
     ParameterError
         Bad settings (naming the field), a grid beyond Nyquist, a traverse
         beyond the position limit, a run that stopped, a velocity reversal
-        (sliding) or a bristle slip (presliding).
+        (sliding) or a bristle slip (presliding) of a stable loop. An
+        unstable loop is no error: ``result.stable`` is False (module docstring).
     """
     if settings is not None and options:
         raise ParameterError("give settings or keyword options, not both")
@@ -268,7 +291,10 @@ def measure_frf(
     dist = sc.disturbance if s.disturbance else Disturbance.none()
     vs = _vs(sc.nominal_friction or friction)
     sliding = s.regime == "sliding"
-    v0 = s.velocity if s.velocity is not None else STRIBECK_MULTIPLE * vs
+    n, period_warn = _period(sc, s.period, dist)
+    warn += period_warn
+    v_min, sensor = STRIBECK_MULTIPLE * vs, sc.sensor
+    v0 = s.velocity or dithering_velocity(v_min, sensor.resolution, n * Ts, s.periods)
     if sliding and v0 < STRIBECK_MULTIPLE * vs * (1 - 1e-9):
         raise ParameterError(
             f"velocity = {v0:g} m/s: the sliding regime needs at least {STRIBECK_MULTIPLE:g} "
@@ -280,8 +306,6 @@ def measure_frf(
             f"regime presliding: the friction model {type(friction).__name__} is a static map "
             "with no presliding; use lugre or dahl, or the sliding regime"
         )
-    n, period_warn = _period(sc, s.period, dist)
-    warn += period_warn
     df = 1.0 / (n * Ts)
     bins = tone_bins(n, Ts, s.f_min, f_max, s.n_tones, tuple(dist.sine_frequencies))
     fp = friction.to_array()
@@ -301,23 +325,26 @@ def measure_frf(
             warn.append(f"a disturbance step at t = {t:g} s falls in the measured periods")
     kw = {
         **sc.simulate_kwargs(),
-        "trajectory": trajectory,
         "duration": total * Ts,
         "disturbance": dist,
         "metadata": {"scenario": sc.name, "experiment": "frf"},
     }
 
-    def run(exc):
+    def run(exc, v0=v0):
         r = exc.signal(total, start=start, fade=round((0.2 if sliding else 0.3) * n))
-        result = simulate(law, excitation=r, progress=progress, **kw)
+        moving = Traverse(velocity=v0, ramp_time=max(start, 1) * Ts) if sliding else Hold()
+        result = simulate(law, excitation=r, progress=progress, **{**kw, "trajectory": moving})
         if not result.success:
             raise ParameterError(
                 f"the FRF run stopped at t = {result.time[-1]:.4g} s: {result.message}; the "
                 "loop does not hold the stage: lower amplitude (--amplitude) or check the "
                 "controller"
             )
-        return r, result, *_regime(result, first, sliding, v0, z_scale, exc.peak, fp,
-                                   sc.axis.u_max)  # fmt: skip
+        osc = detect_oscillation(result["command"], n, s.transient_periods, s.periods, Ts,
+                                 disturbance_hz=tuple(dist.sine_frequencies),
+                                 u_max=sc.axis.u_max)  # fmt: skip
+        return r, result, osc, *regime_check(result, first, sliding, v0, z_scale, exc.peak,
+                                             fp, sc.axis.u_max)  # fmt: skip
 
     nominal = _nominal_response(sc, s.regime, bins * df)
     budgets = (
@@ -325,8 +352,8 @@ def measure_frf(
         VOLTAGE_BUDGET * sc.axis.u_max,
     )
     exc = shaped_multisine(n, Ts, bins, nominal, *budgets, s.amplitude)
-    r, result, checks, problem = run(exc)
-    if problem is not None and s.amplitude is None:
+    r, result, osc, checks, problem = run(exc)
+    if problem is not None and s.amplitude is None and not osc.unstable:
         # as on a machine: shape a second pass by how the first one moved the stage
         spectra = [
             period_spectra(x, n, s.transient_periods, s.periods).mean(axis=0)[bins]
@@ -335,9 +362,23 @@ def measure_frf(
         moved = spectra[0] / spectra[1]
         response = np.where(np.abs(moved) > np.abs(nominal), moved, nominal)
         exc = shaped_multisine(n, Ts, bins, response, *budgets)
-        r, result, checks, problem = run(exc)
+        r, result, osc, checks, problem = run(exc)
         checks["second_pass"] = True
-    if problem is not None:
+    if sliding and s.velocity is None and problem is None and not osc.unstable:
+        # the loop's tracking sets the travel: retarget it to whole steps + 1 / periods
+        factor = dither_factor(result["measured_position"], n, s.transient_periods,
+                               s.periods, sensor.resolution)  # fmt: skip
+        if factor is not None:
+            v0 *= factor
+            r, result, osc, checks, problem = run(exc, v0)
+            checks["dither_pass"] = True
+    if osc.unstable:  # the regime's checks fail too: the oscillation is the cause
+        notches = tuple(
+            f.frequency_hz for f in sc.command_filters if getattr(f, "kind", "") == "notch"
+        )
+        warn.insert(0, instability_warning(osc, modes=plant_modes(sc.dynamics),
+                                           notches_hz=notches, controller=name))  # fmt: skip
+    elif problem is not None:
         raise ParameterError(problem)
     est = estimate_periodic(
         result["command"],
@@ -368,68 +409,11 @@ def measure_frf(
         "report_loop": name is not None,
         "package_version": package_version(),
     }
-    return FrfResult.build(est, Ts, context, warn)
-
-
-def _regime(
-    result, first: int, sliding: bool, v0: float, z_scale: float, peak: float, fp, u_max: float
-) -> tuple[dict, str | None]:
-    """Whether the regime held over the measured periods: (checks, None) or (checks,
-    the error naming the options). The applied command must stay off the clip (the
-    loop is then linear in the excitation). Sliding: with a dynamic friction model
-    the bristle deflection ``z`` of the mass that carries the friction (the motor
-    of a two-mass stage, which the logged encoder-point velocity does not show)
-    stays at least :data:`SLIDING_Z_FRACTION` of its sliding value ``min(Fc, Fs) /
-    sigma0`` (a reversal, or a slow-down to the Stribeck range, pulls it down);
-    with a static model the logged velocity keeps its sign."""
-    t = result.time[first:]
-    u = np.abs(result["command"][first:])
-    clipped = float(np.mean(u >= u_max * (1 - 1e-12)))
-    if clipped > 0:
-        return {"clipped_fraction": clipped}, (
-            f"the applied command reached the clip u_max = {u_max:g} V in "
-            f"{100 * clipped:.3g} % of the measured samples: the loop is not linear in the "
-            f"excitation; lower amplitude (--amplitude, now {peak:.3g} V) or check the "
-            "controller (a loop that oscillates at the clip has no margins to measure)"
-        )
-    if sliding:
-        v = result["velocity"][first:]
-        i = int(np.argmin(v))
-        checks = {"min_velocity": float(v[i]), "max_velocity": float(np.max(v))}
-        if fp[0] == DYNAMIC:
-            z = result["z"][first:]
-            j = int(np.argmin(z))
-            z_slide = min(fp[4], fp[5]) / fp[1]
-            checks |= {"min_z": float(z[j]), "sliding_z": float(z_slide)}
-            if z[j] >= SLIDING_Z_FRACTION * z_slide:
-                return checks, None
-            return checks, (
-                f"the friction left the sliding regime in the measured periods (bristle "
-                f"deflection z = {z[j]:.3g} m at t = {t[j]:.4g} s, below "
-                f"{SLIDING_Z_FRACTION:g} of its sliding value {z_slide:.3g} m: the mass that "
-                f"carries the friction slowed to the Stribeck range or reversed; traverse "
-                f"{v0:g} m/s); lower amplitude (--amplitude, now {peak:.3g} V) or raise "
-                "velocity (--velocity)"
-            )
-        if v[i] > 0:
-            return checks, None
-        return checks, (
-            f"the velocity reversed in the measured periods (v = {v[i]:.3g} m/s at t = "
-            f"{t[i]:.4g} s, traverse {v0:g} m/s): the sliding regime needs it to keep its "
-            f"sign; lower amplitude (--amplitude, now {peak:.3g} V) or raise velocity "
-            "(--velocity)"
-        )
-    z = np.abs(result["z"][first:])
-    i = int(np.argmax(z))
-    checks = {"max_abs_z": float(z[i]), "z_limit": float(Z_LIMIT * z_scale)}
-    if z[i] < Z_LIMIT * z_scale:
-        return checks, None
-    return checks, (
-        f"the bristles slipped in the measured periods: |z| = {z[i]:.3g} m at t = "
-        f"{t[i]:.4g} s, the presliding regime needs |z| < Fc/sigma0/10 = "
-        f"{Z_LIMIT * z_scale:.3g} m; lower amplitude (--amplitude, now {peak:.3g} V), or "
-        "measure without the disturbance (--no-disturbance) if it moves the stage"
-    )
+    quant = None
+    if sensor.resolution > 0:
+        quant = quantisation_floor(result["measured_position"], n, s.transient_periods,
+                                   s.periods, sensor.resolution, sensor.noise_rms)  # fmt: skip
+    return FrfResult.build(est, Ts, context, warn, oscillation=osc, quantisation=quant)
 
 
 def measure_loop(

@@ -70,6 +70,13 @@ class Margins:
     phase_crossover_hz: float
     sensitivity_peak_hz: float
 
+    @classmethod
+    def unstable(cls) -> Margins:
+        """The margins of an unstable loop: none (``nan``), ``Ms`` infinite. A measured
+        response of a loop that oscillates on its own is not its small-signal response."""
+        nan = math.nan
+        return cls(nan, nan, nan, math.inf, nan, nan, nan)
+
     def as_dict(self) -> dict[str, float | None]:
         """The fields, non-finite values as None (JSON)."""
         return {k: (v if math.isfinite(v) else None) for k, v in asdict(self).items()}

@@ -3,19 +3,26 @@
 ``frf.csv``: one row per tone, ``frequency_hz``, ``plant_magnitude``
 [m/V, linear], ``plant_phase_deg``, ``coherence``; with the loop also
 ``open_loop_magnitude``, ``open_loop_phase_deg`` and
-``sensitivity_magnitude`` (linear). Phases are unwrapped along the tones,
-the first one in (-315, 45] degrees.
+``sensitivity_magnitude`` (linear); when the encoder's step is known,
+``quantisation_limited`` (1: the line's output is within 26 dB of the
+encoder's floor, its plant response biased by quantisation; else 0).
+Phases are unwrapped along the tones, the first one in (-315, 45] degrees.
 
 ``frf.json``: ``gain_margin_db``, ``phase_margin_deg``,
 ``sensitivity_peak_db`` (``Ms`` [dB]), ``modulus_margin`` (``1 / Ms``),
 ``crossover_hz`` (null without the loop, or when none is found in the
-band: an infinite margin), ``phase_crossover_hz``, ``sensitivity_peak_hz``,
-then the context (scenario or log, controller, regime, ``Ts`` [s], ``v0``
-[m/s], ``amplitude`` [V peak], ``period`` [s], ``periods``, tones, package
-version) and the warnings.
+band: an infinite margin; all null for an unstable loop),
+``phase_crossover_hz``, ``sensitivity_peak_hz``, then the context
+(scenario or log, controller, regime, ``Ts`` [s], ``v0`` [m/s],
+``amplitude`` [V peak], ``period`` [s], ``periods``, tones, package
+version), ``loop_stable``, ``oscillation`` (the check of
+:mod:`~servogantry.frequency.frf.stability`), ``quantisation`` (the floor
+and the flagged tones, null when the step is not known) and the
+``warnings``.
 
-``bode.png``: the plant (magnitude, phase, coherence); with the loop also
-``L`` (magnitude, phase, the margins marked), ``|S|`` and ``|T|``.
+``bode.png``: the plant (magnitude, phase, coherence; quantisation-limited
+tones marked); with the loop also ``L`` (magnitude, phase, the margins
+marked), ``|S|`` and ``|T|``.
 """
 
 from __future__ import annotations
@@ -74,6 +81,8 @@ def frf_table(result: FrfResult) -> pd.DataFrame:
         cols["open_loop_magnitude"] = np.abs(result.open_loop)
         cols["open_loop_phase_deg"] = phase_deg(result.open_loop)
         cols["sensitivity_magnitude"] = np.abs(result.sensitivity)
+    if result.quantisation_limited is not None:
+        cols["quantisation_limited"] = result.quantisation_limited.astype(int)
     return pd.DataFrame(cols)
 
 
@@ -92,7 +101,17 @@ def _json_safe(value):
 def frf_summary(result: FrfResult) -> dict:
     """The content of ``frf.json`` (module docstring)."""
     margins = result.margins.as_dict() if _loop(result) else dict.fromkeys(MARGIN_KEYS)
-    return _json_safe({**margins, **result.context, "warnings": list(result.warnings)})
+    osc = result.oscillation
+    return _json_safe(
+        {
+            **margins,
+            **result.context,
+            "loop_stable": result.stable,
+            "oscillation": None if osc is None else osc.as_dict(),
+            "quantisation": result.quantisation,
+            "warnings": list(result.warnings),
+        }
+    )
 
 
 def _db(x: np.ndarray) -> np.ndarray:
@@ -108,8 +127,13 @@ def plot_bode(result: FrfResult, dpi: int = 100):
     axes = fig.subplots(3, 2 if loop else 1, squeeze=False, sharex=True)
     a_mag, a_ph, a_coh = axes[:, 0]
     a_mag.plot(f, _db(result.plant), color=TRUE_COLOUR)
+    flags = result.quantisation_limited
+    if flags is not None and np.any(flags):
+        a_mag.plot(f[flags], _db(result.plant)[flags], ".", color="0.55", markersize=4,
+                   label="quantisation-limited")  # fmt: skip
+        a_mag.legend(loc="lower left", fontsize=8)
     a_mag.set_ylabel("|P| [dB re 1 m/V]")
-    a_mag.set_title("plant P = Y/U")
+    a_mag.set_title("plant P = Y/U" + ("" if result.stable else " (unstable loop)"))
     a_ph.plot(f, phase_deg(result.plant), color=TRUE_COLOUR)
     a_ph.set_ylabel("phase of P [deg]")
     a_coh.plot(f, result.coherence, color=TRUE_COLOUR)
@@ -124,6 +148,8 @@ def plot_bode(result: FrfResult, dpi: int = 100):
         b_mag.set_ylabel("|L| [dB]")
         b_mag.set_title(
             f"open loop L = 1/S - 1: GM {m.gain_margin_db:.1f} dB, PM {m.phase_margin_deg:.1f} deg"
+            if result.stable
+            else "open loop L = 1/S - 1: unstable loop, no margins"
         )
         b_ph.plot(f, phase_deg(result.open_loop), color=MODEL_COLOUR)
         b_ph.set_ylabel("phase of L [deg]")
@@ -141,7 +167,11 @@ def plot_bode(result: FrfResult, dpi: int = 100):
         b_s.plot(f, _db(result.sensitivity), color=MODEL_COLOUR, label="|S|")
         b_s.plot(f, _db(result.complementary), color=TRUE_COLOUR, linestyle="--", label="|T|")
         b_s.set_ylabel("[dB]")
-        b_s.set_title(f"S and T = 1 - S: Ms {m.sensitivity_peak_db:.2f} dB")
+        b_s.set_title(
+            f"S and T = 1 - S: Ms {m.sensitivity_peak_db:.2f} dB"
+            if result.stable
+            else "S and T = 1 - S of an unstable loop"
+        )
         b_s.legend(loc="lower right", fontsize=8)
         bottom.append(b_s)
     for ax in axes.ravel():

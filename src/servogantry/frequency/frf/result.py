@@ -1,4 +1,5 @@
-"""The result of an FRF measurement: responses at the tones, coherence, margins, context."""
+"""The result of an FRF measurement: responses at the tones, coherence, margins, context,
+whether the loop was stable, and the lines the encoder's quantisation limits."""
 
 from __future__ import annotations
 
@@ -9,6 +10,12 @@ import numpy as np
 
 from servogantry.frequency.frf.estimate import PeriodicEstimate
 from servogantry.frequency.frf.margins import Margins, frd, loop_margins
+from servogantry.frequency.frf.quantisation import (
+    QUANTISATION_MARGIN,
+    flagged_ranges,
+    quantisation_warning,
+)
+from servogantry.frequency.frf.stability import Oscillation, margin_warnings
 
 __all__ = ["FrfResult"]
 
@@ -30,7 +37,15 @@ class FrfResult:
     warnings : tuple of str
         Things the user should know (leakage, a band that stops short of Nyquist, ...).
     margins : Margins or None
-        Margins of the measured loop (None without the excitation ``r``).
+        Margins of the measured loop (None without the excitation ``r``); those of
+        :meth:`Margins.unstable` when the loop is unstable.
+    oscillation : Oscillation or None
+        What :func:`~servogantry.frequency.frf.stability.detect_oscillation` found.
+    quantisation : dict or None
+        The encoder's floor (:func:`~servogantry.frequency.frf.quantisation.quantisation_floor`)
+        with ``flagged_tones`` and ``flagged_ranges_hz``; None: no quantisation known.
+    quantisation_limited : ndarray of bool or None
+        Per tone: the output is within 26 dB of that floor (None: not known).
     """
 
     estimate: PeriodicEstimate
@@ -38,6 +53,9 @@ class FrfResult:
     context: dict
     warnings: tuple[str, ...] = ()
     margins: Margins | None = field(default=None)
+    oscillation: Oscillation | None = None
+    quantisation: dict | None = None
+    quantisation_limited: np.ndarray | None = None
 
     @classmethod
     def build(
@@ -46,17 +64,64 @@ class FrfResult:
         Ts: float,
         context: dict,
         warnings: list[str] | tuple[str, ...] = (),
+        *,
+        oscillation: Oscillation | None = None,
+        quantisation: dict | None = None,
     ) -> FrfResult:
-        """The result, with the margins of the loop when the excitation is known."""
+        """The result, with the margins of the loop when the excitation is known (not
+        when ``oscillation`` says the loop is unstable), the warnings of a fragile loop
+        (when ``context["report_loop"]``), and the lines ``quantisation``'s floor limits.
+
+        Parameters
+        ----------
+        estimate : PeriodicEstimate
+            The averaged spectra.
+        Ts : float
+            Sample period [s].
+        context : dict
+            What was measured and how.
+        warnings : list of str
+            Warnings so far (the instability's first).
+        oscillation : Oscillation, optional
+            The oscillation check of the run.
+        quantisation : dict, optional
+            The encoder's floor (``quantisation_floor`` of
+            :mod:`~servogantry.frequency.frf.quantisation`).
+        """
+        warn = list(warnings)
+        stable = oscillation is None or not oscillation.unstable
         margins = None
         if estimate.R is not None:
-            margins = loop_margins(frd(estimate.open_loop, estimate.frequencies_hz, Ts))
-        return cls(estimate, Ts, context, tuple(warnings), margins)
+            margins = (
+                loop_margins(frd(estimate.open_loop, estimate.frequencies_hz, Ts))
+                if stable
+                else Margins.unstable()
+            )
+            if stable and context.get("report_loop", True):
+                warn += margin_warnings(margins)
+        flags = None
+        if quantisation is not None:
+            flags = np.abs(estimate.Y) < QUANTISATION_MARGIN * quantisation["floor"]
+            f = estimate.frequencies_hz
+            quantisation = {
+                **quantisation,
+                "flagged_tones": int(np.sum(flags)),
+                "flagged_ranges_hz": flagged_ranges(f, flags),
+            }
+            if stable:  # an oscillating loop's responses are not the stage's anyway
+                warn += quantisation_warning(quantisation, f, flags)
+        return cls(estimate, Ts, context, tuple(warn), margins, oscillation, quantisation, flags)
 
     @property
     def has_loop(self) -> bool:
         """Whether the loop quantities (S, L, T, margins) were measured."""
         return self.estimate.R is not None
+
+    @property
+    def stable(self) -> bool:
+        """Whether the measured loop was stable (no oscillation of its own, none growing):
+        only then are the margins those of the loop."""
+        return self.oscillation is None or not self.oscillation.unstable
 
     @property
     def frequencies_hz(self) -> np.ndarray:
@@ -123,7 +188,7 @@ class FrfResult:
 
     @property
     def sensitivity_peak_db(self) -> float:
-        """``Ms`` [dB], the peak of ``|S|``."""
+        """``Ms`` [dB], the peak of ``|S|`` (inf for an unstable loop)."""
         return self._margin("sensitivity_peak_db")
 
     @property

@@ -11,7 +11,7 @@ from servogantry.identification.data import ExperimentData
 from servogantry.identification.experiments.virtual import simulate_open_loop
 from servogantry.identification.fitting.least_squares import _best_fit, least_squares_fit
 from servogantry.identification.fitting.report import Estimate, FitReport, IdentifiabilityWarning
-from servogantry.identification.fitting.signals import _check_experiment
+from servogantry.identification.fitting.signals import _check_experiment, _check_signals
 from servogantry.identification.fitting.static import steady_state_levels
 from servogantry.models.friction import FrictionModel, LuGre
 from servogantry.models.parameters import Axis
@@ -78,6 +78,7 @@ def fit_dynamic(
     """
     axis = axis or Axis()
     context = "dynamic fit"
+    _check_signals(data, context)
     msgs = _check_experiment(data, "dynamic", context)
     static = steady_state_levels(friction or LuGre())
     Ts = data.Ts

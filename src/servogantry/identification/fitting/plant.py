@@ -18,6 +18,7 @@ from servogantry.identification.fitting.report import (
 )
 from servogantry.identification.fitting.signals import (
     _check_experiment,
+    _check_signals,
     _filter,
     _force,
     _gaussian_kernels,
@@ -88,6 +89,7 @@ def fit_plant(
     context = "plant fit"
     if not smoothing > 0:
         raise ParameterError(f"{context}: smoothing = {smoothing!r}: must be > 0 s")
+    _check_signals(data, context)
     msgs = _check_experiment(data, "plant", context)
     Ts = data.Ts
     y = data.position

@@ -1,4 +1,4 @@
-"""Helpers shared by the fits: Gaussian kernels, actuator force, record check."""
+"""Helpers shared by the fits: Gaussian kernels, actuator force, record checks."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ import warnings
 import numpy as np
 from scipy import signal
 
-from servogantry.identification.data import DataWarning, ExperimentData
+from servogantry.identification.data import MIN_ROWS, DataError, DataWarning, ExperimentData
 from servogantry.models.parameters import Axis
 
 
@@ -48,3 +48,58 @@ def _check_experiment(data: ExperimentData, expected: str, context: str) -> list
         warnings.warn(msg, DataWarning, stacklevel=3)
         return [msg]
     return []
+
+
+def _check_signals(data: ExperimentData, context: str) -> None:
+    """Refuse a record a fit can learn nothing from, before it runs (:class:`DataError`).
+
+    At least ``MIN_ROWS`` samples, every signal of the same length and finite
+    (a record built in Python skips the checks of :func:`~.data.validate_frame`),
+    a command or a force, an excitation that changes (the force the fit uses,
+    else the command) and a position that changes.
+    """
+    where = f"{context}: {data.source}"
+    try:
+        time = np.asarray(data.time, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise DataError(f"{where}: time is not numeric: one number per sample") from None
+    if time.ndim != 1 or time.size < MIN_ROWS:
+        raise DataError(f"{where}: {time.size} samples; at least {MIN_ROWS} are needed")
+    if data.command is None and data.force is None:
+        raise DataError(f"{where}: no command and no force: the fit needs one of them")
+    for name in ("time", "position", "command", "velocity", "force"):
+        values = getattr(data, name)
+        if values is None:
+            continue
+        try:
+            values = np.asarray(values, dtype=np.float64)
+        except (TypeError, ValueError):
+            raise DataError(f"{where}: {name} is not numeric: one number per sample") from None
+        if values.shape != time.shape:
+            raise DataError(
+                f"{where}: {name} has shape {values.shape}, time {time.shape}: one value per "
+                "sample is needed"
+            )
+        bad = np.flatnonzero(~np.isfinite(values))
+        if bad.size:
+            what = "every value" if bad.size == values.size else f"{bad.size} values"
+            raise DataError(
+                f"{where}: {name} is NaN or inf in {what} (first at sample {bad[0]}): every "
+                "value must be finite"
+            )
+    if np.any(np.diff(time) <= 0):
+        raise DataError(f"{where}: time is not strictly increasing")
+    name, unit = ("force", "N") if data.force is not None else ("command", "V")
+    excitation = np.asarray(getattr(data, name), dtype=np.float64)
+    if np.ptp(excitation) == 0.0:
+        raise DataError(
+            f"{where}: {name} is constant ({excitation[0]:.6g} {unit} in all {excitation.size} "
+            "samples): the record carries no excitation; an experiment drives the stage with a "
+            "changing command (docs/identification.md)"
+        )
+    position = np.asarray(data.position, dtype=np.float64)
+    if np.ptp(position) == 0.0:
+        raise DataError(
+            f"{where}: position never changes ({position[0]:.6g} m in all {position.size} "
+            "samples): nothing moved (or the encoder is not logged); the fit has nothing to fit"
+        )

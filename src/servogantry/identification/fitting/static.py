@@ -22,6 +22,7 @@ from servogantry.identification.fitting.report import (
 )
 from servogantry.identification.fitting.signals import (
     _check_experiment,
+    _check_signals,
     _filter,
     _force,
     _gaussian_kernels,
@@ -185,6 +186,7 @@ def fit_static(
     """
     axis = axis or Axis()
     context = "static fit"
+    _check_signals(data, context)
     msgs = _check_experiment(data, "static", context)
     plateaus = _plateaus(
         data, smoothing, settle_distance, settle_time, tolerance, max(int(min_samples), 2)

@@ -1,7 +1,7 @@
 format: servogantry-gains
 version: 1
 servogantry_version: 0.1.0
-created: '2026-12-23T17:14:18+00:00'
+created: '2026-12-25T06:01:38+00:00'
 scenario:
   name: flexible-notch
   sha256: e2b2605203d275763d049ffa44a57babe6aa4aab0b3f2cf6f804ed1e7ad077dd
@@ -24,8 +24,10 @@ controllers:
       max_error_steady: 1.8467472130746267e-06
       rms_u: 0.10778058627190105
       u_total_variation_per_s: 123.96491122132538
-      sensitivity_peak_db: 5.739705495961124
+      sensitivity_peak_db: 5.729930771620043
     feasible: true
+    status: OK
+    reasons: []
     evaluations: 60
   smc:
     gains:
@@ -40,12 +42,13 @@ controllers:
       max_error_steady: 2.7395383682965652e-05
       rms_u: 0.10729484522243903
       u_total_variation_per_s: 130.4205994431799
-      sensitivity_peak_db: 5.948261507324391
+      sensitivity_peak_db: 5.947643770059578
     feasible: true
+    status: OK
+    reasons: []
     evaluations: 60
   asmc:
     gains:
-      surface: first-order
       lam: 3.9269908169872405
       k1: 3.9269908169872405
       phi: 0.06400000000000004
@@ -59,7 +62,12 @@ controllers:
       u_total_variation_per_s: 11636.78276984066
       sensitivity_peak_db: .inf
     feasible: false
-    evaluations: 176
+    status: UNSTABLE
+    reasons:
+    - "steady max|e| 2027 \xB5m is 2.03 x the reference's amplitude 1000 \xB5m (limit\
+      \ 0.5 x)"
+    - command at the clip in 99.2 % of the steady window (limit 5 %)
+    evaluations: 44
   asmc-integral:
     gains:
       lam: 3.9269908169872405
@@ -75,4 +83,9 @@ controllers:
       u_total_variation_per_s: 4938.324615778919
       sensitivity_peak_db: .inf
     feasible: false
+    status: UNSTABLE
+    reasons:
+    - "steady max|e| 2311 \xB5m is 2.31 x the reference's amplitude 1000 \xB5m (limit\
+      \ 0.5 x)"
+    - command at the clip in 90.8 % of the steady window (limit 5 %)
     evaluations: 44

@@ -1,7 +1,7 @@
 format: servogantry-gains
 version: 1
 servogantry_version: 0.1.0
-created: '2026-12-23T17:14:48+00:00'
+created: '2026-12-25T06:00:18+00:00'
 scenario:
   name: flexible
   sha256: d8bba1a1de59b125b2dea5c9434f5474e61b728407355b8eab1a11b754c685d1
@@ -24,8 +24,10 @@ controllers:
       max_error_steady: 0.00032916144615158065
       rms_u: 0.09852705072262903
       u_total_variation_per_s: 9.81982324290555
-      sensitivity_peak_db: 5.914142070971904
+      sensitivity_peak_db: 5.913310780229338
     feasible: true
+    status: OK
+    reasons: []
     evaluations: 60
   smc:
     gains:
@@ -40,12 +42,15 @@ controllers:
       max_error_steady: 0.001001340199809015
       rms_u: 0.04084418051582234
       u_total_variation_per_s: 1.9216681184471363
-      sensitivity_peak_db: 5.9811579716451195
-    feasible: true
+      sensitivity_peak_db: 5.9808224916007635
+    feasible: false
+    status: UNSTABLE
+    reasons:
+    - "steady max|e| 1001 \xB5m is 1 x the reference's amplitude 1000 \xB5m (limit\
+      \ 0.5 x)"
     evaluations: 60
   asmc:
     gains:
-      surface: first-order
       lam: 3.9269908169872405
       k1: 3.9269908169872405
       phi: 0.06400000000000004
@@ -59,7 +64,12 @@ controllers:
       u_total_variation_per_s: 12095.251563937996
       sensitivity_peak_db: .inf
     feasible: false
-    evaluations: 176
+    status: UNSTABLE
+    reasons:
+    - "steady max|e| 2902 \xB5m is 2.9 x the reference's amplitude 1000 \xB5m (limit\
+      \ 0.5 x)"
+    - command at the clip in 99.2 % of the steady window (limit 5 %)
+    evaluations: 44
   asmc-integral:
     gains:
       lam: 3.9269908169872405
@@ -75,4 +85,9 @@ controllers:
       u_total_variation_per_s: 3630.014460617316
       sensitivity_peak_db: .inf
     feasible: false
+    status: UNSTABLE
+    reasons:
+    - "steady max|e| 2101 \xB5m is 2.1 x the reference's amplitude 1000 \xB5m (limit\
+      \ 0.5 x)"
+    - command at the clip in 94.7 % of the steady window (limit 5 %)
     evaluations: 44

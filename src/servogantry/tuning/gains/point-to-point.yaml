@@ -1,7 +1,7 @@
 format: servogantry-gains
 version: 1
 servogantry_version: 0.1.0
-created: '2026-12-23T17:15:00+00:00'
+created: '2026-12-25T05:58:57+00:00'
 scenario:
   name: point-to-point
   sha256: bdb3cf51daa8c4273a2c51d78d6b0efb3226ea8bc64d0ab114d1e5b716474ff6
@@ -24,8 +24,10 @@ controllers:
       max_error_steady: 5.3182208778967636e-08
       rms_u: 0.1074307252493054
       u_total_variation_per_s: 257.0442485233571
-      sensitivity_peak_db: 4.540178110961292
+      sensitivity_peak_db: 4.559666699637713
     feasible: true
+    status: OK
+    reasons: []
     evaluations: 60
   smc:
     gains:
@@ -40,26 +42,29 @@ controllers:
       max_error_steady: 2.0515916266917315e-06
       rms_u: 0.10328475937302121
       u_total_variation_per_s: 442.54779564145196
-      sensitivity_peak_db: 1.451401608116104
+      sensitivity_peak_db: 1.426545769142831
     feasible: true
+    status: OK
+    reasons: []
     evaluations: 60
   asmc:
     gains:
-      surface: integral
-      lam: 530.5458374865633
-      k1: 2591.099984960454
-      phi: 0.05512331757793085
+      lam: 2254.8789412648707
+      k1: 1136.5637252774814
+      phi: 0.009326190050499783
     metrics:
-      rms_error: 2.5366260287023573e-08
-      max_error: 7.175794761171694e-08
-      mean_abs_error: 2.128333077602501e-08
-      rms_error_steady: 2.5199264813943034e-08
-      max_error_steady: 5.333801332940137e-08
-      rms_u: 0.11048342461392066
-      u_total_variation_per_s: 317.58679355122507
-      sensitivity_peak_db: 4.5414594725369515
+      rms_error: 3.1821794091793125e-08
+      max_error: 1.3155921586502362e-07
+      mean_abs_error: 2.608481006493904e-08
+      rms_error_steady: 2.629291605410376e-08
+      max_error_steady: 5.3084697698983626e-08
+      rms_u: 0.11047305378198435
+      u_total_variation_per_s: 303.66359133733596
+      sensitivity_peak_db: 4.479471518241743
     feasible: true
-    evaluations: 240
+    status: OK
+    reasons: []
+    evaluations: 60
   asmc-integral:
     gains:
       lam: 789.2011109857197
@@ -73,6 +78,8 @@ controllers:
       max_error_steady: 5.580705037439794e-08
       rms_u: 0.1106682653713208
       u_total_variation_per_s: 368.01572947253123
-      sensitivity_peak_db: 4.6462090758740535
+      sensitivity_peak_db: 4.6787048462984115
     feasible: true
+    status: OK
+    reasons: []
     evaluations: 60

@@ -1,7 +1,7 @@
 format: servogantry-gains
 version: 1
 servogantry_version: 0.1.0
-created: '2026-12-23T17:11:54+00:00'
+created: '2026-12-25T05:58:06+00:00'
 scenario:
   name: sine
   sha256: ec4909248e86a7db15f5f823d43eb0141e0292f75c8ac83e7fe8cba0d5c40aff
@@ -24,8 +24,10 @@ controllers:
       max_error_steady: 8.967718636209918e-08
       rms_u: 0.1136264449646535
       u_total_variation_per_s: 444.63890591987285
-      sensitivity_peak_db: 4.238459686356527
+      sensitivity_peak_db: 4.225390939813747
     feasible: true
+    status: OK
+    reasons: []
     evaluations: 60
   smc:
     gains:
@@ -40,26 +42,29 @@ controllers:
       max_error_steady: 2.8283786731679843e-06
       rms_u: 0.11372707431785277
       u_total_variation_per_s: 444.24479251092805
-      sensitivity_peak_db: 1.5840395987743892
+      sensitivity_peak_db: 1.56772714270448
     feasible: true
+    status: OK
+    reasons: []
     evaluations: 60
   asmc:
     gains:
-      surface: integral
-      lam: 275.17513437883974
-      k1: 700.6645685999057
-      phi: 0.0018960855783489233
+      lam: 919.6632991035515
+      k1: 331.4231743882309
+      phi: 0.0019060108753709657
     metrics:
-      rms_error: 2.1722613453259828e-08
-      max_error: 1.2330866268742393e-06
-      mean_abs_error: 1.1150124546834464e-08
-      rms_error_steady: 1.5458829801484036e-08
-      max_error_steady: 8.245150395140392e-08
-      rms_u: 0.11358584615912579
-      u_total_variation_per_s: 442.337879157397
-      sensitivity_peak_db: 5.290614481834704
+      rms_error: 4.176353537687214e-08
+      max_error: 1.249044105988764e-06
+      mean_abs_error: 2.986923707970215e-08
+      rms_error_steady: 3.933486378926074e-08
+      max_error_steady: 1.4450800773943518e-07
+      rms_u: 0.11361960286425628
+      u_total_variation_per_s: 444.3932167071865
+      sensitivity_peak_db: 5.977305504015671
     feasible: true
-    evaluations: 240
+    status: OK
+    reasons: []
+    evaluations: 60
   asmc-integral:
     gains:
       lam: 317.46196238280146
@@ -73,6 +78,8 @@ controllers:
       max_error_steady: 7.69933044307905e-08
       rms_u: 0.1135936438325091
       u_total_variation_per_s: 443.75543694757005
-      sensitivity_peak_db: 3.0883801909435498
+      sensitivity_peak_db: 3.0650906449579884
     feasible: true
+    status: OK
+    reasons: []
     evaluations: 60

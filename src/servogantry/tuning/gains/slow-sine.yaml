@@ -1,7 +1,7 @@
 format: servogantry-gains
 version: 1
 servogantry_version: 0.1.0
-created: '2026-12-23T17:13:50+00:00'
+created: '2026-12-25T05:58:31+00:00'
 scenario:
   name: slow-sine
   sha256: bb19495559f281171867676470b0fdcfeac5c558d106b48cb18a831c38745859
@@ -24,8 +24,10 @@ controllers:
       max_error_steady: 5.343348237012407e-08
       rms_u: 0.054690327223733105
       u_total_variation_per_s: 137.57846181243775
-      sensitivity_peak_db: 5.5350551254570854
+      sensitivity_peak_db: 5.527706542065875
     feasible: true
+    status: OK
+    reasons: []
     evaluations: 60
   smc:
     gains:
@@ -40,27 +42,29 @@ controllers:
       max_error_steady: 1.8108895017857736e-06
       rms_u: 0.04784279911529287
       u_total_variation_per_s: 141.6573600913627
-      sensitivity_peak_db: 1.298102104887996
+      sensitivity_peak_db: 1.2625205208563508
     feasible: true
+    status: OK
+    reasons: []
     evaluations: 60
   asmc:
     gains:
-      surface: first-order
-      compensation: desired
-      lam: 265.97918150541193
-      k1: 530.7600250136131
-      phi: 0.0015617442776741286
+      lam: 178.78837506953866
+      k1: 245.9174386566999
+      phi: 0.00098800585091091
     metrics:
-      rms_error: 2.0366768428220298e-08
-      max_error: 7.058630957065203e-08
-      mean_abs_error: 1.6189633250103342e-08
-      rms_error_steady: 2.0378616025661783e-08
-      max_error_steady: 6.737077106048529e-08
-      rms_u: 0.051839002472351695
-      u_total_variation_per_s: 100.0873589288589
-      sensitivity_peak_db: 5.350169077524038
+      rms_error: 2.2296200345420808e-08
+      max_error: 9.229018263238624e-08
+      mean_abs_error: 1.76449851139465e-08
+      rms_error_steady: 2.2242848676239425e-08
+      max_error_steady: 7.779734222758019e-08
+      rms_u: 0.049309195224697525
+      u_total_variation_per_s: 26.587775630325716
+      sensitivity_peak_db: 5.440505767950773
     feasible: true
-    evaluations: 240
+    status: OK
+    reasons: []
+    evaluations: 60
   asmc-integral:
     gains:
       lam: 90.60533553989873
@@ -74,6 +78,8 @@ controllers:
       max_error_steady: 6.439097307669962e-08
       rms_u: 0.05158289499010494
       u_total_variation_per_s: 96.44123843272747
-      sensitivity_peak_db: 2.5452192209199724
+      sensitivity_peak_db: 2.488956126275556
     feasible: true
+    status: OK
+    reasons: []
     evaluations: 60
