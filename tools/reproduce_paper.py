@@ -136,7 +136,9 @@ def main() -> None:
             check=False,
             stdout=subprocess.DEVNULL,
         )
-        if done.returncode not in (0, 3):  # 3: a run finished but saturated or unstable
+        # 1: a run stopped, 3: a run saturated or went unstable: written all the same, and
+        # the tables say so; 2 (bad input) or anything else is a failure of this tool
+        if done.returncode not in (0, 1, 3):
             raise SystemExit(f"servogantry run {scenario} failed (exit {done.returncode})")
         lines += [f"## `{scenario}`", ""]
         for protocol in ("bandwidth", "activity"):  # figures of an older layout

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import shutil
 import signal
 import subprocess
@@ -394,6 +395,15 @@ def test_a_stall_trips_overrun_and_ctrl_c_stops(built, virtual_stage, tmp_path, 
         (["--duration", "0"], "--duration"),
         (["--duration", "60"], "regenerate with a longer --duration"),
         (["--bogus"], "unknown option --bogus"),
+        (
+            ["--hw", "udp://255.255.255.255:5555", "--allow-remote"],
+            "255.255.255.255 is a broadcast or multicast address",
+        ),
+        (["--hw", "udp://239.1.2.3:5555", "--allow-remote"], "broadcast or multicast address"),
+        (
+            ["--log", "/nonexistent-folder/run.bin"],
+            "--log /nonexistent-folder/run.bin: cannot write it (No such file or directory)",
+        ),
     ],
 )
 def test_the_program_refuses_bad_input(built, args, message):
@@ -403,6 +413,103 @@ def test_the_program_refuses_bad_input(built, args, message):
     assert proc.returncode == 2, proc.stdout + proc.stderr
     assert message in proc.stderr
     assert proc.stdout == ""
+
+
+@pytest.mark.parametrize("case", ["missing-folder", "a-folder", "under-a-file"])
+def test_the_program_checks_the_log_before_touching_the_hardware(built, tmp_path, case):
+    code, out, _ = built("pid")
+    (tmp_path / "file").write_text("")
+    log = {"missing-folder": tmp_path / "none" / "run.bin", "a-folder": tmp_path,
+           "under-a-file": tmp_path / "file" / "run.bin"}[case]  # fmt: skip
+    import socket
+
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as stage:  # it hears any HELLO
+        stage.bind((LOOPBACK, 0))
+        url = loopback_url(LOOPBACK, stage.getsockname()[1])
+        proc = subprocess.run([str(out / code.program), "--hw", url, "--connect-timeout", "0.3",
+                               "--log", str(log)], capture_output=True, text=True,
+                              timeout=30)  # fmt: skip
+        stage.setblocking(False)
+        with pytest.raises(BlockingIOError):  # not one packet was sent to the stage
+            stage.recv(64)
+    assert proc.returncode == 2 and proc.stdout == ""
+    assert f"--log {log}:" in proc.stderr and "no position packet" not in proc.stderr
+
+
+def test_the_log_check_leaves_no_file(built, tmp_path):
+    code, out, _ = built("pid")
+    log = tmp_path / "run.bin"
+    proc = subprocess.run([str(out / code.program), "--hw", "udp://127.0.0.1:9",
+                           "--connect-timeout", "0.2", "--log", str(log)], capture_output=True,
+                          text=True, timeout=30)  # fmt: skip
+    assert proc.returncode == 2 and "no position packet" in proc.stderr
+    assert not log.exists()  # created to check it, removed; the run wrote nothing
+
+
+def _damaged(path: Path, offset: int, data: bytes) -> Path:
+    raw = bytearray(path.read_bytes())
+    raw[offset : offset + len(data)] = data
+    path.write_bytes(bytes(raw))
+    return path
+
+
+@pytest.mark.parametrize(
+    ("offset", "data", "message"),
+    [
+        (24 + 32, b"time".ljust(32, b"\0"), "column name time given twice"),
+        (16, (16).to_bytes(4, "little"), "the header's name size is not 32 bytes (a damaged"),
+        (
+            8,
+            (2).to_bytes(4, "little"),
+            "runner table of another version (this program reads version 1 only)",
+        ),
+        (24 + 32 + 1, b"\0", "a column name has a NUL inside"),
+        (24, b"\0\0\0\0", "a column has an empty name"),
+    ],
+    ids=["duplicate", "name-size", "version", "nul-inside", "empty-name"],
+)
+@pytest.mark.parametrize("option", ["--replay", "--reference"])
+def test_the_program_names_what_is_wrong_in_a_table(built, tmp_path, offset, data, message,
+                                                    option):  # fmt: skip
+    code, out, _ = built("pid")
+    frame = _inputs(code, "none").iloc[:5]
+    table = write_runner_table(tmp_path / "in.bin", tuple(frame.columns), frame.to_numpy())
+    _damaged(table, offset, data)
+    args = ["--replay", str(table), "--out", str(tmp_path / "o.bin")] if option == "--replay" \
+        else ["--reference", str(table), "--hw", "udp://127.0.0.1:9"]  # fmt: skip
+    proc = subprocess.run([str(out / code.program), *args], capture_output=True, text=True,
+                          timeout=30)  # fmt: skip
+    assert proc.returncode == 2
+    assert f"{option} {table}: {message}" in proc.stderr
+    assert "no position packet" not in proc.stderr
+
+
+@pytest.mark.parametrize("kind", ["dev-zero", "fifo", "folder"])
+def test_the_program_reads_regular_files_only(built, tmp_path, kind):
+    code, out, _ = built("pid")
+    path = tmp_path / "in.bin"
+    if kind == "dev-zero":
+        path.symlink_to("/dev/zero")
+    elif kind == "fifo":
+        os.mkfifo(path)  # opening it would block: the subprocess timeout catches a hang
+    else:
+        path.mkdir()
+    proc = subprocess.run([str(out / code.program), "--replay", str(path), "--out",
+                           str(tmp_path / "o.bin")], capture_output=True, text=True,
+                          timeout=30)  # fmt: skip
+    assert proc.returncode == 2
+    assert f"--replay {path}: not a regular file" in proc.stderr
+
+
+def test_replay_checks_its_output_before_reading_the_input(built, tmp_path):
+    code, out, _ = built("pid")
+    fifo = tmp_path / "in.bin"
+    os.mkfifo(fifo)  # never opened when --out is refused first (else: blocks, timeout)
+    proc = subprocess.run([str(out / code.program), "--replay", str(fifo), "--out",
+                           str(tmp_path / "none" / "o.bin")], capture_output=True, text=True,
+                          timeout=30)  # fmt: skip
+    assert proc.returncode == 2
+    assert "--out " in proc.stderr and "cannot write it (No such file or directory)" in proc.stderr
 
 
 def test_the_program_without_hardware_fails_clearly(built):
@@ -478,6 +585,16 @@ def test_the_cli_writes_the_runner_folder(runner, tmp_path, scenario_file):
     record = json.loads((out / "runner.json").read_text())
     assert record["rate"] == 500.0 and record["samples"] == 250
     assert read_runner_table(out / "reference.bin")[1].shape == (250, 3)
+
+
+def test_the_cli_has_the_max_memory_its_message_suggests(runner, tmp_path):
+    out = tmp_path / "gen"
+    args = ["codegen", "pid", "--runner", "--duration", "1e6", "--out", str(out)]
+    result = runner.invoke(app, args)
+    assert result.exit_code == 2 and "raise it with --max-memory" in result.output
+    result = runner.invoke(app, [*args, "--max-memory", "1e-3"])  # the option exists
+    assert result.exit_code == 2 and "beyond the limit of 1.02 MiB" in result.output
+    assert not out.exists()
 
 
 def test_runner_log_refuses_what_is_not_a_log(runner, tmp_path):

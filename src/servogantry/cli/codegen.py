@@ -19,7 +19,7 @@ from typing import Annotated
 
 import typer
 
-from servogantry.cli.output import check_output_path, write_errors
+from servogantry.cli.output import MAX_MEMORY_HELP, check_output_path, limits, write_errors
 from servogantry.cli.output import fail as _fail
 from servogantry.models.base import ParameterError
 
@@ -87,6 +87,10 @@ def codegen(
             help="--runner: default OVERRUN limit of consecutive missed releases (0: never)"
         ),
     ] = None,
+    max_memory: Annotated[
+        float | None,
+        typer.Option(help=f"--runner: {MAX_MEMORY_HELP}; the program holds its log in memory"),
+    ] = None,
 ) -> None:
     """Generate C99 code of a controller (with its velocity estimator) for deployment."""
     from servogantry.codegen.generate import generate
@@ -101,11 +105,13 @@ def codegen(
         _fail(f"--axis = {axis!r}: must be x or y")
     check_output_path(out, "dir")
     if runner:
-        _runner(controller, out, params, scenario, float32, axis, name, rate, duration, hw,
-                max_consecutive_misses)  # fmt: skip
+        with limits(max_memory):  # --max-memory checked here, before the work
+            _runner(controller, out, params, scenario, float32, axis, name, rate, duration, hw,
+                    max_consecutive_misses)  # fmt: skip
         return
     for option, value in (("--rate", rate), ("--duration", duration), ("--hw", hw),
-                          ("--max-consecutive-misses", max_consecutive_misses)):  # fmt: skip
+                          ("--max-consecutive-misses", max_consecutive_misses),
+                          ("--max-memory", max_memory)):  # fmt: skip
         if value is not None:
             _fail(f"{option}: an option of the runner: give --runner too")
     try:
@@ -296,6 +302,7 @@ def _runner(controller, out, params, scenario, float32, axis, name, rate, durati
 def runner_log(
     log: Annotated[Path, typer.Argument(help="the --log file of a generated C runner")],
     out: Annotated[Path, typer.Option(help="FILE.parquet or FILE.csv to write")],
+    max_memory: Annotated[float | None, typer.Option(help=MAX_MEMORY_HELP)] = None,
 ) -> None:
     """Convert the binary log of a generated C runner to Parquet (or CSV)."""
     from servogantry.codegen.runner import read_runner_log
@@ -303,8 +310,11 @@ def runner_log(
     if out.suffix.lower() not in (".parquet", ".csv"):
         _fail(f"--out {str(out)!r}: the file must end in .parquet or .csv")
     check_output_path(out, "file")
+    if out.exists() and not out.is_file():  # a FIFO would block the write
+        _fail(f"--out {str(out)!r}: exists and is not a regular file (a FIFO or device)")
     try:
-        frame = read_runner_log(log)
+        with limits(max_memory):  # the log's rows are checked against it before reading
+            frame = read_runner_log(log)
     except ParameterError as err:
         _fail(str(err))
     with write_errors("--out", out):

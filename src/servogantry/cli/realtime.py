@@ -93,7 +93,7 @@ def realtime(
         bool, typer.Option("--json", help="print the summary as JSON instead of a table")
     ] = False,
     connect_timeout: Annotated[
-        float, typer.Option(help="wait this long for the hardware's first position (s)")
+        float, typer.Option(help="wait this long for the hardware's first position (s; <= 3600)")
     ] = 3.0,
     max_memory: Annotated[float | None, typer.Option(help=MAX_MEMORY_HELP)] = None,
     max_consecutive_misses: Annotated[
@@ -123,7 +123,7 @@ def realtime(
 ) -> None:
     """Run a controller at a fixed rate against hardware, behind the safety supervisor."""
     from servogantry.controllers import controller_class
-    from servogantry.realtime.hardware import HardwareError, UdpHardware, parse_hw_url
+    from servogantry.realtime.hardware import HardwareError, UdpHardware, connect_udp, parse_hw_url
     from servogantry.realtime.loop import (
         MAX_RATE,
         CommandChain,
@@ -131,6 +131,7 @@ def realtime(
         RealtimeLoop,
         check_loop_work,
     )
+    from servogantry.realtime.loop.logfile import check_log_path
     from servogantry.realtime.loop.runner import MAX_CONSECUTIVE_MISSES
     from servogantry.realtime.scheduling import (
         RealtimeSetupError,
@@ -159,6 +160,8 @@ def realtime(
     if not (math.isfinite(spin) and spin >= 0):
         _fail(f"--spin = {spin!r}: must be a finite number >= 0 s")
     _finite_positive("--connect-timeout", connect_timeout)
+    if connect_timeout > 3600:  # the C runner's bound: a typo must not wait for ever
+        _fail(f"--connect-timeout = {connect_timeout:g} s: must be in (0, 3600] s")
     if not 0 <= max_consecutive_misses <= MAX_CONSECUTIVE_MISSES:
         _fail(f"--max-consecutive-misses = {max_consecutive_misses}: must be an integer in "
               f"0-{MAX_CONSECUTIVE_MISSES} (0: never trip on missed deadlines)")  # fmt: skip
@@ -175,6 +178,14 @@ def realtime(
         _fail(f"--log {str(log)!r}: the file must end in .parquet or .csv")
     if log is not None:
         check_output_path(log, "file", "--log")
+        try:
+            check_log_path(log)  # a FIFO would block the writer
+        except ParameterError as err:
+            _fail(str(err))
+    try:  # an address the OS refuses (a subnet's broadcast x.x.x.255), before the work
+        connect_udp(host, port, hw).close()
+    except HardwareError as err:
+        _fail(str(err))
     try:
         sc, config = load_supervised_scenario(scenario)
         if sc.is_gantry:
@@ -411,14 +422,17 @@ def virtual_hw(
 
 def recover_log(
     log: Annotated[Path, typer.Argument(help="the --log file of servogantry realtime")],
+    max_memory: Annotated[float | None, typer.Option(help=MAX_MEMORY_HELP)] = None,
 ) -> None:
     """Finish the log of a killed realtime run (Parquet: from its journal); print its rows."""
     from servogantry.realtime.loop import read_log
     from servogantry.realtime.loop import recover_log as recover
 
     try:
-        rows = recover(log) if log.suffix.lower() == ".parquet" else len(read_log(log))
-        frame = read_log(log)
+        with limits(max_memory):  # a log's rows are checked against it before reading
+            rows = recover(log) if log.suffix.lower() == ".parquet" else None
+            frame = read_log(log, columns=("seq",))  # the count and the last seq only
+        rows = len(frame) if rows is None else rows
     except ParameterError as err:
         _fail(str(err))
     last = int(frame["seq"].iloc[-1]) if rows else -1

@@ -57,6 +57,13 @@ KERNEL_MODULES: dict[int, tuple[ModuleType, Callable]] = {
 }
 _FLOAT32_MAX = float(np.finfo(np.float32).max)
 _FLOAT32_TINY = float(np.finfo(np.float32).tiny)
+#: Largest magnitude of a packed parameter or initial state value: 81 orders above the
+#: largest default (asmc's ``gamma3``, 1e19), and small enough that the step's products of
+#: a few parameters and a signal stay far inside float64.
+MAX_PARAMETER = 1e100
+#: Operating points of the product check ``(y, v, yd, yd', yd'')`` [m, m/s, m, m/s, m/s^2]:
+#: a 2 m error, 20 m/s and 1000 m/s^2, beyond any stage, both ways, and rest.
+_PROBES = ((1.0, 10.0, -1.0, -10.0, -1e3), (-1.0, -10.0, 1.0, 10.0, 1e3), (0.0,) * 5)
 
 
 @dataclass(frozen=True)
@@ -199,14 +206,85 @@ def _check_values(compiled: CompiledController, module: ModuleType, float32: boo
             )
         for name, value in zip(layout, values, strict=True):
             if not math.isfinite(value):
-                raise ParameterError(f"{compiled.name}: {name} = {value!r}: must be finite")
+                raise ParameterError(f"{compiled.name}: {name} = {float(value)!r}: must be finite")
             if float32 and (abs(value) > _FLOAT32_MAX or 0.0 < abs(value) < _FLOAT32_TINY):
                 raise ParameterError(
-                    f"{compiled.name}: {name} = {value!r} is outside the float32 range "
+                    f"{compiled.name}: {name} = {float(value)!r} is outside the float32 range "
                     f"[{_FLOAT32_TINY:.3g}, {_FLOAT32_MAX:.3g}]: generate in float64"
                 )
     if tuple(compiled.signal_names) != tuple(module.SIGNALS):
         raise TranslationError(f"{compiled.name}: signals {compiled.signal_names} != SIGNALS")
+
+
+def _given(controller: Controller) -> str:
+    """The controller's own large numbers (``kp = 1e+308``), for messages."""
+    big = [f"{k} = {v:.6g}" for k, v in controller.model_dump().items()
+           if isinstance(v, float) and abs(v) > 1e6]  # fmt: skip
+    return f" (the controller's {', '.join(big)})" if big else ""
+
+
+def _check_products(controller: Controller, compiled: CompiledController, module: ModuleType,
+                    kernel: Callable, float32: bool) -> None:  # fmt: skip
+    """Refuse parameters of absurd size, or whose products in the step overflow.
+
+    Every packed value must be at most :data:`MAX_PARAMETER` in magnitude, and one
+    sample of the law (the kernel the C is translated from, the same float64
+    arithmetic) at the operating points :data:`_PROBES`, its clip window open as
+    in the runner, must give a finite command and state (within float32 with
+    ``float32``).
+    """
+    groups = (
+        ("law parameter", compiled.params, module.LAYOUT),
+        ("velocity parameter", compiled.velocity_params, velocity.PARAM_LAYOUT),
+        ("initial state", compiled.initial_state, module.STATE_LAYOUT),
+    )
+    for what, values, layout in groups:
+        for name, value in zip(layout, values, strict=True):
+            if abs(value) > MAX_PARAMETER:
+                raise ParameterError(
+                    f"{compiled.name}: {what} {name} = {value:.6g}: beyond the limit of "
+                    f"+-{MAX_PARAMETER:g}{_given(controller)}; the generated C's products of it "
+                    "with the stage's signals would overflow: check the gains and the nominal model"
+                )
+    limit = _FLOAT32_MAX if float32 else math.inf
+    problem = _probe(kernel, compiled, compiled.params, module, limit)
+    if problem is None:
+        return
+    culprits = []  # the law parameters that, set to 1 alone, make the sample finite
+    for i, name in enumerate(module.LAYOUT):
+        trial = compiled.params.copy()
+        trial[i] = 1.0
+        if compiled.params[i] != 1.0 and _probe(kernel, compiled, trial, module, limit) is None:
+            culprits.append(f"{name} = {compiled.params[i]:.6g}")
+    why = (f"because of {' or '.join(culprits)}" if culprits
+           else "the parameters are out of proportion")  # fmt: skip
+    raise ParameterError(
+        f"{compiled.name}: {problem}{' (float32)' if float32 else ''}: {why}"
+        f"{_given(controller)}; check the gains and the nominal model"
+    )
+
+
+def _probe(kernel: Callable, compiled: CompiledController, params: np.ndarray,
+           module: ModuleType, limit: float) -> str | None:  # fmt: skip
+    """What overflows in one sample of the law at :data:`_PROBES` with ``params`` (None:
+    nothing; ``|x| < limit`` is finite, NaN fails it too)."""
+    window = compiled.window_index
+    open_window = (window, window + 1) if window >= 0 else ()
+    for y, v, yd, yd_dot, yd_ddot in _PROBES:
+        state = compiled.initial_state.copy()
+        if window >= 0:
+            state[window], state[window + 1] = -math.inf, math.inf
+        signals = np.zeros(len(compiled.signal_names))
+        ref = np.array([yd, yd_dot, yd_ddot])
+        with np.errstate(all="ignore"):
+            u = float(kernel(params, state, y, v, 0.0, ref, signals))
+        bad = [n for i, (n, x) in enumerate(zip(module.STATE_LAYOUT, state, strict=True))
+               if not abs(x) < limit and i not in open_window]  # fmt: skip
+        if not abs(u) < limit or bad:
+            what = f"the state {', '.join(bad)}" if bad else f"the command ({u!r})"
+            return (f"{what} overflows in one sample at y - yd = {y - yd:g} m, v = {v:g} m/s, "
+                    f"yd'' = {yd_ddot:g} m/s^2")  # fmt: skip
+    return None
 
 
 def generate(
@@ -251,8 +329,9 @@ def generate(
     ------
     ParameterError
         Invalid or non-deployable parameters (``"ideal"`` velocity, values
-        outside the float32 range, a nominal model the controller refuses, a
-        filter at or above the Nyquist frequency ``1 / (2 Ts)``).
+        outside the float32 range, a value beyond :data:`MAX_PARAMETER` or
+        products in the step that overflow, a nominal model the controller
+        refuses, a filter at or above the Nyquist frequency ``1 / (2 Ts)``).
     TranslationError
         A kernel outside the translatable subset.
     """
@@ -298,7 +377,8 @@ def generate(
         **({"command_filters": [filter_record(f) for f in filters]} if filters else {}),
         **({"source": source} if source else {}),
     }
-    header, c_source = emitter.emit(record)
+    header, c_source = emitter.emit(record)  # a kernel outside the subset fails first
+    _check_products(controller, compiled, module, kernel, float32)
     return GeneratedCode(
         name=prefix,
         header=header,

@@ -17,6 +17,8 @@ and must return in a small fraction of the control period.
 from __future__ import annotations
 
 import abc
+import errno
+import ipaddress
 import math
 import socket
 import struct
@@ -24,6 +26,7 @@ import time
 from typing import NamedTuple
 from urllib.parse import urlsplit
 
+from servogantry.models.base import describe_value
 from servogantry.realtime import protocol as wire
 
 _SEQ = struct.Struct("<Q")
@@ -167,7 +170,9 @@ def parse_hw_url(url: str) -> tuple[str, int]:
     Raises
     ------
     ValueError
-        Not ``udp://``, no host, or no port in 1-65535.
+        Not ``udp://``, no host, no port in 1-65535, a host that is not a
+        valid name, an IPv6 address, the broadcast address 255.255.255.255 or
+        a multicast address (the protocol is a session with one stage).
     """
     parts = urlsplit(url)
     if parts.scheme != "udp":
@@ -182,7 +187,66 @@ def parse_hw_url(url: str) -> tuple[str, int]:
         raise ValueError(f"--hw {url!r}: give a port in 1-65535 (e.g. udp://127.0.0.1:5555)")
     if parts.path not in ("", "/") or parts.query or parts.fragment:
         raise ValueError(f"--hw {url!r}: only udp://HOST:PORT, no path or query")
+    _check_host(url, parts.hostname)
     return parts.hostname, port
+
+
+def _check_host(url: str, host: str) -> None:
+    """Refuse a host the UDP client cannot hold a session with (ValueError naming ``--hw``)."""
+    try:
+        ip = ipaddress.ip_address(host)
+    except ValueError:
+        labels = host.rstrip(".").split(".")
+        if len(host) > 253 or not all(0 < len(label) <= 63 for label in labels):
+            rule = "at most 253 characters, dot-separated labels of 1-63"
+            raise ValueError(f"--hw {describe_value(url)}: {describe_value(host, limit=80)} is "
+                             f"not a valid host name ({rule})") from None  # fmt: skip
+        return
+    if ip.version == 6:
+        raise ValueError(f"--hw {url!r}: IPv6 is not supported: give an IPv4 address or name")
+    if ip == ipaddress.IPv4Address("255.255.255.255") or ip.is_multicast:
+        kind = "the broadcast address" if ip.packed == b"\xff" * 4 else "a multicast address"
+        raise ValueError(f"--hw {url!r}: {host} is {kind}: the protocol is a session with one "
+                         "stage, give its own (unicast) address")  # fmt: skip
+
+
+def connect_udp(host: str, port: int, url: str) -> socket.socket:
+    """A non-blocking UDP socket connected to ``(host, port)``; nothing is sent.
+
+    Parameters
+    ----------
+    host : str
+        Host name or IPv4 address.
+    port : int
+        UDP port.
+    url : str
+        The ``--hw`` address, for messages.
+
+    Raises
+    ------
+    HardwareError
+        The host cannot be resolved, or the OS refuses the address (a
+        broadcast address such as a subnet's ``x.x.x.255``, a firewall rule,
+        no route); the message names ``--hw``.
+    """
+    try:
+        infos = socket.getaddrinfo(host, port, socket.AF_INET, socket.SOCK_DGRAM)
+    except (OSError, UnicodeError) as err:  # socket.gaierror is an OSError
+        raise HardwareError(f"--hw {url}: cannot resolve host {host!r} ({err})") from None
+    address = infos[0][4]
+    sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    try:
+        sock.connect(address)
+        sock.setblocking(False)
+    except OSError as err:
+        sock.close()
+        why = f"cannot open a UDP socket to {address[0]} ({err.strerror or err})"
+        if err.errno in (errno.EACCES, errno.EPERM):
+            why = (f"the OS refuses to send to {address[0]} ({err.strerror}): a broadcast "
+                   "address (255.255.255.255, or a subnet's such as x.x.x.255) or a firewall "
+                   "rule; give the stage's own (unicast) address")  # fmt: skip
+        raise HardwareError(f"--hw {url}: {why}") from None
+    return sock
 
 
 class UdpHardware(HardwareInterface):
@@ -227,19 +291,13 @@ class UdpHardware(HardwareInterface):
         Raises
         ------
         HardwareError
-            The host cannot be resolved, the hardware refuses the session
+            The host cannot be resolved or the OS refuses to send to it
+            (:func:`connect_udp`), the hardware refuses the session
             (another client holds it, or it speaks another protocol version:
             the message names both versions) or no position packet arrives
             within ``connect_timeout``.
         """
-        try:
-            infos = socket.getaddrinfo(self.host, self.port, socket.AF_INET, socket.SOCK_DGRAM)
-        except socket.gaierror as err:
-            raise HardwareError(f"{self.url}: cannot resolve host {self.host!r} ({err})") from None
-        sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-        sock.connect(infos[0][4])
-        sock.setblocking(False)
-        self._sock = sock
+        self._sock = connect_udp(self.host, self.port, self.url)
         deadline = time.perf_counter() + self.connect_timeout
         next_hello = 0.0
         while self._last.seq < 0:

@@ -128,7 +128,12 @@ def parse_cpus(text: str, option: str = "--cpu") -> set[int]:
             first, last = int(lo), int(hi) if hi else int(lo)
             if first < 0 or last < first:
                 raise ValueError
+            if last > max(allowed, default=-1):  # checked before the range is built
+                raise ParameterError(f"{option} {text!r}: CPU {last} is not available: this "
+                                     f"process may use CPUs {shown}")  # fmt: skip
             cpus.update(range(first, last + 1))
+    except ParameterError:
+        raise
     except ValueError:
         raise ParameterError(
             f"{option} {text!r}: give CPU numbers or ranges, e.g. 1 or 0,1 or 0-1 "

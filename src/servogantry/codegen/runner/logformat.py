@@ -18,10 +18,20 @@ then       the rows: ``C`` float64 each, row after row
 The row count is what the file size gives; a file that ends inside a row
 is refused (truncated). Values are float64 throughout, so nothing is lost
 (integers such as ``seq`` are exact below 2^53).
+
+The reader trusts nothing of a file before it has checked it: the path must
+be a regular file (a link to ``/dev/zero``, a FIFO or a folder is refused
+before it is opened) of at most :data:`MAX_TABLE_BYTES`; the header's version,
+name size and column count are checked one by one, each name must be UTF-8,
+non-empty, without a NUL inside and given once; the rows the file size
+implies are checked against the memory limit
+(:func:`servogantry.simulation.work_limits`, ``--max-memory``) before they
+are read.
 """
 
 from __future__ import annotations
 
+import os
 import struct
 from collections.abc import Sequence
 from pathlib import Path
@@ -30,6 +40,8 @@ import numpy as np
 import pandas as pd
 
 from servogantry.models.base import ParameterError
+from servogantry.models.files import check_regular_file
+from servogantry.simulation.engine import check_work
 
 #: First bytes of every runner table.
 MAGIC = b"SGRUNLOG"
@@ -39,6 +51,8 @@ VERSION = 1
 NAME_BYTES = 32
 #: Most columns a table may have.
 MAX_COLUMNS = 64
+#: Largest runner table read [bytes] (1 TiB; what is read is bounded by the memory limit).
+MAX_TABLE_BYTES = 2**40
 #: Columns :func:`read_runner_log` returns as int64 (those of the Python loop's log,
 #: ``servogantry.realtime.loop.log.INT_COLUMNS``, and of a replay output).
 INT_COLUMNS = frozenset({"seq", "tick", "hw_seq", "fresh", "tripped", "trip_reason"})
@@ -53,7 +67,7 @@ def write_runner_table(path: str | Path, columns: Sequence[str], data) -> Path:
     path : str or Path
         Target file.
     columns : sequence of str
-        Column names (ASCII/UTF-8, at most 32 bytes each, 1-64 of them).
+        Column names (ASCII/UTF-8, at most 32 bytes each, 1-64 of them, each once).
     data : array-like, shape (rows, len(columns))
         Values, stored as little-endian float64.
 
@@ -67,6 +81,9 @@ def write_runner_table(path: str | Path, columns: Sequence[str], data) -> Path:
     for name in names:
         if not name or len(name) > NAME_BYTES or b"\0" in name:
             raise ParameterError(f"runner table: column name {name!r}: 1-{NAME_BYTES} bytes")
+    if len(set(names)) != len(names):
+        twice = next(n for n in names if names.count(n) > 1)
+        raise ParameterError(f"runner table: column name {twice!r} given twice")
     values = np.ascontiguousarray(data, dtype="<f8")
     if values.ndim != 2 or values.shape[1] != len(names):
         raise ParameterError(f"runner table: data of shape {values.shape} for {len(names)} columns")
@@ -77,6 +94,74 @@ def write_runner_table(path: str | Path, columns: Sequence[str], data) -> Path:
             f.write(name.ljust(NAME_BYTES, b"\0"))
         f.write(values.tobytes())
     return path
+
+
+def _names(raw: bytes, path: Path) -> tuple[str, ...]:
+    """The column names of a header's name block, each checked."""
+    names: list[str] = []
+    for i in range(len(raw) // NAME_BYTES):
+        field = raw[i * NAME_BYTES : (i + 1) * NAME_BYTES].rstrip(b"\0")
+        where = f"{path}: column {i + 1}"
+        if not field:
+            raise ParameterError(f"{where} has an empty name")
+        if b"\0" in field:
+            raise ParameterError(f"{where}: its name {field!r} has a NUL byte inside")
+        try:
+            name = field.decode("utf-8")
+        except UnicodeDecodeError:
+            raise ParameterError(f"{where}: its name {field!r} is not UTF-8") from None
+        if name in names:
+            raise ParameterError(
+                f"{path}: column name {name!r} given twice (columns {names.index(name) + 1} "
+                f"and {i + 1}): each column must have its own name"
+            )
+        names.append(name)
+    return tuple(names)
+
+
+def _read_table(path: str | Path, copies: int) -> tuple[tuple[str, ...], np.ndarray]:
+    """:func:`read_runner_table`, the memory check counting ``copies`` of the rows."""
+    path = Path(path)
+    size = check_regular_file(path, "runner table", MAX_TABLE_BYTES).st_size
+    try:
+        f = open(path, "rb")  # noqa: SIM115 - closed below
+    except OSError as err:
+        raise ParameterError(f"{path}: cannot read it ({err.strerror or err})") from None
+    with f:
+        size = os.fstat(f.fileno()).st_size  # the file opened (replaced since the check?)
+        head = f.read(_HEADER.size)
+        if len(head) < _HEADER.size or head[:8] != MAGIC:
+            raise ParameterError(f"{path}: not a runner table (no {MAGIC.decode()} header)")
+        _, version, ncol, name_bytes, _ = _HEADER.unpack(head)
+        if version != VERSION:
+            raise ParameterError(
+                f"{path}: runner table version {version}; this reader reads version {VERSION} only"
+            )
+        if name_bytes != NAME_BYTES:
+            raise ParameterError(
+                f"{path}: the header gives column names of {name_bytes} bytes; version "
+                f"{VERSION} has names of {NAME_BYTES} bytes (a damaged header)"
+            )
+        if not 1 <= ncol <= MAX_COLUMNS:
+            raise ParameterError(f"{path}: {ncol} columns: outside 1-{MAX_COLUMNS}")
+        start = _HEADER.size + ncol * NAME_BYTES
+        if size < start:
+            raise ParameterError(
+                f"{path}: truncated header ({size} bytes; {ncol} columns need {start})"
+            )
+        names = _names(f.read(ncol * NAME_BYTES), path)
+        body = size - start
+        if body % (8 * ncol):
+            raise ParameterError(f"{path}: ends in the middle of a row (truncated)")
+        count = body // 8
+        check_work(f"runner table {path}", samples=count // ncol, values=copies * ncol)
+        try:
+            rows = np.fromfile(f, dtype="<f8", count=count)
+        except (OSError, ValueError) as err:
+            raise ParameterError(f"{path}: cannot read its rows ({err})") from None
+    if rows.size != count:
+        raise ParameterError(f"{path}: shorter than its size said (changed while read)")
+    return names, rows.astype(np.float64, copy=False).reshape(-1, ncol)
 
 
 def read_runner_table(path: str | Path) -> tuple[tuple[str, ...], np.ndarray]:
@@ -94,36 +179,12 @@ def read_runner_table(path: str | Path) -> tuple[tuple[str, ...], np.ndarray]:
     Raises
     ------
     ParameterError
-        Not a runner table, another version, or truncated inside a row.
+        Not a regular file, larger than :data:`MAX_TABLE_BYTES`, not a runner
+        table, another version, a damaged header (name size, column count, a
+        name empty, not UTF-8 or given twice), truncated inside a row, or rows
+        beyond the memory limit.
     """
-    path = Path(path)
-    try:
-        raw = path.read_bytes()
-    except OSError as err:
-        raise ParameterError(f"{path}: cannot read it ({err.strerror})") from None
-    if len(raw) < _HEADER.size or raw[:8] != MAGIC:
-        raise ParameterError(f"{path}: not a runner table (no {MAGIC.decode()} header)")
-    _, version, ncol, name_bytes, _ = _HEADER.unpack_from(raw)
-    if version != VERSION or name_bytes != NAME_BYTES:
-        raise ParameterError(
-            f"{path}: runner table version {version}; this reader reads version {VERSION}"
-        )
-    if not 1 <= ncol <= MAX_COLUMNS:
-        raise ParameterError(f"{path}: {ncol} columns: outside 1-{MAX_COLUMNS}")
-    start = _HEADER.size + ncol * NAME_BYTES
-    if len(raw) < start:
-        raise ParameterError(f"{path}: truncated header")
-    names = tuple(
-        raw[_HEADER.size + i * NAME_BYTES : _HEADER.size + (i + 1) * NAME_BYTES]
-        .rstrip(b"\0")
-        .decode("utf-8")
-        for i in range(ncol)
-    )
-    body = len(raw) - start
-    if body % (8 * ncol):
-        raise ParameterError(f"{path}: ends in the middle of a row (truncated)")
-    rows = np.frombuffer(raw, dtype="<f8", offset=start).reshape(-1, ncol).astype(np.float64)
-    return names, rows
+    return _read_table(path, copies=1)
 
 
 def read_runner_log(path: str | Path) -> pd.DataFrame:
@@ -142,8 +203,13 @@ def read_runner_log(path: str | Path) -> pd.DataFrame:
     Returns
     -------
     pandas.DataFrame
+
+    Raises
+    ------
+    ParameterError
+        As :func:`read_runner_table` (the memory check counts the frame too).
     """
-    names, rows = read_runner_table(path)
+    names, rows = _read_table(path, copies=3)
     frame = pd.DataFrame(rows, columns=list(names))
     ints = {c: "int64" for c in names if c in INT_COLUMNS and np.isfinite(frame[c]).all()}
     return frame.astype(ints)

@@ -35,6 +35,7 @@
 #include <string.h>
 #include <sys/mman.h>
 #include <sys/socket.h>
+#include <sys/stat.h>
 #include <sys/types.h>
 #include <time.h>
 #include <unistd.h>
@@ -137,22 +138,41 @@ static void table_read(const char *path, const char *what, table *t)
     unsigned char cell[8];
     long size;
     size_t row_bytes, header_bytes, i;
-    unsigned c;
-    FILE *f = fopen(path, "rb");
+    unsigned c, d;
+    struct stat st;
+    FILE *f;
+    /* a regular file only: /dev/zero, a FIFO or a folder is refused before it is opened */
+    if (stat(path, &st) != 0) usage_error("%s %s: cannot open it", what, path);
+    if (!S_ISREG(st.st_mode)) usage_error("%s %s: not a regular file", what, path);
+    f = fopen(path, "rb");
     if (f == NULL) usage_error("%s %s: cannot open it", what, path);
     if (fread(head, 1, sizeof head, f) != sizeof head || memcmp(head, TABLE_MAGIC, 8) != 0)
         usage_error("%s %s: not a runner table (no SGRUNLOG header)", what, path);
-    if (get_u32(head + 8) != TABLE_VERSION || get_u32(head + 16) != TABLE_NAME_BYTES)
-        usage_error("%s %s: runner table of another version (this program reads version 1)",
-                    what, path);
+    if (get_u32(head + 8) != TABLE_VERSION)
+        usage_error("%s %s: runner table of another version (this program reads version 1 "
+                    "only)", what, path);
+    if (get_u32(head + 16) != TABLE_NAME_BYTES)
+        usage_error("%s %s: the header's name size is not 32 bytes (a damaged header)", what,
+                    path);
     t->columns = get_u32(head + 12);
     if (t->columns < 1 || t->columns > TABLE_MAX_COLUMNS)
         usage_error("%s %s: column count outside 1-64", what, path);
     for (c = 0; c < t->columns; c++) {
+        size_t len;
         if (fread(name, 1, sizeof name, f) != sizeof name)
             usage_error("%s %s: truncated header", what, path);
         memcpy(t->names[c], name, TABLE_NAME_BYTES);
         t->names[c][TABLE_NAME_BYTES] = '\0';
+        len = strlen(t->names[c]);
+        if (len == 0) usage_error("%s %s: a column has an empty name", what, path);
+        for (; len < TABLE_NAME_BYTES; len++) /* NUL padding only after the name */
+            if (name[len] != 0) usage_error("%s %s: a column name has a NUL inside", what, path);
+        for (d = 0; d < c; d++)
+            if (strcmp(t->names[d], t->names[c]) == 0) {
+                fprintf(stderr, "%s: error: %s %s: column name %s given twice\n", g_program,
+                        what, path, t->names[c]);
+                exit(2);
+            }
     }
     header_bytes = sizeof head + t->columns * TABLE_NAME_BYTES;
     if (fseek(f, 0L, SEEK_END) != 0 || (size = ftell(f)) < 0)
@@ -351,6 +371,7 @@ static void parse_hw(const char *url, int allow_remote, char *host, size_t host_
     char *end = NULL;
     struct addrinfo hints, *res = NULL;
     int rc;
+    uint32_t ip;
     if (strncmp(url, "udp://", 6) != 0)
         usage_error("--hw '%s': the scheme must be udp:// (e.g. udp://127.0.0.1:5555)%s", url, "");
     rest = url + 6;
@@ -381,7 +402,14 @@ static void parse_hw(const char *url, int allow_remote, char *host, size_t host_
     }
     memcpy(addr, res->ai_addr, sizeof *addr);
     freeaddrinfo(res);
-    if (!allow_remote && (ntohl(addr->sin_addr.s_addr) >> 24) != 127u) {
+    ip = ntohl(addr->sin_addr.s_addr);
+    if (ip == 0xFFFFFFFFu || (ip >> 28) == 14u) { /* 255.255.255.255, 224.0.0.0/4 */
+        fprintf(stderr, "%s: error: --hw '%s': %s is a broadcast or multicast address: the "
+                "protocol is a session with one stage, give its own (unicast) address\n",
+                g_program, url, host);
+        exit(2);
+    }
+    if (!allow_remote && (ip >> 24) != 127u) {
         fprintf(stderr, "%s: error: --hw '%s': %s is not a loopback address (127.0.0.0/8); the "
                 "protocol has no authentication and this program drives an actuator: give "
                 "--allow-remote to connect to it anyway\n", g_program, url, host);
@@ -516,9 +544,29 @@ static void on_sigint(int sig)
     if (g_sigint < 2) g_sigint++;
 }
 
-/* Connect, HELLO until the first position packet; exit 2 with a message on failure. */
-static void hw_open(hardware *h, const struct sockaddr_in *addr, const char *url,
-                    const char *port, double timeout)
+/* A non-blocking UDP socket connected to the hardware; nothing is sent (an argument
+ * check: the OS refuses a broadcast address such as a subnet's x.x.x.255 here). */
+static int hw_socket(const struct sockaddr_in *addr, const char *url)
+{
+    int fd = socket(AF_INET, SOCK_DGRAM, 0);
+    if (fd < 0 || connect(fd, (const struct sockaddr *)addr, sizeof *addr) != 0 ||
+        fcntl(fd, F_SETFL, fcntl(fd, F_GETFL, 0) | O_NONBLOCK) != 0) {
+        int err = errno;
+        if (err == EACCES || err == EPERM)
+            fprintf(stderr, "%s: error: --hw '%s': the OS refuses to send to it (%s): a "
+                    "broadcast address (255.255.255.255, or a subnet's such as x.x.x.255) or a "
+                    "firewall rule; give the stage's own (unicast) address\n", g_program, url,
+                    strerror(err));
+        else
+            fprintf(stderr, "%s: error: --hw '%s': cannot open a UDP socket (%s)\n", g_program,
+                    url, strerror(err));
+        exit(2);
+    }
+    return fd;
+}
+
+/* HELLO on the socket of hw_socket until the first position packet; exit 2 on failure. */
+static void hw_open(hardware *h, int fd, const char *url, const char *port, double timeout)
 {
     int64_t deadline, next_hello = 0;
     memset(h, 0, sizeof *h);
@@ -527,13 +575,7 @@ static void hw_open(hardware *h, const struct sockaddr_in *addr, const char *url
     h->last.applied = NAN;
     h->last.seq = -1;
     h->first_seq = -1;
-    h->fd = socket(AF_INET, SOCK_DGRAM, 0);
-    if (h->fd < 0 || connect(h->fd, (const struct sockaddr *)addr, sizeof *addr) != 0 ||
-        fcntl(h->fd, F_SETFL, fcntl(h->fd, F_GETFL, 0) | O_NONBLOCK) != 0) {
-        fprintf(stderr, "%s: error: %s: cannot open a UDP socket (%s)\n", g_program, url,
-                strerror(errno));
-        exit(2);
-    }
+    h->fd = fd;
     deadline = now_ns() + (int64_t)(timeout * 1e9);
     while (h->last.seq < 0) {
         int64_t now = now_ns();
@@ -673,6 +715,37 @@ static void json_string(FILE *f, const char *key, const char *s, int comma)
     if (comma) fputs(", ", f);
 }
 
+/* ------------------------------------------------------------------ output files */
+
+/* Exit 2 naming `what` unless `path` can be written at the end: checked before the table
+ * is read or the hardware touched. An existing file is opened for writing (not changed); a
+ * new one is created and removed again. */
+static void check_writable(const char *what, const char *path)
+{
+    struct stat st;
+    int fd;
+    if (stat(path, &st) == 0) {
+        if (S_ISDIR(st.st_mode)) usage_error("%s %s: is a folder (a file is wanted)", what, path);
+        if (!S_ISREG(st.st_mode) && !S_ISCHR(st.st_mode))
+            usage_error("%s %s: is not a regular file", what, path);
+        fd = open(path, O_WRONLY | O_NONBLOCK);
+        if (fd >= 0) {
+            close(fd);
+            return;
+        }
+    } else if (errno == ENOENT) {
+        fd = open(path, O_WRONLY | O_CREAT | O_EXCL, 0644);
+        if (fd >= 0) {
+            close(fd);
+            unlink(path);
+            return;
+        }
+    }
+    fprintf(stderr, "%s: error: %s %s: cannot write it (%s)\n", g_program, what, path,
+            strerror(errno));
+    exit(2);
+}
+
 /* ------------------------------------------------------------------ replay */
 
 static const char *const REPLAY_OUT[] = {
@@ -689,6 +762,7 @@ static int replay(const options *o)
     size_t i, m;
     int c_t, c_y, c_ty, c_yd, c_v, c_a, c_app, c_req, c_req_t;
     const char *what = "--replay";
+    check_writable("--out", o->out);
     table_read(o->replay, what, &in);
     c_t = table_column(&in, "time", 1, what, o->replay);
     c_y = table_column(&in, "position", 1, what, o->replay);
@@ -796,7 +870,7 @@ int main(int argc, char **argv)
     hardware h;
     loop_state L;
     struct sigaction sa;
-    int c_yd, c_v, c_a;
+    int c_yd, c_v, c_a, fd;
     size_t n, seq = 0, tick = 0, last_tick = 0, misses = 0, skipped = 0, streak = 0,
            longest = 0, e_n = 0;
     double *log_rows, *jitter, *compute;
@@ -835,6 +909,9 @@ int main(int argc, char **argv)
         n = (size_t)want;
     }
     parse_hw(o.hw, o.allow_remote, host, sizeof host, port, &addr);
+    /* every argument checked before the hardware is touched: --log too (written at the end) */
+    if (o.log != NULL) check_writable("--log", o.log);
+    fd = hw_socket(&addr, o.hw); /* connect(2) sends nothing */
 
     /* every buffer before the loop, touched (no page fault mid-run) */
     log_rows = malloc(n * L_COLUMNS * sizeof(double));
@@ -855,7 +932,7 @@ int main(int argc, char **argv)
     realtime_setup(&o, applied, sizeof applied);
     if (applied[0]) fprintf(stderr, "%s: %s\n", g_program, applied);
 
-    hw_open(&h, &addr, o.hw, port, o.connect_timeout);
+    hw_open(&h, fd, o.hw, port, o.connect_timeout);
     loop_state_init(&L);
     fprintf(stderr, "%s: running %s with %s at %g Hz for %g s against %s (Ctrl-C stops)\n",
             g_program, SG_SCENARIO_NAME, SG_CONTROLLER_NAME, SG_RATE, (double)n * T, o.hw);
