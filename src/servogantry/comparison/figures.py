@@ -261,14 +261,16 @@ def _nominal_thetas(params: dict) -> np.ndarray:
     return np.array([f["beta0"] / M, f["beta1"] / M, f["beta1"] * f["sigma0"] / M])
 
 
-def _bars(ax, groups: list[str], values: dict[str, list[float]]) -> None:
+def _bars(ax, groups: list[str], values: dict[str, list[float]], log: bool = False) -> None:
     """Grouped bars: one group per entry of ``groups``, one bar per controller in it, in
-    the controller's colour, each labelled with its value (upright when the bars are too
-    narrow for it; one group: no group label)."""
+    the controller's colour, each labelled with its value (upright when a bar is narrower
+    than its label; one group: no group label). ``log``: a logarithmic value axis when the
+    values span more than :data:`LOG_SPAN` (one controller far off the others)."""
     n = max(len(values), 1)
     width = 0.8 / n
     pixels = ax.get_position().width * ax.figure.bbox.width * width / max(len(groups), 1)
-    upright = pixels < 26  # about the width of "0.123" at 6.5 points
+    labels = [f"{v:.3g}" for vals in values.values() for v in vals]
+    upright = pixels < LABEL_CHAR_PIXELS * max((len(t) for t in labels), default=1)
     for j, (name, vals) in enumerate(values.items()):
         x = np.arange(len(groups)) + (j - (n - 1) / 2) * width
         bars = ax.bar(x, vals, width=width, color=line_style(name)["color"], label=name)
@@ -277,7 +279,18 @@ def _bars(ax, groups: list[str], values: dict[str, list[float]]) -> None:
         ax.set_xticks(np.arange(len(groups)), groups, fontsize=8)
     else:
         ax.set_xticks([])
-    ax.margins(y=0.3)
+    finite = [v for vals in values.values() for v in vals if np.isfinite(v) and v > 0]
+    if log and finite and max(finite) > LOG_SPAN * min(finite):
+        ax.set_yscale("log")
+        ax.set_ylim(min(finite) / 3, max(finite) * 30)  # room for the labels and legend
+    else:
+        ax.margins(y=0.45 if upright else 0.3)
+
+
+#: Width of one character of a bar's label at 6.5 points [pixels at 100 dpi].
+LABEL_CHAR_PIXELS = 4.5
+#: Largest over smallest error above which the error panel's axis is logarithmic.
+LOG_SPAN = 100.0
 
 
 #: Summary labels of the error metrics (their names are in the table of the report).
@@ -311,7 +324,8 @@ def summary_figure(comparison, path: Path, sheets: Sheets | None = None) -> Path
     axes = ("x", "y") if gantry else ("x",)
     for axis in axes:
         _bars(ax[axis], [_SHORT[k] for k in ERROR_METRICS],
-              {n: [metric(n, axis, k) * UM for k in ERROR_METRICS] for n in names})  # fmt: skip
+              {n: [metric(n, axis, k) * UM for k in ERROR_METRICS] for n in names},
+              log=True)  # fmt: skip
         ax[axis].set(title=f"{axis} axis: tracking error" if gantry else "tracking error",
                      ylabel="error [µm]")  # fmt: skip
     groups = [f"{a} axis" for a in axes] if gantry else [""]
@@ -325,7 +339,7 @@ def summary_figure(comparison, path: Path, sheets: Sheets | None = None) -> Path
               {n: [comparison.metrics[n]["xy"][k] * UM for k in CONTOUR_METRICS]
                for n in names})  # fmt: skip
         ax["c"].set(title="contour error (distance to the path)", ylabel="contour error [µm]")
-    ax["x"].legend(fontsize=7, frameon=False, loc="upper left", ncols=len(names))
+    ax["x"].legend(fontsize=7, frameon=False, loc="upper left", ncols=min(len(names), 2))
     for a in ax.values():
         a.title.set_fontsize(9)
     fig.suptitle(f"{comparison.scenario.name} ({comparison.protocol} protocol): metrics",
