@@ -65,7 +65,7 @@ def test_report_of_a_sweep_result(runner, sweep_results):
         value = float(summary[column].iloc[0])
         cell = re.search(rf'<td data-value="{re.escape(repr(value))}">([^<]+)</td>', text)
         assert cell is not None and float(cell.group(1)) == pytest.approx(value * 1e6, rel=1e-3)
-        assert f"<th>{column} [µm]</th>" in text
+        assert f"<th>{column.replace('_', '_<wbr>')} [µm]</th>" in text  # may break at _
     assert "friction.Fs" in text.split("Sensitivity")[-1]  # the influential parameter
 
 

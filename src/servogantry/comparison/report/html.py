@@ -19,6 +19,7 @@ max-width:62em;padding:0 1em;color:#222;line-height:1.4}
 h1{font-size:1.5em;margin-bottom:.2em}h2{font-size:1.2em;border-bottom:1px solid #ccc;
 margin-top:1.6em}
 table{border-collapse:collapse;margin:.6em 0;font-size:.85em}
+.wide{max-width:100%;overflow-x:auto}
 th,td{border:1px solid #ccc;padding:.2em .5em;text-align:right}
 th:first-child,td:first-child{text-align:left}th{background:#f2f2f2}
 td.text{text-align:left}
@@ -32,7 +33,8 @@ figcaption{font-size:.85em;color:#555}
 td.bad{color:#b00020;font-weight:600}
 .missing{background:#fde8e8;border-left:4px solid #d55e00;padding:.4em .8em}
 .meta{color:#555;font-size:.9em}
-@media print{body{max-width:none;margin:0}h2{break-after:avoid}pre{white-space:pre-wrap}}
+@media print{body{max-width:none;margin:0}h2{break-after:avoid}pre{white-space:pre-wrap}
+.wide{overflow:visible}}
 """
 
 _VERSIONED = ("servogantry", "numpy", "numba", "scipy", "pandas", "matplotlib", "pyarrow")
@@ -61,11 +63,12 @@ def number(value, scale: float = 1.0, fmt: str = ".4g") -> str:
 
 def table(headers: list[str], rows: list[list[str]], name: str) -> str:
     """``rows`` hold ready cells (``<td>...</td>``)."""
-    head = "".join(f"<th>{esc(h)}</th>" for h in headers)
+    # a long metric name may break after its underscores (<wbr>), a narrow page scrolls
+    head = "".join(f"<th>{esc(h).replace('_', '_<wbr>')}</th>" for h in headers)
     body = "".join(f"<tr>{''.join(r)}</tr>" for r in rows)
     return (
-        f'<table data-table="{esc(name)}"><thead><tr>{head}</tr></thead>'
-        f"<tbody>{body}</tbody></table>"
+        f'<div class="wide"><table data-table="{esc(name)}"><thead><tr>{head}</tr></thead>'
+        f"<tbody>{body}</tbody></table></div>"
     )
 
 
