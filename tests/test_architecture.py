@@ -17,7 +17,7 @@ PACKAGE = Path(servogantry.__file__).resolve().parent
 #: Layers, lowest first; a module may import only from its own package or a
 #: lower layer. The numba options (``compiled``) are the foundation.
 LAYERS = (
-    ("compiled", "formatting"),
+    ("compiled", "formatting", "lazy"),
     ("models",),
     ("records",),
     ("controllers",),

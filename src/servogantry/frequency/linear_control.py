@@ -29,7 +29,6 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
-import control
 import numpy as np
 
 from servogantry.controllers.base import CompiledController, ControlContext, Controller
@@ -38,7 +37,10 @@ from servogantry.controllers.pd import KIND as PD_KIND
 from servogantry.controllers.pid import KIND as PID_KIND
 from servogantry.controllers.velocity import IDEAL, LEVANT
 from servogantry.frequency.linear_plant import check_period
+from servogantry.lazy import lazy_module
 from servogantry.models.base import ParameterError
+
+control = lazy_module("control")  # python-control, imported on first use
 
 INPUT = "y [m]"
 OUTPUT = "-u [V]"

@@ -36,14 +36,16 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 
-import control
 import numpy as np
 from scipy.linalg import expm
 
+from servogantry.lazy import lazy_module
 from servogantry.models.base import ParameterError
 from servogantry.models.dynamics import Dynamics
 from servogantry.models.friction import FrictionModel
 from servogantry.models.parameters import Axis, Sensor
+
+control = lazy_module("control")  # python-control, imported on first use
 
 #: Friction linearisations of :func:`plant_model`.
 REGIMES = ("sliding", "presliding")

@@ -21,8 +21,11 @@ import math
 import warnings
 from dataclasses import asdict, dataclass
 
-import control
 import numpy as np
+
+from servogantry.lazy import lazy_module
+
+control = lazy_module("control")  # python-control, imported on first use
 
 __all__ = ["Margins", "frd", "loop_margins"]
 

@@ -5,7 +5,6 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-import control
 import numpy as np
 
 from servogantry.frequency.frf.estimate import PeriodicEstimate
@@ -16,6 +15,9 @@ from servogantry.frequency.frf.quantisation import (
     quantisation_warning,
 )
 from servogantry.frequency.frf.stability import Oscillation, margin_warnings
+from servogantry.lazy import lazy_module
+
+control = lazy_module("control")  # python-control, imported on first use
 
 __all__ = ["FrfResult"]
 

@@ -6,10 +6,12 @@ import math
 import warnings
 
 import numpy as np
-from scipy import signal
 
 from servogantry.identification.data import MIN_ROWS, DataError, DataWarning, ExperimentData
+from servogantry.lazy import lazy_module
 from servogantry.models.parameters import Axis
+
+signal = lazy_module("scipy.signal")  # imported on first use
 
 
 def _gaussian_kernels(sigma: float, Ts: float, shift: float = 0.0):
