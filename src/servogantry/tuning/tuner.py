@@ -48,10 +48,10 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
-from scipy.optimize import minimize
 
 from servogantry.controllers import CONTROLLERS, PID
 from servogantry.frequency.frf import measure_loop
+from servogantry.lazy import lazy_module
 from servogantry.models.base import ParameterError
 from servogantry.models.dynamics import Dynamics
 from servogantry.simulation.assessment import Assessment, assess_result
@@ -59,6 +59,9 @@ from servogantry.simulation.engine import simulate
 from servogantry.simulation.metrics import tracking_metrics
 from servogantry.simulation.scenario import Scenario
 from servogantry.tuning.preflight import check_tunable, check_tuning_work
+
+#: SciPy's optimisers (about 0.4 s to import), loaded when a tuning starts.
+optimize = lazy_module("scipy.optimize")
 
 #: Gains searched per controller, and discrete variants tried in turn. A tuned law keeps
 #: its name: each controller is tuned as itself, its own defaults the one variant
@@ -324,7 +327,7 @@ def tune(
                 progress(len(history), cost)
             return cost
 
-        minimize(
+        optimize.minimize(
             objective,
             x0,
             method="Nelder-Mead",
