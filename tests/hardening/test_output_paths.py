@@ -71,14 +71,20 @@ def _refused(runner, args, option, path, why=""):
     return text
 
 
+def _inputs(tmp_path):
+    """The input files the commands read: a sweep file, a data file, a parameter file and
+    a (blank) results file."""
+    files = {"s.yaml": "scenario: sine\ncontrollers: [pd]\nduration: 0.01\n",
+             "d.csv": "time,command,position\n0,0,0\n", "p.yaml": "axis: {M: 1.0}\n",
+             "r.parquet": ""}  # fmt: skip
+    for name, text in files.items():
+        (tmp_path / name).write_text(text)
+    return tuple(tmp_path / name for name in files)
+
+
 def test_commands_check_their_output_before_the_work(runner, tmp_path):
     a_file, folder = _files(tmp_path)
-    sweep = tmp_path / "s.yaml"
-    sweep.write_text("scenario: sine\ncontrollers: [pd]\nduration: 0.01\n")
-    data = tmp_path / "d.csv"
-    data.write_text("time,command,position\n0,0,0\n")
-    results = tmp_path / "r.parquet"
-    results.write_text("")
+    sweep, data, _, results = _inputs(tmp_path)
     cases = [
         (["run", "sine", "--controllers", "pd", "--out", str(a_file)], "--out", a_file),
         (["run", "sine", "--out", "/dev/null/run"], "--out", "/dev/null/run"),
@@ -165,14 +171,7 @@ def test_output_problem_kinds(tmp_path):
 
 def _commands_with_an_output(tmp_path, name):
     """Every command that writes (its option, its arguments), with ``name`` as the output."""
-    sweep = tmp_path / "s.yaml"
-    sweep.write_text("scenario: sine\ncontrollers: [pd]\nduration: 0.01\n")
-    data = tmp_path / "d.csv"
-    data.write_text("time,command,position\n0,0,0\n")
-    params = tmp_path / "p.yaml"
-    params.write_text("axis: {M: 1.0}\n")
-    results = tmp_path / "r.parquet"
-    results.write_text("")
+    sweep, data, params, results = _inputs(tmp_path)
     out = str(tmp_path / name)
     return [
         (["run", "sine", "--controllers", "pd", "--out", out], "--out"),

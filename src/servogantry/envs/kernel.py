@@ -19,7 +19,7 @@ import math
 
 import numba as nb
 
-from servogantry.compiled import HOT
+from servogantry.compiled import HOT, INLINE
 from servogantry.controllers.registry import controller_step
 from servogantry.controllers.velocity import estimate_velocity
 from servogantry.models.plant import DP5
@@ -46,6 +46,28 @@ PARALLEL_FROM = 64
 
 #: Per-step sums kept for the reward: ``[sum e^2, sum |u_k - u_(k-1)|, samples]``.
 STEP_SUMS = 3
+
+
+@nb.njit(**INLINE)
+def record_sample(i, k, x, reference, u, law, ACC, STEADY, SUMS, U_PREV, LOG):
+    """Stage ``i``'s bookkeeping of sample ``k``, before its step: the episode's metrics
+    (``ACC[i]``), the reward's sums ``SUMS[i]`` (sum e^2, sum |u_k - u_(k-1)|, samples),
+    the last command ``U_PREV[i]`` and, when logging, the row ``LOG[i, k]`` (applied
+    command ``u`` [V], the state ``x`` (position [m], velocity [m/s], z [m]), the law's
+    command ``law`` [V]); ``x`` is the measured mass's state, ``reference`` [m]."""
+    e = x[0] - reference
+    accumulate_metrics(ACC[i], k, e, u, U_PREV[i], STEADY[i])
+    SUMS[i, 0] += e * e
+    if k > 0:
+        SUMS[i, 1] += abs(u - U_PREV[i])
+    SUMS[i, 2] += 1.0
+    U_PREV[i] = u
+    if LOG.shape[1] > 0:
+        LOG[i, k, 0] = u
+        LOG[i, k, 1] = x[0]
+        LOG[i, k, 2] = x[1]
+        LOG[i, k, 3] = x[2]
+        LOG[i, k, 4] = law
 
 
 @nb.njit(**HOT)
@@ -138,19 +160,7 @@ def _step_stages(
                 STATUS[i] = 3
                 break
             u = min(max(u, -AP[i, 4]), AP[i, 4])
-            e = x[0] - ref[k, 0]
-            accumulate_metrics(ACC[i], k, e, u, U_PREV[i], STEADY[i])
-            SUMS[i, 0] += e * e
-            if k > 0:
-                SUMS[i, 1] += abs(u - U_PREV[i])
-            SUMS[i, 2] += 1.0
-            U_PREV[i] = u
-            if LOG.shape[1] > 0:
-                LOG[i, k, 0] = u
-                LOG[i, k, 1] = x[0]
-                LOG[i, k, 2] = x[1]
-                LOG[i, k, 3] = x[2]
-                LOG[i, k, 4] = u
+            record_sample(i, k, x, ref[k, 0], u, u, ACC, STEADY, SUMS, U_PREV, LOG)
             empty = LOG[i, :0]
             ap, fp, dp = AP[i], FP[i], DP[i]
             if LUGRE_SINES[i] and METHOD[i] == DP5:

@@ -20,9 +20,8 @@ import numba as nb
 from servogantry.compiled import HOT
 from servogantry.controllers.filters import set_window, shape_command
 from servogantry.controllers.registry import controller_step
-from servogantry.envs.kernel import observe, reward
+from servogantry.envs.kernel import observe, record_sample, reward
 from servogantry.simulation.engine.extended import log_and_advance, sense_extended
-from servogantry.simulation.metrics import accumulate_metrics
 
 __all__ = ["sense_first_extended", "step_extended_stages", "step_extended_stages_parallel"]
 
@@ -73,19 +72,7 @@ def _step_extended_stages(
                 break
             u = shape_command(c, lo, hi, FFP[i], FFS[i], 0.0, AP[i, 4])
             HIST[i, k] = AP[i, 3] * u
-            e = xv[0] - ref[k, 0]
-            accumulate_metrics(ACC[i], k, e, u, U_PREV[i], STEADY[i])
-            SUMS[i, 0] += e * e
-            if k > 0:
-                SUMS[i, 1] += abs(u - U_PREV[i])
-            SUMS[i, 2] += 1.0
-            U_PREV[i] = u
-            if LOG.shape[1] > 0:
-                LOG[i, k, 0] = u
-                LOG[i, k, 1] = xv[0]
-                LOG[i, k, 2] = xv[1]
-                LOG[i, k, 3] = xv[2]
-                LOG[i, k, 4] = c
+            record_sample(i, k, xv, ref[k, 0], u, c, ACC, STEADY, SUMS, U_PREV, LOG)
             code = log_and_advance(k, Ts, x, xv, u, y, v, AP[i], FP[i], DP[i], xp, ref, HIST[i],
                                    False, METHOD[i], SUBSTEPS[i], MAX_RATE[i], POS_LIMIT[i],
                                    LOG[i, :0], EVALS[i], WORK[i])  # fmt: skip
