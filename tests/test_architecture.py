@@ -17,9 +17,9 @@ PACKAGE = Path(servogantry.__file__).resolve().parent
 #: Layers, lowest first; a module may import only from its own package or a
 #: lower layer. The numba options (``compiled``) are the foundation.
 LAYERS = (
-    ("compiled", "formatting", "lazy"),
+    ("about", "compiled", "errors", "formatting", "lazy"),
     ("models",),
-    ("records",),
+    ("friction", "records"),  # friction: the public name of models.friction
     ("controllers",),
     ("simulation",),
     ("frequency",),

@@ -1,9 +1,10 @@
 """Start-up: the command line imports only what a command uses.
 
 python-control and SciPy's signal module (about 1.5 s to import) are loaded on
-first use (:mod:`servogantry.lazy`): importing the CLI, or the package, leaves
-them unloaded, and the frequency layer still gets the real modules when it
-needs them.
+first use (:mod:`servogantry.lazy`); the packages' exports load on first use
+(:func:`servogantry.lazy.lazy_exports`), so importing the CLI, or the package,
+loads neither numba nor pandas nor matplotlib, and the help and the scenario
+list need none of them. (Their speed is measured by ``benchmarks/startup.py``.)
 """
 
 from __future__ import annotations
@@ -11,24 +12,82 @@ from __future__ import annotations
 import subprocess
 import sys
 
+import pytest
+
+HEAVY = ("numba", "numpy", "pandas", "matplotlib", "scipy", "control", "scipy.signal", "pydantic")
+
 PROBE = """
 import sys, types
-import {target}
-for name in ("control", "scipy.signal"):
+{code}
+for name in {names!r}:
     module = sys.modules.get(name)
-    print(name, "unloaded" if module is None or type(module) is not types.ModuleType else "loaded")
+    state = "unloaded" if module is None or type(module) is not types.ModuleType else "loaded"
+    print("PROBE", name, state, file=sys.stderr)
 """
 
 
-def _loaded(target: str) -> dict[str, str]:
-    done = subprocess.run([sys.executable, "-c", PROBE.format(target=target)],
+def _loaded(code: str, names=HEAVY) -> dict[str, str]:
+    done = subprocess.run([sys.executable, "-c", PROBE.format(code=code, names=names)],
                           capture_output=True, text=True, check=True)  # fmt: skip
-    return dict(line.split() for line in done.stdout.splitlines())
+    probes = [line.split()[1:] for line in done.stderr.splitlines() if line.startswith("PROBE ")]
+    return dict(probes)
 
 
-def test_the_cli_and_the_package_leave_python_control_and_scipy_signal_unloaded():
-    for target in ("servogantry.cli.main", "servogantry"):
-        assert _loaded(target) == {"control": "unloaded", "scipy.signal": "unloaded"}, target
+@pytest.mark.parametrize("target", ["servogantry.cli.main", "servogantry"])
+def test_importing_the_cli_or_the_package_loads_no_heavy_library(target):
+    assert set(_loaded(f"import {target}").values()) == {"unloaded"}, target
+
+
+@pytest.mark.parametrize("argv", [["--help"], ["scenarios"], ["run", "--help"]])
+def test_the_help_and_the_scenario_list_load_no_numerical_library(argv):
+    code = (f"from servogantry.cli.main import app\ntry:\n    app({argv!r})\n"
+            "except SystemExit as stop:\n    assert stop.code in (0, None), stop.code")  # fmt: skip
+    loaded = _loaded(code, ("numba", "numpy", "pandas", "matplotlib", "scipy"))
+    assert set(loaded.values()) == {"unloaded"}, loaded
+
+
+def test_a_run_loads_what_it_uses():
+    code = "import servogantry\nservogantry.simulate(servogantry.PD(), duration=0.01)"
+    loaded = _loaded(code, ("numba", "numpy", "matplotlib", "control", "scipy.signal"))
+    assert loaded == {"numba": "loaded", "numpy": "loaded", "matplotlib": "unloaded",
+                      "control": "unloaded", "scipy.signal": "unloaded"}  # fmt: skip
+
+
+def test_the_exports_are_the_modules_objects():
+    import servogantry
+    import servogantry.friction
+    from servogantry.models import friction
+    from servogantry.simulation.engine import simulate
+
+    assert servogantry.simulate is simulate
+    assert servogantry.friction is friction  # one module, two names
+    assert sys.modules["servogantry.friction"] is friction
+    assert servogantry.friction.LuGre is servogantry.LuGre
+    assert set(servogantry.__all__) - {"__version__"} <= set(dir(servogantry))
+    with pytest.raises(AttributeError):
+        _ = servogantry.no_such_name
+
+
+def test_an_export_that_shadows_a_submodule_is_refused(tmp_path):
+    from servogantry.lazy import lazy_exports
+
+    (tmp_path / "thing.py").write_text("")
+    init = tmp_path / "__init__.py"
+    init.write_text("if TYPE_CHECKING:\n    from servogantry.x.thing import thing\n")
+    with pytest.raises(ImportError, match="'thing' is also a submodule's name"):
+        lazy_exports("servogantry.x", str(init))
+
+
+def test_the_listing_is_the_built_scenarios_and_the_names_the_registry():
+    from servogantry.controllers import CONTROLLERS
+    from servogantry.controllers.names import CONTROLLER_NAMES
+    from servogantry.simulation.catalogue import BUILTIN_LISTING
+    from servogantry.simulation.scenario import BUILTIN_SCENARIOS
+
+    assert tuple(CONTROLLERS) == CONTROLLER_NAMES
+    assert list(BUILTIN_LISTING) == list(BUILTIN_SCENARIOS)
+    for name, sc in BUILTIN_SCENARIOS.items():
+        assert (sc.name, sc.duration, sc.description) == tuple(BUILTIN_LISTING[name])
 
 
 def test_a_lazy_module_loads_on_first_use_and_is_the_real_one():

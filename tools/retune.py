@@ -32,7 +32,7 @@ from servogantry.controllers import CONTROLLERS
 from servogantry.simulation.assessment import EXIT_NOT_OK
 from servogantry.simulation.scenario import BUILTIN_SCENARIOS
 from servogantry.tuning import TUNABLE, ActivityBudget, activity_budget, tune
-from servogantry.tuning.gains_file import (
+from servogantry.tuning.gains_files import (
     TUNED_ON,
     ControllerGains,
     GainsFile,

@@ -1,37 +1,48 @@
-"""servogantry: simulate, control, identify and deploy precision servo stages with friction."""
+"""servogantry: simulate, control, identify and deploy precision servo stages with friction.
 
-import sys
+The names below load on first use (``import servogantry`` itself is light, so
+that a command imports only what it uses); ``servogantry.friction`` is the
+friction module :mod:`servogantry.models.friction` under its short public name.
+"""
 
-from servogantry.controllers import PD, Controller, VelocityEstimator
-from servogantry.models import (
-    Axis,
-    CoulombViscous,
-    Dahl,
-    Disturbance,
-    LuGre,
-    ParameterError,
-    Sensor,
-    Stribeck,
-    friction,
-)
-from servogantry.simulation import (
-    Circle,
-    Coupling,
-    Integrator,
-    SimulationResult,
-    Sine,
-    simulate,
-    simulate_batch,
-    simulate_gantry,
-    tracking_metrics,
-)
-from servogantry.simulation.results import package_version
+from typing import TYPE_CHECKING
 
-__version__ = package_version()
+from servogantry.about import package_version
+from servogantry.lazy import lazy_exports
 
-# ``servogantry.friction`` is the friction module itself, under its short public
-# name (as ``os.path`` is ``posixpath``): one module, two names, no copy.
-sys.modules[f"{__name__}.friction"] = friction
+if TYPE_CHECKING:  # the exports: read by type checkers and the docs, imported on first use
+    from servogantry.controllers import PD, Controller, VelocityEstimator
+    from servogantry.models import (
+        Axis,
+        CoulombViscous,
+        Dahl,
+        Disturbance,
+        LuGre,
+        ParameterError,
+        Sensor,
+        Stribeck,
+    )
+    from servogantry.simulation import (
+        Circle,
+        Coupling,
+        Integrator,
+        SimulationResult,
+        Sine,
+        simulate,
+        simulate_batch,
+        simulate_gantry,
+        tracking_metrics,
+    )
+
+_exported, __dir__ = lazy_exports(__name__, __file__)
+
+
+def __getattr__(name: str) -> object:
+    """An export on first use; ``__version__`` from the package's metadata."""
+    if name == "__version__":
+        return package_version()
+    return _exported(name)
+
 
 __all__ = [
     "PD",

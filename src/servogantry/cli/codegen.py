@@ -21,7 +21,7 @@ import typer
 
 from servogantry.cli.output import MAX_MEMORY_HELP, check_output_path, limits, write_errors
 from servogantry.cli.output import fail as _fail
-from servogantry.models.base import ParameterError
+from servogantry.errors import ParameterError
 
 
 def _scenario_context(scenario: str, params: Path | None, axis: str):

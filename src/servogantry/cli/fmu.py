@@ -46,7 +46,7 @@ def fmu(
     from servogantry.codegen.generate import c_name
     from servogantry.codegen.translate import TranslationError
     from servogantry.controllers import CONTROLLERS
-    from servogantry.models.base import ParameterError
+    from servogantry.errors import ParameterError
 
     if controller != "plant" and controller not in CONTROLLERS:
         _fail(f"CONTROLLER: {controller!r} is not one of {', '.join(sorted(CONTROLLERS))}, plant")

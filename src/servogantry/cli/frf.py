@@ -21,7 +21,6 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Annotated
 
-import numpy as np
 import typer
 from rich.progress import Progress
 
@@ -35,7 +34,7 @@ from servogantry.cli.output import (
 )
 from servogantry.cli.output import fail as _fail
 from servogantry.cli.scenarios import load_scenario_argument
-from servogantry.models.base import ParameterError
+from servogantry.errors import ParameterError
 
 #: The log's column of the excitation r, beside the documented ones of ``identify``.
 EXCITATION = "excitation"
@@ -86,6 +85,8 @@ EXIT_UNSTABLE = 1
 
 
 def _report(result) -> None:
+    import numpy as np
+
     ctx = result.context
     coh = result.coherence
     console.print(

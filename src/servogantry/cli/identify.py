@@ -22,7 +22,6 @@ import warnings
 from pathlib import Path
 from typing import Annotated
 
-import numpy as np
 import typer
 from rich.markup import escape
 from rich.table import Table
@@ -37,7 +36,7 @@ from servogantry.cli.output import (
 )
 from servogantry.cli.output import fail as _fail
 from servogantry.cli.settings import SET_HELP, apply_settings
-from servogantry.models.base import ParameterError, describe_value
+from servogantry.errors import ParameterError, describe_value
 
 EXPERIMENTS = ("plant", "static", "dynamic")
 
@@ -96,7 +95,7 @@ def experiment(
         data.write(out)
     console.print(
         f"{kind} experiment: {len(data)} samples over {data.time[-1] - data.time[0]:.3f} s at "
-        f"Ts = {data.Ts:g} s; position span {np.ptp(data.position):.4g} m, "
+        f"Ts = {data.Ts:g} s; position span {data.position.max() - data.position.min():.4g} m, "
         f"|command| <= {abs(data.command).max():.4g} V",
         highlight=False,
     )

@@ -22,7 +22,9 @@ from servogantry.cli.output import (
 from servogantry.cli.output import fail as _fail
 from servogantry.cli.scenarios import gains_for_run, load_scenario_argument, load_scenario_source
 from servogantry.cli.tables import contour_table, metrics_table, verdict_line
-from servogantry.models.base import ParameterError
+from servogantry.controllers.names import CONTROLLER_NAMES
+from servogantry.errors import ParameterError
+from servogantry.simulation.catalogue import BUILTIN_LISTING
 
 app = typer.Typer(
     help="servogantry: precision servo stages with dynamic friction (SI units throughout).",
@@ -41,14 +43,8 @@ def _kernels_ready(sc) -> bool:
     return kernels_cached(sc.integrator, sc.friction, sc.disturbance)
 
 
-def _names() -> tuple[str, str]:
-    from servogantry.controllers import CONTROLLERS
-    from servogantry.simulation.scenario import BUILTIN_SCENARIOS
-
-    return ", ".join(BUILTIN_SCENARIOS), ", ".join(CONTROLLERS)
-
-
-_SCENARIO_NAMES, _CONTROLLER_NAMES = _names()
+_SCENARIO_NAMES = ", ".join(BUILTIN_LISTING)
+_CONTROLLER_NAMES = ", ".join(CONTROLLER_NAMES)
 #: Whether this process has run a simulation yet (the kernels then are compiled or loaded).
 _SIMULATED = False
 
@@ -232,7 +228,7 @@ def report(
 
 def _version(value: bool) -> None:
     if value:
-        from servogantry.simulation.results import package_version
+        from servogantry.about import package_version
 
         typer.echo(f"servogantry {package_version()}")
         raise typer.Exit()
@@ -251,14 +247,12 @@ def _main(
 @app.command()
 def scenarios() -> None:
     """List the built-in scenarios."""
-    from servogantry.simulation.scenario import BUILTIN_SCENARIOS
-
     table = Table(title="built-in scenarios")
     table.add_column("name")
     table.add_column(escape("duration [s]"), justify="right")
     table.add_column("description")
-    for name, sc in BUILTIN_SCENARIOS.items():
-        table.add_row(name, f"{sc.duration:g}", sc.description)
+    for name, duration, description in BUILTIN_LISTING.values():
+        table.add_row(name, f"{duration:g}", description)
     console.print(table)
 
 

@@ -20,14 +20,13 @@ import sys
 from pathlib import Path
 from typing import Annotated
 
-import numpy as np
 import typer
 from rich.markup import escape
 from rich.table import Table
 
 from servogantry.cli.output import MAX_MEMORY_HELP, check_output_path, console, limits, write_errors
 from servogantry.cli.output import fail as _fail
-from servogantry.models.base import ParameterError
+from servogantry.errors import ParameterError
 
 _EXIT = {"finished": 0, "tripped": 1, "interrupted": 130}
 _US = 1e6
@@ -202,6 +201,8 @@ def realtime(
         compiled = compile_for(sc, controller, T)
         supervisor = Supervisor(config, T, sc.axis)
         chain = CommandChain(sc.command_filters, T, compiled, supervisor.u_max)  # checked here
+        import numpy as np
+
         reference = sc.trajectory.sample(np.arange(n) * T)
         metadata = {
             "scenario": sc.name, "controller": controller, "rate": rate, "duration": n * T,

@@ -7,7 +7,7 @@ from pathlib import Path
 
 from servogantry.cli.output import fail as _fail
 from servogantry.cli.output import warn
-from servogantry.models.base import ParameterError
+from servogantry.errors import ParameterError
 
 
 def load_scenario_source(source: str):

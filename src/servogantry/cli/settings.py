@@ -11,8 +11,7 @@ parameter file is, with the same messages.
 from __future__ import annotations
 
 from servogantry.cli.output import fail
-from servogantry.models.base import ParameterError
-from servogantry.models.yaml_safe import load_yaml_text
+from servogantry.errors import ParameterError
 
 __all__ = ["SET_HELP", "apply_settings"]
 
@@ -28,6 +27,7 @@ def apply_settings(raw: dict, settings: list[str] | None, option: str = "--set")
     Exits with code 2 and a message for an entry without ``=``, an unknown
     section, a missing field name, or a value that is not YAML.
     """
+    from servogantry.models.yaml_safe import load_yaml_text
     from servogantry.simulation.scenario import PARAMETER_FILE_KEYS
 
     out = {k: (dict(v) if isinstance(v, dict) else v) for k, v in raw.items()}

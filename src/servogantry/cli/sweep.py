@@ -34,7 +34,7 @@ from servogantry.cli.output import (
     write_errors,
 )
 from servogantry.cli.output import fail as _error
-from servogantry.models.base import ParameterError
+from servogantry.errors import ParameterError
 
 
 def sweep(

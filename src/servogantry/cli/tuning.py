@@ -15,7 +15,7 @@ from rich.progress import Progress
 from servogantry.cli.output import check_output_path, console, warn, write_errors
 from servogantry.cli.output import fail as _fail
 from servogantry.cli.scenarios import load_scenario_argument, same_stage_args
-from servogantry.models.base import ParameterError
+from servogantry.errors import ParameterError
 
 SCENARIO_HELP = "built-in name or FILE.yaml"
 PARAMS_HELP = "parameter file (YAML: axis, friction, ...) applied to the scenario"

@@ -29,7 +29,7 @@ from servogantry.cli.output import (
 )
 from servogantry.cli.output import fail as _fail
 from servogantry.cli.settings import SET_HELP, apply_settings
-from servogantry.models.base import ParameterError
+from servogantry.errors import ParameterError
 
 #: Longest JSON option text [characters].
 _MAX_JSON = 100_000

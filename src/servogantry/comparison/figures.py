@@ -21,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-from servogantry.comparison.gantry_figures import path_figures
+from servogantry.comparison.gantry_plots import path_figures
 from servogantry.comparison.plotting import (
     ENVELOPE_BUCKETS,
     Sheets,

@@ -207,7 +207,7 @@ def write_frontier(
     import json
     import sys
 
-    from servogantry.simulation.results import package_version
+    from servogantry.about import package_version
     from servogantry.tuning import stage_hash
 
     out_dir = Path(out_dir)

@@ -21,10 +21,10 @@ from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
+from servogantry.about import package_version
 from servogantry.comparison.figures import write_figures
 from servogantry.comparison.plotting import draw_in_two
 from servogantry.comparison.run import Comparison
-from servogantry.simulation.results import package_version
 
 #: Marker file of a folder written by servogantry.
 MARKER = ".servogantry-run"

@@ -13,6 +13,7 @@ import sys
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
+from servogantry.about import package_version
 from servogantry.comparison.verdict import verdict
 from servogantry.controllers import Controller
 from servogantry.simulation.assessment import ASSESSED, Assessment, assess_result
@@ -24,7 +25,7 @@ from servogantry.simulation.motion_metrics import (
     default_settle_floor,
     motion_metrics,
 )
-from servogantry.simulation.results import SimulationResult, package_version
+from servogantry.simulation.results import SimulationResult
 from servogantry.simulation.scenario import Scenario
 from servogantry.tuning import GainsFile, GainsFileError, check_gains_apply, stored_gains
 

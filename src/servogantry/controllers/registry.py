@@ -23,6 +23,7 @@ from servogantry.controllers import asmc, openloop, pd, pid, pid_lugre
 from servogantry.controllers.asmc import ASMC, SMC
 from servogantry.controllers.asmc_variants import ASMCFixed, ASMCIntegral
 from servogantry.controllers.base import Controller
+from servogantry.controllers.names import CONTROLLER_NAMES
 from servogantry.controllers.openloop import OpenLoopCommand
 from servogantry.controllers.pd import PD
 from servogantry.controllers.pid import PID
@@ -33,6 +34,9 @@ from servogantry.models.base import ParameterError
 CONTROLLERS: dict[str, type[Controller]] = {
     cls.name: cls for cls in (ASMC, SMC, PID, PD, PIDLuGre, ASMCIntegral, ASMCFixed)
 }
+if tuple(CONTROLLERS) != CONTROLLER_NAMES:  # pragma: no cover - caught by any test run
+    raise ImportError(f"controllers.names.CONTROLLER_NAMES {CONTROLLER_NAMES} differs from "
+                      f"the registry's {tuple(CONTROLLERS)}")  # fmt: skip
 
 #: Law module of each kernel kind: the module of its step kernel, which holds its
 #: ``LAYOUT``, ``STATE_LAYOUT``, ``SIGNALS`` and ``FIELD_DOCS`` (named configurations of a

@@ -24,53 +24,58 @@ Examples
 1.0
 """
 
-from servogantry.identification.data import (
-    COLUMNS,
-    OPTIONAL_COLUMNS,
-    REQUIRED_COLUMNS,
-    DataError,
-    DataWarning,
-    ExperimentData,
-    load_data,
-    validate_frame,
-)
-from servogantry.identification.experiments import (
-    EXPERIMENT_SENSOR,
-    DynamicExperiment,
-    Multisine,
-    PlantExperiment,
-    StaticExperiment,
-    VelocitySweep,
-    run_dynamic_experiment,
-    run_experiment,
-    run_plant_experiment,
-    run_static_experiment,
-    simulate_open_loop,
-)
-from servogantry.identification.figures import plot_fit, save_fit_figure
-from servogantry.identification.fitting import (
-    CONFIDENCE,
-    Estimate,
-    FitReport,
-    IdentifiabilityWarning,
-    fit_dynamic,
-    fit_plant,
-    fit_static,
-    least_squares_fit,
-    parameter_file,
-    read_parameter_file,
-    steady_state_levels,
-    write_parameter_file,
-)
-from servogantry.identification.validation import (
-    ValidationResult,
-    fit_percent,
-    plot_validation,
-    validate_model,
-)
+from typing import TYPE_CHECKING
 
-#: The fit for each experiment name.
-FITS = {"plant": fit_plant, "static": fit_static, "dynamic": fit_dynamic}
+from servogantry.lazy import lazy_exports
+
+if TYPE_CHECKING:  # the exports: read by type checkers and the docs, imported on first use
+    from servogantry.identification.data import (
+        COLUMNS,
+        OPTIONAL_COLUMNS,
+        REQUIRED_COLUMNS,
+        DataError,
+        DataWarning,
+        ExperimentData,
+        load_data,
+        validate_frame,
+    )
+    from servogantry.identification.experiments import (
+        EXPERIMENT_SENSOR,
+        DynamicExperiment,
+        Multisine,
+        PlantExperiment,
+        StaticExperiment,
+        VelocitySweep,
+        run_dynamic_experiment,
+        run_experiment,
+        run_plant_experiment,
+        run_static_experiment,
+        simulate_open_loop,
+    )
+    from servogantry.identification.figures import plot_fit, save_fit_figure
+    from servogantry.identification.fitting import (
+        CONFIDENCE,
+        FITS,
+        Estimate,
+        FitReport,
+        IdentifiabilityWarning,
+        fit_dynamic,
+        fit_plant,
+        fit_static,
+        least_squares_fit,
+        parameter_file,
+        read_parameter_file,
+        steady_state_levels,
+        write_parameter_file,
+    )
+    from servogantry.identification.validation import (
+        ValidationResult,
+        fit_percent,
+        plot_validation,
+        validate_model,
+    )
+
+__getattr__, __dir__ = lazy_exports(__name__, __file__)
 
 __all__ = [
     "COLUMNS",

@@ -14,34 +14,41 @@
 - :mod:`~servogantry.realtime.simulate`: the supervised loop as a simulation.
 """
 
-from servogantry.realtime.faults import (
-    Fault,
-    FaultInjector,
-    FaultSchedule,
-    load_faults,
-    parse_fault,
-)
-from servogantry.realtime.hardware import (
-    HardwareError,
-    HardwareInterface,
-    Measurement,
-    UdpHardware,
-    parse_hw_url,
-)
-from servogantry.realtime.loop import LOG_COLUMNS, LoopResult, LoopStatus, RealtimeLoop
-from servogantry.realtime.simulate import load_supervised_scenario, simulate_supervised
-from servogantry.realtime.supervisor import (
-    Supervisor,
-    SupervisorConfig,
-    SupervisorStatus,
-    TripReason,
-    supervisor_step,
-)
-from servogantry.realtime.virtual_hw import (
-    SimulatedHardware,
-    VirtualHardwareServer,
-    VirtualStage,
-)
+from typing import TYPE_CHECKING
+
+from servogantry.lazy import lazy_exports
+
+if TYPE_CHECKING:  # the exports: read by type checkers and the docs, imported on first use
+    from servogantry.realtime.faults import (
+        Fault,
+        FaultInjector,
+        FaultSchedule,
+        load_faults,
+        parse_fault,
+    )
+    from servogantry.realtime.hardware import (
+        HardwareError,
+        HardwareInterface,
+        Measurement,
+        UdpHardware,
+        parse_hw_url,
+    )
+    from servogantry.realtime.loop import LOG_COLUMNS, LoopResult, LoopStatus, RealtimeLoop
+    from servogantry.realtime.simulate import load_supervised_scenario, simulate_supervised
+    from servogantry.realtime.supervisor import (
+        Supervisor,
+        SupervisorConfig,
+        SupervisorStatus,
+        TripReason,
+        supervisor_step,
+    )
+    from servogantry.realtime.virtual_hw import (
+        SimulatedHardware,
+        VirtualHardwareServer,
+        VirtualStage,
+    )
+
+__getattr__, __dir__ = lazy_exports(__name__, __file__)
 
 __all__ = [
     "LOG_COLUMNS",

@@ -11,17 +11,24 @@ Every command that takes a measured record (``identify``, ``validate``,
 - :mod:`~.derive`: the position from the velocity when a log has only that.
 """
 
-from servogantry.records.derive import integrate
-from servogantry.records.errors import DataError, DataWarning
-from servogantry.records.formats import FORMATS
-from servogantry.records.read import GAP_FACTOR, INTERPOLATION, Record, read_record, record_spec
-from servogantry.records.spec import (
-    RECORD_SUFFIXES,
-    FileSpec,
-    RecordSpec,
-    read_record_file,
-    single_file,
-)
+from typing import TYPE_CHECKING
+
+from servogantry.lazy import lazy_exports
+
+if TYPE_CHECKING:  # the exports: read by type checkers and the docs, imported on first use
+    from servogantry.records.derive import integrate
+    from servogantry.records.errors import DataError, DataWarning
+    from servogantry.records.formats import FORMATS
+    from servogantry.records.read import GAP_FACTOR, INTERPOLATION, Record, read_record, record_spec
+    from servogantry.records.spec import (
+        RECORD_SUFFIXES,
+        FileSpec,
+        RecordSpec,
+        read_record_file,
+        single_file,
+    )
+
+__getattr__, __dir__ = lazy_exports(__name__, __file__)
 
 __all__ = [
     "FORMATS",

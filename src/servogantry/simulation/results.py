@@ -3,14 +3,14 @@
 from __future__ import annotations
 
 import enum
-import functools
 import json
 from dataclasses import dataclass, field
-from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
+
+from servogantry.about import package_version
 
 #: Signals every run logs, at the sample instants t_k, in SI units.
 CORE_SIGNALS: tuple[str, ...] = (
@@ -115,14 +115,6 @@ def parquet_options(columns: dict[str, np.ndarray]) -> dict:
         "use_dictionary": few,
         "column_encoding": {c: "BYTE_STREAM_SPLIT" for c in columns if c not in few},
     }
-
-
-@functools.cache
-def package_version() -> str:
-    try:
-        return version("servogantry")
-    except PackageNotFoundError:  # pragma: no cover - running from a source tree
-        return "unknown"
 
 
 @dataclass

@@ -23,6 +23,7 @@ from servogantry.models.dynamics import Dynamics, TwoMass
 from servogantry.models.files import read_yaml_mapping
 from servogantry.models.friction import FRICTION_MODELS, FrictionModel, LuGre
 from servogantry.models.parameters import Axis, Disturbance, Sensor, y_axis
+from servogantry.simulation.catalogue import BUILTIN_LISTING
 from servogantry.simulation.engine import Integrator
 from servogantry.simulation.gantry import Coupling
 from servogantry.simulation.motion_metrics import MotionSettings
@@ -291,6 +292,11 @@ class Scenario(Params):
         return yaml.safe_dump(data, sort_keys=False)
 
 
+def _listed(name: str) -> dict[str, Any]:
+    """The name, duration and description of a built-in scenario (its catalogue entry)."""
+    return BUILTIN_LISTING[name]._asdict()
+
+
 def _builtin() -> dict[str, Scenario]:
     nominal = LuGre()
     flexible = Dynamics(
@@ -300,27 +306,18 @@ def _builtin() -> dict[str, Scenario]:
         s.name: s
         for s in (
             Scenario(
-                name="sine",
-                description="the paper's tracking task: 1 mm, 0.5 Hz sine, 10 s",
+                **_listed("sine"),
             ),
             Scenario(
-                name="slow-sine",
-                description="presliding / low speed: 10 µm, 1 Hz sine, 5 s",
-                duration=5.0,
+                **_listed("slow-sine"),
                 trajectory=Sine(amplitude=10e-6, frequency=1.0),
             ),
             Scenario(
-                name="point-to-point",
-                description="jerk-limited 0 -> 10 mm -> 0 (ruckig), 2 s",
-                duration=2.0,
+                **_listed("point-to-point"),
                 trajectory=PointToPoint(),
             ),
             Scenario(
-                name="mismatch",
-                description=(
-                    "sine with true beta0 +50 %, beta1 -50 %, Fc +50 %, Fs +50 %, M +20 % "
-                    "from the controllers' nominal model"
-                ),
+                **_listed("mismatch"),
                 axis=Axis(M=1.2),
                 friction=nominal.replace(
                     beta0=1.5 * nominal.beta0,
@@ -332,23 +329,16 @@ def _builtin() -> dict[str, Scenario]:
                 nominal_friction=nominal,
             ),
             Scenario(
-                name="flexible",
-                description=(
-                    "sine on a two-mass stage: 0.8 kg motor, 0.2 kg load, 300 Hz mode "
-                    "(damping ratio 0.02), encoder on the load"
-                ),
+                **_listed("flexible"),
                 dynamics=flexible,
             ),
             Scenario(
-                name="flexible-notch",
-                description="flexible with a 300 Hz notch (width 0.3, -40 dB) on every command",
+                **_listed("flexible-notch"),
                 dynamics=flexible,
                 command_filters=(Notch(frequency_hz=300.0, width=0.3, depth_db=-40.0),),
             ),
             Scenario(
-                name="circle",
-                description="XY contouring: radius 2 mm at 0.5 Hz on the gantry, 4 s",
-                duration=4.0,
+                **_listed("circle"),
                 trajectory=Circle(radius=2e-3, frequency=0.5),
             ),
         )

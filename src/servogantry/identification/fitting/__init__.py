@@ -46,8 +46,12 @@ from servogantry.identification.fitting.report import (
 )
 from servogantry.identification.fitting.static import fit_static, steady_state_levels
 
+#: The fit for each experiment name.
+FITS = {"plant": fit_plant, "static": fit_static, "dynamic": fit_dynamic}
+
 __all__ = [
     "CONFIDENCE",
+    "FITS",
     "Estimate",
     "FitReport",
     "IdentifiabilityWarning",

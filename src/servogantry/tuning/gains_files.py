@@ -140,7 +140,7 @@ def stage_hash(scenario: Scenario) -> str:
 def gains_file(scenario: Scenario, results: dict, created: str | None = None) -> GainsFile:
     """The gains file of :func:`~servogantry.tuning.tune` results (``{name: TuningResult}``,
     one shared budget) on ``scenario``."""
-    from servogantry.simulation.results import package_version
+    from servogantry.about import package_version
 
     budget = next(iter(results.values())).budget
     limits = {"rms_u": budget.rms_u, "tv_u": budget.tv_u}
@@ -404,7 +404,7 @@ def stored_gains(scenario: Scenario) -> GainsFile | None:
 
 def tuned_gains(scenario: str, controller: str) -> dict[str, Any]:
     """Stored protocol-2 gains of ``controller`` for the built-in scenario ``scenario``
-    (:func:`~servogantry.tuning.gains_file.stored_gains`; ``mismatch`` has ``sine``'s, its
+    (:func:`~servogantry.tuning.gains_files.stored_gains`; ``mismatch`` has ``sine``'s, its
     nominal stage). Raises ``KeyError`` naming what is missing and the command that
     tunes it."""
     stored = stored_gains(BUILTIN_SCENARIOS[scenario]) if scenario in BUILTIN_SCENARIOS else None
