@@ -15,9 +15,10 @@ import servogantry
 PACKAGE = Path(servogantry.__file__).resolve().parent
 
 #: Layers, lowest first; a module may import only from its own package or a
-#: lower layer. The numba options (``compiled``) are the foundation.
+#: lower layer. Plain-Python helpers, then the numba options (``compiled``), are the foundation.
 LAYERS = (
-    ("about", "compiled", "errors", "formatting", "lazy"),
+    ("about", "errors", "formatting", "lazy"),
+    ("compiled",),
     ("models",),
     ("friction", "records"),  # friction: the public name of models.friction
     ("controllers",),

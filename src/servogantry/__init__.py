@@ -12,6 +12,7 @@ from servogantry.lazy import lazy_exports
 
 if TYPE_CHECKING:  # the exports: read by type checkers and the docs, imported on first use
     from servogantry.controllers import PD, Controller, VelocityEstimator
+    from servogantry.errors import CompilationNotice
     from servogantry.models import (
         Axis,
         CoulombViscous,
@@ -48,6 +49,7 @@ __all__ = [
     "PD",
     "Axis",
     "Circle",
+    "CompilationNotice",
     "Controller",
     "CoulombViscous",
     "Coupling",

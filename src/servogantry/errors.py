@@ -1,4 +1,5 @@
-"""The error every invalid input raises, and how a value is shown in its message.
+"""The error every invalid input raises, how a value is shown in its message, and the
+notice of a first compilation.
 
 A base-layer module (no third-party imports): the command line catches
 :class:`ParameterError` without loading the parameter types.
@@ -79,3 +80,11 @@ def _render(value: Any, budget: int, depth: int) -> str:
 
 
 #: Most errors listed in one message (the rest are counted), and the longest line.
+
+
+class CompilationNotice(UserWarning):
+    """Issued once per process, when servogantry's compiled code is compiled rather than
+    loaded from numba's on-disk cache (the first use after an install or an upgrade): that
+    call takes seconds. Silence it with ``warnings.simplefilter("ignore",
+    servogantry.CompilationNotice)``; the time each compilation took is logged at INFO
+    level by the ``servogantry`` logger."""

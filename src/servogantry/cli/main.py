@@ -2,12 +2,16 @@
 
 from __future__ import annotations
 
+import contextlib
+import importlib
+import threading
+import warnings
 from pathlib import Path
 from typing import Annotated
 
 import typer
 from rich.markup import escape
-from rich.progress import Progress
+from rich.progress import Progress, SpinnerColumn, TimeElapsedColumn
 from rich.table import Table
 
 from servogantry.cli.output import (
@@ -23,7 +27,7 @@ from servogantry.cli.output import fail as _fail
 from servogantry.cli.scenarios import gains_for_run, load_scenario_argument, load_scenario_source
 from servogantry.cli.tables import contour_table, metrics_table, verdict_line
 from servogantry.controllers.names import CONTROLLER_NAMES
-from servogantry.errors import ParameterError
+from servogantry.errors import CompilationNotice, ParameterError
 from servogantry.simulation.catalogue import BUILTIN_LISTING
 
 app = typer.Typer(
@@ -47,6 +51,19 @@ _SCENARIO_NAMES = ", ".join(BUILTIN_LISTING)
 _CONTROLLER_NAMES = ", ".join(CONTROLLER_NAMES)
 #: Whether this process has run a simulation yet (the kernels then are compiled or loaded).
 _SIMULATED = False
+
+
+def _preload(module: str) -> threading.Thread:
+    """Import ``module`` in a background thread (started; join it before forking). An
+    import that fails there fails again, with its message, where the module is used."""
+
+    def load() -> None:
+        with contextlib.suppress(Exception):
+            importlib.import_module(module)
+
+    thread = threading.Thread(target=load, name=f"import {module}", daemon=True)
+    thread.start()
+    return thread
 
 
 def _say(message: str) -> None:
@@ -136,17 +153,20 @@ def run(
     staging = None
     diverged: list[str] = []
     not_ok: list[str] = []
+    # matplotlib loads in a thread while the compiled loops run (they release the GIL)
+    preload = _preload("servogantry.comparison.figures") if figures else None
     try:
         for proto in protocols:
             if not _SIMULATED and not _kernels_ready(sc):
-                _say("compiling kernels, first run only (may take a few seconds; "
-                     "later runs load them from the cache)")  # fmt: skip
+                _announce_compiling()
                 if not sc.is_gantry:  # the plant step and the controllers at once, 2 cores
                     from servogantry.simulation.engine.warmup import compile_in_two
 
-                    compile_in_two(sc.integrator, sc.friction, sc.disturbance)
+                    compile_in_two(sc.integrator, sc.friction, sc.disturbance,
+                                   waiting=lambda: console.status("compiling kernels"))  # fmt: skip
             _say(f"simulating {sc.name} [{proto}]: {', '.join(names)}")
-            with Progress(console=console, transient=True) as bar:
+            with Progress(SpinnerColumn(), *Progress.get_default_columns(), TimeElapsedColumn(),
+                          console=console, transient=True) as bar:  # fmt: skip
                 task = bar.add_task(f"{sc.name} [{proto}]", total=len(names))
                 try:
                     with limits(max_memory, max_evaluations):
@@ -173,6 +193,8 @@ def run(
             not_ok += [f"{name} [{proto}]: {comparison.status(name).status}"
                        for name in comparison.results
                        if comparison.status(name).status in ("SATURATED", "UNSTABLE")]  # fmt: skip
+            if preload is not None:
+                preload.join()  # before the figures' second process is forked
             with write_errors("--out", out_dir):
                 staging = staging or staging_folder(out_dir)
                 target = staging if len(protocols) == 1 else staging / proto
@@ -226,6 +248,27 @@ def report(
     console.print(f"report written to {path.resolve()}", highlight=False, markup=False)
 
 
+#: Whether this process has said that it compiles (a first run's one line).
+_ANNOUNCED = False
+_shown_before = warnings.showwarning
+
+
+def _announce_compiling() -> None:
+    global _ANNOUNCED
+    if not _ANNOUNCED:
+        _ANNOUNCED = True
+        _say("compiling kernels, first run only (a few seconds; later runs load them from "
+             "the cache)")  # fmt: skip
+
+
+def _show_warning(message, category, *args, **kwargs) -> None:
+    """Warnings as usual; a first compilation's notice as the command line's one line."""
+    if issubclass(category, CompilationNotice):
+        _announce_compiling()
+    else:
+        _shown_before(message, category, *args, **kwargs)
+
+
 def _version(value: bool) -> None:
     if value:
         from servogantry.about import package_version
@@ -242,6 +285,10 @@ def _main(
     ] = False,
 ) -> None:
     """servogantry: precision servo stages with dynamic friction (SI units throughout)."""
+    if warnings.showwarning is not _show_warning:  # once per process
+        global _shown_before
+        _shown_before = warnings.showwarning
+        warnings.showwarning = _show_warning
 
 
 @app.command()

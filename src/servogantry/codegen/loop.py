@@ -19,10 +19,13 @@ import numba as nb
 
 from servogantry.codegen.build import CController, build
 from servogantry.codegen.generate import generate, resolve_controller
+from servogantry.compiled import announce_compilation
 from servogantry.controllers.base import ControlContext, Controller, CustomController
 from servogantry.models.base import ParameterError
 from servogantry.models.friction import LuGre
 from servogantry.models.parameters import Axis
+
+announce_compilation()  # a first compilation of this module's kernels says so
 
 
 def c_kernel(controller: CController):

@@ -22,8 +22,6 @@ from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 from servogantry.about import package_version
-from servogantry.comparison.figures import write_figures
-from servogantry.comparison.plotting import draw_in_two
 from servogantry.comparison.run import Comparison
 
 #: Marker file of a folder written by servogantry.
@@ -159,6 +157,9 @@ def write_comparison(
     out_dir.mkdir(parents=True, exist_ok=True)
     pngs: list[Path] = []
     if figures:  # forked first: a second process draws half the figures
+        from servogantry.comparison.figures import write_figures  # matplotlib: on first use
+        from servogantry.comparison.plotting import draw_in_two
+
         say("drawing figures")
         drawing = draw_in_two(functools.partial(write_figures, comparison, out_dir), out_dir)
     with ThreadPoolExecutor(max_workers=1) as pool:

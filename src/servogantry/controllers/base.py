@@ -33,6 +33,7 @@ from typing import ClassVar
 import numba as nb
 import numpy as np
 
+from servogantry.compiled import announce_compilation
 from servogantry.controllers.velocity import (
     VELOCITY_STATE_SIZE,
     VelocityEstimator,
@@ -41,6 +42,8 @@ from servogantry.controllers.velocity import (
 from servogantry.models.base import ParameterError, Params
 from servogantry.models.friction import FrictionModel, LuGre
 from servogantry.models.parameters import Axis
+
+announce_compilation()  # a first compilation of this module's kernels says so
 
 #: Kind id of user kernels (:class:`CustomController`).
 CUSTOM_KIND = -2

@@ -20,7 +20,10 @@ import numba as nb
 import numpy as np
 from pydantic import Field, model_validator
 
+from servogantry.compiled import announce_compilation
 from servogantry.models.base import ParameterError, Params
+
+announce_compilation()  # a first compilation of this module's kernels says so
 
 DYNAMIC = 0
 STATIC = 1

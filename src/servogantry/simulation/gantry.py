@@ -18,12 +18,13 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numba as nb
 import numpy as np
-import pandas as pd
 from pydantic import Field
 
+from servogantry.compiled import announce_compilation
 from servogantry.controllers.base import CUSTOM_KIND, Controller
 from servogantry.controllers.registry import controller_step
 from servogantry.controllers.velocity import estimate_velocity
@@ -61,6 +62,11 @@ from servogantry.simulation.engine.arguments import (
 )
 from servogantry.simulation.paths.base import Trajectory2D
 from servogantry.simulation.results import SimulationResult, Status
+
+announce_compilation()  # a first compilation of this module's kernels says so
+
+if TYPE_CHECKING:
+    import pandas as pd  # on first use: 0.3 s to import
 
 #: float64 values per sample a gantry run holds at once (both axes' logs, references
 #: and noise, the path's samples; an upper bound for :func:`check_work`).
@@ -231,6 +237,8 @@ class GantryResult:
 
     def to_pandas(self) -> pd.DataFrame:
         """Both axes' signals (prefixed ``x_``/``y_``) and ``contour_error``."""
+        import pandas as pd
+
         df = pd.concat(
             [self.x.to_pandas().add_prefix("x_"), self.y.to_pandas().add_prefix("y_")], axis=1
         )

@@ -6,11 +6,14 @@ import enum
 import json
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
-import pandas as pd
 
 from servogantry.about import package_version
+
+if TYPE_CHECKING:
+    import pandas as pd  # on first use: 0.3 s to import
 
 #: Signals every run logs, at the sample instants t_k, in SI units.
 CORE_SIGNALS: tuple[str, ...] = (
@@ -178,6 +181,8 @@ class SimulationResult:
 
     def to_pandas(self) -> pd.DataFrame:
         """Signals as a DataFrame indexed by ``time`` [s]; metadata in ``df.attrs``."""
+        import pandas as pd
+
         df = pd.DataFrame(self.signals, columns=list(self.signal_names))
         df.index = pd.Index(self.time, name="time")
         df.attrs.update(self.metadata())

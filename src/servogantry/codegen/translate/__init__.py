@@ -82,6 +82,9 @@ from servogantry.codegen.translate.subset import (
     TranslationError,
 )
 from servogantry.codegen.translate.translator import Translator
+from servogantry.compiled import announce_compilation
+
+announce_compilation()  # a first compilation of this module's kernels says so
 
 __all__ = [
     "BOOL",

@@ -29,9 +29,9 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
-import pandas as pd
 
 from servogantry.frequency.frf.result import FrfResult
 from servogantry.simulation.style import (
@@ -42,6 +42,9 @@ from servogantry.simulation.style import (
     save_png,
     styled,
 )
+
+if TYPE_CHECKING:
+    import pandas as pd  # on first use: 0.3 s to import
 
 __all__ = ["frf_table", "phase_deg", "plot_bode", "write_frf"]
 
@@ -71,6 +74,8 @@ def _loop(result: FrfResult) -> bool:
 
 def frf_table(result: FrfResult) -> pd.DataFrame:
     """The rows of ``frf.csv`` (module docstring)."""
+    import pandas as pd
+
     cols = {
         "frequency_hz": result.frequencies_hz,
         "plant_magnitude": np.abs(result.plant),

@@ -19,6 +19,7 @@ from collections.abc import Sequence
 
 import numba as nb
 
+from servogantry.compiled import announce_compilation
 from servogantry.controllers.base import CompiledController, ControllerRuntime
 from servogantry.controllers.filters import (
     CommandFilter,
@@ -31,6 +32,8 @@ from servogantry.controllers.registry import controller_step
 from servogantry.controllers.velocity import estimate_velocity
 from servogantry.models.base import ParameterError
 from servogantry.realtime.supervisor import STATE_LAYOUT, supervisor_step
+
+announce_compilation()  # a first compilation of this module's kernels says so
 
 _TRIPPED = STATE_LAYOUT.index("tripped")
 

@@ -18,6 +18,10 @@ import math
 import numba as nb
 import numpy as np
 
+from servogantry.compiled import announce_compilation
+
+announce_compilation()  # a first compilation of this module's kernels says so
+
 MODE_ZERO = 0
 MODE_STOP = 1
 

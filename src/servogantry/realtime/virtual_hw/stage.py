@@ -12,10 +12,13 @@ import math
 import numba as nb
 import numpy as np
 
+from servogantry.compiled import announce_compilation
 from servogantry.models.base import ParameterError
 from servogantry.models.plant import N_STATES, WORK_ROWS, plant_step_rk4
 from servogantry.simulation.engine import minimum_substeps
 from servogantry.simulation.scenario import Scenario
+
+announce_compilation()  # a first compilation of this module's kernels says so
 
 
 @nb.njit(cache=True)

@@ -18,8 +18,11 @@ does nothing and the loop compiles as usual.
 
 from __future__ import annotations
 
+import contextlib
 import os
 import threading
+from collections.abc import Callable
+from contextlib import AbstractContextManager
 
 from numba import types
 
@@ -56,12 +59,15 @@ def compile_in_two(
     integrator: Integrator | None = None,
     friction: FrictionModel | None = None,
     disturbance: Disturbance | None = None,
+    waiting: Callable[[], AbstractContextManager] | None = None,
 ) -> bool:
     """Compile the Dormand-Prince step in a forked process while this one compiles
     the controller kernels, for a closed-loop run with these settings (defaults
     as in :func:`~servogantry.simulation.simulate`). Returns True when it did;
     False when the loop is cached already or the two processes are not an option
-    (no ``fork``, one core, other threads running, another integrator or plant)."""
+    (no ``fork``, one core, other threads running, another integrator or plant).
+    ``waiting()``: a context (a progress display, which may start a thread) entered once
+    the second process is forked, around this one's compiling and waiting."""
     integrator = integrator or Integrator()
     fp = (friction or LuGre()).to_array()
     dp = (disturbance if disturbance is not None else Disturbance()).to_array()
@@ -79,12 +85,17 @@ def compile_in_two(
             code = 0
         finally:
             os._exit(code)
+    reaped = False
     try:
-        for kernel in controller_kernels():
-            kernel.compile(KERNEL_SIGNATURE)
-        from servogantry.simulation.metrics import _accumulate_all
+        with (waiting or contextlib.nullcontext)():
+            for kernel in controller_kernels():
+                kernel.compile(KERNEL_SIGNATURE)
+            from servogantry.simulation.metrics import _accumulate_all
 
-        _accumulate_all.compile(METRICS_SIGNATURE)  # while the step is still compiling there
+            _accumulate_all.compile(METRICS_SIGNATURE)  # while the step is still compiling there
+            os.waitpid(child, 0)
+            reaped = True
     finally:
-        os.waitpid(child, 0)
+        if not reaped:
+            os.waitpid(child, 0)
     return True
