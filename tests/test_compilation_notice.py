@@ -46,7 +46,6 @@ def test_a_kernel_from_the_cache_loads_without_a_notice(tmp_path):
 
 
 def test_the_notice_can_be_silenced(tmp_path):
-    code = CODE.replace('warnings.simplefilter("default")',
-                        'import servogantry\n'
-                        'warnings.simplefilter("ignore", servogantry.CompilationNotice)')  # fmt: skip
+    silence = 'import servogantry\nwarnings.simplefilter("ignore", servogantry.CompilationNotice)'
+    code = CODE.replace('warnings.simplefilter("default")', silence)
     assert "CompilationNotice" not in _run(tmp_path, code)

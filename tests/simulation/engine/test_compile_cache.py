@@ -108,10 +108,19 @@ _IN_TWO = textwrap.dedent(
             pass
 
     event.register("numba:compile", Listener())
-    done = warmup.compile_in_two()
+    waited = []
+
+    class Waiting:  # a progress display: entered after the fork, left after the wait
+        def __enter__(self):
+            waited.append(("enter", len(compiled)))
+
+        def __exit__(self, *exc):
+            waited.append(("exit", len(compiled)))
+
+    done = warmup.compile_in_two(waiting=Waiting)
     sg.tracking_metrics(sg.simulate(sg.PD(), duration=0.01))  # the default loop (DP5, LuGre)
     print(json.dumps({
-        "done": done, "compiled_here": compiled,
+        "done": done, "compiled_here": compiled, "waited": waited,
         "dp5": [str(s) for s in plant.dp5_lugre_sines.signatures],
         "kernels": {k.py_func.__name__: len(k.signatures) for k in warmup.controller_kernels()},
         "metrics": len(metrics._accumulate_all.signatures),
@@ -130,6 +139,9 @@ def test_a_first_run_compiles_the_plant_step_in_a_second_process(tmp_path):
         assert r["done"] is False
         return
     assert r["done"] is True
+    # the progress display ran around this process's compiling, once
+    assert [w[0] for w in r["waited"]] == ["enter", "exit"]
+    assert r["waited"][0][1] == 0 and r["waited"][1][1] > 0
     # the forked process compiled the step; this one loaded it from the cache
     assert "dp5_lugre_sines" not in r["compiled_here"]
     assert len(r["dp5"]) == 1
