@@ -53,6 +53,11 @@ def test_a_run_loads_what_it_uses():
                       "control": "unloaded", "scipy.signal": "unloaded"}  # fmt: skip
 
 
+def test_the_friction_module_is_reached_by_its_short_name_without_an_import():
+    code = "import servogantry\nprint('PROBE', servogantry.friction.__name__, 'x', file=sys.stderr)"
+    assert _loaded(code, ()) == {"servogantry.models.friction": "x"}
+
+
 def test_the_exports_are_the_modules_objects():
     import servogantry
     import servogantry.friction

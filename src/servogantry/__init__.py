@@ -35,7 +35,9 @@ if TYPE_CHECKING:  # the exports: read by type checkers and the docs, imported o
         tracking_metrics,
     )
 
-_exported, __dir__ = lazy_exports(__name__, __file__)
+#: The installed version (read from the package's metadata on first use).
+__version__: str
+_exported, __dir__ = lazy_exports(__name__, __file__, submodules=("friction",))
 
 
 def __getattr__(name: str) -> object:

@@ -36,7 +36,9 @@ def lazy_module(name: str) -> ModuleType:
     return module
 
 
-def lazy_exports(package: str, path: str) -> tuple[Callable[[str], object], Callable[[], list]]:
+def lazy_exports(
+    package: str, path: str, submodules: tuple[str, ...] = ()
+) -> tuple[Callable[[str], object], Callable[[], list]]:
     """``__getattr__`` and ``__dir__`` (PEP 562) of a package whose public names load on
     first use.
 
@@ -44,7 +46,8 @@ def lazy_exports(package: str, path: str) -> tuple[Callable[[str], object], Call
     in an ``if TYPE_CHECKING:`` block of its ``__init__.py`` (``path``): type checkers
     and the API docs read them as imports, and this reads them from the source (the
     block's own lines, nothing else) for :func:`lazy_loader.attach`, so that
-    ``package.name`` imports ``servogantry.X.y`` when it is first used.
+    ``package.name`` imports ``servogantry.X.y`` when it is first used; so does
+    ``package.sub`` for each name of ``submodules`` (imported as ``package.sub``).
     """
     folder = Path(path).parent
     tree = ast.parse(Path(path).read_text(encoding="utf-8"))
@@ -63,5 +66,5 @@ def lazy_exports(package: str, path: str) -> tuple[Callable[[str], object], Call
                 if (folder / f"{name}.py").exists() or (folder / name).is_dir():
                     raise ImportError(f"{path}: export {name!r} is also a submodule's name")
             exports.setdefault(node.module.removeprefix(package + "."), []).extend(names)
-    getattr_, dir_, _ = lazy_loader.attach(package, submod_attrs=exports)
+    getattr_, dir_, _ = lazy_loader.attach(package, list(submodules), submod_attrs=exports)
     return getattr_, dir_

@@ -21,6 +21,7 @@ from __future__ import annotations
 import contextlib
 import os
 import threading
+import warnings
 from collections.abc import Callable
 from contextlib import AbstractContextManager
 
@@ -28,6 +29,7 @@ from numba import types
 
 from servogantry.controllers.openloop import OpenLoopCommand
 from servogantry.controllers.registry import CONTROLLERS
+from servogantry.errors import CompilationNotice
 from servogantry.models.friction import FrictionModel, LuGre
 from servogantry.models.parameters import Disturbance
 from servogantry.models.plant import DP5, METHODS, dp5_lugre_sines, is_lugre_with_sines
@@ -81,6 +83,7 @@ def compile_in_two(
     if child == 0:  # pragma: no cover - the forked process (its exit status is checked)
         code = 1
         try:
+            warnings.simplefilter("ignore", CompilationNotice)  # the parent says it
             dp5_lugre_sines.compile(DP5_SIGNATURE)
             code = 0
         finally:
