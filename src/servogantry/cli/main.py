@@ -153,8 +153,7 @@ def run(
     staging = None
     diverged: list[str] = []
     not_ok: list[str] = []
-    # matplotlib loads in a thread while the compiled loops run (they release the GIL)
-    preload = _preload("servogantry.comparison.figures") if figures else None
+    preload = None
     try:
         for proto in protocols:
             if not _SIMULATED and not _kernels_ready(sc):
@@ -164,6 +163,10 @@ def run(
 
                     compile_in_two(sc.integrator, sc.friction, sc.disturbance,
                                    waiting=lambda: console.status("compiling kernels"))  # fmt: skip
+            if figures and preload is None:  # after the fork of compile_in_two, if any:
+                # matplotlib loads in a thread while the compiled loops run or compile (both
+                # release the GIL: nogil loops, LLVM's passes)
+                preload = _preload("servogantry.comparison.figures")
             _say(f"simulating {sc.name} [{proto}]: {', '.join(names)}")
             with Progress(SpinnerColumn(), *Progress.get_default_columns(), TimeElapsedColumn(),
                           console=console, transient=True) as bar:  # fmt: skip
