@@ -58,6 +58,17 @@ def test_the_friction_module_is_reached_by_its_short_name_without_an_import():
     assert _loaded(code, ()) == {"servogantry.models.friction": "x"}
 
 
+def test_a_default_run_writes_its_outputs_without_pandas_or_python_control(tmp_path):
+    code = (
+        f"from servogantry.cli.main import app\ntry:\n    app(['run', '--out', {str(tmp_path)!r},"
+        " '--controllers', 'pid', '--traces', 'decimated'])\nexcept SystemExit:\n    pass"
+    )
+    loaded = _loaded(code, ("pandas", "control", "scipy.signal", "scipy.optimize", "matplotlib"))
+    assert loaded == {"pandas": "unloaded", "control": "unloaded", "scipy.signal": "unloaded",
+                      "scipy.optimize": "unloaded", "matplotlib": "loaded"}  # fmt: skip
+    assert (tmp_path / "traces" / "pid.parquet").exists()
+
+
 def test_the_exports_are_the_modules_objects():
     import servogantry
     import servogantry.friction

@@ -167,13 +167,22 @@ def moving_statistics(
         [s, m, m]; sample ``k`` covers samples ``k - N + 1 .. k``, ``N = round(window / Ts)``
         (>= 1); NaN for ``k < N - 1``. Population standard deviation (ddof 0).
     """
-    import pandas as pd
-
     if not window > 0:
         raise ValueError(f"window = {window!r}: must be > 0 [s]")
     n = max(1, round(window / result.params["Ts"]))
-    rolling = pd.Series(np.asarray(result["error"], dtype=np.float64)).rolling(n)
-    return result.time, rolling.mean().to_numpy(), rolling.std(ddof=0).to_numpy()
+    e = np.asarray(result["error"], dtype=np.float64)
+    mean = np.full(e.size, np.nan)
+    std = np.full(e.size, np.nan)
+    if e.size >= n:
+        # window sums from cumulative sums of e - c (c: e's mean, so that the sums stay
+        # small and their differences keep their digits)
+        c = float(e.mean())
+        s1 = np.concatenate([[0.0], np.cumsum(e - c)])
+        s2 = np.concatenate([[0.0], np.cumsum((e - c) ** 2)])
+        m1 = (s1[n:] - s1[:-n]) / n
+        mean[n - 1 :] = m1 + c
+        std[n - 1 :] = np.sqrt(np.maximum((s2[n:] - s2[:-n]) / n - m1**2, 0.0))
+    return result.time, mean, std
 
 
 def cumulative_spectrum(

@@ -234,7 +234,10 @@ class SimulationResult:
         rows = np.ascontiguousarray(self.signals[::every].T)  # one contiguous row per signal
         columns = {"time": np.ascontiguousarray(self.time[::every])}
         columns |= {name: rows[j] for j, name in enumerate(self.signal_names)}
-        table = pa.table(columns)
+        # zero-copy float64 columns; ``pa.table`` would import pandas (0.3 s) to check for it
+        arrays = [pa.Array.from_buffers(pa.float64(), v.size, [None, pa.py_buffer(v)])
+                  for v in columns.values()]  # fmt: skip
+        table = pa.Table.from_arrays(arrays, names=list(columns))
         meta = {b"servogantry": json.dumps({**self.metadata(), "every": every}).encode()}
         pq.write_table(table.replace_schema_metadata(meta), path, **parquet_options(columns))
         return path
