@@ -14,3 +14,15 @@ HOT = {"cache": True, "error_model": "numpy"}
 #: compile time on an empty cache, so the right-hand sides themselves are left
 #: to LLVM (inlining them everywhere doubled the first compile to 26 s).
 INLINE = {**HOT, "inline": "always"}
+#: :data:`HOT` without numba's reference counting (``_nrt=False``), for sample
+#: loops that allocate nothing. Every array a compiled function holds carries a
+#: reference count that numba raises and lowers, an atomic read-modify-write
+#: through a call, whenever a copy of it lives across a call to another compiled
+#: function (the controller kernel, the plant step); the inlined per-sample
+#: helpers make such copies of their array arguments, about 36 counts per sample
+#: in the Dormand-Prince loop, 12-15 % of its time. The loop's arrays belong to
+#: the caller, who keeps them alive for the call, so the loop needs no counts:
+#: without the runtime they are neither taken in the loop nor, through the null
+#: reference its arrays then carry, in the functions it calls. numba refuses to
+#: compile an allocation (``np.empty``) in such a function, loudly.
+LOOP = {**HOT, "_nrt": False}

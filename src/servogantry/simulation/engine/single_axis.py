@@ -9,7 +9,7 @@ from collections.abc import Callable, Sequence
 import numba as nb
 import numpy as np
 
-from servogantry.compiled import HOT
+from servogantry.compiled import HOT, LOOP
 from servogantry.controllers.base import CUSTOM_KIND, CompiledController, Controller
 from servogantry.controllers.openloop import OpenLoopCommand
 from servogantry.controllers.velocity import estimate_velocity
@@ -81,7 +81,7 @@ def _run_samples(
     return k1 - k0, 0
 
 
-@nb.njit(**HOT)
+@nb.njit(**LOOP)
 def _run_closed_dp5_lugre(
     k0, k1, Ts, x, ap, fp, dp, ref, noise, q, delay_buf, kind, cp, cs, vp, vstate,
     substeps, max_rate_step, position_limit, command_limit, log, counters,
@@ -104,7 +104,7 @@ def _run_closed_dp5_lugre(
     return k1 - k0, 0
 
 
-@nb.njit(**HOT)
+@nb.njit(**LOOP)
 def _run_closed_rk4_lugre(
     k0, k1, Ts, x, ap, fp, dp, ref, noise, q, delay_buf, kind, cp, cs, vp, vstate,
     substeps, max_rate_step, position_limit, command_limit, log, counters,
