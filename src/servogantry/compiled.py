@@ -20,7 +20,7 @@ INLINE = {**HOT, "inline": "always"}
 #: through a call, whenever a copy of it lives across a call to another compiled
 #: function (the controller kernel, the plant step); the inlined per-sample
 #: helpers make such copies of their array arguments, about 36 counts per sample
-#: in the Dormand-Prince loop, 12-15 % of its time. The loop's arrays belong to
+#: in the Dormand-Prince loop, 11-16 % of its time. The loop's arrays belong to
 #: the caller, who keeps them alive for the call, so the loop needs no counts:
 #: without the runtime they are neither taken in the loop nor, through the null
 #: reference its arrays then carry, in the functions it calls. numba refuses to

@@ -333,7 +333,7 @@ def dp5_lugre_sines(t0, h, n, x1, x2, z, a1, a2, a3, force0, fslope, ap, fp, dp)
     and where the velocity changes sign the step up to the reversal and the
     step on from it; the same operations in the same order. Inlined, the
     common path passes nothing between compiled functions (the call of the
-    separate stages cost 10-15 % of the default loop); one copy compiles in
+    separate stages cost 10-20 % of the default loop); one copy compiles in
     about the time the separate stages took."""
     evals = 0
     for j in range(n):
