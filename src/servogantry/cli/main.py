@@ -4,6 +4,9 @@ from __future__ import annotations
 
 import contextlib
 import importlib
+import logging
+import os
+import sys
 import threading
 import warnings
 from pathlib import Path
@@ -312,8 +315,23 @@ def show_scenario(name: Annotated[str, typer.Argument(help="built-in scenario na
     typer.echo(load_scenario_source(name).to_yaml(), nl=False)
 
 
-def main() -> None:  # pragma: no cover
-    app()
+def main() -> None:
+    """The ``servogantry`` console script: the command, then, once its output is flushed, an
+    exit without the interpreter's teardown of every module it loaded (numba's, matplotlib's:
+    0.3-0.8 s of a warm run). An error that escapes the command ends the usual way."""
+    try:
+        app()
+        code: int | str | None = 0
+    except SystemExit as stop:
+        code = stop.code
+    if isinstance(code, str):  # SystemExit("message"): printed, exit status 1
+        print(code, file=sys.stderr)
+        code = 1
+    for stream in (sys.stdout, sys.stderr):
+        with contextlib.suppress(Exception):
+            stream.flush()
+    logging.shutdown()
+    os._exit(code or 0)
 
 
 from servogantry.cli.identify import experiment, identify  # noqa: E402
