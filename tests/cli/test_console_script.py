@@ -31,7 +31,8 @@ def test_bad_input_exits_2_with_its_message():
 
 
 def test_a_run_writes_every_output_before_it_exits(tmp_path):
-    done = _run("run", "--out", str(tmp_path / "r"), "--controllers", "pid", "--traces", "decimated")
+    out = str(tmp_path / "r")
+    done = _run("run", "--out", out, "--controllers", "pid", "--traces", "decimated")
     assert done.returncode == 0, done.stdout + done.stderr
     assert done.stdout.replace("\n", "").rstrip().endswith(str((tmp_path / "r").resolve()))
     names = {p.name for p in (tmp_path / "r").iterdir()}
