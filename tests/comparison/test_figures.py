@@ -238,7 +238,7 @@ def test_figure_cache_hands_back_blank_panels():
 
 
 def test_figures_drawn_in_two_processes_are_the_figures_drawn_in_one(drawn, tmp_path, monkeypatch):
-    """draw_in_two: the second process draws every other figure, and the folder holds the
+    """draw_in_two: the second process draws about half the figures, and the folder holds the
     same files with the same pixels as one process drawing them all; a second process
     that fails leaves nothing missing (this one draws everything)."""
     import os
@@ -264,8 +264,20 @@ def test_figures_drawn_in_two_processes_are_the_figures_drawn_in_one(drawn, tmp_
     two.mkdir()
     written = draw(two)
     assert [p.name for p in written] == [p.name for p in expected]
-    writers = [(two / p.name).with_suffix(".pid").read_text() for p in expected]
-    assert set(writers[0::2]) == {str(os.getpid())} and str(os.getpid()) not in writers[1::2]
+    writers = {p.name: (two / p.name).with_suffix(".pid").read_text() for p in expected}
+    assert len(set(writers.values())) == 2 and str(os.getpid()) in writers.values()
+    # the shares are about equal in drawing time: the two costliest figures go apart (the
+    # summary to the second process), and the figure counts weighted by
+    # plotting.FIGURE_COST differ by at most one figure's
+    assert writers["summary.png"] != writers["tracking.png"] == str(os.getpid())
+    loads = {}
+    for name, pid in writers.items():
+        cost = plotting.FIGURE_COST.get(name.split(".")[0], 1.0)
+        loads[pid] = loads.get(pid, 0.0) + cost
+    assert (
+        abs(loads[str(os.getpid())] - sum(loads.values()) / 2)
+        <= max(plotting.FIGURE_COST.values()) / 2
+    )
     for p in expected:
         np.testing.assert_array_equal(_pixels(two / p.name), _pixels(p), err_msg=p.name)
 

@@ -56,13 +56,16 @@ _CONTROLLER_NAMES = ", ".join(CONTROLLER_NAMES)
 _SIMULATED = False
 
 
-def _preload(module: str) -> threading.Thread:
-    """Import ``module`` in a background thread (started; join it before forking). An
-    import that fails there fails again, with its message, where the module is used."""
+def _preload(module: str, then: str | None = None) -> threading.Thread:
+    """Import ``module`` in a background thread and call its function ``then`` (started;
+    join it before forking). An import that fails there fails again, with its message,
+    where the module is used."""
 
     def load() -> None:
         with contextlib.suppress(Exception):
-            importlib.import_module(module)
+            loaded = importlib.import_module(module)
+            if then:
+                getattr(loaded, then)()
 
     thread = threading.Thread(target=load, name=f"import {module}", daemon=True)
     thread.start()
@@ -169,7 +172,7 @@ def run(
             if figures and preload is None:  # after the fork of compile_in_two, if any:
                 # matplotlib loads in a thread while the compiled loops run or compile (both
                 # release the GIL: nogil loops, LLVM's passes)
-                preload = _preload("servogantry.comparison.figures")
+                preload = _preload("servogantry.comparison.figures", then="warm_up")
             _say(f"simulating {sc.name} [{proto}]: {', '.join(names)}")
             with Progress(SpinnerColumn(), *Progress.get_default_columns(), TimeElapsedColumn(),
                           console=console, transient=True) as bar:  # fmt: skip

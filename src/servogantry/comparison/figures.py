@@ -39,15 +39,33 @@ from servogantry.simulation.style import (
     TRUE_COLOUR,
     UM,
     line_style,
+    new_figure,
     plain_log_axis,
+    save_png,
     styled,
 )
 
-__all__ = ["comparison_figures", "envelope", "gantry_figures", "summary_figure", "write_figures"]
+__all__ = ["comparison_figures", "envelope", "gantry_figures", "summary_figure", "warm_up",
+           "write_figures"]  # fmt: skip
 
 #: The error metrics drawn side by side in the summary [m, shown in µm].
 ERROR_METRICS = tuple(k for k in METRIC_NAMES if "error" in k)
 CONTOUR_METRICS = ("contour_rms", "contour_max", "reversal_peak")
+
+
+@styled
+def warm_up() -> None:
+    """Draw and encode a small figure in memory: matplotlib's first drawing loads fonts and
+    builds caches (about 0.1 s), here once, before the processes that share the figures
+    are forked (they inherit it)."""
+    import io
+
+    fig = new_figure(2.0, 1.0)
+    ax = fig.add_subplot()
+    ax.plot([0.0, 1.0], [0.0, 1.0])
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("e [µm]")
+    save_png(fig, io.BytesIO())
 
 
 @styled

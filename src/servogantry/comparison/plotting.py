@@ -19,6 +19,12 @@ import PIL.PngImagePlugin  # noqa: F401
 
 from servogantry.simulation.style import WINDOW_COLOUR, FigureCache, save_png, share_limits
 
+#: Drawing time of a figure relative to a panel-per-controller one (measured with the
+#: default comparison; figures not named here count 1), for :class:`Sheets`' shares.
+FIGURE_COST = {"summary": 3.0, "tracking": 2.0}
+#: The figure drawn last (it changes matplotlib's state for the figures after it), always
+#: in the last share.
+LAST_SHARE = "summary"
 #: Points kept per curve: a min/max pair per bucket (about 2 per pixel column).
 ENVELOPE_BUCKETS = 1000
 #: Width of the comparison figures [in] (900 pixels at 100 dpi).
@@ -95,21 +101,30 @@ class Sheets:
     :class:`~servogantry.simulation.style.FigureCache` (the costly axes are made once and
     laid out again for each figure), fixed margins and the caption at the foot of each.
 
-    Figures go through :meth:`draw`; ``part = (k, n)`` makes only every n-th of them, from
-    the k-th on (another process makes the others: see :func:`draw_in_two`)."""
+    Figures go through :meth:`draw`; ``part = (k, n)`` makes only the k-th of n shares of
+    them (other processes make the others: see :func:`draw_in_two`). Each figure goes to
+    the share with the least drawing so far (:data:`FIGURE_COST`, in the order they are
+    drawn), the summary (drawn last) to the last share, counted there from the start: the
+    same choice in every process, and shares of about equal time."""
 
     def __init__(self, out_dir: Path, caption: str, part: tuple[int, int] = (0, 1)):
         self.out_dir = Path(out_dir)
         self.caption = caption
         self.cache = FigureCache()
         self.part = part
-        self._drawn = 0
+        self._loads = [0.0] * part[1]
+        self._loads[-1] = FIGURE_COST[LAST_SHARE]
 
     def draw(self, name: str, build: Callable[[], Path]) -> Path:
         """``build()`` (which saves the figure ``name``) if it is this part's, else nothing;
         the figure's path either way."""
-        k, self._drawn = self._drawn, self._drawn + 1
-        return build() if k % self.part[1] == self.part[0] else self.out_dir / name
+        kind = name.split(".")[0].split("_")[0]
+        if kind == LAST_SHARE:
+            share = self.part[1] - 1
+        else:
+            share = self._loads.index(min(self._loads))
+            self._loads[share] += FIGURE_COST.get(kind, 1.0)
+        return build() if share == self.part[0] else self.out_dir / name
 
     def figure(self, height, rows=1, cols=1, share="", width=WIDTH, width_ratios=None):
         """A blank figure and its ``(rows, cols)`` axes (``share``: see FigureCache)."""
