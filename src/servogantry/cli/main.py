@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import contextlib
 import importlib
-import logging
 import os
 import sys
 import threading
@@ -333,7 +332,8 @@ def main() -> None:
     for stream in (sys.stdout, sys.stderr):
         with contextlib.suppress(Exception):
             stream.flush()
-    logging.shutdown()
+    if "logging" in sys.modules:  # its handlers flushed and closed, as at a normal exit
+        sys.modules["logging"].shutdown()
     os._exit(code or 0)
 
 
