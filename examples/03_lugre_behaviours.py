@@ -11,6 +11,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
+
 from servogantry.friction import LuGre, force_response
 
 out = Path(sys.argv[1] if len(sys.argv) > 1 else ".")

@@ -14,11 +14,11 @@ import re
 import numpy as np
 import pytest
 import yaml
-from servogantry.friction import FRICTION_MODELS, CoulombViscous, Dahl, Stribeck
 from text import flat
 
 from servogantry import Axis, LuGre, ParameterError, Sine
 from servogantry.controllers import CONTROLLERS
+from servogantry.friction import FRICTION_MODELS, CoulombViscous, Dahl, Stribeck
 from servogantry.simulation.scenario import BUILTIN_SCENARIOS, Scenario, load_scenario
 from servogantry.simulation.trajectories import TRAJECTORIES, PointToPoint
 
