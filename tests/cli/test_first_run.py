@@ -11,23 +11,13 @@ import sys
 import textwrap
 
 import pytest
+from numba_events import COMPILED_LISTENER
 
-FIRST_RUN = textwrap.dedent(
+FIRST_RUN = COMPILED_LISTENER + textwrap.dedent(
     """
     import json, sys
-    from numba.core import event
     from servogantry.cli.main import app
 
-    compiled = []
-
-    class Listener(event.Listener):
-        def on_start(self, ev):
-            compiled.append(ev.data["dispatcher"].py_func.__name__)
-
-        def on_end(self, ev):
-            pass
-
-    event.register("numba:compile", Listener())
     try:
         app(["run", "--out", sys.argv[1], "--controllers", "pid,asmc"])
     except SystemExit as stop:

@@ -100,6 +100,7 @@ def _suggested(text: str) -> list[list[str]]:
     return [shlex.split(c)[1:] for c in re.findall(r"`(servogantry [^`]+)`", flat(text))]
 
 
+@pytest.mark.slow
 def test_every_command_an_error_suggests_works(runner, tmp_path):
     """Protocol 2 on a file with no gains: the message's two commands, run as given, work
     (in the folder the user is in)."""
@@ -137,6 +138,7 @@ def test_a_changed_copy_of_a_builtin_gets_no_stored_gains(runner, tmp_path):
     assert "no stored protocol-2 gains" in flat(result.output)
 
 
+@pytest.mark.slow
 def test_frontier_rows_equal_single_runs(runner, mine, tmp_path):
     out = tmp_path / "frontier"
     result = runner.invoke(app, ["frontier", str(mine), "--controllers", "pid,asmc",

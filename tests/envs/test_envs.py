@@ -60,12 +60,14 @@ def test_both_environments_are_registered_on_import():
     ],
     ids=["command", "residual-randomised"],
 )  # fmt: skip
+@pytest.mark.slow
 def test_check_env_passes_on_the_axis_environment(options):
     env = gym.make("servogantry/Axis-v0", scenario="sine", duration=DURATION, **options)
     check_env(env.unwrapped, skip_render_check=True)
 
 
 @pytest.mark.filterwarnings("ignore:.*Box (observation|action) space:UserWarning")
+@pytest.mark.slow
 def test_check_env_passes_on_a_flexible_stage_with_a_notch():
     env = gym.make("servogantry/Axis-v0", scenario="flexible-notch", duration=DURATION,
                    action="residual", base="asmc-integral")  # fmt: skip

@@ -111,6 +111,7 @@ def _reference(case: str) -> np.ndarray:
 
 @pytest.mark.parametrize("method", ["dp5", "rk4"])
 @pytest.mark.parametrize("case", list(CASES))
+@pytest.mark.slow
 def test_extended_plant_matches_radau(case, method):
     dyn = CASES[case]
     duration = DURATION

@@ -271,6 +271,7 @@ def test_cli_second_concurrent_realtime_is_refused(virtual_hw, e2e_scenario, tmp
         first.close()
 
 
+@pytest.mark.slow
 def test_second_session_starts_from_a_fresh_stage(virtual_hw, e2e_scenario, tmp_path, neighbour):
     _, port = virtual_hw("--scenario", str(e2e_scenario))  # stays up between the clients
     for run in range(2):
@@ -513,6 +514,7 @@ def test_refusals_are_explained_and_fail_or_warn(monkeypatch):
     assert scheduling.os.sched_getaffinity(0) == before
 
 
+@pytest.mark.slow
 def test_cli_priority_refused_fails_clearly_unless_warn(virtual_hw, e2e_scenario, tmp_path):
     """The OS decides: --priority either runs (permitted) or fails with exit 2 and a reason."""
     _, port = virtual_hw("--scenario", str(e2e_scenario))

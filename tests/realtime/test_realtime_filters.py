@@ -107,6 +107,7 @@ def sine():
 
 
 @pytest.mark.parametrize("name", ["pid", "smc", "asmc", "custom"])
+@pytest.mark.slow
 def test_the_loop_with_filters_replays_the_simulators_commands_bit_for_bit(sine, name):
     ctrl = _custom() if name == "custom" else sine.controller(name)
     run, r = _replay(sine, ctrl, FILTERS)

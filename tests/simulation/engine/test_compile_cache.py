@@ -13,6 +13,7 @@ import sys
 import textwrap
 
 import pytest
+from numba_events import COMPILED_LISTENER
 
 _PLANT_GENERAL = ["disturbance_force", "substep_count", "plant_slopes", "plant_rhs"]
 _DP5 = ["plant_step_dp5", "dp5_lugre_sines", "dp5_general", "_dp5_stages_general",
@@ -89,25 +90,14 @@ def test_kernels_cached_tells_cold_from_warm(cold_then_warm):
     assert warm["before"] is True, "a second process finds the loop in the on-disk cache"
 
 
-_IN_TWO = textwrap.dedent(
+_IN_TWO = COMPILED_LISTENER + textwrap.dedent(
     """
     import json
-    from numba.core import event
     import servogantry as sg
     from servogantry.models import plant
     from servogantry.simulation import metrics
     from servogantry.simulation.engine import warmup
 
-    compiled = []
-
-    class Listener(event.Listener):
-        def on_start(self, ev):
-            compiled.append(ev.data["dispatcher"].py_func.__name__)
-
-        def on_end(self, ev):
-            pass
-
-    event.register("numba:compile", Listener())
     waited = []
 
     class Waiting:  # a progress display: entered after the fork, left after the wait
