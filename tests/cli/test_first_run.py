@@ -28,6 +28,7 @@ FIRST_RUN = COMPILED_LISTENER + textwrap.dedent(
 
 
 @pytest.mark.skipif((os.cpu_count() or 1) < 2, reason="the second process needs two cores")
+@pytest.mark.slow
 def test_the_first_run_compiles_in_two_processes_and_says_so_once(tmp_path):
     env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "cache")}
     out = tmp_path / "run"

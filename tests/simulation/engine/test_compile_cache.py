@@ -77,6 +77,7 @@ def cold_then_warm(request, tmp_path_factory) -> tuple[dict, dict]:
     return _probe(cache, "run", request.param), _probe(cache, "check", request.param)
 
 
+@pytest.mark.slow
 def test_default_loop_compiles_only_its_kernels(cold_then_warm):
     cold, _ = cold_then_warm
     assert cold["loop"] == 1, "the LuGre loop of the integrator compiled once, one signature"
