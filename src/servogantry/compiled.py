@@ -73,10 +73,14 @@ class _CompilationListener(event.Listener):
         self.depth += 1
         if self.depth > 1:
             return
-        func = getattr(ev.data.get("dispatcher"), "py_func", None)
+        dispatcher = ev.data.get("dispatcher")
+        func = getattr(dispatcher, "py_func", None)
         self.name = f"{getattr(func, '__module__', '?')}.{getattr(func, '__qualname__', '?')}"
         self.started = time.perf_counter()
-        if not self.noticed and self.name.startswith("servogantry."):
+        # the notice promises a disk cache: a kernel compiled per process (one that holds
+        # a C function's address, say) compiles without it
+        cached = type(getattr(dispatcher, "_cache", None)).__name__ != "NullCache"
+        if cached and not self.noticed and self.name.startswith("servogantry."):
             self.noticed = True
             warnings.warn(
                 CompilationNotice(

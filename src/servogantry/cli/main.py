@@ -363,6 +363,10 @@ app.command()(realtime)
 app.command("virtual-hw")(virtual_hw)
 app.command("recover-log")(recover_log)
 
+from servogantry.cli.rtcheck import rt_check  # noqa: E402
+
+app.command("rt-check")(rt_check)
+
 from servogantry.cli.sweep import sweep, sweep_report  # noqa: E402
 
 app.command()(sweep)
