@@ -29,6 +29,13 @@ from servogantry.cli.output import fail as _fail
 from servogantry.errors import ParameterError
 
 _EXIT = {"finished": 0, "tripped": 1, "interrupted": 130}
+#: The loop's CPU affinity and memory lock (``realtime``, ``rt-check``).
+CpuOption = Annotated[
+    str | None, typer.Option(help="pin the loop to these CPUs (e.g. 1, 0,1 or 0-1)")
+]
+LockMemoryOption = Annotated[
+    bool, typer.Option("--lock-memory", help="lock the process's memory in RAM (mlockall)")
+]
 _US = 1e6
 
 
@@ -106,12 +113,8 @@ def realtime(
         int | None,
         typer.Option(help="run the loop at real-time priority SCHED_FIFO (1-99; Linux)"),
     ] = None,
-    cpu: Annotated[
-        str | None, typer.Option(help="pin the loop to these CPUs (e.g. 1, 0,1 or 0-1)")
-    ] = None,
-    lock_memory: Annotated[
-        bool, typer.Option("--lock-memory", help="lock the process's memory in RAM (mlockall)")
-    ] = False,
+    cpu: CpuOption = None,
+    lock_memory: LockMemoryOption = False,
     if_refused: Annotated[
         str,
         typer.Option(

@@ -19,6 +19,7 @@ from rich.table import Table
 
 from servogantry.cli.output import console
 from servogantry.cli.output import fail as _fail
+from servogantry.cli.realtime import CpuOption, LockMemoryOption
 from servogantry.errors import ParameterError
 
 _US = 1e6
@@ -54,12 +55,8 @@ def rt_check(
     no_priority: Annotated[
         bool, typer.Option("--no-priority", help="measure at normal priority only")
     ] = False,
-    cpu: Annotated[
-        str | None, typer.Option(help="pin the loop to these CPUs (e.g. 1, 0,1 or 0-1)")
-    ] = None,
-    lock_memory: Annotated[
-        bool, typer.Option("--lock-memory", help="lock the process's memory in RAM (mlockall)")
-    ] = False,
+    cpu: CpuOption = None,
+    lock_memory: LockMemoryOption = False,
     max_late: Annotated[
         float | None,
         typer.Option(
