@@ -198,10 +198,10 @@ def test_cli_scenario_filters_reach_the_generated_code(tmp_path):
     header = (out / "pid.h").read_text()
     assert "#define PID_FILTER_SECTIONS 2" in header
     assert "[1] low-pass 800 Hz, order 1" in header
-    # the runner's rate of 1 kHz puts the 800 Hz low-pass above its Nyquist frequency
+    # a runner at 1 kHz puts the 800 Hz low-pass above its Nyquist frequency
     bad = tmp_path / "runner"
     result = runner.invoke(app, ["codegen", "pid", "--runner", "--scenario", str(scenario),
-                                 "--out", str(bad)])  # fmt: skip
+                                 "--rate", "1000", "--out", str(bad)])  # fmt: skip
     assert result.exit_code == 2
     assert "command_filters[1].frequency_hz = 800 Hz" in " ".join(result.output.split())
     assert not bad.exists()

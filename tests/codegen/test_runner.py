@@ -70,7 +70,9 @@ def built(tmp_path_factory, scenario_file):
     def get(controller: str):
         if controller not in cache:
             out = tmp_path_factory.mktemp(f"runner-{controller}")
-            code = build_runner(controller, scenario_file, rate=RATE, duration=1.5)
+            code = build_runner(
+                controller, scenario_file, rate=RATE, duration=1.5, force_rate=True
+            )  # the replay compared at RATE, however it tracks
             code.write(out)
             make = subprocess.run(["make", "-C", str(out)], capture_output=True, text=True)
             assert make.returncode == 0, make.stdout + make.stderr

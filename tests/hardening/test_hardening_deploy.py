@@ -337,7 +337,7 @@ def test_a_log_sink_refuses_a_folder_where_its_file_goes(tmp_path):
 
 def test_codegen_runner_suggests_max_memory_and_has_it(runner, tmp_path):
     out = tmp_path / "gen"
-    base = ["codegen", "pid", "--runner", "--out", str(out)]
+    base = ["codegen", "pid", "--runner", "--rate", "1000", "--out", str(out)]
     code, text = _cli(runner, [*base, "--duration", "1e6"])
     assert code == 2 and "raise it with --max-memory" in text
     # 20 s at 1 kHz x 24 values: 3.66 MiB, beyond 1 MiB, within 10 MiB

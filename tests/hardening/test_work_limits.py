@@ -193,7 +193,7 @@ def test_cli_refuses_work_beyond_the_limits(tmp_path):
         (["sweep", str(sweep), "--dry-run"], ("10,000,000,000 runs", "limit of 100,000")),
         (["realtime", "sine", "--hw", "udp://127.0.0.1:9", "--rate", "1e9"], ("--rate",)),
         (["realtime", "sine", "--hw", "udp://127.0.0.1:9", "--duration", "1e9"],
-         ("1e+12 samples", "limit of 2 GiB")),
+         ("1e+13 samples", "limit of 2 GiB")),  # at the design rate, 10 kHz
         # the reading layer refuses the 1e5 s step as a gap (GAP_FACTOR) before any
         # resampling is sized; the resampling limit itself: test_resampling_is_bounded
         (["identify", "plant", str(data), "--out", str(tmp_path / "p.yaml")],

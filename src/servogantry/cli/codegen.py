@@ -71,8 +71,18 @@ def codegen(
         ),
     ] = False,
     rate: Annotated[
-        float | None, typer.Option(help="--runner: loop rate [Hz] (0-100000; default 1000)")
+        float | None,
+        typer.Option(
+            help="--runner: loop rate [Hz] (0-100000; default the design rate 1 / Ts of the "
+            "scenario; another rate is simulated first and refused where the controller fails)"
+        ),
     ] = None,
+    force_rate: Annotated[
+        bool,
+        typer.Option(
+            "--force-rate", help="--runner: generate at --rate even where its simulation fails"
+        ),
+    ] = False,
     duration: Annotated[
         float | None,
         typer.Option(help="--runner: length of the reference (s; default the scenario's)"),
@@ -107,11 +117,12 @@ def codegen(
     if runner:
         with limits(max_memory):  # --max-memory checked here, before the work
             _runner(controller, out, params, scenario, float32, axis, name, rate, duration, hw,
-                    max_consecutive_misses)  # fmt: skip
+                    max_consecutive_misses, force_rate)  # fmt: skip
         return
     for option, value in (("--rate", rate), ("--duration", duration), ("--hw", hw),
                           ("--max-consecutive-misses", max_consecutive_misses),
-                          ("--max-memory", max_memory)):  # fmt: skip
+                          ("--max-memory", max_memory),
+                          ("--force-rate", force_rate or None)):  # fmt: skip
         if value is not None:
             _fail(f"{option}: an option of the runner: give --runner too")
     try:
@@ -130,13 +141,14 @@ def build_runner(
     controller: str,
     scenario: str | Path = "sine",
     *,
-    rate: float = 1000.0,
+    rate: float | None = None,
     duration: float | None = None,
     params: str | Path | None = None,
     name: str | None = None,
     hw: str = "udp://127.0.0.1:5555",
     max_consecutive_misses: int = 10,
     axis: str = "x",
+    force_rate: bool = False,
 ):
     """The runner of a controller for a scenario and a rate (``codegen --runner``).
 
@@ -155,8 +167,10 @@ def build_runner(
     scenario : str or Path
         Built-in name or YAML file (optional ``supervisor:`` section); of a
         gantry scenario, the runner drives one axis (``axis``).
-    rate : float
-        Loop rate [Hz], in (0, 100 000].
+    rate : float, optional
+        Loop rate [Hz], in (0, 100 000]; default the design rate ``1 / Ts`` of the
+        scenario. Another rate re-discretises the controller after a simulation at it
+        (:func:`servogantry.realtime.rate_plan.plan_rate`), recorded in ``runner.json``.
     duration : float, optional
         Length of the reference [s] (default the scenario's duration).
     params : str or Path, optional
@@ -170,6 +184,8 @@ def build_runner(
     axis : {"x", "y"}
         The axis of a gantry scenario: its stage, nominal model, supervisor
         limits and its component of the path; a one-axis scenario has ``x`` only.
+    force_rate : bool
+        Generate at ``rate`` even where its simulation is not ``OK``.
 
     Returns
     -------
@@ -178,7 +194,8 @@ def build_runner(
     Raises
     ------
     ParameterError
-        An invalid controller, scenario, rate, duration, address or limit.
+        An invalid controller, scenario, rate, duration, address or limit, or a rate at
+        which the re-discretised controller's simulation is not ``OK``.
     TranslationError
         A kernel outside the translatable subset.
     """
@@ -195,6 +212,7 @@ def build_runner(
     )
     from servogantry.controllers import ControlContext, controller_class
     from servogantry.realtime.hardware import parse_hw_url
+    from servogantry.realtime.rate_plan import design_rate, plan_rate
     from servogantry.realtime.simulate import load_supervised_scenario
     from servogantry.realtime.supervisor import (
         PARAM_LAYOUT,
@@ -208,7 +226,8 @@ def build_runner(
     from servogantry.simulation.scenario import apply_parameter_file
 
     controller_class(controller, "CONTROLLER")
-    rate = check_rate(rate)
+    if rate is not None:
+        check_rate(rate)
     check_max_misses(max_consecutive_misses)
     try:
         parse_hw_url(hw)
@@ -223,12 +242,19 @@ def build_runner(
         raise ParameterError(f"--axis y: scenario {sc.name!r} has one axis (x)")
     suffix = "_y" if axis == "y" else ""
     stage = getattr(sc, f"axis{suffix}")
+    if rate is None:
+        rate = check_rate(design_rate(sc), f"the design rate 1 / Ts of {sc.name!r}")
     run_time = sc.duration if duration is None else duration
     if not (isinstance(run_time, int | float) and math.isfinite(run_time) and run_time > 0):
         raise ParameterError(f"--duration = {run_time!r}: must be a finite number > 0 s")
     n = int(round(min(run_time * rate, 1e15)))
     if n < 1:
         raise ParameterError(f"--duration = {run_time!r} s is shorter than one period 1/rate")
+    # the memory limit checked before the rate's simulation and the reference
+    check_work(f"runner: {n / rate:.6g} s at {rate:.6g} Hz", samples=n, values=24,
+               hint="give a shorter --duration")  # fmt: skip
+    plan = plan_rate(sc, controller, rate, following_error_max=config.following_error_max,
+                     axis=axis, force=force_rate)  # fmt: skip
     T = 1.0 / rate
     ctx = ControlContext(
         Ts=T,
@@ -249,16 +275,14 @@ def build_runner(
         stop_code=int(TripReason.STOP_REQUESTED),
         overrun_code=int(TripReason.OVERRUN),
     )
-    # the memory limit checked before the reference is sampled
-    check_work(f"runner: {n / rate:.6g} s at {rate:.6g} Hz", samples=n, values=24,
-               hint="give a shorter --duration")  # fmt: skip
     code = generate(
         sc.controller(controller), ctx, name=name, source=source, command_filters=sc.command_filters
     )  # the chain discretised for 1 / rate
     reference = sc.trajectory.sample(np.arange(n) * T)
     if sc.is_gantry:  # (n, 2, 3): this axis' position, velocity, acceleration
         reference = np.ascontiguousarray(reference[:, 1 if axis == "y" else 0, :])
-    record = {"supervisor": config.model_dump(mode="json"), "axis": axis}
+    record = {"supervisor": config.model_dump(mode="json"), "axis": axis,
+              "design_rate": plan.design_rate, "rate_plan": plan.record()}  # fmt: skip
     if params is not None:
         record["parameter_file"] = str(params)
     return generate_runner(code, spec, reference, rate=rate, scenario=sc.name, hw=hw,
@@ -267,9 +291,9 @@ def build_runner(
 
 
 def _runner(controller, out, params, scenario, float32, axis, name, rate, duration, hw,
-            max_consecutive_misses) -> None:  # fmt: skip
+            max_consecutive_misses, force_rate) -> None:  # fmt: skip
     """``codegen --runner``: validate, then write the runner folder."""
-    from servogantry.codegen.runner import DEFAULT_HW, DEFAULT_MAX_CONSECUTIVE_MISSES, DEFAULT_RATE
+    from servogantry.codegen.runner import DEFAULT_HW, DEFAULT_MAX_CONSECUTIVE_MISSES
     from servogantry.codegen.translate import TranslationError
 
     if float32:
@@ -280,19 +304,21 @@ def _runner(controller, out, params, scenario, float32, axis, name, rate, durati
         code = build_runner(
             controller,
             scenario,
-            rate=DEFAULT_RATE if rate is None else rate,
+            rate=rate,
             duration=duration,
             params=params,
             name=name,
             hw=DEFAULT_HW if hw is None else hw,
             max_consecutive_misses=max_consecutive_misses,
             axis=axis,
+            force_rate=force_rate,
         )
     except (ParameterError, TranslationError) as err:
         _fail(str(err))
     with write_errors("--out", out):
         paths = code.write(out)
     typer.echo("\n".join(str(p) for p in paths))
+    typer.echo(code.record["rate_plan"]["statement"])
     typer.echo(
         f"({controller} runner at {code.rate:g} Hz, {code.samples} samples; "
         f"build: make -C {out}; run: {Path(out) / code.program} --help)"

@@ -76,6 +76,14 @@ def _summary_table(summary: dict) -> Table:
     return table
 
 
+def _check_rate(rate: float, what: str, highest: float) -> None:
+    """A loop rate the loop can schedule: finite, > 0, at most ``highest`` [Hz]."""
+    _finite_positive(what, rate)
+    if rate > highest:
+        _fail(f"{what} = {rate:g} Hz: beyond the limit of {highest:g} Hz (a period of "
+              f"{1e6 / highest:g} us): the loop cannot be scheduled that fast")  # fmt: skip
+
+
 def _finite_positive(name: str, value: float) -> None:
     if not (math.isfinite(value) and value > 0):
         _fail(f"{name} = {value!r}: must be a finite number > 0")
@@ -87,7 +95,16 @@ def realtime(
     ],
     hw: Annotated[str, typer.Option("--hw", help="hardware address udp://HOST:PORT")],
     controller: Annotated[str, typer.Option(help="controller (pid, pd, smc, asmc, ...)")] = "pid",
-    rate: Annotated[float, typer.Option(help="loop rate [Hz]")] = 1000.0,
+    rate: Annotated[
+        float | None,
+        typer.Option(
+            help="loop rate [Hz] (default the design rate 1 / Ts of the scenario; another rate "
+            "is simulated first and refused where the controller fails)"
+        ),
+    ] = None,
+    force_rate: Annotated[
+        bool, typer.Option("--force-rate", help="run at --rate even where its simulation fails")
+    ] = False,
     duration: Annotated[
         float | None, typer.Option(help="run time (s; default: the scenario's duration)")
     ] = None,
@@ -135,6 +152,7 @@ def realtime(
     )
     from servogantry.realtime.loop.logfile import check_log_path
     from servogantry.realtime.loop.runner import MAX_CONSECUTIVE_MISSES
+    from servogantry.realtime.rate_plan import design_rate, plan_rate
     from servogantry.realtime.scheduling import (
         RealtimeSetupError,
         apply_realtime_setup,
@@ -153,10 +171,8 @@ def realtime(
         controller_class(controller, "--controller")
     except ParameterError as err:
         _fail(str(err))
-    _finite_positive("--rate", rate)
-    if rate > MAX_RATE:
-        _fail(f"--rate = {rate:g} Hz: beyond the limit of {MAX_RATE:g} Hz (a period of "
-              f"{1e6 / MAX_RATE:g} us): the loop cannot be scheduled that fast")  # fmt: skip
+    if rate is not None:
+        _check_rate(rate, "--rate", MAX_RATE)
     if duration is not None:
         _finite_positive("--duration", duration)
     if not (math.isfinite(spin) and spin >= 0):
@@ -194,13 +210,18 @@ def realtime(
             raise ParameterError(
                 f"scenario {sc.name!r} has a 2-D trajectory: realtime runs one axis"
             )
+        if rate is None:
+            rate = design_rate(sc)
+            _check_rate(rate, f"the design rate 1 / Ts of {sc.name!r}", MAX_RATE)
         T = 1.0 / rate
         run_time = duration if duration is not None else sc.duration
         n = int(round(min(run_time * rate, 1e15)))
         if n < 1:
             raise ParameterError(f"--duration {run_time!r} s is shorter than one period 1/rate")
         with limits(max_memory):
-            check_loop_work(rate, n, in_memory=False)  # before the reference is sampled
+            check_loop_work(rate, n, in_memory=False)  # before the simulation and reference
+        plan = plan_rate(sc, controller, rate, following_error_max=config.following_error_max,
+                         force=force_rate)  # fmt: skip
         compiled = compile_for(sc, controller, T)
         supervisor = Supervisor(config, T, sc.axis)
         chain = CommandChain(sc.command_filters, T, compiled, supervisor.u_max)  # checked here
@@ -209,6 +230,7 @@ def realtime(
         reference = sc.trajectory.sample(np.arange(n) * T)
         metadata = {
             "scenario": sc.name, "controller": controller, "rate": rate, "duration": n * T,
+            "design_rate": plan.design_rate, "rate_plan": plan.record(),
             "hw": hw, "supervisor": config.model_dump(mode="json"),
             **({"command_filters": chain.record()} if len(chain) else {}),
             "version": package_version(),
@@ -237,6 +259,7 @@ def realtime(
     except HardwareError as err:
         setup.restore()
         _fail(str(err))
+    typer.echo(f"realtime: {plan.statement}", err=True)
     filters = f" through {len(chain)} command filter(s)" if len(chain) else ""
     typer.echo(
         f"realtime: running {sc.name} with {controller}{filters} at {rate:g} Hz for "
@@ -248,7 +271,7 @@ def realtime(
     finally:
         hardware.close()
         setup.restore()
-    summary = result.summary()
+    summary = {**result.summary(), "design_rate": plan.design_rate, "rate_plan": plan.record()}
     if json_output:
         typer.echo(json.dumps(summary, allow_nan=False))
     else:

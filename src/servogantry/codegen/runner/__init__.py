@@ -16,7 +16,6 @@ name and a scenario by :func:`servogantry.cli.codegen.build_runner`;
 from servogantry.codegen.runner.generator import (
     DEFAULT_HW,
     DEFAULT_MAX_CONSECUTIVE_MISSES,
-    DEFAULT_RATE,
     MAX_CONSECUTIVE_MISSES,
     MAX_RATE,
     REFERENCE_COLUMNS,
@@ -40,7 +39,6 @@ from servogantry.codegen.runner.supervisor import SupervisorSpec, supervisor_c
 __all__ = [
     "DEFAULT_HW",
     "DEFAULT_MAX_CONSECUTIVE_MISSES",
-    "DEFAULT_RATE",
     "INT_COLUMNS",
     "MAX_CONSECUTIVE_MISSES",
     "MAX_RATE",

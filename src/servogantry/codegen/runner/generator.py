@@ -47,8 +47,6 @@ from servogantry.simulation.results import package_version
 
 #: Default hardware address baked into the program (``--hw`` overrides it).
 DEFAULT_HW = "udp://127.0.0.1:5555"
-#: Default loop rate [Hz] (that of ``servogantry realtime``).
-DEFAULT_RATE = 1000.0
 #: Highest loop rate [Hz] (``servogantry.realtime.loop.MAX_RATE``: a period of 10 us).
 MAX_RATE = 100_000.0
 #: Default and largest ``--max-consecutive-misses`` (those of the Python loop).
