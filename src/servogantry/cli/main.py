@@ -357,7 +357,8 @@ app.command()(codegen)
 app.command("runner-log")(runner_log)
 app.command()(fmu)
 
-from servogantry.cli.realtime import realtime, recover_log, virtual_hw  # noqa: E402
+from servogantry.cli.realtime import realtime, recover_log  # noqa: E402
+from servogantry.cli.virtual_hw import virtual_hw  # noqa: E402
 
 app.command()(realtime)
 app.command("virtual-hw")(virtual_hw)

@@ -10,7 +10,7 @@ built from): protocol version 2 as
 (sessions, REFUSE busy and version, zero-order hold, ENABLE, the drive's
 command watchdog, ``u_applied``), the stage advanced to absolute deadlines
 at its sample rate (``clock_nanosleep``, TIMER_ABSTIME). The CLI composes
-the two layers (:mod:`servogantry.cli.realtime`).
+the two layers (:mod:`servogantry.cli.virtual_hw`).
 
 Differences from the Python server: no fault injection and no encoder noise
 (refused: :func:`check_supported`); position packets carry the nominal
