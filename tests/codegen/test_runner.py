@@ -64,18 +64,20 @@ def scenario_file(tmp_path_factory) -> Path:
 
 @pytest.fixture(scope="module")
 def built(tmp_path_factory, scenario_file):
-    """Generated and built runner folders by controller: ``(RunnerCode, folder, make output)``."""
+    """Generated and built runner folders by controller (and reference length [s]):
+    ``(RunnerCode, folder, make output)``."""
     cache = {}
 
-    def get(controller: str):
-        if controller not in cache:
+    def get(controller: str, duration: float = 1.5):
+        key = (controller, duration)
+        if key not in cache:
             out = tmp_path_factory.mktemp(f"runner-{controller}")
-            code = build_runner(controller, scenario_file, rate=RATE, duration=1.5)
+            code = build_runner(controller, scenario_file, rate=RATE, duration=duration)
             code.write(out)
             make = subprocess.run(["make", "-C", str(out)], capture_output=True, text=True)
             assert make.returncode == 0, make.stdout + make.stderr
-            cache[controller] = (code, out, make.stdout + make.stderr)
-        return cache[controller]
+            cache[key] = (code, out, make.stdout + make.stderr)
+        return cache[key]
 
     return get
 
@@ -87,7 +89,8 @@ def built(tmp_path_factory, scenario_file):
 def test_the_generated_folder_builds_warning_free(built, controller):
     code, out, output = built(controller)
     assert "warning" not in output.lower()
-    for flag in ("-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-ffp-contract=off"):
+    for flag in ("-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-ffp-contract=off",
+                 "-pthread"):  # fmt: skip
         assert flag in output
     assert (out / code.program).is_file()
     names, ref = read_runner_table(out / "reference.bin")
@@ -256,7 +259,9 @@ def _check_log_and_replay(code, out: Path, summary: dict, log: Path, tmp_path: P
     """The log holds every sample, round-trips to Parquet, and replays to its commands."""
     frame = read_runner_log(log)
     assert list(frame.columns) == list(LOG_COLUMNS)
-    assert len(frame) == summary["samples"] > 0
+    assert frame.attrs == {"closed": True, "partial_row_bytes": 0}  # a normal end closes it
+    assert len(frame) == summary["log_rows"] == summary["samples"] > 0
+    assert summary["log_dropped"] == 0  # the writer thread kept up (its ring holds 1 s)
     np.testing.assert_array_equal(frame["seq"].to_numpy(), np.arange(len(frame)))
     assert np.isfinite(frame.drop(columns=["applied_command"]).to_numpy()).all()
     assert (np.diff(frame["tick"]) >= 1).all()
@@ -320,10 +325,11 @@ def test_end_to_end_on_loopback(built, virtual_stage, tmp_path, runner):
         assert proc.returncode == 0, proc.stdout + proc.stderr
         assert summary["status"] == "finished"
         assert summary["ticks"] == code.samples
-    for key in ("jitter_p50", "jitter_p99", "jitter_max", "compute_p50", "compute_max",
-                "rate_achieved"):  # fmt: skip
+    for key in ("jitter_p50", "jitter_p99", "jitter_max", "compute_p50", "compute_p99",
+                "compute_max", "rate_achieved"):  # fmt: skip
         assert isinstance(summary[key], float) and math.isfinite(summary[key]), key
     assert summary["jitter_p50"] <= summary["jitter_p99"] <= summary["jitter_max"]
+    assert 0 < summary["compute_p50"] <= summary["compute_p99"] <= summary["compute_max"]
     assert summary["deadline_misses"] >= 0 and summary["skipped_ticks"] >= 0
     assert summary["longest_miss_streak"] >= 0
     assert summary["hardware"]["packets_received"] > 0

@@ -304,7 +304,11 @@ def runner_log(
     out: Annotated[Path, typer.Option(help="FILE.parquet or FILE.csv to write")],
     max_memory: Annotated[float | None, typer.Option(help=MAX_MEMORY_HELP)] = None,
 ) -> None:
-    """Convert the binary log of a generated C runner to Parquet (or CSV)."""
+    """Convert the binary log of a generated C runner to Parquet (or CSV).
+
+    The log of a run that did not end (killed, crashed) or is still running is
+    read as far as it was written: the message says how many rows were recovered.
+    """
     from servogantry.codegen.runner import read_runner_log
 
     if out.suffix.lower() not in (".parquet", ".csv"):
@@ -323,3 +327,12 @@ def runner_log(
         else:
             frame.to_parquet(out, index=False)
     typer.echo(f"{out}: {len(frame)} rows, {len(frame.columns)} columns")
+    if not frame.attrs["closed"]:
+        partial = frame.attrs["partial_row_bytes"]
+        cut = f"; a partial last row ({partial} bytes) left out" if partial else ""
+        seq = frame["seq"] if "seq" in frame and len(frame) else None
+        span = f" (seq {seq.iloc[0]}..{seq.iloc[-1]})" if seq is not None else ""
+        typer.echo(
+            f"{log}: the log was not closed (its run was killed, crashed or is still running): "
+            f"recovered {len(frame)} rows{span}{cut}"
+        )

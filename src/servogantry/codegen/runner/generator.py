@@ -178,9 +178,10 @@ def _makefile(name: str, program: str) -> str:
     objects = f"sg_runner.o sg_supervisor.o {name}.o"
     return f"""# Makefile of the generated runner (servogantry codegen --runner).
 # `make` builds {program}.
-# ISO C99, every warning an error; -ffp-contract=off keeps the arithmetic the numba kernels'.
+# ISO C99, every warning an error; -ffp-contract=off keeps the arithmetic the numba kernels';
+# -pthread for the log's writer thread.
 CC = cc
-CFLAGS = -std=c99 -Wall -Wextra -Werror -pedantic -O2 -ffp-contract=off
+CFLAGS = -std=c99 -Wall -Wextra -Werror -pedantic -O2 -ffp-contract=off -pthread
 LDLIBS = -lm
 PROGRAM = {program}
 OBJECTS = {objects}
@@ -304,7 +305,8 @@ def generate_runner(
     if ref.ndim != 2 or ref.shape[1] != 3 or ref.shape[0] < 1:
         raise ParameterError(f"runner: reference must have shape (n, 3), got {ref.shape}")
     n = ref.shape[0]
-    # the program holds its whole log (and the reference) in memory
+    # the reference and the statistics in memory, the log streamed (a bound kept from
+    # when the program held its whole log: it leaves room for both)
     check_work(f"runner: {n / rate:.6g} s at {rate:.6g} Hz", samples=n,
                values=5 + len(RUNNER_LOG_COLUMNS), hint="give a shorter --duration")  # fmt: skip
     program = f"{code.name}_runner"

@@ -10,13 +10,19 @@ bytes      content
 8-11       version, u32 (1)
 12-15      column count ``C``, u32 (1-64)
 16-19      bytes per column name, u32 (32)
-20-23      reserved, u32 (0)
+20-23      state, u32: 0 complete, 1 open (:data:`COMPLETE`, :data:`OPEN`)
 24-...     ``C`` names of 32 bytes each (UTF-8, NUL-padded)
 then       the rows: ``C`` float64 each, row after row
 =========  ======================================================
 
-The row count is what the file size gives; a file that ends inside a row
-is refused (truncated). Values are float64 throughout, so nothing is lost
+A *complete* table (state 0: written whole, or a log closed at the end of
+its run) has the rows its file size gives; one that ends inside a row is
+refused (truncated). The runner streams its log: the header first with
+state 1, *open* (the row count unknown), then the rows block by block, and at
+the normal end of the run state 0. A log left open is that of a run that did
+not end (``kill -9``, a crash): its complete rows are read and a partial
+last row is ignored; :func:`read_runner_log` says so
+(``frame.attrs``). Values are float64 throughout, so nothing is lost
 (integers such as ``seq`` are exact below 2^53).
 
 The reader trusts nothing of a file before it has checked it: the path must
@@ -43,6 +49,10 @@ from servogantry.models.base import ParameterError
 from servogantry.models.files import check_regular_file
 from servogantry.simulation.engine import check_work
 
+#: Header state of a complete table (bytes 20-23): the file size gives the rows.
+COMPLETE = 0
+#: Header state of a streamed log not closed: the rows unknown, a partial last row ignored.
+OPEN = 1
 #: First bytes of every runner table.
 MAGIC = b"SGRUNLOG"
 #: Version of the format written and read here.
@@ -89,7 +99,7 @@ def write_runner_table(path: str | Path, columns: Sequence[str], data) -> Path:
         raise ParameterError(f"runner table: data of shape {values.shape} for {len(names)} columns")
     path = Path(path)
     with open(path, "wb") as f:
-        f.write(_HEADER.pack(MAGIC, VERSION, len(names), NAME_BYTES, 0))
+        f.write(_HEADER.pack(MAGIC, VERSION, len(names), NAME_BYTES, COMPLETE))
         for name in names:
             f.write(name.ljust(NAME_BYTES, b"\0"))
         f.write(values.tobytes())
@@ -119,8 +129,9 @@ def _names(raw: bytes, path: Path) -> tuple[str, ...]:
     return tuple(names)
 
 
-def _read_table(path: str | Path, copies: int) -> tuple[tuple[str, ...], np.ndarray]:
-    """:func:`read_runner_table`, the memory check counting ``copies`` of the rows."""
+def _read_table(path: str | Path, copies: int) -> tuple[tuple[str, ...], np.ndarray, int, int]:
+    """:func:`read_runner_table`, the memory check counting ``copies`` of the rows; with the
+    header's state and the bytes of a partial last row left out (an open log only)."""
     path = Path(path)
     size = check_regular_file(path, "runner table", MAX_TABLE_BYTES).st_size
     try:
@@ -132,7 +143,7 @@ def _read_table(path: str | Path, copies: int) -> tuple[tuple[str, ...], np.ndar
         head = f.read(_HEADER.size)
         if len(head) < _HEADER.size or head[:8] != MAGIC:
             raise ParameterError(f"{path}: not a runner table (no {MAGIC.decode()} header)")
-        _, version, ncol, name_bytes, _ = _HEADER.unpack(head)
+        _, version, ncol, name_bytes, state = _HEADER.unpack(head)
         if version != VERSION:
             raise ParameterError(
                 f"{path}: runner table version {version}; this reader reads version {VERSION} only"
@@ -144,6 +155,11 @@ def _read_table(path: str | Path, copies: int) -> tuple[tuple[str, ...], np.ndar
             )
         if not 1 <= ncol <= MAX_COLUMNS:
             raise ParameterError(f"{path}: {ncol} columns: outside 1-{MAX_COLUMNS}")
+        if state not in (COMPLETE, OPEN):
+            raise ParameterError(
+                f"{path}: table state {state} in the header: must be {COMPLETE} (complete) or "
+                f"{OPEN} (a log not closed; a damaged header)"
+            )
         start = _HEADER.size + ncol * NAME_BYTES
         if size < start:
             raise ParameterError(
@@ -151,9 +167,10 @@ def _read_table(path: str | Path, copies: int) -> tuple[tuple[str, ...], np.ndar
             )
         names = _names(f.read(ncol * NAME_BYTES), path)
         body = size - start
-        if body % (8 * ncol):
+        partial = body % (8 * ncol)
+        if partial and state == COMPLETE:
             raise ParameterError(f"{path}: ends in the middle of a row (truncated)")
-        count = body // 8
+        count = (body - partial) // 8  # an open log: the rows written whole
         check_work(f"runner table {path}", samples=count // ncol, values=copies * ncol)
         try:
             rows = np.fromfile(f, dtype="<f8", count=count)
@@ -161,7 +178,7 @@ def _read_table(path: str | Path, copies: int) -> tuple[tuple[str, ...], np.ndar
             raise ParameterError(f"{path}: cannot read its rows ({err})") from None
     if rows.size != count:
         raise ParameterError(f"{path}: shorter than its size said (changed while read)")
-    return names, rows.astype(np.float64, copy=False).reshape(-1, ncol)
+    return names, rows.astype(np.float64, copy=False).reshape(-1, ncol), state, partial
 
 
 def read_runner_table(path: str | Path) -> tuple[tuple[str, ...], np.ndarray]:
@@ -180,11 +197,17 @@ def read_runner_table(path: str | Path) -> tuple[tuple[str, ...], np.ndarray]:
     ------
     ParameterError
         Not a regular file, larger than :data:`MAX_TABLE_BYTES`, not a runner
-        table, another version, a damaged header (name size, column count, a
-        name empty, not UTF-8 or given twice), truncated inside a row, or rows
-        beyond the memory limit.
+        table, another version, a damaged header (name size, column count,
+        state, a name empty, not UTF-8 or given twice), a complete table
+        truncated inside a row, or rows beyond the memory limit.
+
+    Notes
+    -----
+    An open table (a streamed log whose run did not end) gives its complete
+    rows; :func:`read_runner_log` says whether a log was closed.
     """
-    return _read_table(path, copies=1)
+    names, rows, _, _ = _read_table(path, copies=1)
+    return names, rows
 
 
 def read_runner_log(path: str | Path) -> pd.DataFrame:
@@ -194,6 +217,13 @@ def read_runner_log(path: str | Path) -> pd.DataFrame:
     loop's log (:data:`~servogantry.realtime.loop.log.LOG_COLUMNS`, SI
     units); the integer ones (``seq``, ``tick``, ``hw_seq``, ``fresh``,
     ``tripped``, ``trip_reason``) come back as int64.
+
+    The log is streamed while the program runs: read during a run, or after
+    one killed (``kill -9``) or crashed, it gives the rows written so far (a
+    partial last row left out), and ``frame.attrs`` says so:
+    ``attrs["closed"]`` is True for the log of a run that ended (any normal
+    end: finished, tripped, Ctrl-C), False for one recovered;
+    ``attrs["partial_row_bytes"]`` the bytes of a partial last row left out.
 
     Parameters
     ----------
@@ -209,10 +239,12 @@ def read_runner_log(path: str | Path) -> pd.DataFrame:
     ParameterError
         As :func:`read_runner_table` (the memory check counts the frame too).
     """
-    names, rows = _read_table(path, copies=3)
+    names, rows, state, partial = _read_table(path, copies=3)
     frame = pd.DataFrame(rows, columns=list(names))
     ints = {c: "int64" for c in names if c in INT_COLUMNS and np.isfinite(frame[c]).all()}
-    return frame.astype(ints)
+    frame = frame.astype(ints)
+    frame.attrs.update(closed=state == COMPLETE, partial_row_bytes=partial)
+    return frame
 
 
 def runner_log_to_parquet(path: str | Path, out: str | Path) -> Path:

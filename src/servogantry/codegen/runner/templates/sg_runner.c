@@ -12,8 +12,11 @@
  *   command, log the sample. The overrun policy is the Python loop's: the last
  *   command is held on a miss, releases already past are skipped (no catch-up),
  *   max_consecutive_misses consecutive missed releases trip OVERRUN (0: never).
- *   At the end one JSON line of statistics goes to stdout; the log (--log) is
- *   written in the runner log format (sg_runner_config.h, docs/runner.md).
+ *   At the end one JSON line of statistics goes to stdout. The log (--log) is
+ *   streamed to disk in the runner log format (sg_runner_config.h, docs/runner.md):
+ *   the loop puts each row into a preallocated ring (no I/O, no allocation, no
+ *   lock), a writer thread appends the ring's rows to the file with write(2) every
+ *   LOG_INTERVAL, so a run killed with SIGKILL leaves every block written so far.
  * - replay (--replay IN --out OUT): the controller and the supervisor on
  *   recorded inputs, without timing or network.
  *
@@ -27,6 +30,7 @@
 #include <math.h>
 #include <netdb.h>
 #include <netinet/in.h>
+#include <pthread.h>
 #include <sched.h>
 #include <signal.h>
 #include <stdint.h>
@@ -82,13 +86,21 @@ static void usage(void)
 /* ------------------------------------------------------------------ runner log format */
 /*
  * Header: magic "SGRUNLOG" (8 bytes), version u32 (1), columns u32, name
- * bytes u32 (32), reserved u32 (0), then each column name in 32 bytes
- * (UTF-8, NUL-padded); then the rows, each `columns` float64. Little-endian.
+ * bytes u32 (32), state u32, then each column name in 32 bytes (UTF-8,
+ * NUL-padded); then the rows, each `columns` float64. Little-endian.
+ * The state: TABLE_COMPLETE, the file size gives the rows (a table written
+ * whole, or a streamed log closed at the normal end); TABLE_OPEN, a streamed
+ * log not closed (rows unknown: the complete rows are read, a partial last
+ * row is ignored).
  */
 #define TABLE_MAGIC "SGRUNLOG"
 #define TABLE_VERSION 1u
 #define TABLE_NAME_BYTES 32u
 #define TABLE_MAX_COLUMNS 64u
+#define TABLE_HEADER_BYTES 24u
+#define TABLE_STATE_OFFSET 20
+#define TABLE_COMPLETE 0u
+#define TABLE_OPEN 1u
 
 typedef struct {
     unsigned columns;
@@ -97,28 +109,34 @@ typedef struct {
     double *data; /* rows x columns */
 } table;
 
-static int table_write(const char *path, unsigned columns, const char *const *names,
-                       const double *data, size_t rows)
+/* The header of a table of `columns` (at most TABLE_MAX_COLUMNS) into `head`; its size. */
+static size_t table_header(unsigned char *head, unsigned columns, const char *const *names,
+                           unsigned state)
 {
-    unsigned char head[24];
-    unsigned char name[TABLE_NAME_BYTES];
-    unsigned char cell[8];
-    size_t i;
     unsigned c;
-    FILE *f = fopen(path, "wb");
-    if (f == NULL) return -1;
     memcpy(head, TABLE_MAGIC, 8);
     put_u32(head + 8, TABLE_VERSION);
     put_u32(head + 12, columns);
     put_u32(head + 16, TABLE_NAME_BYTES);
-    put_u32(head + 20, 0u);
-    fwrite(head, 1, sizeof head, f);
+    put_u32(head + TABLE_STATE_OFFSET, state);
     for (c = 0; c < columns; c++) {
+        unsigned char *name = head + TABLE_HEADER_BYTES + c * TABLE_NAME_BYTES;
         size_t len = strlen(names[c]);
-        memset(name, 0, sizeof name);
+        memset(name, 0, TABLE_NAME_BYTES);
         memcpy(name, names[c], len < TABLE_NAME_BYTES ? len : TABLE_NAME_BYTES);
-        fwrite(name, 1, sizeof name, f);
     }
+    return TABLE_HEADER_BYTES + columns * TABLE_NAME_BYTES;
+}
+
+static int table_write(const char *path, unsigned columns, const char *const *names,
+                       const double *data, size_t rows)
+{
+    unsigned char head[TABLE_HEADER_BYTES + TABLE_MAX_COLUMNS * TABLE_NAME_BYTES];
+    unsigned char cell[8];
+    size_t i;
+    FILE *f = fopen(path, "wb");
+    if (f == NULL) return -1;
+    fwrite(head, 1, table_header(head, columns, names, TABLE_COMPLETE), f);
     for (i = 0; i < rows * columns; i++) {
         put_f64(cell, data[i]);
         fwrite(cell, 1, sizeof cell, f);
@@ -138,7 +156,7 @@ static void table_read(const char *path, const char *what, table *t)
     unsigned char cell[8];
     long size;
     size_t row_bytes, header_bytes, i;
-    unsigned c, d;
+    unsigned c, d, state;
     struct stat st;
     FILE *f;
     /* a regular file only: /dev/zero, a FIFO or a folder is refused before it is opened */
@@ -157,6 +175,10 @@ static void table_read(const char *path, const char *what, table *t)
     t->columns = get_u32(head + 12);
     if (t->columns < 1 || t->columns > TABLE_MAX_COLUMNS)
         usage_error("%s %s: column count outside 1-64", what, path);
+    state = get_u32(head + TABLE_STATE_OFFSET);
+    if (state != TABLE_COMPLETE && state != TABLE_OPEN)
+        usage_error("%s %s: unknown table state in the header (a damaged header)", what,
+                    path);
     for (c = 0; c < t->columns; c++) {
         size_t len;
         if (fread(name, 1, sizeof name, f) != sizeof name)
@@ -179,7 +201,8 @@ static void table_read(const char *path, const char *what, table *t)
         usage_error("%s %s: cannot read it", what, path);
     row_bytes = 8u * t->columns;
     if ((size_t)size < header_bytes) usage_error("%s %s: truncated header", what, path);
-    if (((size_t)size - header_bytes) % row_bytes != 0)
+    /* a log not closed (its run killed) may end inside its last row: that row is left out */
+    if (state == TABLE_COMPLETE && ((size_t)size - header_bytes) % row_bytes != 0)
         usage_error("%s %s: ends in the middle of a row (truncated)", what, path);
     t->rows = ((size_t)size - header_bytes) / row_bytes;
     fseek(f, (long)header_bytes, SEEK_SET);
@@ -810,6 +833,176 @@ enum {
 };
 typedef char log_columns_match[(sizeof LOG_NAMES / sizeof LOG_NAMES[0]) == L_COLUMNS ? 1 : -1];
 
+/* ------------------------------------------------------------------ the streamed log */
+/*
+ * The loop (the one producer) copies each row into a ring of preallocated slots
+ * and publishes it by advancing `head` (a release store); the writer thread (the
+ * one consumer) takes the rows up to `head` (an acquire load), converts them to
+ * little-endian in blocks of at most block_rows and appends each block to the
+ * file with write(2), then frees their slots by advancing `tail`. No lock, no
+ * I/O and no allocation in the loop: a row finding the ring full is dropped and
+ * counted (log_dropped), the loop never waits. The file's header says
+ * TABLE_OPEN until the normal end, which writes the last rows and then
+ * TABLE_COMPLETE: a log left TABLE_OPEN is that of a run that did not end (kill
+ * -9, a crash), every block written before it readable.
+ */
+#define LOG_INTERVAL 0.02       /* s between two drains of the ring (at most 0.05 s) */
+#define LOG_BLOCK_SECONDS 0.05  /* s of samples at most in one write(2) */
+#define LOG_RING_SECONDS 1.0    /* s of samples the ring holds: the writer's slack */
+#define LOG_ROW_BYTES (8u * L_COLUMNS)
+
+enum { LOG_WAIT, LOG_RUN, LOG_STOP };
+
+typedef struct {
+    double *slots;          /* n_slots x L_COLUMNS */
+    unsigned char *block;   /* block_rows rows, little-endian: what one write(2) takes */
+    size_t n_slots;         /* a power of two */
+    size_t block_rows;
+    size_t head;            /* rows published by the loop (written by the loop only) */
+    size_t tail;            /* rows taken by the writer (written by the writer only) */
+    size_t dropped;         /* rows the loop found no free slot for (loop only) */
+    size_t written;         /* rows in the file (writer; read after the join) */
+    int fd;
+    int command;            /* LOG_WAIT, LOG_RUN, LOG_STOP (main thread -> writer) */
+    int error;              /* errno of the first failed write (writer; read after the join) */
+    pthread_t thread;
+} log_stream;
+
+/* write(2) all of it (a short write continued, EINTR retried); 0 or -1 with errno. */
+static int write_all(int fd, const unsigned char *p, size_t n)
+{
+    while (n > 0) {
+        ssize_t k = write(fd, p, n);
+        if (k < 0) {
+            if (errno == EINTR) continue;
+            return -1;
+        }
+        p += k;
+        n -= (size_t)k;
+    }
+    return 0;
+}
+
+/* Writer: append the published rows to the file, a block per write(2). */
+static void log_drain(log_stream *s)
+{
+    size_t head = __atomic_load_n(&s->head, __ATOMIC_ACQUIRE);
+    size_t tail = s->tail;
+    while (tail != head) {
+        size_t k, n = head - tail;
+        unsigned c;
+        unsigned char *p = s->block;
+        if (n > s->block_rows) n = s->block_rows;
+        for (k = 0; k < n; k++) {
+            const double *row = s->slots + ((tail + k) & (s->n_slots - 1)) * L_COLUMNS;
+            for (c = 0; c < L_COLUMNS; c++, p += 8) put_f64(p, row[c]);
+        }
+        tail += n;
+        __atomic_store_n(&s->tail, tail, __ATOMIC_RELEASE); /* copied: the slots are free */
+        if (s->error == 0) {
+            if (write_all(s->fd, s->block, (size_t)(p - s->block)) != 0)
+                s->error = errno ? errno : EIO;
+            else
+                s->written += n;
+        }
+    }
+}
+
+static void *log_writer(void *arg)
+{
+    log_stream *s = arg;
+    struct timespec pause;
+    pause.tv_sec = 0;
+    pause.tv_nsec = (long)(LOG_INTERVAL * 1e9);
+    for (;;) {
+        int command = __atomic_load_n(&s->command, __ATOMIC_ACQUIRE);
+        if (command != LOG_WAIT) log_drain(s); /* after LOG_STOP: the last rows too */
+        if (command == LOG_STOP) return NULL;
+        nanosleep(&pause, NULL);
+    }
+}
+
+/* The ring (touched: no page fault in the loop) and the writer thread, waiting for the file;
+ * started before the real-time settings, so that it keeps the normal scheduling and CPUs. */
+static void log_start(log_stream *s, size_t samples)
+{
+    sigset_t all, old;
+    size_t want = (size_t)ceil(SG_RATE * LOG_RING_SECONDS);
+    s->block_rows = (size_t)ceil(SG_RATE * LOG_BLOCK_SECONDS);
+    if (want > samples) want = samples;
+    for (s->n_slots = 1; s->n_slots < want; s->n_slots *= 2) {
+    }
+    s->slots = malloc(s->n_slots * LOG_ROW_BYTES);
+    s->block = malloc(s->block_rows * LOG_ROW_BYTES);
+    if (s->slots == NULL || s->block == NULL)
+        usage_error("--log: not enough memory for its ring%s%s", "", "");
+    memset(s->slots, 0, s->n_slots * LOG_ROW_BYTES);
+    memset(s->block, 0, s->block_rows * LOG_ROW_BYTES);
+    s->head = s->tail = s->dropped = s->written = 0;
+    s->fd = -1;
+    s->command = LOG_WAIT;
+    s->error = 0;
+    sigfillset(&all); /* signals go to the loop's thread, not the writer */
+    pthread_sigmask(SIG_BLOCK, &all, &old);
+    errno = pthread_create(&s->thread, NULL, log_writer, s);
+    pthread_sigmask(SIG_SETMASK, &old, NULL);
+    if (errno != 0) usage_error("--log: cannot start its writer thread (%s)%s", strerror(errno), "");
+}
+
+/* Create the file and write its header (TABLE_OPEN), then let the writer go; -1 on error. */
+static int log_open(log_stream *s, const char *path)
+{
+    unsigned char head[TABLE_HEADER_BYTES + L_COLUMNS * TABLE_NAME_BYTES];
+    size_t n = table_header(head, L_COLUMNS, LOG_NAMES, TABLE_OPEN);
+    int fd = open(path, O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    if (fd < 0) return -1;
+    if (write_all(fd, head, n) != 0) {
+        int err = errno;
+        close(fd);
+        errno = err;
+        return -1;
+    }
+    s->fd = fd;
+    __atomic_store_n(&s->command, LOG_RUN, __ATOMIC_RELEASE); /* s->fd published with it */
+    return 0;
+}
+
+/* The loop: the row into a free slot, published; no free slot: dropped and counted. */
+static void log_push(log_stream *s, const double *row)
+{
+    size_t head = __atomic_load_n(&s->head, __ATOMIC_RELAXED); /* its own */
+    if (head - __atomic_load_n(&s->tail, __ATOMIC_ACQUIRE) >= s->n_slots) {
+        s->dropped++;
+        return;
+    }
+    memcpy(s->slots + (head & (s->n_slots - 1)) * L_COLUMNS, row, LOG_ROW_BYTES);
+    __atomic_store_n(&s->head, head + 1, __ATOMIC_RELEASE);
+}
+
+/* After the loop: the writer writes the last rows and ends; then the header says
+ * TABLE_COMPLETE (the log closed). 0, or -1 with errno (the rows written stay). */
+static int log_finish(log_stream *s)
+{
+    unsigned char state[4];
+    __atomic_store_n(&s->command, LOG_STOP, __ATOMIC_RELEASE);
+    pthread_join(s->thread, NULL);
+    free(s->slots);
+    free(s->block);
+    if (s->error != 0) {
+        close(s->fd);
+        errno = s->error;
+        return -1;
+    }
+    put_u32(state, TABLE_COMPLETE);
+    if (pwrite(s->fd, state, sizeof state, TABLE_STATE_OFFSET) != (ssize_t)sizeof state) {
+        int err = errno;
+        close(s->fd);
+        errno = err;
+        return -1;
+    }
+    return close(s->fd) == 0 ? 0 : -1;
+}
+
 static void reference_path(const char *argv0, char *buf, size_t size)
 {
     const char *slash = strrchr(argv0, '/');
@@ -873,7 +1066,9 @@ int main(int argc, char **argv)
     int c_yd, c_v, c_a, fd;
     size_t n, seq = 0, tick = 0, last_tick = 0, misses = 0, skipped = 0, streak = 0,
            longest = 0, e_n = 0;
-    double *log_rows, *jitter, *compute;
+    double *jitter, *compute;
+    double row[L_COLUMNS];
+    log_stream logs;
     double T = 1.0 / SG_RATE, last_ty = -INFINITY, e_sq = 0.0, e_max = 0.0, end_at = INFINITY;
     double n_trip;
     int64_t t0;
@@ -909,17 +1104,16 @@ int main(int argc, char **argv)
         n = (size_t)want;
     }
     parse_hw(o.hw, o.allow_remote, host, sizeof host, port, &addr);
-    /* every argument checked before the hardware is touched: --log too (written at the end) */
+    /* every argument checked before the hardware is touched: --log too (created once the
+     * hardware answers) */
     if (o.log != NULL) check_writable("--log", o.log);
     fd = hw_socket(&addr, o.hw); /* connect(2) sends nothing */
 
     /* every buffer before the loop, touched (no page fault mid-run) */
-    log_rows = malloc(n * L_COLUMNS * sizeof(double));
     jitter = malloc(n * sizeof(double));
     compute = malloc(n * sizeof(double));
-    if (log_rows == NULL || jitter == NULL || compute == NULL)
-        usage_error("--duration: not enough memory for the log of the run%s%s", "", "");
-    memset(log_rows, 0, n * L_COLUMNS * sizeof(double));
+    if (jitter == NULL || compute == NULL)
+        usage_error("--duration: not enough memory for the statistics of the run%s%s", "", "");
     memset(jitter, 0, n * sizeof(double));
     memset(compute, 0, n * sizeof(double));
 
@@ -927,12 +1121,20 @@ int main(int argc, char **argv)
     sa.sa_handler = on_sigint;
     sigemptyset(&sa.sa_mask);
     sigaction(SIGINT, &sa, NULL);
+    memset(&logs, 0, sizeof logs);
+    if (o.log != NULL) log_start(&logs, n); /* before the real-time settings */
 
     /* before connecting: a refusal must not hold the hardware's session */
     realtime_setup(&o, applied, sizeof applied);
     if (applied[0]) fprintf(stderr, "%s: %s\n", g_program, applied);
 
     hw_open(&h, fd, o.hw, port, o.connect_timeout);
+    if (o.log != NULL && log_open(&logs, o.log) != 0) {
+        fprintf(stderr, "%s: error: --log %s: cannot write it (%s)\n", g_program, o.log,
+                strerror(errno));
+        hw_close(&h); /* BYE: the session is not held */
+        exit(2);
+    }
     loop_state_init(&L);
     fprintf(stderr, "%s: running %s with %s at %g Hz for %g s against %s (Ctrl-C stops)\n",
             g_program, SG_SCENARIO_NAME, SG_CONTROLLER_NAME, SG_RATE, (double)n * T, o.hw);
@@ -945,7 +1147,6 @@ int main(int argc, char **argv)
         int64_t r = RELEASE(tick), now, done, late;
         const measurement *m;
         double y, ty, t, uc, v, u, e, yd, fresh;
-        double *row;
         sleep_until_ns(r);
         now = now_ns();
         m = hw_read(&h);
@@ -963,7 +1164,6 @@ int main(int argc, char **argv)
         hw_command(&h, u);
         done = now_ns();
         e = y - yd;
-        row = log_rows + seq * L_COLUMNS;
         row[L_SEQ] = (double)seq;
         row[L_TICK] = (double)tick;
         row[L_TIME] = t;
@@ -983,6 +1183,7 @@ int main(int argc, char **argv)
         row[L_APPLIED] = m->applied;
         row[L_TRIPPED] = L.ss.tripped;
         row[L_REASON] = L.ss.reason;
+        if (o.log != NULL) log_push(&logs, row);
         jitter[seq] = row[L_JITTER];
         compute[seq] = row[L_COMPUTE];
         if (done > RELEASE(tick + 1)) { /* the command left after the next release */
@@ -1044,7 +1245,7 @@ int main(int argc, char **argv)
         status = "finished";
         code = 0;
     }
-    if (o.log != NULL && table_write(o.log, L_COLUMNS, LOG_NAMES, log_rows, seq) != 0) {
+    if (o.log != NULL && log_finish(&logs) != 0) {
         fprintf(stderr, "%s: error: --log %s: cannot write it (%s)\n", g_program, o.log,
                 strerror(errno));
         code = 2;
@@ -1077,8 +1278,13 @@ int main(int argc, char **argv)
         json_number(stdout, "compute_p99", c99, 1);
         json_number(stdout, "compute_max", cmax, 1);
         printf("\"deadline_misses\": %lu, \"skipped_ticks\": %lu, \"longest_miss_streak\": %lu, "
-               "\"max_consecutive_misses\": %ld, \"log_dropped\": 0, ", (unsigned long)misses,
+               "\"max_consecutive_misses\": %ld, ", (unsigned long)misses,
                (unsigned long)skipped, (unsigned long)longest, o.max_misses);
+        if (o.log != NULL)
+            printf("\"log_rows\": %lu, \"log_dropped\": %lu, ", (unsigned long)logs.written,
+                   (unsigned long)logs.dropped);
+        else
+            printf("\"log_rows\": null, \"log_dropped\": 0, ");
         json_number(stdout, "rms_error", e_n ? sqrt(e_sq / (double)e_n) : NAN, 1);
         json_number(stdout, "max_error", e_n ? e_max : NAN, 1);
         json_string(stdout, "log_path", o.log, 1);
@@ -1092,7 +1298,6 @@ int main(int argc, char **argv)
         printf("}}\n");
         fflush(stdout);
     }
-    free(log_rows);
     free(jitter);
     free(compute);
     free(ref.data);
