@@ -15,7 +15,7 @@ from servogantry.codegen.fmu import CONTROLLER_INPUTS, controller_fmu
 from servogantry.controllers import ControlContext
 from servogantry.simulation.scenario import load_scenario
 
-REQUIRED = ("pid", "smc", "asmc", "asmc-integral")
+REQUIRED = ("pid", "smc", "asmc", "asmc-integral", "cascade")
 N_SAMPLES = 2000
 INPUTS = tuple(name for name, _, _ in CONTROLLER_INPUTS)
 

@@ -44,8 +44,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "realtime"))
 from rt_helpers import E2E_SCENARIO, LOOPBACK, STALL_TRIPS
 
 RATE = 1000.0
-#: Replay and end-to-end controllers (the issue's three kernels: PID, SMC, ASMC).
-CONTROLLERS = ("pid", "smc", "asmc")
+#: Replay and end-to-end controllers (the three kernels PID, SMC, ASMC, and the drive cascade).
+CONTROLLERS = ("pid", "smc", "asmc", "cascade")
 
 
 def loopback_url(host: str, port: int) -> str:

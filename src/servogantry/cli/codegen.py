@@ -50,7 +50,7 @@ def _scenario_context(scenario: str, params: Path | None, axis: str):
 
 def codegen(
     controller: Annotated[
-        str, typer.Argument(help="pid, smc, asmc (also pd, pid-lugre, asmc-fixed)")
+        str, typer.Argument(help="pid, smc, asmc (also pd, pid-lugre, asmc-fixed, cascade)")
     ],
     out: Annotated[Path, typer.Option(help="output folder for <name>.h and <name>.c")],
     params: Annotated[

@@ -26,7 +26,7 @@ def fmu(
     controller: Annotated[
         str,
         typer.Argument(
-            help="pid, smc, asmc, asmc-integral (also pd, pid-lugre, asmc-fixed), or plant"
+            help="pid, smc, asmc, asmc-integral (also pd, pid-lugre, asmc-fixed, cascade), or plant"
         ),
     ],
     out: Annotated[Path, typer.Option(help="output folder for <name>.fmu")],

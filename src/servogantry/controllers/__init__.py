@@ -15,6 +15,7 @@ if TYPE_CHECKING:  # the exports: read by type checkers and the docs, imported o
         ControllerRuntime,
         CustomController,
     )
+    from servogantry.controllers.cascade import Cascade
     from servogantry.controllers.filters import LowPass, Notch
     from servogantry.controllers.openloop import OpenLoopCommand
     from servogantry.controllers.pd import PD
@@ -33,6 +34,7 @@ __all__ = [
     "SMC",
     "ASMCFixed",
     "ASMCIntegral",
+    "Cascade",
     "CompiledController",
     "ControlContext",
     "Controller",

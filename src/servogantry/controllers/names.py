@@ -5,4 +5,5 @@ loading numba); :data:`~servogantry.controllers.registry.CONTROLLERS` is
 checked against them when it is built.
 """
 
-CONTROLLER_NAMES = ("asmc", "smc", "pid", "pd", "pid-lugre", "asmc-integral", "asmc-fixed")
+CONTROLLER_NAMES = ("asmc", "smc", "pid", "pd", "pid-lugre", "asmc-integral", "asmc-fixed",
+                    "cascade")  # fmt: skip

@@ -19,10 +19,11 @@ from types import ModuleType
 import numba as nb
 
 from servogantry.compiled import INLINE
-from servogantry.controllers import asmc, openloop, pd, pid, pid_lugre
+from servogantry.controllers import asmc, cascade, openloop, pd, pid, pid_lugre
 from servogantry.controllers.asmc import ASMC, SMC
 from servogantry.controllers.asmc_variants import ASMCFixed, ASMCIntegral
 from servogantry.controllers.base import Controller
+from servogantry.controllers.cascade import Cascade
 from servogantry.controllers.names import CONTROLLER_NAMES
 from servogantry.controllers.openloop import OpenLoopCommand
 from servogantry.controllers.pd import PD
@@ -32,7 +33,7 @@ from servogantry.models.base import ParameterError
 
 #: Controllers by the name used on the command line and in scenario files.
 CONTROLLERS: dict[str, type[Controller]] = {
-    cls.name: cls for cls in (ASMC, SMC, PID, PD, PIDLuGre, ASMCIntegral, ASMCFixed)
+    cls.name: cls for cls in (ASMC, SMC, PID, PD, PIDLuGre, ASMCIntegral, ASMCFixed, Cascade)
 }
 if tuple(CONTROLLERS) != CONTROLLER_NAMES:  # pragma: no cover - caught by any test run
     raise ImportError(f"controllers.names.CONTROLLER_NAMES {CONTROLLER_NAMES} differs from "
@@ -87,6 +88,8 @@ def controller_step(kind, p, s, y, v, t, ref, sig):
         return pid_lugre.pid_lugre_step(p, s, y, v, t, ref, sig)
     if kind == pd.KIND:
         return pd.pd_step(p, s, y, v, t, ref, sig)
+    if kind == cascade.KIND:
+        return cascade.cascade_step(p, s, y, v, t, ref, sig)
     if kind == openloop.KIND:
         return openloop.open_loop_step(p, s, y, v, t, ref, sig)
     return 0.0
