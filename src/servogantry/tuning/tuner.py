@@ -50,6 +50,7 @@ from typing import Any
 import numpy as np
 
 from servogantry.controllers import CONTROLLERS, PID
+from servogantry.controllers.base import ControlContext
 from servogantry.frequency.frf import measure_loop
 from servogantry.lazy import lazy_module
 from servogantry.models.base import ParameterError
@@ -76,6 +77,10 @@ TUNABLE: dict[str, dict[str, Any]] = {
     "asmc": {"gains": ("lam", "k1", "phi"), "variants": [{}]},
     "asmc-integral": {"gains": ("lam", "k1", "phi"), "variants": [{}]},
     "asmc-fixed": {"gains": ("lam", "k1", "phi"), "variants": [{}]},
+    "cascade": {
+        "gains": ("position_gain", "velocity_gain", "velocity_integral_time"),
+        "variants": [{}],
+    },
 }
 
 _PENALTY = 20.0
@@ -83,7 +88,8 @@ _PENALTY = 20.0
 MS_LIMIT_DB = 6.0
 #: How each tunable gain scales with the loop's bandwidth (exponent per gain of
 #: ``TUNABLE``): the PID's ``kp, ki, kd`` go as ``w^2, w^3, w``, the sliding
-#: surface and reaching gain as ``w`` and the boundary layer as ``1 / w``.
+#: surface and reaching gain as ``w`` and the boundary layer as ``1 / w``; the cascade's
+#: position and velocity gains as ``w``, its integral time as ``1 / w``.
 BACKOFF: dict[str, tuple[float, ...]] = {
     "pid": (2.0, 3.0, 1.0),
     "pid-lugre": (2.0, 3.0, 1.0),
@@ -92,6 +98,7 @@ BACKOFF: dict[str, tuple[float, ...]] = {
     "asmc": (1.0, 1.0, -1.0),
     "asmc-integral": (1.0, 1.0, -1.0),
     "asmc-fixed": (1.0, 1.0, -1.0),
+    "cascade": (1.0, 1.0, -1.0),
 }
 #: Most halvings of the bandwidth when backing off a start (step 4).
 BACKOFF_STEPS = 6
@@ -260,9 +267,12 @@ def _backed_off(nominal, base, names, x0, exponents, budget) -> np.ndarray:
     return best
 
 
-def _start_gains(controller) -> dict[str, float]:
-    """Explicit starting values of the tunable gains (resolving bandwidth rules)."""
+def _start_gains(controller, ctx=None) -> dict[str, float]:
+    """Explicit starting values of the tunable gains (resolving bandwidth rules; the
+    cascade's rule needs the nominal ``ctx``, a ``ControlContext``)."""
     values = controller.model_dump()
+    if hasattr(controller, "cascade_gains") and ctx is not None:  # drive cascade
+        values.update(controller.cascade_gains(ctx))
     if hasattr(controller, "gains"):  # PID family
         values.update(dict(zip(("kp", "ki", "kd"), controller.gains(), strict=True)))
     if hasattr(controller, "surface_gains"):  # sliding-mode family
@@ -306,7 +316,8 @@ def tune(
     history: list[dict[str, Any]] = []
     for variant in spec["variants"]:
         base = CONTROLLERS[controller](**{**scenario.gains.get(controller, {}), **variant})
-        start = _start_gains(base)
+        start = _start_gains(base, ControlContext(Ts=nominal.Ts, axis=nominal.axis,
+                                                  friction=nominal.friction))  # fmt: skip
         x0 = np.log([start[g] for g in spec["gains"]])
         x0 = _backed_off(nominal, base, spec["gains"], x0, BACKOFF[controller], budget)
 
