@@ -29,8 +29,8 @@ def test_cascade_is_registered_last():
 
 def _numpy_law(gains, ctx, ys, vs, refs, n):
     """The law of the module docstring written again, sample by sample (no kernel)."""
-    kp, kv, ti, fv = (gains[k] for k in ("position_gain", "velocity_gain",
-                                         "velocity_integral_time", "velocity_filter_hz"))  # fmt: skip
+    names = ("position_gain", "velocity_gain", "velocity_integral_time", "velocity_filter_hz")
+    kp, kv, ti, fv = (gains[k] for k in names)
     a = math.exp(-2.0 * math.pi * fv * ctx.Ts)
     vf = integral = 0.0
     formed, out = [], []
@@ -108,23 +108,30 @@ def test_default_scenario_is_stable_and_tracks_like_the_pid():
 
 def test_slow_drive_with_delay_is_stable_at_1khz():
     axis = Axis(M=95.0, C=0.0, K=0.0, K_F=50.0, K_u=2.0)
-    run = sg.simulate(Cascade(), duration=4.0, Ts=1e-3, axis=axis,
-                      friction={"model": "coulomb_viscous", "Fc": 20.0, "sigma2": 50.0})  # fmt: skip
+    friction = {"model": "coulomb_viscous", "Fc": 20.0, "sigma2": 50.0}
+    run = sg.simulate(Cascade(), duration=4.0, Ts=1e-3, axis=axis, friction=friction)
     assert run.success and assess_result(run, 1.0).status == "OK"
     e = run["reference"] - run["position"]
     assert np.max(np.abs(e[run.time > 1.0])) < 2e-4  # of a 1 mm sine, against 20 N Coulomb
 
 
+LE, GE, GT = ("less than or equal to", "greater than or equal to", "greater than")
+
+
 @pytest.mark.parametrize(
     ("settings", "message"),
     [
-        ({"delay_samples": 9}, "Cascade.delay_samples = 9: input should be less than or equal to 8"),
-        ({"delay_samples": -1}, "Cascade.delay_samples = -1: input should be greater than or equal to 0"),
-        ({"position_gain": 0.0}, "Cascade.position_gain = 0.0: input should be greater than 0"),
-        ({"velocity_gain": -3.0}, "Cascade.velocity_gain = -3.0: input should be greater than 0"),
-        ({"velocity_integral_time": -1.0}, "Cascade.velocity_integral_time = -1.0: input should be greater than or equal to 0"),
-        ({"velocity_feedforward": 3.0}, "Cascade.velocity_feedforward = 3.0: input should be less than or equal to 2"),
-        ({"u_max": 0.0}, "Cascade.u_max = 0.0: input should be greater than 0"),
+        ({"delay_samples": 9}, f"Cascade.delay_samples = 9: input should be {LE} 8"),
+        ({"delay_samples": -1}, f"Cascade.delay_samples = -1: input should be {GE} 0"),
+        ({"delay_samples": 1.5}, "Cascade.delay_samples: must be a whole number of samples, "
+                                 "0 to 8"),
+        ({"position_gain": 0.0}, f"Cascade.position_gain = 0.0: input should be {GT} 0"),
+        ({"velocity_gain": -3.0}, f"Cascade.velocity_gain = -3.0: input should be {GT} 0"),
+        ({"velocity_integral_time": -1.0},
+         f"Cascade.velocity_integral_time = -1.0: input should be {GE} 0"),
+        ({"velocity_feedforward": 3.0},
+         f"Cascade.velocity_feedforward = 3.0: input should be {LE} 2"),
+        ({"u_max": 0.0}, f"Cascade.u_max = 0.0: input should be {GT} 0"),
     ],
 )  # fmt: skip
 def test_bad_settings_name_the_field_and_its_range(settings, message):

@@ -33,7 +33,7 @@ from typing import ClassVar
 
 import numba as nb
 import numpy as np
-from pydantic import Field
+from pydantic import Field, field_validator
 
 from servogantry.compiled import HOT
 from servogantry.controllers.base import ControlContext, Controller
@@ -195,6 +195,16 @@ class Cascade(Controller):
     acceleration_feedforward: float = Field(0.0, ge=0, le=2, description="factor on yd''/b [-]")
     delay_samples: int = Field(1, ge=0, le=MAX_DELAY, description="output delay [samples]")
     u_max: float | None = Field(None, gt=0, description="command clip [V]")
+
+    @field_validator("delay_samples", mode="before")
+    @classmethod
+    def _whole(cls, v):
+        # a whole float (YAML 2.0, JSON, --set) is the integer
+        if isinstance(v, float) and v.is_integer():
+            return int(v)
+        if isinstance(v, float):
+            raise ValueError(f"must be a whole number of samples, 0 to {MAX_DELAY}")
+        return v
 
     def design_bandwidth_hz(self, Ts: float) -> float:
         """The velocity-loop bandwidth [Hz]: ``bandwidth_hz`` or the default rule."""
