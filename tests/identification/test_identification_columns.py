@@ -199,6 +199,9 @@ def test_mapped_columns_and_units_load_as_the_si_values(tmp_path):
         units=UNITS_TEXT + ",velocity=mm/s,force=mN",
     )
     for name in COLUMNS:
+        if getattr(ref, name) is None:  # a closed-loop record's columns: not in this one
+            assert getattr(got, name) is None, name
+            continue
         # x * 1e3 printed with 17 digits, read and divided by 1e3: within 1 ulp
         np.testing.assert_allclose(getattr(got, name), getattr(ref, name), rtol=3e-16, atol=0,
                                    err_msg=name)  # fmt: skip

@@ -263,4 +263,5 @@ def test_simulation_trace_uses_the_encoder_signal():
 
 def test_documented_columns():
     assert COLUMNS == {"time": "s", "position": "m", "command": "V", "velocity": "m/s",
-                       "force": "N"}  # fmt: skip
+                       "force": "N", "reference": "m", "disturbance": "N",
+                       "injection": "V"}  # fmt: skip

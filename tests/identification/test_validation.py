@@ -37,8 +37,9 @@ from servogantry.models.base import ParameterError
 
 #: Keys of validate.json (docs/validation.md).
 JSON_KEYS = {
-    "source", "mode", "position_fit_percent", "command_fit_percent", "residual_rms_m",
-    "samples", "caveat", "notes", "residual_spectrum", "record",
+    "source", "mode", "position_fit_percent", "command_fit_percent", "command_relative_error",
+    "residual_rms_m", "samples", "caveat", "notes", "controller", "inputs", "residual_spectrum",
+    "record",
 }  # fmt: skip
 #: A short plant experiment: a 0.3 s fade-in (dropped), then one 2 s period.
 SHORT = PlantExperiment(periods=1, fade_time=0.3)

@@ -5,15 +5,18 @@ a record file, or one CSV/TSV/Parquet/MATLAB/TDMS/MDF file with the
 ``--columns``/``--units`` shorthand) onto one time grid in SI, then checked here.
 Its quantities, SI units:
 
-========== ====== ======================= ==========================================
-column     unit   needed                  meaning
-========== ====== ======================= ==========================================
-time       s      yes                     sample instants, strictly increasing
-position   m      position or velocity    measured (encoder) position
-command    V      command or force        amplifier input ``u`` of eq. (1), as held
-velocity   m/s    no                      measured velocity
-force      N      no                      actuator force ``K_F K_u u`` if measured
-========== ====== ======================= ==========================================
+=========== ====== ======================= ==============================================
+column      unit   needed                  meaning
+=========== ====== ======================= ==============================================
+time        s      yes                     sample instants, strictly increasing
+position    m      position or velocity    measured (encoder) position
+command     V      command or force        amplifier input ``u`` of eq. (1), as held
+velocity    m/s    no                      measured velocity
+force       N      no                      actuator force ``K_F K_u u`` if measured
+reference   m      no                      position set-point of the loop (validation)
+disturbance N      no                      measured force added at the plant (validation)
+injection   V      no                      test signal added to the controller output
+=========== ====== ======================= ==============================================
 
 Without a position, it is the trapezoidal integral of the velocity from 0 m
 (:func:`servogantry.records.integrate`; stated in the metadata under
@@ -100,6 +103,12 @@ class ExperimentData:
         Velocity [m/s].
     force : array, shape (n,), optional
         Measured actuator force ``K_F K_u u`` [N].
+    reference : array, shape (n,), optional
+        Position set-point the loop followed [m] (closed-loop validation).
+    disturbance : array, shape (n,), optional
+        Measured force added at the plant [N] (closed-loop validation).
+    injection : array, shape (n,), optional
+        Test signal added to the controller's output before the clip [V] (validation).
     metadata : dict
         Free-form; virtual experiments store ``experiment``, ``settings``
         and the ``true`` stage here.
@@ -115,6 +124,9 @@ class ExperimentData:
     command: np.ndarray | None
     velocity: np.ndarray | None = None
     force: np.ndarray | None = None
+    reference: np.ndarray | None = None
+    disturbance: np.ndarray | None = None
+    injection: np.ndarray | None = None
     metadata: dict = field(default_factory=dict)
     source: str = "data"
     provenance: dict | None = None
@@ -408,6 +420,9 @@ def validate_frame(
         command=arrays.get("command"),
         velocity=arrays.get("velocity"),
         force=arrays.get("force"),
+        reference=arrays.get("reference"),
+        disturbance=arrays.get("disturbance"),
+        injection=arrays.get("injection"),
         metadata=meta,
         source=source,
     )

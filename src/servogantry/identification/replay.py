@@ -1,15 +1,25 @@
-"""The replay metadata of a log (docs/validation.md), checked before any replay."""
+"""What a replay takes from a log (docs/validation.md): its replay metadata, checked
+before any replay, and the inputs of a closed-loop record's own loop (its
+``reference`` column as the set-point, its ``injection`` and ``disturbance``
+columns as the volts added after the controller), with the integration and the
+command error of such a replay."""
 
 from __future__ import annotations
 
 import math
 import numbers
 from collections.abc import Mapping
+from typing import ClassVar
 
 import numpy as np
+from pydantic import Field, field_validator
 
 from servogantry.identification.data import DataError, ExperimentData
-from servogantry.models.base import describe_value
+from servogantry.models.base import ParameterError, describe_value
+from servogantry.models.parameters import Axis
+from servogantry.simulation.engine.integrator import Integrator
+from servogantry.simulation.trajectories import Trajectory
+from servogantry.simulation.trajectories.base import check_sample_times
 
 #: Largest relative difference between the replay metadata's ``Ts`` and the log's
 #: median sample period.
@@ -100,3 +110,99 @@ def check_replay(data: ExperimentData) -> dict:
                 "(or null)"
             )
     return dict(replay)
+
+
+#: Longest RK4 sub-step of a closed-loop replay on a static friction model [s]: its
+#: ``sign(v)`` is discontinuous at rest, and one Dormand-Prince step per sample of a
+#: 1 kHz record resolves sticking poorly (docs/validation.md).
+STATIC_SUBSTEP = 5e-5
+
+
+def command_error(measured, model) -> float:
+    """Relative error ``||u - u_m|| / ||u||`` [-] of a replayed command (or force).
+
+    Parameters
+    ----------
+    measured, model : array, shape (n,)
+        ``u`` and ``u_m`` (same unit: V, or N for a force).
+
+    Returns
+    -------
+    float
+        The relative error [-] (0 a perfect replay); nan when ``u`` is all zero.
+    """
+    u = np.asarray(measured, dtype=np.float64)
+    um = np.asarray(model, dtype=np.float64)
+    if u.shape != um.shape or u.ndim != 1 or u.size < 2:
+        raise ParameterError(
+            f"command_error: measured and model must be 1-D of the same length >= 2, got "
+            f"shapes {u.shape} and {um.shape}"
+        )
+    size = float(np.linalg.norm(u))
+    if size == 0.0:
+        return math.nan
+    return float(np.linalg.norm(u - um)) / size
+
+
+class RecordReference(Trajectory):
+    """A record's ``reference`` column as the set-point of a closed-loop replay.
+
+    ``yd`` is the column at each sample (``t = 0`` at the record's first
+    row), held beyond its ends; ``yd'`` and ``yd''`` are its second-order
+    central differences (:func:`numpy.gradient`), the feed-forward a drive's
+    set-point generator gives.
+
+    Parameters
+    ----------
+    position : tuple of float
+        The set-point at each sample [m]; at least 2, finite.
+    Ts : float
+        The record's sample period [s]; > 0.
+    """
+
+    kind: ClassVar[str] = "record"
+    position: tuple[float, ...]
+    Ts: float = Field(gt=0, description="sample period [s]")
+
+    @field_validator("position")
+    @classmethod
+    def _enough(cls, v):
+        if len(v) < 2:
+            raise ValueError(f"{len(v)} samples: at least 2 are needed")
+        return v
+
+    def sample(self, t) -> np.ndarray:
+        """``[yd, yd', yd'']`` [m, m/s, m/s^2] at ``t`` [s] (the nearest sample)."""
+        t = check_sample_times(t, "RecordReference.sample")
+        yd = np.asarray(self.position, dtype=np.float64)
+        v = np.gradient(yd, self.Ts)
+        table = np.column_stack([yd, v, np.gradient(v, self.Ts)])
+        k = np.clip(np.rint(t / self.Ts), 0, yd.size - 1).astype(np.int64)
+        return table[k]
+
+
+def record_excitation(
+    data: ExperimentData, axis: Axis, offset: int
+) -> tuple[np.ndarray | None, dict]:
+    """Volts added after the law, before the clip: the record's injection [V] and its
+    disturbance [N] over ``K_F K_u`` (a force at the plant), ``offset`` zeros first."""
+    used = {}
+    total = np.zeros(len(data))
+    if data.injection is not None:
+        total += data.injection
+        used["injection"] = "column"
+    if data.disturbance is not None:
+        total += data.disturbance / (axis.K_F * axis.K_u)
+        used["disturbance"] = "column"
+    if not used:
+        return None, used
+    return np.concatenate([np.zeros(offset), total]), used
+
+
+def replay_integrator(friction, Ts: float) -> Integrator | None:
+    """The plant integration of a closed-loop replay at sample period ``Ts`` [s]: the
+    simulator's default (None) on a dynamic friction model, RK4 with sub-steps of at
+    most :data:`STATIC_SUBSTEP` on a static one (discontinuous at rest)."""
+    if friction.is_dynamic:
+        return None
+    return Integrator(method="rk4", substeps=max(1, math.ceil(Ts / STATIC_SUBSTEP - 1e-9)))

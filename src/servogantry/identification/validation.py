@@ -12,13 +12,21 @@ DAC held it): then the fit is sensitive to the model. Otherwise the logged
 reference goes through the logged loop (controller, gains, encoder) and the
 command fit is reported too; a closed loop hides model errors (a
 stabilising loop fits the position about 99.9 % for almost any model).
+
+A record of a machine's own loop (a drive's cascade, docs/validation.md) is
+replayed closed loop with that controller (``controller``; e.g.
+:class:`~servogantry.controllers.Cascade` with the drive's settings) on the
+record's ``reference`` column, adding its ``injection`` column [V] to the
+command before the saturation and its ``disturbance`` column [N] at the plant;
+then the relative command error ``||u - u_m|| / ||u||`` is reported with the
+position fit. The model must carry its friction: a parameter file without a
+``friction`` section is refused unless ``friction="none"`` says to replay
+without any.
 """
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping
-from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -27,20 +35,38 @@ from servogantry.controllers import CONTROLLERS, Controller
 from servogantry.identification.data import DataError, ExperimentData, load_data
 from servogantry.identification.experiments.references import Multisine, VelocitySweep
 from servogantry.identification.experiments.virtual import simulate_open_loop
-from servogantry.identification.replay import LOOPS, TS_TOLERANCE, check_replay
+from servogantry.identification.replay import (
+    LOOPS,
+    STATIC_SUBSTEP,
+    TS_TOLERANCE,
+    RecordReference,
+    check_replay,
+    command_error,
+    record_excitation,
+    replay_integrator,
+)
+from servogantry.identification.validation_report import (
+    ValidationResult,
+    fit_percent,
+    plot_validation,
+)
 from servogantry.models.base import ParameterError, describe_value
-from servogantry.models.friction import FRICTION_MODELS, FrictionModel
+from servogantry.models.friction import FRICTION_MODELS, CoulombViscous, FrictionModel
 from servogantry.models.parameters import Axis, Disturbance, Sensor
 from servogantry.simulation.engine import simulate
-from servogantry.simulation.style import MODEL_COLOUR, TRUE_COLOUR, UM, new_figure, styled
+from servogantry.simulation.engine.integrator import Integrator
 from servogantry.simulation.trajectories import TRAJECTORIES, Trajectory
 
 __all__ = [
     "LOOPS",
     "MODES",
+    "NO_FRICTION",
+    "STATIC_SUBSTEP",
     "TS_TOLERANCE",
+    "RecordReference",
     "ValidationResult",
     "check_replay",
+    "command_error",
     "fit_percent",
     "plot_validation",
     "validate_model",
@@ -54,6 +80,9 @@ CLOSED_LOOP_CAVEAT = (
     "closed-loop replay: the loop corrects model errors, so the position fit is high "
     "(about 99.9 %) for almost any stabilising model; judge the command fit"
 )
+#: The ``friction`` of :func:`validate_model` (``--friction none``) that replays the model
+#: without any friction (a parameter file without a friction section is refused otherwise).
+NO_FRICTION = "none"
 #: Length of the data window that sets the initial state of an open-loop replay [s].
 INITIAL_WINDOW = 2.5e-3
 _REFERENCES = {
@@ -62,112 +91,22 @@ _REFERENCES = {
 }
 
 
-def fit_percent(measured, model) -> float:
-    """NRMSE fit [%] of ``model`` to ``measured`` (module docstring).
-
-    ``100 (1 - ||y - y_m|| / ||y - mean y||)``.
-
-    Parameters
-    ----------
-    measured, model : array, shape (n,)
-        ``y`` and ``y_m`` (same unit).
-
-    Returns
-    -------
-    float
-        The fit [%]; nan when ``y`` is constant.
-    """
-    y = np.asarray(measured, dtype=np.float64)
-    ym = np.asarray(model, dtype=np.float64)
-    if y.shape != ym.shape or y.ndim != 1 or y.size < 2:
-        raise ParameterError(
-            f"fit_percent: measured and model must be 1-D of the same length >= 2, got shapes "
-            f"{y.shape} and {ym.shape}"
-        )
-    spread = float(np.linalg.norm(y - y.mean()))
-    if spread == 0.0:
-        return math.nan
-    return 100.0 * (1.0 - float(np.linalg.norm(y - ym)) / spread)
+def _missing_friction(source: str) -> ParameterError:
+    return ParameterError(
+        f"parameters: {source} has no friction section: the replay needs the stage's friction "
+        "(servogantry identify static or dynamic writes it); add one, e.g. 'friction: {model: "
+        "coulomb_viscous, Fc: 12.0, sigma2: 40.0}' [N, N s/m], give it with --set "
+        "friction.model=coulomb_viscous --set friction.Fc=12, or replay without friction on "
+        f"purpose with friction={NO_FRICTION!r} (--friction {NO_FRICTION})"
+    )
 
 
-@dataclass(frozen=True)
-class ValidationResult:
-    """A replay of a log on a model and its fit.
+def _model(params: str | Path | Mapping, friction=None) -> tuple[Axis, FrictionModel, list[str]]:
+    """(Axis, friction, notes) of a parameter file or its parsed mapping.
 
-    Parameters
-    ----------
-    mode : str
-        ``"open"`` or ``"closed"`` (the replay that ran).
-    position_fit_percent : float
-        Fit of the position [%] (module docstring).
-    command_fit_percent : float or None
-        Fit of the command [%] (closed loop only).
-    time : array
-        Compared sample instants [s].
-    measured, model : array
-        Measured and replayed position [m].
-    command, model_command : array
-        Logged and (closed loop) replayed command [V].
-    frequency, residual_psd : array
-        Welch spectrum of the position residual ``y - y_m``: [Hz], [m^2/Hz].
-    source : str
-        The log, for messages and titles.
-    caveat : str
-        Why a fit may mislead ("" if none).
-    notes : list of str
-        Warnings of the replay (an unstable model run open loop, a stopped run).
-    provenance : dict or None
-        How the log was read (files, checksums, conversions), if from a file.
-    """
-
-    mode: str
-    position_fit_percent: float
-    command_fit_percent: float | None
-    time: np.ndarray
-    measured: np.ndarray
-    model: np.ndarray
-    command: np.ndarray
-    model_command: np.ndarray | None
-    frequency: np.ndarray
-    residual_psd: np.ndarray
-    source: str = "data"
-    caveat: str = ""
-    notes: list[str] = field(default_factory=list)
-    provenance: dict | None = None
-
-    @property
-    def residual_rms(self) -> float:
-        """RMS of ``y - y_m`` [m]."""
-        return float(np.sqrt(np.mean((self.measured - self.model) ** 2)))
-
-    def record(self, max_points: int = 256) -> dict:
-        """What ``validate.json`` holds (docs/validation.md lists the keys)."""
-        step = max(1, math.ceil(self.frequency.size / max_points))
-        peak = int(np.argmax(self.residual_psd[1:])) + 1 if self.frequency.size > 1 else 0
-        return {
-            "source": self.source,
-            "mode": self.mode,
-            "position_fit_percent": _num(self.position_fit_percent),
-            "command_fit_percent": _num(self.command_fit_percent),
-            "residual_rms_m": self.residual_rms,
-            "samples": int(self.time.size),
-            "caveat": self.caveat,
-            "notes": list(self.notes),
-            "residual_spectrum": {
-                "frequency_hz": self.frequency[::step].tolist(),
-                "psd_m2_per_hz": self.residual_psd[::step].tolist(),
-                "peak_frequency_hz": float(self.frequency[peak]) if self.frequency.size else None,
-            },
-            "record": self.provenance,
-        }
-
-
-def _num(x: float | None) -> float | None:
-    return None if x is None or not math.isfinite(x) else float(x)
-
-
-def _model(params: str | Path | Mapping) -> tuple[Axis, FrictionModel]:
-    """(Axis, friction) of a parameter file or its parsed mapping (defaults for the rest)."""
+    Refuses a file without a friction section unless ``friction`` replaces it (a
+    model, or :data:`NO_FRICTION`); a friction section without some of its model's
+    fields is completed by their defaults, which the notes name."""
     from servogantry.identification.fitting import read_parameter_file
     from servogantry.simulation.scenario import Scenario
 
@@ -182,8 +121,26 @@ def _model(params: str | Path | Mapping) -> tuple[Axis, FrictionModel]:
             raise ParameterError(
                 f"parameters: {key} = {describe_value(raw[key])}: must be a mapping of field: value"
             )
+    if isinstance(friction, str) and friction != NO_FRICTION:
+        raise ParameterError(
+            f"friction = {friction!r}: must be a friction model or {NO_FRICTION!r} (no friction)"
+        )
+    if friction is None and raw.get("friction") is None:
+        raise _missing_friction(str(params) if isinstance(params, str | Path) else "the model")
     sc = Scenario(**{k: dict(raw[k]) for k in ("axis", "friction") if raw.get(k) is not None})
-    return sc.axis, sc.friction
+    notes = []
+    if friction is None:
+        given = raw["friction"]
+        filled = [f"{k} = {getattr(sc.friction, k)!r}" for k in type(sc.friction).model_fields
+                  if k not in given and getattr(sc.friction, k) is not None]  # fmt: skip
+        if filled:
+            notes.append(f"friction fields not in the parameter file, their defaults used: "
+                         f"{', '.join(filled)}")  # fmt: skip
+        return sc.axis, sc.friction, notes
+    if friction == NO_FRICTION:
+        notes.append("replayed without friction (friction 'none')")
+        return sc.axis, CoulombViscous.model_construct(Fc=0.0, sigma2=0.0), notes
+    return sc.axis, friction, notes
 
 
 def _tagged(record, key: str, registry: dict, what: str):
@@ -207,7 +164,7 @@ def _from_metadata(where: str, build):
 
 def _open_loop_stable(axis: Axis, friction: FrictionModel) -> bool:
     """Whether ``M s^2 + (C + sigma2) s + K`` of eq. (1) has both roots in the left half plane."""
-    return axis.K > 0 and axis.C + float(friction.to_array()[7]) > 0
+    return axis.K > 0 and axis.C + float(getattr(friction, "sigma2", 0.0)) > 0
 
 
 def _initial_state(data: ExperimentData, friction: FrictionModel, replay: Mapping):
@@ -239,6 +196,22 @@ def _command(data: ExperimentData, axis: Axis) -> np.ndarray:
     return data.force / (axis.K_F * axis.K_u)
 
 
+def _ref_source(trajectory, replay: Mapping, data: ExperimentData):
+    """The replay's reference and where it came from (argument, metadata, the column)."""
+    if trajectory is not None:
+        ref = _tagged(trajectory, "kind", _REFERENCES, "trajectory") if trajectory else None
+        return ref, "argument"
+    if replay.get("trajectory"):
+        where = f"{data.source}: replay metadata"
+        ref = _from_metadata(
+            where, lambda: _tagged(replay["trajectory"], "kind", _REFERENCES, "trajectory")
+        )
+        return ref, "metadata"
+    if data.reference is not None:
+        return RecordReference(position=tuple(data.reference.tolist()), Ts=data.Ts), "column"
+    return None, None
+
+
 def validate_model(
     params: str | Path | Mapping,
     log: str | Path | ExperimentData,
@@ -248,7 +221,8 @@ def validate_model(
     trajectory: Trajectory | Mapping | None = None,
     nominal_axis: Axis | Mapping | None = None,
     axis: Axis | None = None,
-    friction: FrictionModel | None = None,
+    friction: FrictionModel | str | None = None,
+    integrator: Integrator | None = None,
 ) -> ValidationResult:
     """Replay ``log`` on the model of ``params``; report the fit.
 
@@ -257,21 +231,38 @@ def validate_model(
     Parameters
     ----------
     params : path or mapping
-        Parameter file (``axis``, ``friction``) as ``servogantry identify`` writes it.
+        Parameter file (``axis``, ``friction``) as ``servogantry identify``
+        writes it. Without a ``friction`` section it is refused (a
+        :class:`ParameterError` saying how to give one), unless ``friction``
+        replaces it.
     log : path or ExperimentData
-        The logged experiment (``time`` [s], ``position`` [m], ``command`` [V]).
+        The logged experiment (``time`` [s], ``position`` [m], ``command``
+        [V]; for a closed-loop record also ``reference`` [m] and optionally
+        ``injection`` [V], ``disturbance`` [N]).
     mode : str, optional
         One of :data:`MODES`. Default ``auto`` for a log carrying the replay
-        metadata of ``servogantry experiment``; required otherwise.
+        metadata of ``servogantry experiment`` or given a controller and a
+        reference (the ``reference`` column counts); required otherwise.
+        ``auto`` replays closed loop when the controller is given and the
+        reference is the record's column, else open loop where the model is
+        open-loop stable (below).
     controller : Controller or mapping with ``name``, optional
-        The logged loop's controller and gains (closed loop without metadata).
+        The logged loop's controller and gains (e.g. ``Cascade(position_gain=30,
+        ...)``, a drive's settings); default the replay metadata's.
     trajectory : Trajectory or mapping with ``kind``, optional
-        The logged reference, ``t = 0`` at the log's first sample (closed
-        loop without metadata).
+        The logged reference, ``t = 0`` at the log's first sample; default
+        the replay metadata's, else the record's ``reference`` column
+        (:class:`RecordReference`).
     nominal_axis : Axis or mapping, optional
         The controller's model of the stage (default: logged, else the model's axis).
-    axis, friction : optional
-        Replace the model's axis or friction (e.g. a perturbed model).
+    axis : Axis, optional
+        Replaces the model's axis (e.g. a perturbed model).
+    friction : FrictionModel or "none", optional
+        Replaces the model's friction; :data:`NO_FRICTION` replays without any.
+    integrator : Integrator, optional
+        The closed-loop replay's plant integration; default the simulator's,
+        but RK4 with sub-steps of at most :data:`STATIC_SUBSTEP` on a static
+        friction model (Coulomb, Stribeck; :func:`replay_integrator`).
 
     Returns
     -------
@@ -280,30 +271,27 @@ def validate_model(
     data = log if isinstance(log, ExperimentData) else load_data(log)
     replay = check_replay(data)
     where = f"{data.source}: replay metadata"
-    if mode is None:
-        if not replay:
-            raise ParameterError(
-                f"mode: {data.source} carries no replay metadata (not written by servogantry "
-                f"experiment); name the mode, one of {', '.join(MODES)}"
-            )
-        mode = "auto"
-    if mode not in MODES:
+    if mode is not None and mode not in MODES:
         raise ParameterError(f"mode: {mode!r} must be one of {', '.join(MODES)}")
-    ctrl = ref = None
+    ctrl = None
     if controller is not None:
         ctrl = _tagged(controller, "name", CONTROLLERS, "controller") if controller else None
     elif replay.get("controller"):
         ctrl = _from_metadata(
             where, lambda: _tagged(replay["controller"], "name", CONTROLLERS, "controller")
         )
-    if trajectory is not None:
-        ref = _tagged(trajectory, "kind", _REFERENCES, "trajectory") if trajectory else None
-    elif replay.get("trajectory"):
-        ref = _from_metadata(
-            where, lambda: _tagged(replay["trajectory"], "kind", _REFERENCES, "trajectory")
-        )
-    model_axis, model_friction = _model(params)
-    model_axis, model_friction = axis or model_axis, friction or model_friction
+    ref, ref_from = _ref_source(trajectory, replay, data)
+    own_loop = controller is not None and ref_from == "column"
+    if mode is None:
+        if not replay and not own_loop:
+            raise ParameterError(
+                f"mode: {data.source} carries no replay metadata (not written by servogantry "
+                f"experiment) and no controller with a reference column to replay its loop; "
+                f"name the mode, one of {', '.join(MODES)}"
+            )
+        mode = "auto"
+    model_axis, model_friction, notes = _model(params, friction)
+    model_axis = axis or model_axis
     nominal = nominal_axis
     if nominal is None and replay.get("nominal_axis") is not None:
         nominal = _from_metadata(f"{where} nominal_axis", lambda: Axis(**replay["nominal_axis"]))
@@ -317,14 +305,15 @@ def validate_model(
         )
     stable = _open_loop_stable(model_axis, model_friction)
     if mode == "auto":
-        mode = "open" if stable or ctrl is None or ref is None else "closed"
+        closed = own_loop or not (stable or ctrl is None or ref is None)
+        mode = "closed" if closed else "open"
     if mode == "closed" and (ctrl is None or ref is None):
-        missing = "controller" if ctrl is None else "trajectory (the reference)"
+        missing = "controller" if ctrl is None else "reference (a reference column or trajectory)"
         raise ParameterError(f"mode closed: the log carries no {missing}; name it")
     sensor = None
     if replay.get("sensor") is not None:
         sensor = _from_metadata(f"{where} sensor", lambda: Sensor(**replay["sensor"]))
-    notes = []
+    inputs: dict = {}
     if mode == "open":
         if not stable:
             notes.append("the model is not open-loop stable (K > 0, C + sigma2 > 0 fail)")
@@ -334,20 +323,24 @@ def validate_model(
             initial_state=_initial_state(data, model_friction, replay),
         )  # fmt: skip
         offset = 0
+        added = None
     else:
-        start = replay.get("start_time")
+        start = replay.get("start_time") if ref_from != "column" else None
         start = float(data.time[0]) if start is None else float(start)
         offset = round((float(data.time[0]) - start) / data.Ts)
         if offset < 0:
             raise DataError(f"{data.source}: log starts before the logged run's start_time")
         init = replay.get("initial_state") or _initial_state(data, model_friction, {})
+        excitation, used = record_excitation(data, model_axis, offset)
+        integrator = integrator or replay_integrator(model_friction, data.Ts)
+        inputs = {"reference": ref_from, **used}
         try:
             run = simulate(
                 ctrl, trajectory=ref, duration=(offset + len(data)) * data.Ts, Ts=data.Ts,
                 axis=model_axis, friction=model_friction, sensor=sensor,
                 disturbance=Disturbance.none(), nominal_axis=nominal or model_axis,
                 nominal_friction=nominal_friction or model_friction,
-                initial_state=tuple(init),
+                initial_state=tuple(init), excitation=excitation, integrator=integrator,
             )  # fmt: skip
         except ParameterError as err:
             if offset == 0:
@@ -356,6 +349,9 @@ def validate_model(
                 f"{where}: start_time = {start:.6g} s: the closed-loop replay runs from it, "
                 f"{offset} samples before the log's first ({data.time[0]:.6g} s): {err}"
             ) from None
+        added = None
+        if data.disturbance is not None:  # not part of the drive's command
+            added = data.disturbance / (model_axis.K_F * model_axis.K_u)
     if not run.success:
         notes.append(f"replay stopped: {run.message}")
     n = min(len(data), run.time.size - offset)
@@ -363,7 +359,16 @@ def validate_model(
         raise DataError(f"{data.source}: replay failed at the start ({run.message})")
     y_model = run["measured_position"][offset : offset + n]
     y = data.position[:n]
-    u_model = run["command"][offset : offset + n] if mode == "closed" else None
+    u_model = None
+    if mode == "closed":
+        u_model = run["command"][offset : offset + n].copy()
+        if added is not None:
+            u_model -= added[:n]
+            if np.any(np.abs(run["command"][offset : offset + n]) >= model_axis.u_max):
+                notes.append("the replayed command reached u_max with the disturbance added "
+                             "as its equivalent voltage: the replay clipped the disturbance "
+                             "there too")  # fmt: skip
+    u = _command(data, model_axis)[:n]
     f, psd = _spectrum(y - y_model, data.Ts)
     return ValidationResult(
         mode=mode,
@@ -373,10 +378,11 @@ def validate_model(
             if u_model is not None and data.command is not None
             else None
         ),
+        command_relative_error=command_error(u, u_model) if u_model is not None else None,
         time=data.time[:n],
         measured=y,
         model=y_model,
-        command=_command(data, model_axis)[:n],
+        command=u,
         model_command=u_model,
         frequency=f,
         residual_psd=psd,
@@ -384,51 +390,8 @@ def validate_model(
         provenance=data.provenance,
         caveat=CLOSED_LOOP_CAVEAT if mode == "closed" else "",
         notes=notes,
+        controller=(
+            {"name": ctrl.name, **ctrl.model_dump(mode="json")} if mode == "closed" else None
+        ),
+        inputs=inputs,
     )
-
-
-@styled
-def plot_validation(result: ValidationResult, dpi: int = 100):
-    """Figure: measured and replayed position, residual, spectrum.
-
-    Position and residual in µm against time [s]; the residual's amplitude
-    spectral density [µm/√Hz] against frequency [Hz]; a caption with the fits.
-
-    Parameters
-    ----------
-    result : ValidationResult
-        A :func:`validate_model` result.
-    dpi : int
-        Resolution.
-
-    Returns
-    -------
-    matplotlib.figure.Figure
-    """
-    fig = new_figure(9, 8, dpi)
-    a, b, s = fig.subplots(3, 1, height_ratios=(2, 1, 1.2))
-    t = result.time
-    a.plot(t, result.measured * UM, color=TRUE_COLOUR, lw=0.9, label="measured")
-    a.plot(t, result.model * UM, color=MODEL_COLOUR, lw=0.8, ls="--",
-           label=f"model ({result.mode}-loop replay)")  # fmt: skip
-    a.set(ylabel="position [µm]", title=f"validation: {result.source}")
-    a.legend(loc="upper right")
-    b.sharex(a)
-    a.tick_params(labelbottom=False)  # the time axis is named below
-    b.plot(t, (result.measured - result.model) * UM, color=TRUE_COLOUR, lw=0.5)
-    b.axhline(0.0, color="0.4", lw=0.8)
-    b.set(xlabel="time [s]", ylabel="data - model [µm]")
-    keep = result.frequency > 0
-    s.loglog(result.frequency[keep], np.sqrt(result.residual_psd[keep]) * UM, color=TRUE_COLOUR)
-    s.set(xlabel="frequency [Hz]", ylabel="residual [µm/√Hz]")
-    for ax in fig.axes:
-        ax.grid(True, alpha=0.3)
-    cmd = result.command_fit_percent
-    caption = (
-        f"Position fit {result.position_fit_percent:.2f} % (NRMSE, {result.mode}-loop replay)"
-        + (f"; command fit {cmd:.2f} %" if cmd is not None else "")
-        + f"; residual RMS {result.residual_rms * UM:.3g} µm."
-    )
-    fig.tight_layout(rect=(0, 0.04, 1, 1))
-    fig.text(0.01, 0.01, caption, fontsize=8, ha="left", va="bottom")
-    return fig
