@@ -281,7 +281,7 @@ def validate_model(
             where, lambda: _tagged(replay["controller"], "name", CONTROLLERS, "controller")
         )
     ref, ref_from = _ref_source(trajectory, replay, data)
-    own_loop = controller is not None and ref_from == "column"
+    own_loop = ctrl is not None and ref_from == "column"
     if mode is None:
         if not replay and not own_loop:
             raise ParameterError(
