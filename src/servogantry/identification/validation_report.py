@@ -145,10 +145,12 @@ def _num(x: float | None) -> float | None:
 
 @styled
 def plot_validation(result: ValidationResult, dpi: int = 100):
-    """Figure: measured and replayed position, residual, spectrum.
+    """Figure: measured and replayed position, residual, (closed loop) command, spectrum.
 
-    Position and residual in µm against time [s]; the residual's amplitude
-    spectral density [µm/√Hz] against frequency [Hz]; a caption with the fits.
+    Position and residual in µm against time [s]; a closed-loop replay adds
+    the logged and replayed command [V]; the residual's amplitude spectral
+    density [µm/√Hz] against frequency [Hz]; a caption with the fits and the
+    command's relative error.
 
     Parameters
     ----------
@@ -161,8 +163,12 @@ def plot_validation(result: ValidationResult, dpi: int = 100):
     -------
     matplotlib.figure.Figure
     """
-    fig = new_figure(9, 8, dpi)
-    a, b, s = fig.subplots(3, 1, height_ratios=(2, 1, 1.2))
+    closed = result.model_command is not None
+    fig = new_figure(9, 10 if closed else 8, dpi)
+    if closed:
+        a, b, c, s = fig.subplots(4, 1, height_ratios=(2, 1, 1.2, 1.2))
+    else:
+        a, b, s = fig.subplots(3, 1, height_ratios=(2, 1, 1.2))
     t = result.time
     a.plot(t, result.measured * UM, color=TRUE_COLOUR, lw=0.9, label="measured")
     a.plot(t, result.model * UM, color=MODEL_COLOUR, lw=0.8, ls="--",
@@ -174,6 +180,14 @@ def plot_validation(result: ValidationResult, dpi: int = 100):
     b.plot(t, (result.measured - result.model) * UM, color=TRUE_COLOUR, lw=0.5)
     b.axhline(0.0, color="0.4", lw=0.8)
     b.set(xlabel="time [s]", ylabel="data - model [µm]")
+    if closed:
+        b.set(xlabel="")
+        b.tick_params(labelbottom=False)
+        c.sharex(a)
+        c.plot(t, result.command, color=TRUE_COLOUR, lw=0.7, label="logged")
+        c.plot(t, result.model_command, color=MODEL_COLOUR, lw=0.7, ls="--", label="replayed")
+        c.set(xlabel="time [s]", ylabel="command [V]")
+        c.legend(loc="upper right")
     keep = result.frequency > 0
     s.loglog(result.frequency[keep], np.sqrt(result.residual_psd[keep]) * UM, color=TRUE_COLOUR)
     s.set(xlabel="frequency [Hz]", ylabel="residual [µm/√Hz]")
