@@ -90,7 +90,8 @@ FIELD_DOCS = {
 @nb.njit(**HOT)
 def delayed_command(s, n, c):
     """The command formed ``n`` samples ago (``c`` itself for ``n = 0``) [V];
-    shifts the delay line ``d1..d8`` of state ``s`` by one sample, ``d1 = c``."""
+    shifts the delay line ``d1..d8`` of state ``s`` by one sample, ``d1 = c``. Written
+    out entry by entry: the C translator's subset has no loops nor variable indices."""
     out = c
     if n > 7.5:
         out = s[_D8]

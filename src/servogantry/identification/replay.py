@@ -15,7 +15,7 @@ import numpy as np
 from pydantic import Field, field_validator
 
 from servogantry.identification.data import DataError, ExperimentData
-from servogantry.models.base import ParameterError, describe_value
+from servogantry.models.base import describe_value
 from servogantry.models.parameters import Axis
 from servogantry.simulation.engine.integrator import Integrator
 from servogantry.simulation.trajectories import Trajectory
@@ -116,32 +116,6 @@ def check_replay(data: ExperimentData) -> dict:
 #: ``sign(v)`` is discontinuous at rest, and one Dormand-Prince step per sample of a
 #: 1 kHz record resolves sticking poorly (docs/validation.md).
 STATIC_SUBSTEP = 5e-5
-
-
-def command_error(measured, model) -> float:
-    """Relative error ``||u - u_m|| / ||u||`` [-] of a replayed command (or force).
-
-    Parameters
-    ----------
-    measured, model : array, shape (n,)
-        ``u`` and ``u_m`` (same unit: V, or N for a force).
-
-    Returns
-    -------
-    float
-        The relative error [-] (0 a perfect replay); nan when ``u`` is all zero.
-    """
-    u = np.asarray(measured, dtype=np.float64)
-    um = np.asarray(model, dtype=np.float64)
-    if u.shape != um.shape or u.ndim != 1 or u.size < 2:
-        raise ParameterError(
-            f"command_error: measured and model must be 1-D of the same length >= 2, got "
-            f"shapes {u.shape} and {um.shape}"
-        )
-    size = float(np.linalg.norm(u))
-    if size == 0.0:
-        return math.nan
-    return float(np.linalg.norm(u - um)) / size
 
 
 class RecordReference(Trajectory):

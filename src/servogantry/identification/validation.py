@@ -41,12 +41,12 @@ from servogantry.identification.replay import (
     TS_TOLERANCE,
     RecordReference,
     check_replay,
-    command_error,
     record_excitation,
     replay_integrator,
 )
 from servogantry.identification.validation_report import (
     ValidationResult,
+    command_error,
     fit_percent,
     plot_validation,
 )

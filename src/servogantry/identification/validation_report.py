@@ -7,7 +7,7 @@ error fit (as in system identification toolboxes)::
 
 100 % is a perfect replay, 0 % no better than the mean, negative worse. A
 closed-loop replay also reports the command's relative error ``||u - u_m|| /
-||u||`` (:func:`~servogantry.identification.replay.command_error`).
+||u||`` (:func:`command_error`).
 :mod:`servogantry.identification.validation` runs the replays.
 """
 
@@ -21,7 +21,19 @@ import numpy as np
 from servogantry.models.base import ParameterError
 from servogantry.simulation.style import MODEL_COLOUR, TRUE_COLOUR, UM, new_figure, styled
 
-__all__ = ["ValidationResult", "fit_percent", "plot_validation"]
+__all__ = ["ValidationResult", "command_error", "fit_percent", "plot_validation"]
+
+
+def _pair(what: str, measured, model) -> tuple[np.ndarray, np.ndarray]:
+    """``measured`` and ``model`` as float64, checked 1-D of the same length >= 2."""
+    y = np.asarray(measured, dtype=np.float64)
+    ym = np.asarray(model, dtype=np.float64)
+    if y.shape != ym.shape or y.ndim != 1 or y.size < 2:
+        raise ParameterError(
+            f"{what}: measured and model must be 1-D of the same length >= 2, got shapes "
+            f"{y.shape} and {ym.shape}"
+        )
+    return y, ym
 
 
 def fit_percent(measured, model) -> float:
@@ -39,17 +51,31 @@ def fit_percent(measured, model) -> float:
     float
         The fit [%]; nan when ``y`` is constant.
     """
-    y = np.asarray(measured, dtype=np.float64)
-    ym = np.asarray(model, dtype=np.float64)
-    if y.shape != ym.shape or y.ndim != 1 or y.size < 2:
-        raise ParameterError(
-            f"fit_percent: measured and model must be 1-D of the same length >= 2, got shapes "
-            f"{y.shape} and {ym.shape}"
-        )
+    y, ym = _pair("fit_percent", measured, model)
     spread = float(np.linalg.norm(y - y.mean()))
     if spread == 0.0:
         return math.nan
     return 100.0 * (1.0 - float(np.linalg.norm(y - ym)) / spread)
+
+
+def command_error(measured, model) -> float:
+    """Relative error ``||u - u_m|| / ||u||`` [-] of a replayed command (or force).
+
+    Parameters
+    ----------
+    measured, model : array, shape (n,)
+        ``u`` and ``u_m`` (same unit: V, or N for a force).
+
+    Returns
+    -------
+    float
+        The relative error [-] (0 a perfect replay); nan when ``u`` is all zero.
+    """
+    u, um = _pair("command_error", measured, model)
+    size = float(np.linalg.norm(u))
+    if size == 0.0:
+        return math.nan
+    return float(np.linalg.norm(u - um)) / size
 
 
 @dataclass(frozen=True)
