@@ -114,7 +114,7 @@ def test_invalid_yaml_is_named(s4):
 def test_a_quantity_the_reader_does_not_know(s4):
     assert _record(s4, {"path": "s4.csv", "columns": {"temperature": "#2"}}) == (
         "rec.yaml: files[0] (s4.csv): columns.temperature: not a quantity here; the quantities "
-        "are time, position, command, velocity, force"
+        "are time, position, command, velocity, force, reference, disturbance, injection"
     )
 
 

@@ -171,7 +171,7 @@ def _num(x: float | None) -> float | None:
 
 @styled
 def plot_validation(result: ValidationResult, dpi: int = 100):
-    """Figure: measured and replayed position, residual, (closed loop) command, spectrum.
+    """Figure: position, residual, closed-loop command and spectrum.
 
     Position and residual in µm against time [s]; a closed-loop replay adds
     the logged and replayed command [V]; the residual's amplitude spectral
