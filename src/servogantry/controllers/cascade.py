@@ -164,7 +164,8 @@ class Cascade(Controller):
         ``velocity_gain`` given: P only. Default with designed gains ``4 / w_v``.
     velocity_filter_hz : float, optional
         Corner of the first-order low-pass on the fed-back velocity [Hz]; > 0
-        and below the Nyquist frequency ``1 / (2 Ts)``.
+        and below the Nyquist frequency ``1 / (2 Ts)``. Default ``5
+        bandwidth_hz``, at most ``1 / (4 Ts)``.
     velocity_feedforward : float
         Factor on ``yd'`` added to the velocity demand [-]; in [0, 2]. Default 1.
     acceleration_feedforward : float
