@@ -46,6 +46,8 @@ def test_the_header_constants_are_the_protocols():
     assert d["SG_FLAG_ENABLED"] == protocol.FLAG_ENABLED
     assert d["SG_REFUSE_BUSY"] == protocol.REFUSE_BUSY
     assert d["SG_REFUSE_VERSION"] == protocol.REFUSE_VERSION
+    assert d["SG_FLAG_LOCKSTEP"] == protocol.FLAG_LOCKSTEP
+    assert d["SG_REFUSE_MODE"] == protocol.REFUSE_MODE
     assert "servogantry.realtime.protocol" in wire_header()
 
 

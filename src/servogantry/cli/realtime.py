@@ -287,7 +287,7 @@ _BACKENDS = ("python", "c")
 
 
 def _virtual_hw_c(stage, schedule, host, port, rate, out, command_timeout, session_timeout,
-                  duration, exit_on_bye) -> int:  # fmt: skip
+                  duration, exit_on_bye, lockstep=False) -> int:  # fmt: skip
     """``virtual-hw --backend c``: build the C stage, run it on a socket bound here."""
     from servogantry.codegen.build import CompilerError
     from servogantry.codegen.stage import build_stage
@@ -304,7 +304,7 @@ def _virtual_hw_c(stage, schedule, host, port, rate, out, command_timeout, sessi
     sock = c_backend.bind_socket(host, port)
     return c_backend.run_stage(program, sock, rate, command_timeout=command_timeout,
                                session_timeout=session_timeout, duration=duration,
-                               exit_on_bye=exit_on_bye)  # fmt: skip
+                               exit_on_bye=exit_on_bye, lockstep=lockstep)  # fmt: skip
 
 
 def virtual_hw(
@@ -371,6 +371,17 @@ def virtual_hw(
             "folder)"
         ),
     ] = None,
+    lockstep: Annotated[
+        bool,
+        typer.Option(
+            "--lockstep",
+            help="no sample clock: one sample of 1/rate per command, answered with the "
+            "position latched at the next sample instant (the runner's --lockstep; --backend c)",
+        ),
+    ] = False,
+    axis: Annotated[
+        str | None, typer.Option(help="the axis of a gantry scenario the stage simulates: x or y")
+    ] = None,
 ) -> None:
     """Simulate the stage in wall-clock time behind the UDP protocol (faults: Python backend)."""
     from servogantry.realtime.faults import FaultSchedule, load_faults, parse_fault
@@ -398,12 +409,14 @@ def virtual_hw(
             faults=schedule.faults + extra, seed=seed if seed is not None else schedule.seed
         )
         sc, _ = load_supervised_scenario(scenario)
-        stage = VirtualStage(sc, step=step)
+        stage = VirtualStage(sc, step=step, axis=axis)
+        if lockstep and backend != "c":
+            raise ParameterError("--lockstep: the C stage only for now (--backend c)")
         if backend == "c":
             _check_timeout(command_timeout)
             raise typer.Exit(_virtual_hw_c(stage, schedule, host, port, rate, out,
                                            command_timeout, session_timeout, duration,
-                                           exit_on_bye))  # fmt: skip
+                                           exit_on_bye, lockstep))  # fmt: skip
         server = VirtualHardwareServer(stage, host=host, port=port, rate=rate, faults=schedule,
                                        command_timeout=command_timeout,
                                        session_timeout=session_timeout)  # fmt: skip

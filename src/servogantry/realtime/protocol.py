@@ -10,10 +10,11 @@ type      direction  bytes   body after the header
 HELLO     loop -> hw 12      ``seq`` u64 (0): start a session, send position
                              packets to my address
 COMMAND   loop -> hw 32      ``seq`` u64, ``t_send`` f64 [s], ``u`` f64 [V],
-                             ``flags`` u32 (bit 0 ENABLE: amplifier on)
+                             ``flags`` u32 (bit 0 ENABLE: amplifier on, bit
+                             1 LOCKSTEP)
 POSITION  hw -> loop 40      ``seq`` u64, ``t_sample`` f64 [s], ``position`` f64
                              [m], ``u_applied`` f64 [V], ``flags`` u32 (bit 0
-                             ENABLED)
+                             ENABLED, bit 1 LOCKSTEP)
 BYE       loop -> hw 12      ``seq`` u64 (0): end my session, stop sending to me
 REFUSE    hw -> loop 204     ``code`` u32, ``version`` u32 (the version the
                              hardware speaks), ``message`` 192 bytes UTF-8,
@@ -43,9 +44,27 @@ is sent at the hardware's sample rate to the session's client; a command
 takes effect on arrival and is held until the next one (zero-order hold).
 Commands with ENABLE clear switch the amplifier off.
 
+Lockstep (flag bit 1, added to version 2). Hardware in lockstep (a
+simulated stage: ``servogantry virtual-hw --lockstep``) has no sample clock
+of its own: it advances one sample per command. It sets ``FLAG_LOCKSTEP``
+in every position packet; position ``seq`` k is the sample latched at the
+instant ``t_sample = k T`` (``T`` the period). A session's first position
+(``seq`` 0, the initial state) answers the HELLO; a COMMAND with
+``FLAG_LOCKSTEP`` and ``seq`` k (the sample it was computed from) is applied
+at ``k T``, held for one period, and answered by position k + 1 latched at
+``(k + 1) T``. A repeated command ``seq`` k (its answer was lost) is answered
+by the same position again, without advancing; any other ``seq`` is counted
+out of order and ignored. The loop's side (``--lockstep`` of the runner)
+checks the flag in the first position packet and refuses hardware that is
+not in lockstep, or is when the loop is not. Hardware in lockstep answers a
+COMMAND without ``FLAG_LOCKSTEP`` with REFUSE (``REFUSE_MODE``), and
+hardware on its own clock does the same for a COMMAND with it: a version-2
+peer that does not know the flag (it ignores bit 1) meets a REFUSE with the
+reason rather than a loop on stale samples.
+
 Version history: 1, no sessions (the hardware kept its state from one client
 to the next and served whichever address sent last); 2, sessions with a
-reset, REFUSE.
+reset, REFUSE; then (still version 2) the LOCKSTEP flag and ``REFUSE_MODE``.
 """
 
 from __future__ import annotations
@@ -65,11 +84,16 @@ REFUSE = 5
 REFUSE_BUSY = 1
 #: REFUSE ``code``: the packet was of another protocol version.
 REFUSE_VERSION = 2
+#: REFUSE ``code``: lockstep and free-running (``FLAG_LOCKSTEP``) do not match.
+REFUSE_MODE = 3
 #: Bytes of the REFUSE message field.
 REFUSE_MESSAGE_BYTES = 192
 
 #: ``flags`` bit 0: amplifier enabled (POSITION) / enable requested (COMMAND).
 FLAG_ENABLED = 1
+#: ``flags`` bit 1: the hardware advances one sample per command (POSITION) /
+#: this command is the one of position ``seq`` (COMMAND); see Lockstep above.
+FLAG_LOCKSTEP = 2
 
 HEADER = struct.Struct("<2sBB")
 HELLO_PACKET = struct.Struct("<2sBBQ")
@@ -107,7 +131,8 @@ def encode_command(seq: int, t_send: float, u: float, flags: int) -> bytes:
     u : float
         Command [V].
     flags : int
-        ``FLAG_ENABLED`` to have the amplifier on.
+        ``FLAG_ENABLED`` to have the amplifier on; ``FLAG_LOCKSTEP`` in lockstep
+        (``seq`` is then the index of the position the command answers).
     """
     return COMMAND_PACKET.pack(MAGIC, VERSION, COMMAND, seq, t_send, u, flags)
 
@@ -127,7 +152,8 @@ def encode_position(seq: int, t_sample: float, position: float, u_applied: float
     u_applied : float
         Command the amplifier applies [V].
     flags : int
-        ``FLAG_ENABLED`` while the amplifier is on.
+        ``FLAG_ENABLED`` while the amplifier is on; ``FLAG_LOCKSTEP`` from
+        hardware in lockstep.
     """
     return POSITION_PACKET.pack(MAGIC, VERSION, POSITION, seq, t_sample, position, u_applied,
                                 flags)  # fmt: skip
@@ -139,7 +165,7 @@ def encode_refuse(code: int, message: str) -> bytes:
     Parameters
     ----------
     code : int
-        ``REFUSE_BUSY`` or ``REFUSE_VERSION``.
+        ``REFUSE_BUSY``, ``REFUSE_VERSION`` or ``REFUSE_MODE``.
     message : str
         Why, in one line.
     """

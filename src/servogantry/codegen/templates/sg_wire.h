@@ -41,10 +41,15 @@
 
 /* flags bit 0: amplifier enabled (POSITION) / enable requested (COMMAND) */
 #define SG_FLAG_ENABLED 1u
+/* flags bit 1: the hardware advances one sample per command (POSITION) / the command
+ * answers position seq (COMMAND): lockstep, see the protocol module */
+#define SG_FLAG_LOCKSTEP 2u
 
-/* REFUSE code: another client holds the session; the packet was of another version */
+/* REFUSE code: another client holds the session; the packet was of another version;
+ * lockstep and free-running do not match */
 #define SG_REFUSE_BUSY 1u
 #define SG_REFUSE_VERSION 2u
+#define SG_REFUSE_MODE 3u
 
 /* ---- little-endian bytes ---------------------------------------------------------- */
 

@@ -77,7 +77,7 @@ def c_stage_values(stage: VirtualStage, command_timeout: float = DEFAULT_COMMAND
     check_supported(stage)
     return {
         "scenario": stage.scenario.name,
-        "axis": dict(stage.scenario.axis.model_dump()),
+        "axis": dict(stage.axis.model_dump()),
         "friction": tuple(float(v) for v in stage.fp),
         "disturbance": tuple(float(v) for v in stage.dp),
         "substeps": stage.scenario.integrator.as_rk4().substeps,  # the stage: RK4
@@ -123,6 +123,7 @@ def run_stage(
     session_timeout: float = 1.0,
     duration: float | None = None,
     exit_on_bye: bool = False,
+    lockstep: bool = False,
 ) -> int:
     """Run the C stage on the bound ``sock`` until it exits; its exit code.
 
@@ -148,6 +149,9 @@ def run_stage(
         Exit after this many seconds [s].
     exit_on_bye : bool
         Exit on the client's BYE.
+    lockstep : bool
+        No sample clock: one sample per command (``protocol.FLAG_LOCKSTEP``),
+        the position latched at the next sample instant ``(k + 1) / rate``.
     """
     fd = sock.fileno()
     args = [str(program), "--fd", str(fd), "--parent", str(os.getpid()),
@@ -158,6 +162,8 @@ def run_stage(
         args += ["--duration", repr(float(duration))]
     if exit_on_bye:
         args.append("--exit-on-bye")
+    if lockstep:
+        args.append("--lockstep")
     proc = subprocess.Popen(args, pass_fds=(fd,))
     sock.close()
 

@@ -71,6 +71,35 @@ def _check_timeout(value: float) -> float:
     return float(value)
 
 
+def _axis_suffix(scenario: Scenario, axis: str | None) -> str:
+    """``""`` or ``"_y"``: the field suffix of ``axis`` of ``scenario`` (checked)."""
+    if axis not in (None, "x", "y"):
+        raise ParameterError(f"axis = {axis!r}: must be x or y")
+    if not scenario.is_gantry:
+        if axis == "y":
+            raise ParameterError(f"axis y: scenario {scenario.name!r} has one axis (x)")
+        return ""
+    if axis is None:
+        raise ParameterError(
+            f"scenario {scenario.name!r} has a 2-D trajectory: the virtual hardware "
+            "simulates one axis; choose it (--axis x|y)"
+        )
+    if scenario.coupling.active:
+        raise ParameterError(
+            f"scenario {scenario.name!r}: coupling xy = {scenario.coupling.xy:g}, yx = "
+            f"{scenario.coupling.yx:g} kg: one axis' stage cannot reproduce the coupled "
+            "gantry; set coupling to 0"
+        )
+    return "_y" if axis == "y" else ""
+
+
+def _path_start(scenario: Scenario, suffix: str) -> float:
+    """Where a gantry axis starts (its path at ``t = 0``) [m]; 0 on one axis."""
+    if not scenario.is_gantry:
+        return 0.0
+    return float(np.asarray(scenario.trajectory.sample(np.zeros(1)))[0, 1 if suffix else 0, 0])
+
+
 class VirtualStage:
     """The true stage of a scenario, advanced in time with the command held.
 
@@ -78,46 +107,58 @@ class VirtualStage:
     ----------
     scenario : Scenario
         A single-axis scenario: its ``axis``, ``friction``, ``disturbance``,
-        ``sensor`` (resolution, noise and seed) and ``integrator``. The
-        stage is rigid: non-rigid ``dynamics`` are refused (:func:`check_rigid`);
+        ``sensor`` (resolution, noise and seed) and ``integrator``; or one
+        axis of a gantry scenario without coupling (``axis``). The stage is
+        rigid: non-rigid ``dynamics`` are refused (:func:`check_rigid`);
         ``command_filters`` belong to the controller side (the loop runs them).
     step : float
         Longest RK4 step [s] (sub-stepped per ``scenario.integrator.as_rk4()``); > 0.
-    initial_state : (float, float, float)
-        Position [m], velocity [m/s] and bristle deflection [m] at ``t = 0``.
+    initial_state : (float, float, float), optional
+        Position [m], velocity [m/s] and bristle deflection [m] at ``t = 0``
+        (default: at rest at 0; on a gantry axis, at rest at the path's start,
+        as :func:`~servogantry.simulation.gantry.simulate_gantry` starts).
+    axis : {"x", "y"}, optional
+        The axis of a gantry scenario (required there: its ``axis_y``,
+        ``friction_y``, ``sensor_y``, ``disturbance_y`` for ``"y"``); a
+        single-axis scenario has ``"x"`` only.
     """
 
     def __init__(
         self,
         scenario: Scenario,
         step: float = 1e-4,
-        initial_state: tuple[float, float, float] = (0.0, 0.0, 0.0),
+        initial_state: tuple[float, float, float] | None = None,
+        axis: str | None = None,
     ) -> None:
-        if scenario.is_gantry:
-            raise ParameterError(
-                f"scenario {scenario.name!r} has a 2-D trajectory: the virtual hardware "
-                "simulates one axis"
-            )
+        suffix = _axis_suffix(scenario, axis)
         check_rigid(scenario)
         if not (math.isfinite(step) and step > 0):
             raise ParameterError(f"VirtualStage: step = {step!r}: must be a finite number > 0 s")
+        if initial_state is None:
+            initial_state = (_path_start(scenario, suffix), 0.0, 0.0)
         if len(initial_state) != N_STATES or not all(map(math.isfinite, initial_state)):
             raise ParameterError(
                 f"VirtualStage: initial_state = {initial_state!r}: 3 finite numbers"
             )
         self.scenario = scenario
-        self.ap = scenario.axis.to_array()
-        self.fp = scenario.friction.to_array()
-        self.dp = scenario.disturbance.to_array()
+        #: The axis simulated: ``"x"`` (also a single-axis scenario's) or ``"y"``.
+        self.axis_name = "y" if suffix else "x"
+        #: Its mechanical parameters (``Axis``), friction, sensor and disturbance.
+        self.axis = getattr(scenario, f"axis{suffix}")
+        friction = getattr(scenario, f"friction{suffix}")
+        self.sensor = getattr(scenario, f"sensor{suffix}")
+        self.ap = self.axis.to_array()
+        self.fp = friction.to_array()
+        self.dp = getattr(scenario, f"disturbance{suffix}").to_array()
         self.step = float(step)
         rk4 = scenario.integrator.as_rk4()  # the stage integrates with RK4
-        self.substeps = minimum_substeps(rk4, scenario.axis, scenario.friction, self.step)
+        self.substeps = minimum_substeps(rk4, self.axis, friction, self.step)
         self.max_rate_step = rk4.max_rate_step
         self.initial_state = tuple(float(v) for v in initial_state)
         self.evaluations = 0
         self._work = np.empty((WORK_ROWS, N_STATES))
-        self.resolution = scenario.sensor.resolution
-        self.noise_rms = scenario.sensor.noise_rms
+        self.resolution = self.sensor.resolution
+        self.noise_rms = self.sensor.noise_rms
         self.reset()
         # compile (or load from the cache) now, not when the first packet is due
         advance_plant(0.0, 0.0, self.x, 0.0, self.ap, self.fp, self.dp, self.step, self.substeps,
@@ -129,7 +170,7 @@ class VirtualStage:
         self.t = 0.0
         self.force = 0.0
         self.u_applied = 0.0
-        self._rng = np.random.default_rng(self.scenario.sensor.seed)
+        self._rng = np.random.default_rng(self.sensor.seed)
 
     def advance(self, t: float) -> None:
         """Integrate up to time ``t`` [s] (no-op if ``t`` is not later).

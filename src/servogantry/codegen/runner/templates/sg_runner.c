@@ -30,6 +30,7 @@
 #include <math.h>
 #include <netdb.h>
 #include <netinet/in.h>
+#include <poll.h>
 #include <pthread.h>
 #include <sched.h>
 #include <signal.h>
@@ -58,6 +59,7 @@
 #define AFTER_TRIP 0.05               /* s of log kept after the safe state */
 #define LEAD 0.02                     /* s from the start to the first release */
 #define HELLO_INTERVAL 0.1            /* s between two HELLO while connecting */
+#define RESEND_INTERVAL 0.05          /* s: lockstep, the command sent again (its answer lost) */
 
 /* ------------------------------------------------------------------ errors */
 
@@ -77,6 +79,7 @@ static void usage(void)
            g_program);
     printf("       [--reference FILE] [--priority N] [--cpu N] [--lock-memory]\n");
     printf("       [--max-consecutive-misses N] [--connect-timeout S] [--allow-remote]\n");
+    printf("       [--lockstep]\n");
     printf("   or: %s --replay INPUT --out OUTPUT\n\n", g_program);
     printf("Runs the %s controller (%s) and the safety supervisor at %g Hz against the\n",
            SG_CONTROLLER_NAME, SG_SCENARIO_NAME, SG_RATE);
@@ -244,6 +247,7 @@ typedef struct {
     int cpu;             /* -1: not asked */
     int lock_memory;
     int allow_remote;
+    int lockstep;        /* --lockstep: one sample per position packet, no release clock */
     long max_misses;
 } options;
 
@@ -303,6 +307,7 @@ static void parse_options(int argc, char **argv, options *o)
     o->cpu = -1;
     o->lock_memory = 0;
     o->allow_remote = 0;
+    o->lockstep = 0;
     o->max_misses = SG_DEFAULT_MAX_MISSES;
     for (i = 1; i < argc; i++) {
         const char *a = argv[i];
@@ -328,6 +333,10 @@ static void parse_options(int argc, char **argv, options *o)
         }
         if (strcmp(key, "--allow-remote") == 0) {
             o->allow_remote = 1;
+            continue;
+        }
+        if (strcmp(key, "--lockstep") == 0) {
+            o->lockstep = 1;
             continue;
         }
         if (!known_option(key)) usage_error("unknown option %s%s (see --help)", key, "");
@@ -472,7 +481,8 @@ typedef struct {
     uint64_t cmd_seq;
     measurement last;
     int64_t first_seq;
-    long received, stale_reads, out_of_order, malformed, send_errors;
+    long received, stale_reads, out_of_order, malformed, send_errors, resent;
+    unsigned char last_command[SG_COMMAND_BYTES]; /* lockstep: sent again if unanswered */
     char refusal[SG_REFUSE_MESSAGE_BYTES + 128];
 } hardware;
 
@@ -556,6 +566,7 @@ static void hw_command(hardware *h, double u)
     put_f64(b + 20, u);
     put_u32(b + 28, h->flags);
     hw_send(h, b, sizeof b);
+    memcpy(h->last_command, b, sizeof b);
     h->cmd_seq++;
 }
 
@@ -566,6 +577,32 @@ static void on_sigint(int sig)
     (void)sig;
     if (g_sigint < 2) g_sigint++;
 }
+
+/* Lockstep: wait for position packet k (the answer to command k - 1, sent again every
+ * RESEND_INTERVAL: UDP may lose either); 0, or -1 after `timeout` s, a REFUSE or a second
+ * Ctrl-C. No release clock: the wall clock only bounds the wait. */
+static int hw_wait_position(hardware *h, int64_t k, double timeout)
+{
+    int64_t now = now_ns();
+    int64_t deadline = now + (int64_t)(timeout * 1e9);
+    int64_t resend = now + (int64_t)(RESEND_INTERVAL * 1e9);
+    while (h->last.seq < k) {
+        struct pollfd p;
+        now = now_ns();
+        if (g_sigint >= 2 || now > deadline || h->refusal[0] != '\0') return -1;
+        if (now >= resend && h->cmd_seq > 0) {
+            hw_send(h, h->last_command, sizeof h->last_command);
+            h->resent++;
+            resend = now + (int64_t)(RESEND_INTERVAL * 1e9);
+        }
+        p.fd = h->fd;
+        p.events = POLLIN;
+        p.revents = 0;
+        if (poll(&p, 1, 10) > 0) (void)hw_read(h);
+    }
+    return 0;
+}
+
 
 /* A non-blocking UDP socket connected to the hardware; nothing is sent (an argument
  * check: the OS refuses a broadcast address such as a subnet's x.x.x.255 here). */
@@ -589,7 +626,8 @@ static int hw_socket(const struct sockaddr_in *addr, const char *url)
 }
 
 /* HELLO on the socket of hw_socket until the first position packet; exit 2 on failure. */
-static void hw_open(hardware *h, int fd, const char *url, const char *port, double timeout)
+static void hw_open(hardware *h, int fd, const char *url, const char *port, double timeout,
+                    int lockstep)
 {
     int64_t deadline, next_hello = 0;
     memset(h, 0, sizeof *h);
@@ -626,23 +664,38 @@ static void hw_open(hardware *h, int fd, const char *url, const char *port, doub
             exit(2);
         }
     }
+    if (((h->last.flags & SG_FLAG_LOCKSTEP) != 0) != (lockstep != 0)) {
+        hw_hello(h, SG_BYE);
+        if (lockstep)
+            fprintf(stderr, "%s: error: --lockstep: %s is not in lockstep (it samples on its "
+                    "own clock): start it with `servogantry virtual-hw --lockstep`\n",
+                    g_program, url);
+        else
+            fprintf(stderr, "%s: error: %s is in lockstep (it advances one sample per "
+                    "command): run with --lockstep\n", g_program, url);
+        close(h->fd);
+        exit(2);
+    }
 }
 
-/* Amplifier on, command zero; the packet counters start here. */
-static void hw_enable(hardware *h)
+/* Amplifier on, command zero; the packet counters start here. In lockstep no command
+ * (each one advances the stage a sample): the first one is sample 0's, from position 0. */
+static void hw_enable(hardware *h, int lockstep)
 {
     hw_read(h);
-    h->first_seq = h->last.seq + 1;
+    h->first_seq = lockstep ? h->last.seq : h->last.seq + 1;
     h->received = h->stale_reads = h->out_of_order = h->malformed = h->send_errors = 0;
-    h->flags = SG_FLAG_ENABLED;
-    hw_command(h, 0.0);
+    h->resent = 0;
+    if (lockstep) h->received = 1; /* position 0, sample 0's */
+    h->flags = SG_FLAG_ENABLED | (lockstep ? SG_FLAG_LOCKSTEP : 0u);
+    if (!lockstep) hw_command(h, 0.0);
 }
 
 /* Amplifier off (sent three times: UDP may lose one), BYE, close. */
 static void hw_close(hardware *h)
 {
     int i;
-    h->flags = 0u;
+    h->flags &= SG_FLAG_LOCKSTEP; /* the amplifier off, the mode kept */
     for (i = 0; i < 3; i++) hw_command(h, 0.0);
     hw_hello(h, SG_BYE);
     close(h->fd);
@@ -1072,7 +1125,8 @@ int main(int argc, char **argv)
     double T = 1.0 / SG_RATE, last_ty = -INFINITY, e_sq = 0.0, e_max = 0.0, end_at = INFINITY;
     double n_trip;
     int64_t t0;
-    int status_tripped, stop, code;
+    int status_tripped, stop, code, lockstep_lost = 0;
+    int64_t lockstep_start = 0, lockstep_last = 0;
     const char *status;
     double j50, j99, jmax, c50, c99, cmax, rate_achieved = NAN, span, first;
     long lost;
@@ -1128,7 +1182,7 @@ int main(int argc, char **argv)
     realtime_setup(&o, applied, sizeof applied);
     if (applied[0]) fprintf(stderr, "%s: %s\n", g_program, applied);
 
-    hw_open(&h, fd, o.hw, port, o.connect_timeout);
+    hw_open(&h, fd, o.hw, port, o.connect_timeout, o.lockstep);
     if (o.log != NULL && log_open(&logs, o.log) != 0) {
         fprintf(stderr, "%s: error: --log %s: cannot write it (%s)\n", g_program, o.log,
                 strerror(errno));
@@ -1136,31 +1190,42 @@ int main(int argc, char **argv)
         exit(2);
     }
     loop_state_init(&L);
-    fprintf(stderr, "%s: running %s with %s at %g Hz for %g s against %s (Ctrl-C stops)\n",
-            g_program, SG_SCENARIO_NAME, SG_CONTROLLER_NAME, SG_RATE, (double)n * T, o.hw);
+    fprintf(stderr, "%s: running %s with %s at %g Hz%s for %g s against %s (Ctrl-C stops)\n",
+            g_program, SG_SCENARIO_NAME, SG_CONTROLLER_NAME, SG_RATE,
+            o.lockstep ? " in lockstep" : "", (double)n * T, o.hw);
 
     n_trip = o.max_misses > 0 ? (double)o.max_misses : INFINITY;
-    hw_enable(&h);
-    t0 = now_ns() + (int64_t)(LEAD * 1e9);
+    hw_enable(&h, o.lockstep);
+    t0 = now_ns() + (o.lockstep ? 0 : (int64_t)(LEAD * 1e9));
 #define RELEASE(k) (t0 + (int64_t)llround((double)(k) * T * 1e9))
     while (tick < n) {
         int64_t r = RELEASE(tick), now, done, late;
         const measurement *m;
         double y, ty, t, uc, v, u, e, yd, fresh;
-        sleep_until_ns(r);
-        now = now_ns();
-        m = hw_read(&h);
+        if (o.lockstep) { /* sample `tick` is position `tick`: wait for it, whenever */
+            if (hw_wait_position(&h, (int64_t)tick, o.connect_timeout) != 0) {
+                lockstep_lost = g_sigint < 2;
+                break;
+            }
+            now = r = now_ns();
+            m = &h.last;
+        } else {
+            sleep_until_ns(r);
+            now = now_ns();
+            m = hw_read(&h);
+        }
         y = m->position;
         ty = m->sample_time;
         fresh = ty > last_ty ? 1.0 : 0.0;
         if (fresh != 0.0) last_ty = ty;
         yd = ref.data[tick * ref.columns + (size_t)c_yd];
-        t = (double)(now - t0) * 1e-9;
+        t = o.lockstep ? (double)tick * T : (double)(now - t0) * 1e-9;
         if (g_sigint && L.ss.tripped == 0.0)
             (void)sgsup_trip(&L.sp, &L.ss, SGSUP_REASON_STOP_REQUESTED, t);
         u = control_sample(&L, y, yd, ref.data[tick * ref.columns + (size_t)c_v],
                            ref.data[tick * ref.columns + (size_t)c_a], t, ty, m->applied, &uc,
                            &v);
+        if (o.lockstep) h.cmd_seq = tick; /* the command of position `tick` */
         hw_command(&h, u);
         done = now_ns();
         e = y - yd;
@@ -1186,7 +1251,10 @@ int main(int argc, char **argv)
         if (o.log != NULL) log_push(&logs, row);
         jitter[seq] = row[L_JITTER];
         compute[seq] = row[L_COMPUTE];
-        if (done > RELEASE(tick + 1)) { /* the command left after the next release */
+        if (o.lockstep) {
+            if (seq == 0) lockstep_start = now;
+            lockstep_last = now;
+        } else if (done > RELEASE(tick + 1)) { /* the command left after the next release */
             misses++;
             streak++;
         } else {
@@ -1206,7 +1274,7 @@ int main(int argc, char **argv)
         tick++;
         if (t >= end_at || g_sigint >= 2) break;
         late = done - RELEASE(tick);
-        if ((double)late * 1e-9 > T) { /* skip the releases already past: no catch-up burst */
+        if (!o.lockstep && (double)late * 1e-9 > T) { /* skip the releases already past: no catch-up burst */
             size_t j = (size_t)(((double)late * 1e-9) / T);
             if (j > n - tick) j = n - tick; /* releases past the end are not run */
             skipped += j;
@@ -1223,6 +1291,7 @@ int main(int argc, char **argv)
 
     first = seq ? jitter[0] : NAN;
     span = seq > 1 ? ((double)last_tick * T + jitter[seq - 1]) - first : NAN;
+    if (o.lockstep) span = (double)(lockstep_last - lockstep_start) * 1e-9; /* wall clock */
     if (seq > 1 && span > 0) rate_achieved = (double)(seq - 1) / span;
     qsort(jitter, seq, sizeof(double), cmp_double);
     qsort(compute, seq, sizeof(double), cmp_double);
@@ -1241,6 +1310,12 @@ int main(int argc, char **argv)
     } else if (stop || g_sigint >= 2) {
         status = "interrupted";
         code = 130;
+    } else if (lockstep_lost) {
+        status = "hardware_lost";
+        code = 2;
+        fprintf(stderr, "%s: error: --lockstep: no position packet %lu from %s within %g s "
+                "(--connect-timeout)%s%s\n", g_program, (unsigned long)tick, o.hw,
+                o.connect_timeout, h.refusal[0] ? ": " : "", h.refusal);
     } else {
         status = "finished";
         code = 0;
@@ -1268,6 +1343,7 @@ int main(int argc, char **argv)
         json_number(stdout, "trip_time", status_tripped ? L.ss.trip_time : NAN, 1);
         json_string(stdout, "trip_message", message, 1);
         json_number(stdout, "rate", SG_RATE, 1);
+        printf("\"lockstep\": %s, ", o.lockstep ? "true" : "false");
         printf("\"samples\": %lu, \"ticks\": %lu, ", (unsigned long)seq,
                (unsigned long)(tick < n ? tick : n));
         json_number(stdout, "rate_achieved", rate_achieved, 1);
@@ -1292,8 +1368,9 @@ int main(int argc, char **argv)
         printf("\"hardware\": {\"packets_received\": %ld, \"packets_lost\": %ld, "
                "\"packets_out_of_order\": %ld, \"packets_malformed\": %ld, "
                "\"reads_without_new_packet\": %ld, \"send_errors\": %ld, "
-               "\"commands_sent\": %lu, ", h.received, lost, h.out_of_order, h.malformed,
-               h.stale_reads, h.send_errors, (unsigned long)h.cmd_seq);
+               "\"commands_sent\": %lu, \"commands_resent\": %ld, ", h.received, lost,
+               h.out_of_order, h.malformed, h.stale_reads, h.send_errors,
+               (unsigned long)h.cmd_seq, h.resent);
         json_string(stdout, "refusal", h.refusal[0] ? h.refusal : NULL, 0);
         printf("}}\n");
         fflush(stdout);

@@ -118,6 +118,7 @@ typedef struct {
     long long samples, positions_sent, commands_received, commands_out_of_order;
     long long packets_malformed, clients, clients_refused, packets_wrong_version;
     long long sessions_expired, watchdog_trips, deadlines_skipped;
+    long long positions_resent;      /* lockstep: a repeated command's answer sent again */
     long long wakes;                 /* deadlines slept to */
     double wake_late_sum, wake_late_max; /* how late those wake-ups were [s] */
 } stage_counts;
@@ -248,6 +249,8 @@ typedef struct {
     double due;             /* stage time of the sample due in this drain (< 0: none) */
     int due_done;
     long parent;            /* --parent: stop when this process is no longer the parent */
+    int lockstep;           /* --lockstep: one sample per command, no sample clock */
+    unsigned char last_position[SG_POSITION_BYTES]; /* lockstep: the last one sent */
 } stage_server;
 
 static int64_t clock_ns(clockid_t id)
@@ -296,7 +299,9 @@ static void sample_and_send(stage_server *s, double t)
     put_f64(b + 12, t);
     put_f64(b + 20, y);
     put_f64(b + 28, s->core.stage.u_applied);
-    put_u32(b + 36, s->core.enabled ? SG_FLAG_ENABLED : 0u);
+    put_u32(b + 36, (s->core.enabled ? SG_FLAG_ENABLED : 0u)
+                        | (s->lockstep ? SG_FLAG_LOCKSTEP : 0u));
+    memcpy(s->last_position, b, sizeof b);
     s->core.seq += 1;
     if (sendto(s->fd, b, sizeof b, 0, (const struct sockaddr *)&s->client, sizeof s->client)
         == (ssize_t)sizeof b) {
@@ -308,7 +313,9 @@ static void end_session(stage_server *s)
 {
     s->have_client = 0;
     s->core.enabled = 0;
-    stage_advance(&s->core.stage, stage_time(s, clock_ns(CLOCK_MONOTONIC)));
+    if (!s->lockstep) { /* in lockstep the stage's time is the samples' */
+        stage_advance(&s->core.stage, stage_time(s, clock_ns(CLOCK_MONOTONIC)));
+    }
     stage_apply(&s->core.stage, 0.0);
 }
 
@@ -349,6 +356,30 @@ static int admit(stage_server *s, const struct sockaddr_in *from, int hello)
     s->new_session = 1;
     s->due = -1.0;
     return 1;
+}
+
+/* lockstep: command seq k (computed from position k) applied at k T, held for one
+ * period, answered by position k + 1 latched at (k + 1) T; a repeat of the previous
+ * command (its answer was lost) gets that answer again */
+static void lockstep_command(stage_server *s, const unsigned char *b)
+{
+    uint64_t seq = get_u64(b + 4);
+    uint32_t flags = get_u32(b + 28);
+    double period = 1.0 / s->rate;
+    if (seq + 1u == s->core.seq) {
+        double t = (double)seq * period;
+        core_watchdog(&s->core, t);
+        core_command(&s->core, t, seq, get_f64(b + 20), flags);
+        sample_and_send(s, (double)s->core.seq * period);
+    } else if (seq + 2u == s->core.seq) {
+        if (sendto(s->fd, s->last_position, sizeof s->last_position, 0,
+                   (const struct sockaddr *)&s->client, sizeof s->client)
+            == (ssize_t)sizeof s->last_position) {
+            s->core.counts.positions_resent += 1;
+        }
+    } else {
+        s->core.counts.commands_out_of_order += 1;
+    }
 }
 
 static void handle(stage_server *s, const unsigned char *b, ssize_t n,
@@ -403,6 +434,21 @@ static void handle(stage_server *s, const unsigned char *b, ssize_t n,
         }
     } else if (type == SG_COMMAND && admit(s, from, 0)) {
         double t = stage_time(s, arrival);
+        if (((get_u32(b + 28) & SG_FLAG_LOCKSTEP) != 0) != (s->lockstep != 0)) {
+            s->core.counts.packets_malformed += 1;
+            send_refuse(s, from, SG_REFUSE_MODE,
+                        s->lockstep
+                            ? "lockstep: this virtual-hw advances one sample per command and "
+                              "waits for COMMAND with the LOCKSTEP flag (the runner's "
+                              "--lockstep)"
+                            : "not in lockstep: this virtual-hw samples on its own clock; "
+                              "start it with --lockstep to advance one sample per command");
+            return;
+        }
+        if (s->lockstep) {
+            lockstep_command(s, b);
+            return;
+        }
         if (s->due >= 0.0 && !s->due_done && t > s->due) {
             sample_and_send(s, s->due); /* the sample was due before this command arrived */
             s->due_done = 1;
@@ -488,12 +534,13 @@ static void print_stats(const stage_server *s)
            "\"packets_wrong_version\": %lld, \"sessions_expired\": %lld, "
            "\"watchdog_trips\": %lld, \"deadlines_skipped\": %lld, "
            "\"wake_late_mean_us\": %.1f, \"wake_late_max_us\": %.1f, "
-           "\"rhs_evaluations\": %lld}\n",
+           "\"rhs_evaluations\": %lld, \"lockstep\": %s, \"positions_resent\": %lld}\n",
            c->samples, c->positions_sent, c->commands_received, c->commands_out_of_order,
            c->packets_malformed, c->clients, c->clients_refused, c->packets_wrong_version,
            c->sessions_expired, c->watchdog_trips, c->deadlines_skipped,
            c->wakes > 0 ? c->wake_late_sum / (double)c->wakes * 1e6 : 0.0,
-           c->wake_late_max * 1e6, s->core.stage.evaluations);
+           c->wake_late_max * 1e6, s->core.stage.evaluations, s->lockstep ? "true" : "false",
+           c->positions_resent);
     fflush(stdout);
 }
 
@@ -576,12 +623,44 @@ static int serve(stage_server *s, double duration)
     return 0;
 }
 
+/* --lockstep: no sample clock; a HELLO is answered by position 0, each command by the
+ * next position (lockstep_command); the session still ends on BYE or silence */
+static int serve_lockstep(stage_server *s, double duration)
+{
+    int64_t start = clock_ns(CLOCK_MONOTONIC);
+    int64_t end = duration > 0.0 ? start + (int64_t)(duration * 1e9) : INT64_MAX;
+    int64_t timeout_ns = (int64_t)(s->session_timeout * 1e9);
+    while (!g_stop) {
+        int64_t now = clock_ns(CLOCK_MONOTONIC), left = end - now;
+        struct pollfd pfd;
+        if (left <= 0) {
+            break;
+        }
+        if (s->parent > 0 && (long)getppid() != s->parent) {
+            break; /* the launcher is gone (killed): do not serve on unattended */
+        }
+        pfd.fd = s->fd;
+        pfd.events = POLLIN;
+        pfd.revents = 0;
+        (void)poll(&pfd, 1, left > 100000000 ? 100 : (int)(left / 1000000) + 1);
+        s->new_session = 0;
+        drain(s);
+        if (s->new_session && s->have_client && !g_stop) {
+            sample_and_send(s, 0.0); /* the session's first sample: the initial state */
+        } else if (s->have_client && clock_ns(CLOCK_MONOTONIC) - s->heard > timeout_ns) {
+            end_session(s); /* the client went silent (killed, unplugged) */
+            s->core.counts.sessions_expired += 1;
+        }
+    }
+    return 0;
+}
+
 static void usage(void)
 {
     fprintf(stderr,
             "usage: virtual_stage (--fd N | --host IPV4 --port P) [--rate HZ] "
             "[--command-timeout S] [--session-timeout S] [--duration S] [--exit-on-bye]\n"
-            "       [--parent PID]\n"
+            "       [--parent PID] [--lockstep]\n"
             "       virtual_stage --replay [--command-timeout S] < events\n");
 }
 
@@ -605,6 +684,8 @@ int main(int argc, char **argv)
             do_replay = 1;
         } else if (strcmp(a, "--exit-on-bye") == 0) {
             s.exit_on_bye = 1;
+        } else if (strcmp(a, "--lockstep") == 0) {
+            s.lockstep = 1;
         } else if (v == NULL) {
             usage();
             return 2;
@@ -681,10 +762,15 @@ int main(int argc, char **argv)
     sigaction(SIGTERM, &sa, NULL);
     core_reset(&s.core);
     inet_ntop(AF_INET, &addr.sin_addr, bound, sizeof bound);
-    printf("virtual-hw listening on udp://%s:%u (scenario %s, %g Hz, backend c, faults: none)\n",
-           bound, (unsigned)ntohs(addr.sin_port), STAGE_SCENARIO, s.rate);
+    printf("virtual-hw listening on udp://%s:%u (scenario %s, %g Hz%s, backend c, faults: "
+           "none)\n", bound, (unsigned)ntohs(addr.sin_port), STAGE_SCENARIO, s.rate,
+           s.lockstep ? ", lockstep" : "");
     fflush(stdout);
-    serve(&s, duration);
+    if (s.lockstep) {
+        serve_lockstep(&s, duration);
+    } else {
+        serve(&s, duration);
+    }
     print_stats(&s);
     close(s.fd);
     return 0;
