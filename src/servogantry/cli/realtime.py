@@ -372,16 +372,9 @@ def virtual_hw(
         ),
     ] = None,
     lockstep: Annotated[
-        bool,
-        typer.Option(
-            "--lockstep",
-            help="no sample clock: one sample of 1/rate per command, answered with the "
-            "position latched at the next sample instant (the runner's --lockstep; --backend c)",
-        ),
+        bool, typer.Option("--lockstep", help="one sample per command, no clock (see docs)")
     ] = False,
-    axis: Annotated[
-        str | None, typer.Option(help="the axis of a gantry scenario the stage simulates: x or y")
-    ] = None,
+    axis: Annotated[str | None, typer.Option(help="a gantry scenario's axis: x or y")] = None,
 ) -> None:
     """Simulate the stage in wall-clock time behind the UDP protocol (faults: Python backend)."""
     from servogantry.realtime.faults import FaultSchedule, load_faults, parse_fault
@@ -410,8 +403,6 @@ def virtual_hw(
         )
         sc, _ = load_supervised_scenario(scenario)
         stage = VirtualStage(sc, step=step, axis=axis)
-        if lockstep and backend != "c":
-            raise ParameterError("--lockstep: the C stage only for now (--backend c)")
         if backend == "c":
             _check_timeout(command_timeout)
             raise typer.Exit(_virtual_hw_c(stage, schedule, host, port, rate, out,
@@ -419,7 +410,8 @@ def virtual_hw(
                                            exit_on_bye, lockstep))  # fmt: skip
         server = VirtualHardwareServer(stage, host=host, port=port, rate=rate, faults=schedule,
                                        command_timeout=command_timeout,
-                                       session_timeout=session_timeout)  # fmt: skip
+                                       session_timeout=session_timeout,
+                                       lockstep=lockstep)  # fmt: skip
     except ParameterError as err:
         _fail(str(err))
     bound_host, bound_port = server.address
@@ -427,7 +419,7 @@ def virtual_hw(
         signal.signal(sig, lambda *_: server.stop())
     typer.echo(
         f"virtual-hw listening on udp://{bound_host}:{bound_port} (scenario {sc.name}, "
-        f"{rate:g} Hz, faults: {schedule.describe()})"
+        f"{rate:g} Hz{', lockstep' if lockstep else ''}, faults: {schedule.describe()})"
     )
     sys.stdout.flush()
     try:

@@ -22,6 +22,15 @@ from servogantry.realtime.virtual_hw.stage import (
 DEFAULT_SESSION_TIMEOUT = 1.0
 
 
+#: The REFUSE_MODE message, by whether the server is in lockstep.
+_MODE_MISMATCH = {
+    True: "lockstep: this virtual-hw advances one sample per command and waits for COMMAND "
+    "with the LOCKSTEP flag (the runner's --lockstep)",
+    False: "not in lockstep: this virtual-hw samples on its own clock; start it with "
+    "--lockstep to advance one sample per command",
+}
+
+
 class VirtualHardwareServer:
     """The UDP virtual hardware (``servogantry virtual-hw``), one client session at a time.
 
@@ -51,6 +60,12 @@ class VirtualHardwareServer:
     session_timeout : float
         A session ends when its client has sent nothing for this long [s];
         > 0 (default 1 s).
+    lockstep : bool
+        No sample clock (``protocol.FLAG_LOCKSTEP``): the HELLO is answered by
+        position 0 at ``t = 0``, command ``seq`` k by position k + 1, the stage
+        integrated over ``[k T, (k + 1) T]`` with the command held (``T =
+        1 / rate``); the fault clock is the sample time. ``loss`` and
+        ``delay`` faults (the network's) are refused.
     """
 
     def __init__(
@@ -62,6 +77,7 @@ class VirtualHardwareServer:
         faults: FaultSchedule | None = None,
         command_timeout: float = DEFAULT_COMMAND_TIMEOUT,
         session_timeout: float = DEFAULT_SESSION_TIMEOUT,
+        lockstep: bool = False,
     ) -> None:
         if not (math.isfinite(rate) and rate > 0):
             raise ParameterError(f"virtual-hw: rate = {rate!r}: must be a finite number > 0 Hz")
@@ -74,6 +90,13 @@ class VirtualHardwareServer:
         self.rate = float(rate)
         self.command_timeout = _check_timeout(command_timeout)
         self.schedule = faults or FaultSchedule()
+        self.lockstep = bool(lockstep)
+        network = sorted({f.kind for f in self.schedule.faults} & {"loss", "delay"})
+        if self.lockstep and network:
+            raise ParameterError(
+                f"virtual-hw --lockstep: {', '.join(network)} faults delay or drop packets, "
+                "which lockstep takes out of the loop (one answer per command)"
+            )
         self._sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         try:
             self._sock.bind((host, int(port)))
@@ -89,7 +112,7 @@ class VirtualHardwareServer:
         self.counts = {"samples": 0, "positions_sent": 0, "commands_received": 0,
                        "commands_out_of_order": 0, "packets_malformed": 0, "clients": 0,
                        "clients_refused": 0, "packets_wrong_version": 0, "sessions_expired": 0,
-                       "watchdog_trips": 0}  # fmt: skip
+                       "watchdog_trips": 0, "positions_resent": 0}  # fmt: skip
         self._reset()
 
     def _reset(self) -> None:
@@ -104,6 +127,8 @@ class VirtualHardwareServer:
         self._seq = 0
         self._pending: list[tuple[float, int, bytes]] = []
         self._next_sample = 0.0
+        self._last_position = b""
+        self._new_session = True
 
     def now(self) -> float:
         """The server's clock [s]."""
@@ -157,7 +182,8 @@ class VirtualHardwareServer:
     def _end_session(self) -> None:
         self._client = None
         self._enabled = False
-        self.stage.advance(self.now())
+        if not self.lockstep:  # in lockstep the stage's time is the samples'
+            self.stage.advance(self.now())
         self.stage.apply(0.0)
 
     def _drain(self, exit_on_bye: bool) -> None:
@@ -190,15 +216,45 @@ class VirtualHardwareServer:
                     if exit_on_bye:
                         self._stop = True
             elif kind == wire.COMMAND and self._admit(addr, hello=False):
-                self._command(*fields[1:])
+                if bool(fields[4] & wire.FLAG_LOCKSTEP) != self.lockstep:
+                    self.counts["packets_malformed"] += 1
+                    self._refuse(addr, wire.REFUSE_MODE, _MODE_MISMATCH[self.lockstep])
+                elif self.lockstep:
+                    self._lockstep_command(*fields[1:])
+                else:
+                    self._command(*fields[1:])
 
-    def _command(self, seq: int, t_send: float, u: float, flags: int) -> None:
+    def _lockstep_command(self, seq: int, t_send: float, u: float, flags: int) -> None:
+        """Command ``seq`` k applied at ``k T``, answered by position k + 1 (see the class)."""
+        period = 1.0 / self.rate
+        if seq + 1 == self._seq:
+            t = seq * period
+            self._watchdog(t)
+            self._command(seq, t_send, u, flags, t)
+            self._sample(self._seq * period)
+        elif seq + 2 == self._seq:  # its answer was lost: the same answer again
+            self._send(self._last_position)
+            self.counts["positions_resent"] += 1
+        else:
+            self.counts["commands_out_of_order"] += 1
+
+    def _watchdog(self, t: float) -> None:
+        """The drive's watchdog at time ``t``: off when no command came for too long."""
+        t_off = self._last_command + self.command_timeout
+        if self._enabled and self.command_timeout > 0 and t_off < t:
+            self.stage.advance(t_off)
+            self.stage.apply(0.0)
+            self._enabled = False
+            self.counts["watchdog_trips"] += 1
+
+    def _command(self, seq: int, t_send: float, u: float, flags: int,
+                 t: float | None = None) -> None:  # fmt: skip
         if seq <= self._last_cmd_seq:
             self.counts["commands_out_of_order"] += 1
             return
         self._last_cmd_seq = seq
         self.counts["commands_received"] += 1
-        t = self.now()
+        t = self.now() if t is None else t
         enable = bool(flags & wire.FLAG_ENABLED)
         if enable and self._t_enable is None:
             self._t_enable = t
@@ -219,8 +275,11 @@ class VirtualHardwareServer:
         if self._client is None:
             return
         latency = self.faults.position_latency(tf)
-        flags = wire.FLAG_ENABLED if self._enabled else 0
+        flags = (wire.FLAG_ENABLED if self._enabled else 0) | (
+            wire.FLAG_LOCKSTEP if self.lockstep else 0
+        )
         packet = wire.encode_position(self._seq, t_sample, y, stage.u_applied, flags)
+        self._last_position = packet
         self._seq += 1
         if latency is None:
             return
@@ -248,6 +307,8 @@ class VirtualHardwareServer:
         sock = self._sock
         end = time.perf_counter() + duration if duration is not None else math.inf
         self._next_sample = self.now()
+        if self.lockstep:
+            return self._serve_lockstep(end, exit_on_bye)
         while not self._stop:
             if time.perf_counter() >= end:
                 break
@@ -265,12 +326,7 @@ class VirtualHardwareServer:
                 self._end_session()  # the client went silent (killed, unplugged)
                 self.counts["sessions_expired"] += 1
             now = self.now()
-            t_off = self._last_command + self.command_timeout
-            if self._enabled and self.command_timeout > 0 and t_off < now:
-                self.stage.advance(t_off)  # the drive's watchdog: no command for too long
-                self.stage.apply(0.0)
-                self._enabled = False
-                self.counts["watchdog_trips"] += 1
+            self._watchdog(now)
             while self._pending and self._pending[0][0] <= now:
                 self._send(heapq.heappop(self._pending)[2])
             if now >= self._next_sample:
@@ -278,6 +334,23 @@ class VirtualHardwareServer:
                 self._next_sample += period
                 if self._next_sample < now - period:  # stalled: no burst of catch-up samples
                     self._next_sample = now + period
+        return self.stats()
+
+    def _serve_lockstep(self, end: float, exit_on_bye: bool) -> dict:
+        """:meth:`serve` in lockstep: no sample clock, answers only (see the class)."""
+        self._new_session = False
+        while not self._stop and time.perf_counter() < end:
+            select.select([self._sock], [], [], min(0.1, max(end - time.perf_counter(), 0.0)))
+            self._drain(exit_on_bye)
+            if self._new_session and self._client is not None:
+                self._new_session = False
+                self._sample(0.0)  # the session's first sample: the initial state
+            elif (
+                self._client is not None
+                and time.perf_counter() - self._heard > self.session_timeout
+            ):
+                self._end_session()
+                self.counts["sessions_expired"] += 1
         return self.stats()
 
     def stats(self) -> dict:
