@@ -33,6 +33,18 @@ def test_packets_round_trip_with_fixed_sizes():
     assert math.isnan(y)  # a NaN position travels as NaN
 
 
+def test_the_lockstep_flag_and_refusal_code():
+    # an added flag bit of version 2: distinct from ENABLE, both travel together
+    assert wire.VERSION == 2
+    assert wire.FLAG_LOCKSTEP & wire.FLAG_ENABLED == 0
+    both = wire.FLAG_ENABLED | wire.FLAG_LOCKSTEP
+    assert wire.decode(wire.encode_command(5, 0.0, 1.0, both))[-1] == both
+    assert wire.decode(wire.encode_position(6, 6e-4, 1e-6, 1.0, both))[-1] == both
+    assert len({wire.REFUSE_BUSY, wire.REFUSE_VERSION, wire.REFUSE_MODE}) == 3
+    _, code, version, message = wire.decode(wire.encode_refuse(wire.REFUSE_MODE, "lockstep"))
+    assert (code, version, wire.refuse_message(message)) == (wire.REFUSE_MODE, 2, "lockstep")
+
+
 @pytest.mark.parametrize(
     ("data", "words"),
     [
