@@ -31,8 +31,9 @@ from servogantry.simulation.scenario import load_scenario
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "realtime"))
 from rt_helpers import LOOPBACK
 
-#: Reference length [s] (5 000 samples at the design rate of 10 kHz).
-DURATION = 0.5
+#: Reference length [s] (10 000 samples at the design rate of 10 kHz; past t = 0.5 s, where
+#: the rounding of k Ts grows beyond 1e-12 Ts: lockstep integrates exactly Ts all the same).
+DURATION = 1.0
 #: The supervisor out of the way: its rate limit would shape the simulator's commands.
 SUPERVISOR = "supervisor:\n  rate_max: 1.0e9\n"
 #: Bound of every wait for a packet [s] (never a timing assertion).

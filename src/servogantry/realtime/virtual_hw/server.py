@@ -228,10 +228,11 @@ class VirtualHardwareServer:
         """Command ``seq`` k applied at ``k T``, answered by position k + 1 (see the class)."""
         period = 1.0 / self.rate
         if seq + 1 == self._seq:
-            t = seq * period
+            t, t1 = seq * period, self._seq * period
             self._watchdog(t)
             self._command(seq, t_send, u, flags, t)
-            self._sample(self._seq * period)
+            self.stage.advance_period(period, t1)  # exactly one period (t1 - t is rounded)
+            self._sample(t1)
         elif seq + 2 == self._seq:  # its answer was lost: the same answer again
             self._send(self._last_position)
             self.counts["positions_resent"] += 1

@@ -22,27 +22,34 @@ announce_compilation()  # a first compilation of this module's kernels says so
 
 
 @nb.njit(cache=True)
-def advance_plant(t0, t1, x, force, ap, fp, dp, h_max, substeps, max_rate_step, work):
-    """Integrate the plant from ``t0`` to ``t1`` [s] at constant ``force`` [N].
+def integrate_span(t0, span, x, force, ap, fp, dp, h_max, substeps, max_rate_step, work):
+    """Integrate the plant over ``span`` [s] from ``t0`` at constant ``force`` [N].
 
     Equal RK4 steps of at most ``h_max`` [s] (each sub-stepped as in
     :func:`~servogantry.models.plant.plant_step_rk4`); ``x`` is updated in
     place; returns the number of right-hand-side evaluations.
     """
-    span = t1 - t0
-    if not span > 0.0:
-        return 0
     n = int(math.ceil(span / h_max - 1e-9))
     if n < 1:
         n = 1
     h = span / n
-    if n == 1 and abs(span - h_max) <= 1e-12 * h_max:
-        h = h_max  # one period: the exact step of the sampled-data engine, not t1 - t0 rounded
     evals = 0
     for i in range(n):
         evals += plant_step_rk4(t0 + i * h, h, x, force, force, ap, fp, dp, substeps,
                                 max_rate_step, work)  # fmt: skip
     return evals
+
+
+@nb.njit(cache=True)
+def advance_plant(t0, t1, x, force, ap, fp, dp, h_max, substeps, max_rate_step, work):
+    """Integrate the plant from ``t0`` to ``t1`` [s] at constant ``force`` [N]
+    (:func:`integrate_span`); returns the number of right-hand-side evaluations."""
+    span = t1 - t0
+    if not span > 0.0:
+        return 0
+    if abs(span - h_max) <= 1e-12 * h_max:
+        span = h_max  # one period: the exact step of the sampled-data engine, not t1 - t0 rounded
+    return integrate_span(t0, span, x, force, ap, fp, dp, h_max, substeps, max_rate_step, work)
 
 
 #: Default drive-side command watchdog [s].
@@ -186,6 +193,23 @@ class VirtualStage:
                 self.substeps, self.max_rate_step, self._work,
             )  # fmt: skip
             self.t = t
+
+    def advance_period(self, period: float, t: float) -> None:
+        """Integrate exactly ``period`` [s] from now, then call the stage's time ``t`` [s]
+        (lockstep: ``t - self.t`` differs from the period by the rounding of ``k T``).
+
+        Parameters
+        ----------
+        period : float
+            The span integrated [s], > 0.
+        t : float
+            The stage's time afterwards [s].
+        """
+        self.evaluations += integrate_span(
+            self.t, period, self.x, self.force, self.ap, self.fp, self.dp, self.step,
+            self.substeps, self.max_rate_step, self._work,
+        )  # fmt: skip
+        self.t = t
 
     def apply(self, u: float) -> None:
         """Hold command ``u`` [V] from now on (clipped at ``u_max``; NaN: zero).

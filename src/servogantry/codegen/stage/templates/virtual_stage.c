@@ -69,28 +69,36 @@ static void stage_reset(stage_state *s)
     s->u_applied = 0.0;
 }
 
-/* VirtualStage.advance: virtual_hw.stage.advance_plant from s->t to t1 [s] */
-static void stage_advance(stage_state *s, double t1)
+/* virtual_hw.stage.integrate_span: `span` [s] from s->t in equal RK4 steps of at most
+ * STAGE_STEP, the stage's time then t1 [s] */
+static void stage_integrate(stage_state *s, double span, double t1)
 {
-    double span, h;
+    double h;
     long n, i;
-    if (!(t1 > s->t)) {
-        return;
-    }
-    span = t1 - s->t;
     n = (long)ceil(span / STAGE_STEP - 1e-9);
     if (n < 1) {
         n = 1;
     }
     h = span / (double)n;
-    if (n == 1 && fabs(span - STAGE_STEP) <= 1e-12 * STAGE_STEP) {
-        h = STAGE_STEP;
-    }
     for (i = 0; i < n; ++i) {
         s->evaluations += plant_rk4_step(&STAGE_PLANT, stage_n_min,
                                          s->t + (double)i * h, h, s->x, s->force);
     }
     s->t = t1;
+}
+
+/* VirtualStage.advance: virtual_hw.stage.advance_plant from s->t to t1 [s] */
+static void stage_advance(stage_state *s, double t1)
+{
+    double span;
+    if (!(t1 > s->t)) {
+        return;
+    }
+    span = t1 - s->t;
+    if (fabs(span - STAGE_STEP) <= 1e-12 * STAGE_STEP) {
+        span = STAGE_STEP; /* one step: the exact step, not t1 - t0 rounded */
+    }
+    stage_integrate(s, span, t1);
 }
 
 /* VirtualStage.apply: clipped at u_max, NaN and inf give 0 */
@@ -367,10 +375,12 @@ static void lockstep_command(stage_server *s, const unsigned char *b)
     uint32_t flags = get_u32(b + 28);
     double period = 1.0 / s->rate;
     if (seq + 1u == s->core.seq) {
-        double t = (double)seq * period;
+        double t = (double)seq * period, t1 = (double)s->core.seq * period;
         core_watchdog(&s->core, t);
         core_command(&s->core, t, seq, get_f64(b + 20), flags);
-        sample_and_send(s, (double)s->core.seq * period);
+        /* exactly one period from k T (t1 - t drifts from it by the rounding of k T) */
+        stage_integrate(&s->core.stage, period, t1);
+        sample_and_send(s, t1);
     } else if (seq + 2u == s->core.seq) {
         if (sendto(s->fd, s->last_position, sizeof s->last_position, 0,
                    (const struct sockaddr *)&s->client, sizeof s->client)
