@@ -171,15 +171,15 @@ def run_lockstep(build: LockstepBuild, log: Path, backend: str = "c",
 def simulate_reference(build: LockstepBuild) -> pd.DataFrame:
     """:func:`servogantry.simulate` (a gantry's :func:`simulate_gantry`) of the build's
     scenario, controller and duration: its ``measured_position`` and ``command``."""
-    import servogantry as sg
+    from servogantry.simulation import simulate, simulate_gantry
 
     sc = build.scenario
     ctrl = sc.controller(build.controller)
     if sc.is_gantry:
         kwargs = {**sc.gantry_kwargs(), "duration": build.duration}
-        both = sg.simulate_gantry((ctrl, sc.controller(build.controller)), **kwargs)
+        both = simulate_gantry((ctrl, sc.controller(build.controller)), **kwargs)
         result = both.y if build.axis == "y" else both.x
     else:
-        result = sg.simulate(ctrl, **{**sc.simulate_kwargs(), "duration": build.duration})
+        result = simulate(ctrl, **{**sc.simulate_kwargs(), "duration": build.duration})
     return pd.DataFrame({"measured_position": np.asarray(result["measured_position"]),
                          "command": np.asarray(result["command"])})  # fmt: skip
