@@ -115,6 +115,7 @@ def realtime(
     ] = None,
     cpu: CpuOption = None,
     lock_memory: LockMemoryOption = False,
+    lockstep: Annotated[bool, typer.Option("--lockstep", help="lockstep with the stage")] = False,
     if_refused: Annotated[
         str,
         typer.Option(
@@ -126,6 +127,7 @@ def realtime(
     """Run a controller at a fixed rate against hardware, behind the safety supervisor."""
     from servogantry.controllers import controller_class
     from servogantry.realtime.hardware import HardwareError, UdpHardware, connect_udp, parse_hw_url
+    from servogantry.realtime.lockstep_hw import LockstepUdpHardware
     from servogantry.realtime.loop import (
         MAX_RATE,
         CommandChain,
@@ -216,7 +218,8 @@ def realtime(
         if log is not None:
             with write_errors("--log", log):
                 log.parent.mkdir(parents=True, exist_ok=True)
-        hardware = UdpHardware(host, port, connect_timeout=connect_timeout)
+        hardware = (LockstepUdpHardware(host, port, T, connect_timeout) if lockstep
+                    else UdpHardware(host, port, connect_timeout=connect_timeout))  # fmt: skip
         with limits(max_memory), write_errors("--log", log or ""):
             loop = RealtimeLoop(hardware, compiled, supervisor, reference, rate, log=log,
                                 spin=spin, metadata=metadata,
@@ -371,9 +374,7 @@ def virtual_hw(
             "folder)"
         ),
     ] = None,
-    lockstep: Annotated[
-        bool, typer.Option("--lockstep", help="one sample per command, no clock (see docs)")
-    ] = False,
+    lockstep: Annotated[bool, typer.Option("--lockstep", help="one sample per command")] = False,
     axis: Annotated[str | None, typer.Option(help="a gantry scenario's axis: x or y")] = None,
 ) -> None:
     """Simulate the stage in wall-clock time behind the UDP protocol (faults: Python backend)."""

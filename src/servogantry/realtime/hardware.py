@@ -249,6 +249,14 @@ def connect_udp(host: str, port: int, url: str) -> socket.socket:
     return sock
 
 
+#: Why :meth:`UdpHardware.open` refuses hardware of the other mode, by the client's lockstep.
+_MODES = {
+    False: "{} is in lockstep (it advances one sample per command): run with --lockstep",
+    True: "--lockstep: {} is not in lockstep (it samples on its own clock): start it with "
+    "`servogantry virtual-hw --lockstep`",
+}
+
+
 class UdpHardware(HardwareInterface):
     """Hardware behind the UDP protocol of :mod:`servogantry.realtime.protocol`.
 
@@ -261,6 +269,9 @@ class UdpHardware(HardwareInterface):
     connect_timeout : float
         How long :meth:`open` waits for the first position packet [s]; > 0.
     """
+
+    #: Whether this client runs in lockstep (:mod:`~servogantry.realtime.lockstep_hw`).
+    lockstep = False
 
     def __init__(self, host: str, port: int, connect_timeout: float = 3.0) -> None:
         self.host = host
@@ -295,7 +306,8 @@ class UdpHardware(HardwareInterface):
             (:func:`connect_udp`), the hardware refuses the session
             (another client holds it, or it speaks another protocol version:
             the message names both versions) or no position packet arrives
-            within ``connect_timeout``.
+            within ``connect_timeout``, or the hardware is in lockstep
+            (``protocol.FLAG_LOCKSTEP``) and this client not, or the reverse.
         """
         self._sock = connect_udp(self.host, self.port, self.url)
         deadline = time.perf_counter() + self.connect_timeout
@@ -317,6 +329,9 @@ class UdpHardware(HardwareInterface):
                 message = self.refusal
                 self.close()
                 raise HardwareError(f"{self.url} refused the session: {message}")
+        if bool(self._last.flags & wire.FLAG_LOCKSTEP) != self.lockstep:
+            self.close()
+            raise HardwareError(_MODES[self.lockstep].format(self.url))
 
     def _check_other(self, data: bytearray, n: int) -> None:
         """A datagram that is not a position packet: a refusal, another version, or junk."""
