@@ -5,7 +5,8 @@ clock: at the design rate, with the stage's RK4 step ``Ts`` and an RK4
 scenario, they reproduce ``servogantry.simulate`` (a gantry's
 ``simulate_gantry``, each axis by its own runner and stage) sample by sample
 (tolerances: the logged position 1e-9 m, the command 1e-6 V; they agree bit
-for bit here). No timing assertion: a loaded machine changes nothing but the
+for bit here); so does the Python loop, ``servogantry realtime --lockstep``.
+No timing assertion: a loaded machine changes nothing but the
 wall time. Loopback only; timeouts bound waits only.
 """
 
@@ -269,3 +270,51 @@ def test_lockstep_refuses_network_faults():
     schedule = FaultSchedule(faults=(parse_fault("loss:0.5@0"),))
     with pytest.raises(ParameterError, match="loss faults"):
         VirtualHardwareServer(VirtualStage(load_scenario("sine")), lockstep=True, faults=schedule)
+
+
+# --- the Python loop in lockstep ------------------------------------------------------------------
+
+
+def test_the_python_loop_in_lockstep_reproduces_the_simulator(built, scenarios, tmp_path):
+    import pandas as pd
+    from typer.testing import CliRunner
+
+    from servogantry.cli.main import app
+
+    build = built("pid", "sine")
+    stage = _CStage(build.stage_program, build.rate, lockstep=True)
+    log = tmp_path / "loop.parquet"
+    try:
+        result = CliRunner().invoke(app, [
+            "realtime", str(scenarios["sine"]), "--hw", "udp://{}:{}".format(*stage.address),
+            "--rate", repr(build.rate), "--duration", repr(DURATION), "--lockstep", "--log",
+            str(log), "--json",
+        ])  # fmt: skip
+    finally:
+        stage.stop()
+    assert result.exit_code == 0, result.output
+    frame = pd.read_parquet(log)
+    ref = simulate_reference(build)
+    assert len(frame) == len(ref) == round(DURATION * build.rate)
+    np.testing.assert_array_equal(frame["hw_seq"].to_numpy(), np.arange(len(ref)))
+    dy = np.max(np.abs(frame["position"].to_numpy() - ref["measured_position"].to_numpy()))
+    du = np.max(np.abs(frame["command"].to_numpy() - ref["command"].to_numpy()))
+    assert dy <= 1e-9 and du <= 1e-6, (dy, du)
+
+
+@pytest.mark.parametrize("lockstep_client", [True, False])
+def test_the_python_client_refuses_hardware_of_the_other_mode(built, lockstep_client):
+    from servogantry.realtime.hardware import HardwareError, UdpHardware
+    from servogantry.realtime.lockstep_hw import LockstepUdpHardware
+
+    build = built("pid", "sine")
+    stage = _CStage(build.stage_program, build.rate, lockstep=not lockstep_client)
+    host, port = stage.address
+    hw = LockstepUdpHardware(host, port, 1.0 / build.rate) if lockstep_client else (
+        UdpHardware(host, port))  # fmt: skip
+    try:
+        words = "is not in lockstep" if lockstep_client else "is in lockstep"
+        with pytest.raises(HardwareError, match=words):
+            hw.open()
+    finally:
+        stage.stop()
