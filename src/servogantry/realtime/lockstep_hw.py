@@ -27,9 +27,9 @@ class LockstepUdpHardware(UdpHardware):
     Parameters
     ----------
     host : str
-        Host name or address of the hardware.
+        The hardware's host and port, as for :class:`UdpHardware`.
     port : int
-        Its UDP port.
+        See ``host``.
     period : float
         The sample period ``T`` [s] of the hardware (its ``--rate``: ``1 / T``).
     connect_timeout : float
