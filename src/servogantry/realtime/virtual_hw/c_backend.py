@@ -9,7 +9,8 @@ built from): protocol version 2 as
 :class:`~servogantry.realtime.virtual_hw.VirtualHardwareServer` speaks it
 (sessions, REFUSE busy and version, zero-order hold, ENABLE, the drive's
 command watchdog, ``u_applied``), the stage advanced to absolute deadlines
-at its sample rate (``clock_nanosleep``, TIMER_ABSTIME). The CLI composes
+at its sample rate (``clock_nanosleep``, TIMER_ABSTIME), or in lockstep
+(``--lockstep``: one sample per command, no clock). The CLI composes
 the two layers (:mod:`servogantry.cli.realtime`).
 
 Differences from the Python server: no fault injection and no encoder noise
