@@ -9,8 +9,7 @@ built from): protocol version 2 as
 :class:`~servogantry.realtime.virtual_hw.VirtualHardwareServer` speaks it
 (sessions, REFUSE busy and version, zero-order hold, ENABLE, the drive's
 command watchdog, ``u_applied``), the stage advanced to absolute deadlines
-at its sample rate (``clock_nanosleep``, TIMER_ABSTIME), or in lockstep
-(``--lockstep``: one sample per command, no clock). The CLI composes
+at its sample rate (``clock_nanosleep``, TIMER_ABSTIME). The CLI composes
 the two layers (:mod:`servogantry.cli.realtime`).
 
 Differences from the Python server: no fault injection and no encoder noise
@@ -18,6 +17,9 @@ Differences from the Python server: no fault injection and no encoder noise
 sample instant ``k / rate`` of the session's clock as ``t_sample`` (the
 plant is integrated exactly to it), not the instant the server woke; a
 command is placed in the stage's time at its kernel receive time stamp.
+
+In lockstep (``run_stage(..., lockstep=True)``, ``--lockstep``) the stage has
+no sample clock: one sample per command (``protocol.FLAG_LOCKSTEP``).
 """
 
 from __future__ import annotations
