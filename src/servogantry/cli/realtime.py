@@ -131,6 +131,14 @@ def realtime(
     ] = None,
     cpu: CpuOption = None,
     lock_memory: LockMemoryOption = False,
+    lockstep: Annotated[
+        bool,
+        typer.Option(
+            "--lockstep",
+            help="advance with a virtual-hw --lockstep stage, one sample per command, whatever "
+            "the wall clock (reproduces simulate)",
+        ),
+    ] = False,
     if_refused: Annotated[
         str,
         typer.Option(
@@ -142,6 +150,7 @@ def realtime(
     """Run a controller at a fixed rate against hardware, behind the safety supervisor."""
     from servogantry.controllers import controller_class
     from servogantry.realtime.hardware import HardwareError, UdpHardware, connect_udp, parse_hw_url
+    from servogantry.realtime.lockstep_hw import LockstepUdpHardware
     from servogantry.realtime.loop import (
         MAX_RATE,
         CommandChain,
@@ -237,7 +246,8 @@ def realtime(
         if log is not None:
             with write_errors("--log", log):
                 log.parent.mkdir(parents=True, exist_ok=True)
-        hardware = UdpHardware(host, port, connect_timeout=connect_timeout)
+        hardware = (LockstepUdpHardware(host, port, T, connect_timeout) if lockstep
+                    else UdpHardware(host, port, connect_timeout=connect_timeout))  # fmt: skip
         with limits(max_memory), write_errors("--log", log or ""):
             loop = RealtimeLoop(hardware, compiled, supervisor, reference, rate, log=log,
                                 spin=spin, metadata=metadata,

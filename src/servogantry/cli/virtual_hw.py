@@ -52,7 +52,7 @@ _BACKENDS = ("python", "c")
 
 
 def _virtual_hw_c(stage, schedule, host, port, rate, out, command_timeout, session_timeout,
-                  duration, exit_on_bye) -> int:  # fmt: skip
+                  duration, exit_on_bye, lockstep=False) -> int:  # fmt: skip
     """``virtual-hw --backend c``: build the C stage, run it on a socket bound here."""
     from servogantry.codegen.build import CompilerError
     from servogantry.codegen.stage import build_stage
@@ -69,7 +69,7 @@ def _virtual_hw_c(stage, schedule, host, port, rate, out, command_timeout, sessi
     sock = c_backend.bind_socket(host, port)
     return c_backend.run_stage(program, sock, rate, command_timeout=command_timeout,
                                session_timeout=session_timeout, duration=duration,
-                               exit_on_bye=exit_on_bye)  # fmt: skip
+                               exit_on_bye=exit_on_bye, lockstep=lockstep)  # fmt: skip
 
 
 def virtual_hw(
@@ -136,6 +136,15 @@ def virtual_hw(
             "folder)"
         ),
     ] = None,
+    lockstep: Annotated[
+        bool,
+        typer.Option(
+            "--lockstep",
+            help="one sample per command: integrate a period per command and answer with the "
+            "position latched at the next sample (no clock)",
+        ),
+    ] = False,
+    axis: Annotated[str | None, typer.Option(help="a gantry scenario's axis: x or y")] = None,
 ) -> None:
     """Simulate the stage in wall-clock time behind the UDP protocol (faults: Python backend)."""
     from servogantry.realtime.faults import FaultSchedule, load_faults, parse_fault
@@ -163,15 +172,16 @@ def virtual_hw(
             faults=schedule.faults + extra, seed=seed if seed is not None else schedule.seed
         )
         sc, _ = load_supervised_scenario(scenario)
-        stage = VirtualStage(sc, step=step)
+        stage = VirtualStage(sc, step=step, axis=axis)
         if backend == "c":
             _check_timeout(command_timeout)
             raise typer.Exit(_virtual_hw_c(stage, schedule, host, port, rate, out,
                                            command_timeout, session_timeout, duration,
-                                           exit_on_bye))  # fmt: skip
+                                           exit_on_bye, lockstep))  # fmt: skip
         server = VirtualHardwareServer(stage, host=host, port=port, rate=rate, faults=schedule,
                                        command_timeout=command_timeout,
-                                       session_timeout=session_timeout)  # fmt: skip
+                                       session_timeout=session_timeout,
+                                       lockstep=lockstep)  # fmt: skip
     except ParameterError as err:
         _fail(str(err))
     bound_host, bound_port = server.address
@@ -179,7 +189,7 @@ def virtual_hw(
         signal.signal(sig, lambda *_: server.stop())
     typer.echo(
         f"virtual-hw listening on udp://{bound_host}:{bound_port} (scenario {sc.name}, "
-        f"{rate:g} Hz, faults: {schedule.describe()})"
+        f"{rate:g} Hz{', lockstep' if lockstep else ''}, faults: {schedule.describe()})"
     )
     sys.stdout.flush()
     try:

@@ -22,27 +22,34 @@ announce_compilation()  # a first compilation of this module's kernels says so
 
 
 @nb.njit(cache=True)
-def advance_plant(t0, t1, x, force, ap, fp, dp, h_max, substeps, max_rate_step, work):
-    """Integrate the plant from ``t0`` to ``t1`` [s] at constant ``force`` [N].
+def integrate_span(t0, span, x, force, ap, fp, dp, h_max, substeps, max_rate_step, work):
+    """Integrate the plant over ``span`` [s] from ``t0`` at constant ``force`` [N].
 
     Equal RK4 steps of at most ``h_max`` [s] (each sub-stepped as in
     :func:`~servogantry.models.plant.plant_step_rk4`); ``x`` is updated in
     place; returns the number of right-hand-side evaluations.
     """
-    span = t1 - t0
-    if not span > 0.0:
-        return 0
     n = int(math.ceil(span / h_max - 1e-9))
     if n < 1:
         n = 1
     h = span / n
-    if n == 1 and abs(span - h_max) <= 1e-12 * h_max:
-        h = h_max  # one period: the exact step of the sampled-data engine, not t1 - t0 rounded
     evals = 0
     for i in range(n):
         evals += plant_step_rk4(t0 + i * h, h, x, force, force, ap, fp, dp, substeps,
                                 max_rate_step, work)  # fmt: skip
     return evals
+
+
+@nb.njit(cache=True)
+def advance_plant(t0, t1, x, force, ap, fp, dp, h_max, substeps, max_rate_step, work):
+    """Integrate the plant from ``t0`` to ``t1`` [s] at constant ``force`` [N]
+    (:func:`integrate_span`); returns the number of right-hand-side evaluations."""
+    span = t1 - t0
+    if not span > 0.0:
+        return 0
+    if abs(span - h_max) <= 1e-12 * h_max:
+        span = h_max  # one period: the exact step of the sampled-data engine, not t1 - t0 rounded
+    return integrate_span(t0, span, x, force, ap, fp, dp, h_max, substeps, max_rate_step, work)
 
 
 #: Default drive-side command watchdog [s].
@@ -71,6 +78,35 @@ def _check_timeout(value: float) -> float:
     return float(value)
 
 
+def _axis_suffix(scenario: Scenario, axis: str | None) -> str:
+    """``""`` or ``"_y"``: the field suffix of ``axis`` of ``scenario`` (checked)."""
+    if axis not in (None, "x", "y"):
+        raise ParameterError(f"axis = {axis!r}: must be x or y")
+    if not scenario.is_gantry:
+        if axis == "y":
+            raise ParameterError(f"axis y: scenario {scenario.name!r} has one axis (x)")
+        return ""
+    if axis is None:
+        raise ParameterError(
+            f"scenario {scenario.name!r} has a 2-D trajectory: the virtual hardware "
+            "simulates one axis; choose it (--axis x|y)"
+        )
+    if scenario.coupling.active:
+        raise ParameterError(
+            f"scenario {scenario.name!r}: coupling xy = {scenario.coupling.xy:g}, yx = "
+            f"{scenario.coupling.yx:g} kg: one axis' stage cannot reproduce the coupled "
+            "gantry; set coupling to 0"
+        )
+    return "_y" if axis == "y" else ""
+
+
+def _path_start(scenario: Scenario, suffix: str) -> float:
+    """Where a gantry axis starts (its path at ``t = 0``) [m]; 0 on one axis."""
+    if not scenario.is_gantry:
+        return 0.0
+    return float(np.asarray(scenario.trajectory.sample(np.zeros(1)))[0, 1 if suffix else 0, 0])
+
+
 class VirtualStage:
     """The true stage of a scenario, advanced in time with the command held.
 
@@ -78,46 +114,58 @@ class VirtualStage:
     ----------
     scenario : Scenario
         A single-axis scenario: its ``axis``, ``friction``, ``disturbance``,
-        ``sensor`` (resolution, noise and seed) and ``integrator``. The
-        stage is rigid: non-rigid ``dynamics`` are refused (:func:`check_rigid`);
+        ``sensor`` (resolution, noise and seed) and ``integrator``; or one
+        axis of a gantry scenario without coupling (``axis``). The stage is
+        rigid: non-rigid ``dynamics`` are refused (:func:`check_rigid`);
         ``command_filters`` belong to the controller side (the loop runs them).
     step : float
         Longest RK4 step [s] (sub-stepped per ``scenario.integrator.as_rk4()``); > 0.
-    initial_state : (float, float, float)
-        Position [m], velocity [m/s] and bristle deflection [m] at ``t = 0``.
+    initial_state : (float, float, float), optional
+        Position [m], velocity [m/s] and bristle deflection [m] at ``t = 0``
+        (default: at rest at 0; on a gantry axis, at rest at the path's start,
+        as :func:`~servogantry.simulation.gantry.simulate_gantry` starts).
+    axis : {"x", "y"}, optional
+        The axis of a gantry scenario (required there: its ``axis_y``,
+        ``friction_y``, ``sensor_y``, ``disturbance_y`` for ``"y"``); a
+        single-axis scenario has ``"x"`` only.
     """
 
     def __init__(
         self,
         scenario: Scenario,
         step: float = 1e-4,
-        initial_state: tuple[float, float, float] = (0.0, 0.0, 0.0),
+        initial_state: tuple[float, float, float] | None = None,
+        axis: str | None = None,
     ) -> None:
-        if scenario.is_gantry:
-            raise ParameterError(
-                f"scenario {scenario.name!r} has a 2-D trajectory: the virtual hardware "
-                "simulates one axis"
-            )
+        suffix = _axis_suffix(scenario, axis)
         check_rigid(scenario)
         if not (math.isfinite(step) and step > 0):
             raise ParameterError(f"VirtualStage: step = {step!r}: must be a finite number > 0 s")
+        if initial_state is None:
+            initial_state = (_path_start(scenario, suffix), 0.0, 0.0)
         if len(initial_state) != N_STATES or not all(map(math.isfinite, initial_state)):
             raise ParameterError(
                 f"VirtualStage: initial_state = {initial_state!r}: 3 finite numbers"
             )
         self.scenario = scenario
-        self.ap = scenario.axis.to_array()
-        self.fp = scenario.friction.to_array()
-        self.dp = scenario.disturbance.to_array()
+        #: The axis simulated: ``"x"`` (also a single-axis scenario's) or ``"y"``.
+        self.axis_name = "y" if suffix else "x"
+        #: Its mechanical parameters (``Axis``), friction, sensor and disturbance.
+        self.axis = getattr(scenario, f"axis{suffix}")
+        friction = getattr(scenario, f"friction{suffix}")
+        self.sensor = getattr(scenario, f"sensor{suffix}")
+        self.ap = self.axis.to_array()
+        self.fp = friction.to_array()
+        self.dp = getattr(scenario, f"disturbance{suffix}").to_array()
         self.step = float(step)
         rk4 = scenario.integrator.as_rk4()  # the stage integrates with RK4
-        self.substeps = minimum_substeps(rk4, scenario.axis, scenario.friction, self.step)
+        self.substeps = minimum_substeps(rk4, self.axis, friction, self.step)
         self.max_rate_step = rk4.max_rate_step
         self.initial_state = tuple(float(v) for v in initial_state)
         self.evaluations = 0
         self._work = np.empty((WORK_ROWS, N_STATES))
-        self.resolution = scenario.sensor.resolution
-        self.noise_rms = scenario.sensor.noise_rms
+        self.resolution = self.sensor.resolution
+        self.noise_rms = self.sensor.noise_rms
         self.reset()
         # compile (or load from the cache) now, not when the first packet is due
         advance_plant(0.0, 0.0, self.x, 0.0, self.ap, self.fp, self.dp, self.step, self.substeps,
@@ -129,7 +177,7 @@ class VirtualStage:
         self.t = 0.0
         self.force = 0.0
         self.u_applied = 0.0
-        self._rng = np.random.default_rng(self.scenario.sensor.seed)
+        self._rng = np.random.default_rng(self.sensor.seed)
 
     def advance(self, t: float) -> None:
         """Integrate up to time ``t`` [s] (no-op if ``t`` is not later).
@@ -145,6 +193,23 @@ class VirtualStage:
                 self.substeps, self.max_rate_step, self._work,
             )  # fmt: skip
             self.t = t
+
+    def advance_period(self, period: float, t: float) -> None:
+        """Integrate exactly ``period`` [s] from now, then call the stage's time ``t`` [s]
+        (lockstep: ``t - self.t`` differs from the period by the rounding of ``k T``).
+
+        Parameters
+        ----------
+        period : float
+            The span integrated [s], > 0.
+        t : float
+            The stage's time afterwards [s].
+        """
+        self.evaluations += integrate_span(
+            self.t, period, self.x, self.force, self.ap, self.fp, self.dp, self.step,
+            self.substeps, self.max_rate_step, self._work,
+        )  # fmt: skip
+        self.t = t
 
     def apply(self, u: float) -> None:
         """Hold command ``u`` [V] from now on (clipped at ``u_max``; NaN: zero).
