@@ -22,11 +22,74 @@ from servogantry.identification.fitting.report import (
 )
 from servogantry.models.base import ParameterError
 
-__all__ = ["least_squares_fit"]
+__all__ = ["confounded", "least_squares_fit"]
 
 #: A Jacobian column (in units of one relative parameter change) below this
 #: fraction of the largest one counts as "near zero".
 JACOBIAN_TOLERANCE = 1e-6
+#: A singular value of the column-normalised Jacobian below this fraction of the
+#: largest is a direction the data do not determine.
+SINGULAR_TOLERANCE = 1e-6
+#: Parameters whose estimates correlate beyond this are confounded.
+MAX_CORRELATION = 0.99
+#: A parameter takes part in a flat direction when its share of the unit singular
+#: vector exceeds this.
+NULL_SHARE = 0.1
+
+
+def confounded(
+    J: np.ndarray, names: Sequence[str]
+) -> tuple[dict[str, set[str]], set[str], np.ndarray]:
+    """The parameters the data do not tell apart, from a Jacobian ``J`` (n x p).
+
+    The columns are normalised to unit length (the result does not depend on the
+    parameters' units); a singular value below :data:`SINGULAR_TOLERANCE` of the
+    largest is a direction the data do not determine, and every parameter with a
+    share above :data:`NULL_SHARE` of it is confounded with the others in it; a pair
+    whose estimates correlate beyond :data:`MAX_CORRELATION` is confounded too.
+
+    Returns
+    -------
+    partners : dict of str to set of str
+        Each confounded parameter's partners (empty set: alone in a flat direction).
+    flat : set of str
+        The parameters in a flat direction (their interval is unbounded).
+    correlation : array (p, p)
+        Correlation of the estimates (NaN where undetermined).
+    """
+    J = np.asarray(J, dtype=np.float64)
+    p = J.shape[1]
+    col = np.linalg.norm(J, axis=0)
+    live = np.flatnonzero(col > 0)
+    partners: dict[str, set[str]] = {}
+    flat: set[str] = {names[i] for i in range(p) if col[i] == 0}
+    for n in flat:
+        partners[n] = set()
+    corr = np.full((p, p), np.nan)
+    if live.size == 0:
+        return partners, flat, corr
+    Jn = J[:, live] / col[live]
+    _, sv, Vt = np.linalg.svd(Jn, full_matrices=False)
+    for k in np.flatnonzero(sv < SINGULAR_TOLERANCE * sv[0]):
+        members = {names[live[i]] for i in np.flatnonzero(np.abs(Vt[k]) > NULL_SHARE)}
+        flat |= members
+        for n in members:
+            partners.setdefault(n, set()).update(members - {n})
+    keep = sv >= SINGULAR_TOLERANCE * sv[0]
+    if np.any(keep):
+        # covariance up to scale of the determined part, and the correlation of all
+        # pairs (a flat direction's parameters get a huge variance and no correlation)
+        inv = (Vt[keep].T / sv[keep] ** 2) @ Vt[keep]
+        d = np.sqrt(np.maximum(np.diag(inv), 1e-300))
+        c = inv / np.outer(d, d)
+        corr[np.ix_(live, live)] = c
+        for a, b in zip(*np.nonzero(np.triu(np.abs(c) > MAX_CORRELATION, 1)), strict=True):
+            na, nb = names[live[a]], names[live[b]]
+            if na in flat or nb in flat:
+                continue
+            partners.setdefault(na, set()).add(nb)
+            partners.setdefault(nb, set()).add(na)
+    return partners, flat, corr
 
 
 def _integrated_autocorrelation(r: np.ndarray) -> float:
@@ -61,6 +124,8 @@ def least_squares_fit(
     max_nfev: int | None = None,
     x_scale: str | float = "jac",
     residual_scale: float = 1.0,
+    nonnegative: Sequence[str] = (),
+    hints: dict[str, str] | None = None,
     context: str = "",
 ) -> tuple[dict[str, Estimate], list[str], optimize.OptimizeResult]:
     """Least squares with intervals and identifiability checks.
@@ -99,8 +164,19 @@ def least_squares_fit(
         Typical size of the residuals (their unit); the search works on
         ``r / residual_scale`` so that its tolerances are relative (estimates
         and intervals do not depend on it).
+    nonnegative : sequence of str
+        Parameters that are physical only when >= 0 (mass, friction levels,
+        viscous coefficients): a negative estimate is NOT IDENTIFIED, never
+        reported as identified (bound them at 0 to enforce the sign).
+    hints : dict of str to str, optional
+        Why a partner confounds (``{"F0": "one direction only"}``), appended to
+        the note of a parameter confounded with it.
     context : str
         Prefix of the warning messages (e.g. ``"dynamic fit"``).
+
+    A parameter in a direction the data do not determine (:func:`confounded`)
+    is NOT IDENTIFIED with its partners named, and its interval is
+    ``(-inf, inf)``: the pseudo-inverse would otherwise give it a tight one.
 
     Returns
     -------
@@ -186,6 +262,9 @@ def least_squares_fit(
     estimates: dict[str, Estimate] = {}
     messages: list[str] = []
     biggest = float(np.max(rel_col)) if rel_col.size else 0.0
+    partners, flat, corr = confounded(JW, names)
+    res.correlation = corr
+    hints = hints or {}
     for i, n in enumerate(names):
         sd = math.sqrt(cov[i, i]) if cov[i, i] > 0 else math.inf
         if logs[i]:
@@ -199,9 +278,23 @@ def least_squares_fit(
         reasons = []
         if rel_col[i] <= JACOBIAN_TOLERANCE * biggest or col[i] == 0.0:
             reasons.append("its Jacobian column is near zero (the data do not depend on it)")
+        elif n in partners:
+            with_ = sorted(partners[n])
+            if with_:
+                why = "; ".join(sorted({hints[w] for w in with_ if w in hints}))
+                reasons.append(
+                    f"confounded with {', '.join(with_)}" + (f": {why}" if why else "")
+                    + ("" if n in flat else f" (|correlation| > {MAX_CORRELATION:g})")
+                )
+            else:
+                reasons.append("the data do not determine it (a flat direction)")
+        if n in flat:
+            low, high, stderr = -math.inf, math.inf, math.inf
+        if n in nonnegative and value < 0:
+            reasons.append(f"non-physical: {value:.4g} {units[n]} < 0")
         if res.active_mask[i] != 0:
             reasons.append("it ended at a bound of the search")
-        if (high - low) > abs(value):
+        if (high - low) > abs(value) and n not in flat:
             reasons.append(
                 f"its {CONFIDENCE:.0%} interval [{low:.4g}, {high:.4g}] {units[n]} is wider "
                 "than the estimate"

@@ -8,22 +8,44 @@ applies those checks.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
 
+from servogantry.models.base import ParameterError
 from servogantry.models.friction import FRICTION_MODELS, FrictionModel
 from servogantry.models.parameters import Axis
 
-__all__ = ["CONFIDENCE", "Estimate", "FitReport", "IdentifiabilityWarning"]
+__all__ = [
+    "CONFIDENCE",
+    "IDENTIFIED",
+    "NOT_IDENTIFIED",
+    "UNRELIABLE",
+    "Estimate",
+    "FitReport",
+    "IdentifiabilityWarning",
+    "UnusableFit",
+]
 
 #: Level of the reported confidence intervals.
 CONFIDENCE = 0.95
+#: The statuses of an estimate: determined by the data; not determined (a flat or
+#: confounded direction, a bound, an interval wider than the value, a non-physical sign);
+#: determined by each part of the data but differently (the split check).
+IDENTIFIED = "identified"
+NOT_IDENTIFIED = "NOT IDENTIFIED"
+UNRELIABLE = "UNRELIABLE"
+STATUSES = (IDENTIFIED, NOT_IDENTIFIED, UNRELIABLE)
 
 
 class IdentifiabilityWarning(UserWarning):
     """A parameter the data do not determine (named in the message)."""
+
+
+class UnusableFit(ParameterError):
+    """A record a fit can make nothing of (no usable phases, too few moving samples, a
+    presliding record beyond break-away); the message says why, with the numbers."""
 
 
 @dataclass(frozen=True)
@@ -49,6 +71,10 @@ class Estimate:
     nuisance : bool
         A parameter fitted only to absorb an effect (offset, Coulomb term of
         the plant fit); not checked for identifiability.
+    status : str
+        ``"identified"``, ``"NOT IDENTIFIED"`` or ``"UNRELIABLE"`` (default:
+        from ``identified``); any status but ``"identified"`` sets
+        ``identified`` to False.
     """
 
     name: str
@@ -60,6 +86,27 @@ class Estimate:
     identified: bool = True
     note: str = ""
     nuisance: bool = False
+    status: str = ""
+
+    def __post_init__(self) -> None:
+        status = self.status or (IDENTIFIED if self.identified else NOT_IDENTIFIED)
+        if status not in STATUSES:
+            raise ValueError(f"Estimate.status = {status!r}: one of {', '.join(STATUSES)}")
+        object.__setattr__(self, "status", status)
+        object.__setattr__(self, "identified", bool(self.identified) and status == IDENTIFIED)
+
+    def flagged(self, status: str, note: str, *, unbounded: bool = False) -> Estimate:
+        """This estimate with ``status`` and ``note`` appended (a NOT IDENTIFIED status
+        wins over UNRELIABLE); ``unbounded`` drops the interval (``-inf, inf``)."""
+        if self.status == NOT_IDENTIFIED:
+            status = NOT_IDENTIFIED
+        notes = "; ".join(n for n in (self.note, note) if n)
+        low, high, stderr = (
+            (-math.inf, math.inf, math.inf) if unbounded else (self.low, self.high, self.stderr)
+        )
+        return replace(
+            self, status=status, identified=False, note=notes, low=low, high=high, stderr=stderr
+        )
 
     @property
     def relative_halfwidth(self) -> float:
@@ -75,6 +122,7 @@ class Estimate:
             "high": float(self.high),
             "unit": self.unit,
             "identified": bool(self.identified),
+            "status": self.status,
         }
         if self.note:
             out["note"] = self.note
@@ -122,6 +170,13 @@ class FitReport:
     provenance : dict or None
         The record's files, checksums and conversions
         (:func:`servogantry.records.read_record`), written to the parameter file.
+    problems : list of str
+        Why the fit is not usable (no usable phases, diverged, non-physical,
+        a refused record); empty when it is. No parameter file is written
+        from a report with problems.
+    details : dict
+        Facts of the fit for the record (filter cut-off, noise level, split
+        checks), written under ``identification``.
     """
 
     experiment: str
@@ -139,6 +194,18 @@ class FitReport:
     source: str
     curves: dict[str, np.ndarray] = field(default_factory=dict)
     provenance: dict[str, Any] | None = None
+    problems: list[str] = field(default_factory=list)
+    details: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def usable(self) -> bool:
+        """True when the fit converged and nothing makes it unusable (``problems`` empty)."""
+        return not self.problems
+
+    @property
+    def complete(self) -> bool:
+        """True when usable and every non-nuisance parameter is identified."""
+        return self.usable and not self.flagged()
 
     def __getitem__(self, name: str) -> Estimate:
         return self.estimates[name]
@@ -154,10 +221,27 @@ class FitReport:
         if not self.friction_fields:
             return None
         fields = dict(self.friction_fields)
-        return FRICTION_MODELS[fields.pop("model")](**fields)
+        cls = FRICTION_MODELS[fields.pop("model")]
+        # terms the installed model does not have (offset, the v < 0 levels) stay in the
+        # parameter file's friction mapping only
+        return cls(**{k: v for k, v in fields.items() if k in cls.model_fields})
 
     def not_identified(self) -> list[str]:
-        """Names of the non-nuisance parameters flagged poorly identifiable."""
+        """Names of the non-nuisance parameters flagged NOT IDENTIFIED."""
+        return [
+            e.name
+            for e in self.estimates.values()
+            if e.status == NOT_IDENTIFIED and not e.nuisance
+        ]
+
+    def unreliable(self) -> list[str]:
+        """Names of the non-nuisance parameters flagged UNRELIABLE (the split check)."""
+        return [
+            e.name for e in self.estimates.values() if e.status == UNRELIABLE and not e.nuisance
+        ]
+
+    def flagged(self) -> list[str]:
+        """Names of the non-nuisance parameters not identified, for any reason."""
         return [e.name for e in self.estimates.values() if not e.identified and not e.nuisance]
 
     def record(self) -> dict[str, Any]:
@@ -167,11 +251,15 @@ class FitReport:
             "estimates": {k: e.record() for k, e in self.estimates.items()},
             "assumed": {k: float(v) for k, v in self.assumed.items()},
             "not_identified": self.not_identified(),
+            "unreliable": self.unreliable(),
+            "usable": self.usable,
+            "problems": list(self.problems),
             "warnings": list(self.warnings),
             "residual_rms": float(self.residual_rms),
             "residual_unit": self.residual_unit,
             "n_used": int(self.n_used),
             "converged": bool(self.success),
+            **({"details": dict(self.details)} if self.details else {}),
             **({"record": self.provenance} if self.provenance else {}),
         }
 
@@ -179,9 +267,10 @@ class FitReport:
         """Plain-text table of the estimates and warnings."""
         lines = [f"{self.experiment} fit of {self.source} ({self.n_used} residuals)"]
         for e in self.estimates.values():
-            flag = "" if e.identified or e.nuisance else "  NOT IDENTIFIED"
+            flag = "" if e.identified or e.nuisance else f"  {e.status}"
             lines.append(
                 f"  {e.name:8s} = {e.value:.6g} {e.unit}  95% [{e.low:.6g}, {e.high:.6g}]{flag}"
             )
         lines += [f"  warning: {w}" for w in self.warnings]
+        lines += [f"  NOT USABLE: {p}" for p in self.problems]
         return "\n".join(lines)
