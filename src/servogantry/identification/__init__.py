@@ -9,7 +9,10 @@ experiment   excitation                    identifies                fit
 plant        multisine, low-gain PD loop   M, C, K (b, a1, a2)       :func:`fit_plant`
 static       constant-velocity plateaus    Fc, Fs, vs, viscous       :func:`fit_static`
 dynamic      presliding force steps        beta0 (= sigma0), beta1   :func:`fit_dynamic`
+inverse      any motion (sweeps, loops)    M, F0, friction curve     :func:`fit_inverse_dynamics`
 ============ ============================= ========================= =================
+
+:func:`refine_output_error` refines a friction fit by simulating the record.
 
 Every estimate comes with a 95 % interval; parameters the data do not
 determine raise :class:`IdentifiabilityWarning` and are marked not
@@ -59,12 +62,15 @@ if TYPE_CHECKING:  # the exports: read by type checkers and the docs, imported o
         Estimate,
         FitReport,
         IdentifiabilityWarning,
+        UnusableFitError,
         fit_dynamic,
+        fit_inverse_dynamics,
         fit_plant,
         fit_static,
         least_squares_fit,
         parameter_file,
         read_parameter_file,
+        refine_output_error,
         steady_state_levels,
         write_parameter_file,
     )
@@ -94,9 +100,11 @@ __all__ = [
     "Multisine",
     "PlantExperiment",
     "StaticExperiment",
+    "UnusableFitError",
     "ValidationResult",
     "VelocitySweep",
     "fit_dynamic",
+    "fit_inverse_dynamics",
     "fit_percent",
     "fit_plant",
     "fit_static",
@@ -106,6 +114,7 @@ __all__ = [
     "plot_fit",
     "plot_validation",
     "read_parameter_file",
+    "refine_output_error",
     "run_dynamic_experiment",
     "run_experiment",
     "run_plant_experiment",

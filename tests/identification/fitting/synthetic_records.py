@@ -94,6 +94,7 @@ def closed_loop_traverses(
     T = phase * len(plan)
     t = np.arange(0.0, T, Ts)
     knots = np.arange(len(plan) + 1) * phase
+
     # reference velocity: smooth steps between the levels (0.05 s ramps)
     def vref(tt):
         k = np.clip(np.searchsorted(knots, tt, side="right") - 1, 0, len(plan) - 1)

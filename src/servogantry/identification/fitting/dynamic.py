@@ -7,10 +7,15 @@ import warnings
 
 import numpy as np
 
-from servogantry.identification.data import ExperimentData
+from servogantry.identification.data import MAX_PRESLIDING_SPAN, ExperimentData
 from servogantry.identification.experiments.virtual import simulate_open_loop
 from servogantry.identification.fitting.least_squares import _best_fit, least_squares_fit
-from servogantry.identification.fitting.report import Estimate, FitReport, IdentifiabilityWarning
+from servogantry.identification.fitting.report import (
+    Estimate,
+    FitReport,
+    IdentifiabilityWarning,
+    UnusableFitError,
+)
 from servogantry.identification.fitting.signals import _check_experiment, _check_signals
 from servogantry.identification.fitting.static import steady_state_levels
 from servogantry.models.friction import FrictionModel, LuGre
@@ -24,6 +29,37 @@ __all__ = ["fit_dynamic"]
 MIN_PRESLIDING_RESOLUTION = 10.0
 #: ... and the LuGre model to explain this fraction of the position variance.
 MIN_EXPLAINED = 0.9
+
+
+#: A presliding record moves at most this many bristle lengths ``Fs / sigma0``.
+PRESLIDING_SPAN_FACTOR = 20.0
+
+
+def _refuse_beyond_presliding(F, y, friction, static, context) -> None:
+    """Refuse a record that slides (:class:`UnusableFitError`), given a friction to judge by."""
+    if friction is None:
+        return
+    Fs = max(static["Fs"], static["Fc"])
+    peak = float(np.max(np.abs(F)))
+    if peak > Fs:
+        raise UnusableFitError(
+            f"{context}: the force reaches {peak:.4g} N, beyond the break-away level Fs = "
+            f"{Fs:.4g} N of the friction given: the stage slides, and presliding parameters "
+            "fitted to it mean nothing; record force steps below Fs (docs/identification.md)"
+        )
+    if friction.is_dynamic:
+        p = friction.to_array()
+        span = PRESLIDING_SPAN_FACTOR * Fs / p[1]
+        what = f"{PRESLIDING_SPAN_FACTOR:g} bristle lengths Fs / sigma0"
+    else:
+        span = MAX_PRESLIDING_SPAN
+        what = "the presliding range of a record"
+    travel = float(np.ptp(y))
+    if travel > span:
+        raise UnusableFitError(
+            f"{context}: the position moves {travel:.4g} m, beyond {what} ({span:.4g} m): "
+            "the record leaves presliding; fit it with the static or inverse fit"
+        )
 
 
 def fit_dynamic(
@@ -75,6 +111,14 @@ def fit_dynamic(
     -------
     FitReport
         Estimates ``beta0, beta1`` (and ``sigma0`` tied to beta0).
+
+    Raises
+    ------
+    UnusableFitError
+        With a ``friction`` given: a force beyond its break-away level ``Fs``
+        (steady-state level; the stage slides, beta0 means nothing), or a motion
+        beyond the presliding range (``PRESLIDING_SPAN_FACTOR Fs / sigma0`` of a
+        dynamic model, else 1 mm); the message gives the numbers.
     """
     axis = axis or Axis()
     context = "dynamic fit"
@@ -86,6 +130,7 @@ def fit_dynamic(
     command = data.force / kfku if data.force is not None else data.command
     y = data.position
     F = kfku * command
+    _refuse_beyond_presliding(F, y, friction, static, context)
     # starting points: beta0 from the quasi-static compliance of the biggest step, beta1 for
     # damping ratios from 0.05 to 5 of the presliding mode sqrt(beta0 / M); the best of
     # those and the given guess start the search

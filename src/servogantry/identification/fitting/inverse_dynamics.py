@@ -38,7 +38,7 @@ from servogantry.identification.fitting.report import (
     Estimate,
     FitReport,
     IdentifiabilityWarning,
-    UnusableFit,
+    UnusableFitError,
 )
 from servogantry.identification.fitting.signals import _check_signals, _force
 from servogantry.lazy import lazy_module
@@ -85,12 +85,12 @@ class InverseSignals:
 def _check_options(Ts, mass, model, cutoff_hz, decimate, window, min_speed, context):
     if model not in MODELS:
         raise ParameterError(f"{context}: model = {model!r}: one of {', '.join(MODELS)}")
-    if mass is not None and not (isinstance(mass, int | float) and math.isfinite(mass) and mass > 0):
+    if mass is not None and not (
+        isinstance(mass, int | float) and math.isfinite(mass) and mass > 0
+    ):
         raise ParameterError(f"{context}: mass = {mass!r}: a number > 0 kg, or None to fit it")
     nyq = 0.5 / Ts
-    if cutoff_hz is not None and not (
-        isinstance(cutoff_hz, int | float) and 0 < cutoff_hz < nyq
-    ):
+    if cutoff_hz is not None and not (isinstance(cutoff_hz, int | float) and 0 < cutoff_hz < nyq):
         raise ParameterError(
             f"{context}: cutoff_hz = {cutoff_hz!r}: between 0 and the Nyquist frequency "
             f"{nyq:g} Hz (exclusive), or None to choose it from the record"
@@ -124,7 +124,7 @@ def _auto_cutoff(x: np.ndarray, Ts: float) -> float:
     x = signal.detrend(x)
     f, P = signal.welch(x, fs=1.0 / Ts, nperseg=min(n, 4096))
     floor = float(np.median(P[f > 0.5 * nyq])) if np.any(f > 0.5 * nyq) else 0.0
-    above = f[(P > 100.0 * floor) & (f > 0)] if floor > 0 else f[f > 0]
+    above = f[(100.0 * floor < P) & (f > 0)] if floor > 0 else f[f > 0]
     fc = 2.0 * float(above.max()) if above.size else 0.1 * nyq
     lo = min(20.0 / (n * Ts), 0.05 * nyq)
     return float(min(max(fc, lo), 0.25 * nyq))
@@ -177,7 +177,7 @@ def inverse_signals(
     n = y.size
     edge = int(math.ceil(1.0 / (fc * Ts)))
     if n <= 2 * edge + 20:
-        raise UnusableFit(
+        raise UnusableFitError(
             f"{context}: {n} samples are too few for the cut-off {fc:.3g} Hz (the filter's "
             f"edges take {edge} samples at each end); a longer record or a higher cutoff_hz"
         )
@@ -278,7 +278,7 @@ def _fit(names, sig, rhs, start, *, hints, context, loss, quiet=False):
     fixed_vs = start.get("vs") if "vs" not in names else None
 
     def residuals(p):
-        vs = p["vs"] if "vs" in p else (fixed_vs or 1.0)
+        vs = p.get("vs", fixed_vs or 1.0)
         theta = np.array([p[n] for n in lin])
         return _design(lin, sig.v, sig.a, vs) @ theta - rhs
 
@@ -296,6 +296,7 @@ def _fit(names, sig, rhs, start, *, hints, context, loss, quiet=False):
         correlated=True,
         residual_scale=scale,
         nonnegative=NONNEGATIVE,
+        signed=("F0",),
         hints=hints,
         context=context,
     )
@@ -322,7 +323,7 @@ def fit_inverse_dynamics(
     split: bool = True,
     loss: str = "linear",
 ) -> FitReport:
-    """Fit mass, offset and friction curve to any motion by inverse dynamics.
+    """Fit mass, offset and friction curve by inverse dynamics.
 
     ``F - K y = M a + f(v) + F0`` (module docstring) on the zero-phase
     low-passed, centrally differentiated and decimated record
@@ -379,7 +380,7 @@ def fit_inverse_dynamics(
 
     Raises
     ------
-    UnusableFit
+    UnusableFitError
         Too few moving samples to fit.
     """
     context = "inverse-dynamics fit"
@@ -401,7 +402,7 @@ def fit_inverse_dynamics(
     n_pos, n_neg = int(np.sum(sig.v > 0)), int(np.sum(sig.v < 0))
     need = MIN_SAMPLES_PER_PARAMETER * len(names)
     if sig.v.size < need:
-        raise UnusableFit(
+        raise UnusableFitError(
             f"{context}: {sig.v.size} usable moving samples (faster than {sig.min_speed:.3g} m/s, "
             f"away from reversals, decimated by {sig.decimate}); {need} needed for "
             f"{len(names)} parameters: record more motion, or lower min_speed / decimate"

@@ -126,6 +126,7 @@ def least_squares_fit(
     residual_scale: float = 1.0,
     nonnegative: Sequence[str] = (),
     hints: dict[str, str] | None = None,
+    signed: Sequence[str] = (),
     context: str = "",
 ) -> tuple[dict[str, Estimate], list[str], optimize.OptimizeResult]:
     """Least squares with intervals and identifiability checks.
@@ -171,6 +172,9 @@ def least_squares_fit(
     hints : dict of str to str, optional
         Why a partner confounds (``{"F0": "one direction only"}``), appended to
         the note of a parameter confounded with it.
+    signed : sequence of str
+        Parameters whose true value may well be 0 (an offset): not flagged for an
+        interval wider than the estimate, only for the other reasons.
     context : str
         Prefix of the warning messages (e.g. ``"dynamic fit"``).
 
@@ -283,7 +287,8 @@ def least_squares_fit(
             if with_:
                 why = "; ".join(sorted({hints[w] for w in with_ if w in hints}))
                 reasons.append(
-                    f"confounded with {', '.join(with_)}" + (f": {why}" if why else "")
+                    f"confounded with {', '.join(with_)}"
+                    + (f": {why}" if why else "")
                     + ("" if n in flat else f" (|correlation| > {MAX_CORRELATION:g})")
                 )
             else:
@@ -294,7 +299,7 @@ def least_squares_fit(
             reasons.append(f"non-physical: {value:.4g} {units[n]} < 0")
         if res.active_mask[i] != 0:
             reasons.append("it ended at a bound of the search")
-        if (high - low) > abs(value) and n not in flat:
+        if (high - low) > abs(value) and n not in flat and n not in signed:
             reasons.append(
                 f"its {CONFIDENCE:.0%} interval [{low:.4g}, {high:.4g}] {units[n]} is wider "
                 "than the estimate"

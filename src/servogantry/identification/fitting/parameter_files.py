@@ -10,9 +10,10 @@ import numpy as np
 import yaml
 
 from servogantry.identification.fitting.report import FitReport
-from servogantry.models.friction import LuGre
+from servogantry.models.base import ParameterError
+from servogantry.models.friction import FRICTION_MODELS, LuGre
 
-__all__ = ["parameter_file", "read_parameter_file", "write_parameter_file"]
+__all__ = ["EXTRA_FRICTION_TERMS", "parameter_file", "read_parameter_file", "write_parameter_file"]
 
 
 def _plain(obj: Any) -> Any:
@@ -49,6 +50,29 @@ def read_parameter_file(path: str | Path) -> dict:
     return read_yaml_mapping(Path(path), "parameter file")
 
 
+#: Friction terms a fit may write beyond a model's classic fields: the constant
+#: offset [N] and the levels for v < 0 [N, N, N s/m] (None or absent: symmetric).
+EXTRA_FRICTION_TERMS = ("F0", "Fc_neg", "Fs_neg", "sigma2_neg")
+
+
+def _installed(fields: dict[str, Any]) -> tuple[dict[str, Any], dict[str, Any]]:
+    """``(written, held back)``: the fields the installed model class has, and the others.
+
+    A term the installed friction model does not carry yet (``F0`` and the v < 0
+    levels, :data:`EXTRA_FRICTION_TERMS`) stays in the ``identification`` section
+    (``friction_terms``) so that ``run --params`` still reads the file; once the
+    model has the field, it is written in ``friction``.
+    """
+    cls = FRICTION_MODELS.get(fields.get("model"))
+    if cls is None:
+        return dict(fields), {}
+    known = set(cls.model_fields) | {"model"}
+    return (
+        {k: v for k, v in fields.items() if k in known},
+        {k: v for k, v in fields.items() if k not in known},
+    )
+
+
 def parameter_file(reports: Sequence[FitReport], base: dict | None = None) -> dict:
     """Merge fit results into a parameter file (``run --params``).
 
@@ -56,8 +80,13 @@ def parameter_file(reports: Sequence[FitReport], base: dict | None = None) -> di
     is merged field by field, another model replaces it; except that a
     static (Stribeck) result applied to a base LuGre friction updates the
     LuGre's steady-state fields (``Fc, Fs`` rescaled by ``sigma0/beta0``,
-    ``vs``, ``sigma2``) and keeps its dynamic ones. Each report's record
-    goes under ``identification.<experiment>``.
+    ``vs``, ``sigma2``) and keeps its dynamic ones, and that the plant fit's
+    Coulomb term and offset (a ``coulomb_viscous`` friction with ``F0``) only
+    fill a file without friction (an existing friction keeps its model; its
+    offset is updated). Each report's record goes under
+    ``identification.<experiment>``, with every fitted friction term under
+    ``friction_terms`` (the friction section holds those the installed model
+    class has: :data:`EXTRA_FRICTION_TERMS` once the models carry them).
 
     Parameters
     ----------
@@ -70,30 +99,50 @@ def parameter_file(reports: Sequence[FitReport], base: dict | None = None) -> di
     -------
     dict
         Keys ``axis``, ``friction`` (when fitted) and ``identification``.
+
+    Raises
+    ------
+    ParameterError
+        A report that is not usable (``report.problems``): no file is made of it.
     """
     doc: dict[str, Any] = {k: v for k, v in (base or {}).items()}
     ident = dict(doc.get("identification") or {})
     for rep in reports:
+        if not rep.usable:
+            raise ParameterError(
+                f"{rep.experiment} fit of {rep.source} is not usable: {'; '.join(rep.problems)}"
+            )
         if rep.axis_fields:
             doc["axis"] = {**(doc.get("axis") or {}), **rep.axis_fields}
         new = rep.friction_fields
+        record = rep.record()
         if new:
+            record["friction_terms"] = dict(new)
             old = doc.get("friction") or {}
-            if new["model"] == "stribeck" and old.get("model") == "lugre":
-                lug = LuGre(**{k: v for k, v in old.items() if k != "model"})
+            if rep.experiment == "plant" and old:
+                keep = dict(old)
+                if "F0" in new:
+                    keep["F0"] = new["F0"]
+                doc["friction"] = keep
+            elif new["model"] == "stribeck" and old.get("model") == "lugre":
+                lug = LuGre(**{k: v for k, v in old.items() if k in LuGre.model_fields})
                 ratio = lug.sigma0 / lug.beta0
-                doc["friction"] = {
-                    **old,
-                    "Fc": new["Fc"] * ratio,
-                    "Fs": new["Fs"] * ratio,
-                    "vs": new["vs"],
-                    "sigma2": new["sigma2"],
-                }
+                merged = {**old, "vs": new["vs"], "sigma2": new["sigma2"]}
+                for k in ("Fc", "Fs", "Fc_neg", "Fs_neg"):
+                    if k in new:
+                        merged[k] = new[k] * ratio
+                for k in ("F0", "sigma2_neg"):
+                    if k in new:
+                        merged[k] = new[k]
+                doc["friction"] = merged
             elif old.get("model") == new["model"]:
                 doc["friction"] = {**old, **new}
             else:
                 doc["friction"] = dict(new)
-        ident[rep.experiment] = rep.record()
+            doc["friction"], held = _installed(doc["friction"])
+            if held:
+                record["friction_held_back"] = sorted(held)
+        ident[rep.experiment] = record
     doc["identification"] = ident
     return _plain(doc)
 

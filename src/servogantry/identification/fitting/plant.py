@@ -190,7 +190,14 @@ def fit_plant(
         assumed=assumed,
         warnings=msgs + warn_msgs,
         axis_fields=axis_fields,
-        friction_fields=None,
+        # the Coulomb term and offset of eq. (1)'s regression: C already holds the viscous
+        # term, so the friction's sigma2 is 0
+        friction_fields={
+            "model": "coulomb_viscous",
+            "Fc": max(est["Fc"].value, 1e-9),
+            "sigma2": 0.0,
+            "F0": est["F0"].value,
+        },
         residual_rms=float(np.sqrt(np.mean((fitted - rhs) ** 2))),
         residual_unit="N",
         n_used=int(ok.sum()),

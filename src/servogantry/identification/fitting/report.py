@@ -25,7 +25,7 @@ __all__ = [
     "Estimate",
     "FitReport",
     "IdentifiabilityWarning",
-    "UnusableFit",
+    "UnusableFitError",
 ]
 
 #: Level of the reported confidence intervals.
@@ -43,9 +43,12 @@ class IdentifiabilityWarning(UserWarning):
     """A parameter the data do not determine (named in the message)."""
 
 
-class UnusableFit(ParameterError):
-    """A record a fit can make nothing of (no usable phases, too few moving samples, a
-    presliding record beyond break-away); the message says why, with the numbers."""
+class UnusableFitError(ParameterError):
+    """A record a fit can make nothing of; the message says why.
+
+    No usable phases, too few moving samples, a presliding record beyond
+    break-away: the message gives the numbers.
+    """
 
 
 @dataclass(frozen=True)
@@ -229,9 +232,7 @@ class FitReport:
     def not_identified(self) -> list[str]:
         """Names of the non-nuisance parameters flagged NOT IDENTIFIED."""
         return [
-            e.name
-            for e in self.estimates.values()
-            if e.status == NOT_IDENTIFIED and not e.nuisance
+            e.name for e in self.estimates.values() if e.status == NOT_IDENTIFIED and not e.nuisance
         ]
 
     def unreliable(self) -> list[str]:

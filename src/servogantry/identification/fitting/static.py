@@ -7,8 +7,10 @@ import math
 import warnings
 
 import numpy as np
+from scipy import ndimage
 
 from servogantry.identification.data import ExperimentData
+from servogantry.identification.fitting.inverse_dynamics import _physical_problems
 from servogantry.identification.fitting.least_squares import (
     _best_fit,
     _integrated_autocorrelation,
@@ -19,6 +21,7 @@ from servogantry.identification.fitting.report import (
     Estimate,
     FitReport,
     IdentifiabilityWarning,
+    UnusableFitError,
 )
 from servogantry.identification.fitting.signals import (
     _check_experiment,
@@ -27,7 +30,7 @@ from servogantry.identification.fitting.signals import (
     _force,
     _gaussian_kernels,
 )
-from servogantry.models.base import ParameterError
+from servogantry.identification.fitting.starts import resolve_start
 from servogantry.models.friction import FrictionModel
 from servogantry.models.parameters import Axis
 
@@ -63,7 +66,15 @@ def _plateaus(
     tolerance: float,
     min_samples: int,
 ) -> list[np.ndarray]:
-    """Index arrays of the usable part of each constant-velocity plateau."""
+    """Index arrays of the usable part of every constant-velocity phase.
+
+    The record is cut at each velocity reversal; within a traverse, every run of
+    samples whose velocity stays within ``tolerance`` of itself over a window of
+    ``min_samples / 4`` samples is a phase (several speeds per traverse are several
+    phases). Of each phase, ``settle_time`` after its start and the travel up to
+    ``settle_distance`` after the traverse's reversal are left out, and so are the
+    last samples the smoothing of the next transition reaches.
+    """
     Ts = data.Ts
     y = data.position
     _, h1, _, _ = _gaussian_kernels(smoothing, Ts)
@@ -72,29 +83,33 @@ def _plateaus(
     flips = np.flatnonzero(np.diff(sgn) != 0) + 1
     bounds = np.r_[0, flips, y.size]
     n_settle = int(math.ceil(settle_time / Ts))
+    n_tail = int(4 * smoothing / Ts)
+    width = max(min_samples // 4, 3)
     out = []
     for a, b in itertools.pairwise(bounds):
-        seg = np.arange(a, b)
-        if seg.size < min_samples:
+        if b - a < min_samples:
             continue
-        mid = seg[seg.size // 4 : max(seg.size // 4 + 1, 3 * seg.size // 4)]
-        vm = float(np.median(v[mid]))
-        if vm == 0.0:
-            continue
-        near = np.abs(v[seg] - vm) <= tolerance * abs(vm)
-        # the longest run of near-constant velocity
+        vseg = v[a:b]
+        spread = ndimage.maximum_filter1d(vseg, width) - ndimage.minimum_filter1d(vseg, width)
+        near = (spread <= tolerance * np.abs(vseg)) & (vseg != 0.0)
         edges = np.flatnonzero(np.diff(np.r_[0, near.astype(int), 0]))
-        if edges.size == 0:
-            continue
-        runs = edges.reshape(-1, 2)
-        i0, i1 = runs[np.argmax(runs[:, 1] - runs[:, 0])]
-        run = seg[i0:i1]
-        travelled = np.abs(y[run] - y[a])
-        keep = run[(travelled >= settle_distance) & (run >= run[0] + n_settle)]
-        # stop before the smoothing of the next transition reaches in
-        keep = keep[keep < run[-1] - int(4 * smoothing / Ts)] if keep.size else keep
-        if keep.size >= min_samples:
-            out.append(keep)
+        travelled = np.abs(y[a:b] - y[a])
+        for i0, i1 in edges.reshape(-1, 2):
+            run = np.arange(a + i0, a + i1)
+            if run.size < min_samples:
+                continue
+            # the phase's level: within tolerance of the median of its middle half
+            mid = run[run.size // 4 : max(run.size // 4 + 1, 3 * run.size // 4)]
+            vm = float(np.median(v[mid]))
+            sub = np.flatnonzero(np.diff(np.r_[0, (np.abs(v[run] - vm) <= tolerance * abs(vm))
+                                               .astype(int), 0]))  # fmt: skip
+            j0, j1 = max(sub.reshape(-1, 2), key=lambda r: r[1] - r[0])
+            run = run[j0:j1]
+            keep = run[(travelled[run - a] >= settle_distance) & (run >= run[0] + n_settle)]
+            # stop before the smoothing of the next transition reaches in
+            keep = keep[keep < run[-1] - n_tail] if keep.size else keep
+            if keep.size >= min_samples:
+                out.append(keep)
     return out
 
 
@@ -133,11 +148,14 @@ def fit_static(
     tolerance: float = 0.1,
     min_samples: int = 200,
     loss: str = "soft_l1",
+    start: object = "inverse",
 ) -> FitReport:
     """Fit the Stribeck curve (Fc, Fs, vs) and viscous coefficient.
 
-    Each plateau between two velocity reversals is trimmed to its part of
-    near-constant velocity (within ``tolerance`` of its median), after
+    Every constant-velocity phase of the record (several per traverse, both
+    directions: the record is cut at reversals and at every change of the
+    velocity level) is trimmed to its part of near-constant velocity (within
+    ``tolerance`` of its median), after
     ``settle_distance`` of travel (the bristles reach the steady state
     ``z_ss`` of docs/theory.md section 2 over a few ``Fs / sigma0``) and
     ``settle_time``. On those samples ``F - M y'' = F_j + K y`` is fitted,
@@ -177,6 +195,17 @@ def fit_static(
         Fewest samples for a usable plateau; >= 2.
     loss : str
         Robust loss for the curve fit (default ``"soft_l1"``).
+    start : "inverse", parameter file, mapping, FitReport or None
+        A further start of the curve fit (:func:`.resolve_start`); default the
+        inverse-dynamics fit of the same record (the mass of ``axis``). The curve
+        fit runs from the grid start, this start and ``initial``; the lowest cost
+        wins.
+
+    Raises
+    ------
+    UnusableFitError
+        Fewer than 5 usable constant-velocity phases (the message gives the
+        count and the settle rules).
 
     Returns
     -------
@@ -192,7 +221,7 @@ def fit_static(
         data, smoothing, settle_distance, settle_time, tolerance, max(int(min_samples), 2)
     )
     if len(plateaus) < 5:
-        raise ParameterError(
+        raise UnusableFitError(
             f"{context}: {len(plateaus)} usable constant-velocity plateaus found (5 or more "
             "needed: the curve has 5 parameters); record longer plateaus at more speeds, or "
             "lower settle_distance / min_samples"
@@ -260,6 +289,14 @@ def fit_static(
     starts = [_stribeck_grid_start(v_j, F_j, weights)]
     if x0 is not None:
         starts.append(x0)
+    guess = resolve_start(start, data, axis, "static fit: start")
+    if guess:
+        s0 = dict(starts[0])
+        s0.update({k: guess[k] for k in ("Fc", "Fs", "vs", "viscous", "F0") if k in guess})
+        for k in ("Fc", "Fs", "vs"):
+            if not s0[k] > 0:
+                s0[k] = starts[0][k]
+        starts.append(s0)
     est, warn_msgs, res = _best_fit(
         starts,
         lambda start: least_squares_fit(
@@ -268,6 +305,8 @@ def fit_static(
             units=units,
             positive=("Fc", "Fs", "vs"),
             nuisance=("F0",),
+            nonnegative=("viscous",),
+            hints={"F0": "one direction only"} if min(n_pos, n_neg) == 0 else None,
             bounds={"vs": (1e-3 * speed.min(), 1e3 * speed.max())},
             loss=loss,
             f_scale=3.0,
@@ -330,7 +369,11 @@ def fit_static(
         "Fs": max(p["Fs"], p["Fc"]),
         "vs": p["vs"],
         "sigma2": max(s2, 0.0),
+        "F0": p["F0"],
     }
+    problems = _physical_problems(est, context)
+    if not res.success:
+        problems.append(f"{context}: the curve fit did not converge: {res.message}")
     vv = np.geomspace(speed.min() / 3, speed.max() * 1.5, 200)
     vv = np.r_[-vv[::-1], vv]
     return FitReport(
@@ -359,4 +402,6 @@ def fit_static(
             "plateau_position": np.array(y_j),
             "offset": np.array(p["F0"]),
         },
+        problems=problems,
+        details={"phases": len(plateaus), "phases_v>0": n_pos, "phases_v<0": n_neg},
     )
