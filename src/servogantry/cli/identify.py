@@ -11,8 +11,19 @@ the file's column names and ``--units time=ms,position=mm`` converts to SI
 (:mod:`servogantry.identification.columns`); a record file (``.yaml``,
 :mod:`servogantry.records.spec`) describes several files, their clocks, units
 and gains. ``--set axis.M=24.7`` sets a field of the prior model
-(:mod:`~servogantry.cli.settings`). Usage and data errors exit with code 2 and
-a message.
+(:mod:`~servogantry.cli.settings`).
+
+``servogantry identify inverse DATA`` fits mass, offset and friction curve to
+any motion by inverse dynamics (``--mass``, ``--cutoff``, ``--symmetric``,
+``--no-offset``); ``--refine`` refines it by output error (simulating the
+record over ``--segment`` seconds). ``--start inverse|PARAMS.yaml|"Fc=20,
+viscous=100"`` starts the static curve fit or the refinement.
+
+Exit codes: 0 the fit is usable and every parameter identified; 2 usage or
+data error; 3 usable, but some parameter NOT IDENTIFIED or UNRELIABLE (the
+file is written, the flags in it); 4 the fit is not usable (no usable phases,
+diverged, non-physical, a presliding refusal): the reason is printed and no
+parameter file is written.
 """
 
 from __future__ import annotations
@@ -39,12 +50,27 @@ from servogantry.cli.settings import SET_HELP, apply_settings
 from servogantry.errors import ParameterError, describe_value
 
 EXPERIMENTS = ("plant", "static", "dynamic")
+#: The fits of ``identify``: the experiments and the inverse-dynamics fit of any motion.
+FITS = (*EXPERIMENTS, "inverse")
+#: Exit codes of ``identify`` (docs/identification.md).
+EXIT_FLAGGED = 3
+EXIT_UNUSABLE = 4
+EXIT_HELP = (
+    "exit codes: 0 usable, every parameter identified; 2 usage or data error; 3 usable, "
+    "some parameter NOT IDENTIFIED or UNRELIABLE (file written); 4 not usable (no file)"
+)
 
 
-def _kind(kind: str) -> str:
-    if kind not in EXPERIMENTS:
-        _fail(f"experiment {kind!r}: must be one of {', '.join(EXPERIMENTS)}")
+def _kind(kind: str, allowed: tuple[str, ...] = EXPERIMENTS) -> str:
+    if kind not in allowed:
+        _fail(f"experiment {kind!r}: must be one of {', '.join(allowed)}")
     return kind
+
+
+def _unusable(message: str) -> None:
+    """Print ``not usable: message`` and exit with code 4 (no parameter file)."""
+    console.print(f"[red]not usable:[/red] {escape(message)}", highlight=False)
+    raise typer.Exit(code=EXIT_UNUSABLE)
 
 
 def _stage(params: Path | None, seed: int | None):
@@ -173,9 +199,9 @@ def _table(report) -> Table:
         right = col in {"estimate", "95 % interval"}
         table.add_column(escape(col), justify="right" if right else "left", overflow="fold")
     for e in report.estimates.values():
-        status = (
-            "nuisance" if e.nuisance else ("identified" if e.identified else "[red]NOT IDENTIFIED")
-        )
+        status = "nuisance" if e.nuisance else e.status
+        if not e.nuisance and not e.identified:
+            status = f"[red]{escape(status)}"
         table.add_row(escape(e.name), _quantity(e.value, e.unit), _interval(e), status)
     return table
 
@@ -186,7 +212,7 @@ def _notes(report) -> list[str]:
 
 
 def identify(
-    kind: Annotated[str, typer.Argument(help="plant, static or dynamic")],
+    kind: Annotated[str, typer.Argument(help="plant, static, dynamic or inverse")],
     data: Annotated[
         Path,
         typer.Argument(
@@ -223,20 +249,79 @@ def identify(
     settings: Annotated[list[str] | None, typer.Option("--set", help=SET_HELP)] = None,
     figures: Annotated[bool, typer.Option(help="write the PNG figure")] = True,
     max_memory: Annotated[float | None, typer.Option(help=MAX_MEMORY_HELP)] = None,
+    start: Annotated[
+        str | None,
+        typer.Option(
+            help="static, inverse: start of the nonlinear fit: inverse (the inverse-dynamics "
+            "fit; the static default), a parameter file PARAMS.yaml, or NAME=VALUE,... "
+            "(SI: Fc=20,viscous=100)"
+        ),
+    ] = None,
+    refine: Annotated[
+        bool,
+        typer.Option(
+            help="inverse: refine by output error, simulating the record (off by default: "
+            "the replay is unstable below the Stribeck velocity over long segments)"
+        ),
+    ] = False,
+    mass: Annotated[
+        float | None,
+        typer.Option(help="inverse: moving mass M [kg] taken as known (default: fitted)"),
+    ] = None,
+    cutoff: Annotated[
+        float | None,
+        typer.Option(help="inverse: low-pass cut-off [Hz] (default: chosen from the record)"),
+    ] = None,
+    asymmetric: Annotated[
+        bool,
+        typer.Option(
+            "--asymmetric/--symmetric", help="inverse: friction levels per direction (Fc_neg, ...)"
+        ),
+    ] = True,
+    offset: Annotated[bool, typer.Option(help="inverse: fit the constant force F0 [N]")] = True,
+    segment: Annotated[
+        float, typer.Option(help="inverse --refine: simulated segment length [s]")
+    ] = 0.1,
 ) -> None:
-    """Fit an experiment's data; print the estimates and write a parameter file."""
+    """Fit an experiment's data; print the estimates and write a parameter file.
+
+    Exit codes: 0 usable, every parameter identified; 2 usage or data error;
+    3 usable, some parameter NOT IDENTIFIED or UNRELIABLE (file written, flags
+    in it); 4 not usable (no usable phases, diverged, non-physical, presliding
+    refusal): the reason printed, no file written.
+    """
     from servogantry.identification import (
         DataError,
+        UnusableFitError,
         fit_dynamic,
+        fit_inverse_dynamics,
         fit_plant,
         fit_static,
         load_data,
+        refine_output_error,
         save_fit_figure,
         write_parameter_file,
     )
     from servogantry.identification.columns import column_spec
+    from servogantry.identification.fitting.starts import resolve_start
 
-    kind = _kind(kind)
+    kind = _kind(kind, FITS)
+    if start is not None and kind not in ("static", "inverse"):
+        _fail(f"--start: only for static and inverse, not {kind}")
+    if (refine or mass is not None or cutoff is not None) and kind != "inverse":
+        _fail(f"--refine, --mass, --cutoff: only for inverse, not {kind}")
+    if mass is not None and not (math.isfinite(mass) and mass > 0):
+        _fail(f"--mass {mass!r}: a mass > 0 kg")
+    if cutoff is not None and not (math.isfinite(cutoff) and cutoff > 0):
+        _fail(f"--cutoff {cutoff!r}: a frequency > 0 Hz below the Nyquist frequency")
+    if not (math.isfinite(segment) and segment > 0):
+        _fail(f"--segment {segment!r}: a length > 0 s")
+    start_value = None
+    if start is not None and start != "inverse":
+        try:
+            start_value = resolve_start(start, what="--start")
+        except ParameterError as err:
+            _fail(str(err))
     try:
         spec = column_spec(columns, units, what=("--columns", "--units"))
     except DataError as err:
@@ -272,14 +357,31 @@ def identify(
         try:
             with limits(max_memory):
                 measured = load_data(data, experiment=kind, columns=spec.columns, units=spec.units)
+            reports = []
             if kind == "plant":
                 report = fit_plant(measured, axis=axis)
             elif kind == "static":
-                report = fit_static(measured, axis=axis)
+                report = fit_static(measured, axis=axis, start=start_value or "inverse")
+            elif kind == "inverse":
+                given = axis if raw.get("axis") or params is not None or changes else None
+                report = fit_inverse_dynamics(
+                    measured, axis=given, mass=mass, cutoff_hz=cutoff, asymmetric=asymmetric,
+                    offset=offset, start=start_value,
+                )  # fmt: skip
+                if refine:
+                    reports.append(report)
+                    report = refine_output_error(
+                        measured, start_value or report, axis=given, mass=mass, segment=segment
+                    )
             else:
                 report = fit_dynamic(measured, axis=axis, friction=friction)
+        except UnusableFitError as err:
+            _unusable(str(err))
         except (DataError, ParameterError) as err:
             _fail(str(err))
+    reports.append(report)
+    for rep in reports[:-1]:
+        console.print(_table(rep))
     console.print(_table(report))
     notes = _notes(report)
     if notes:
@@ -299,11 +401,22 @@ def identify(
         f"{report.n_used} residuals",
         highlight=False,
     )
+    unusable = [p for rep in reports for p in rep.problems]
+    if unusable:
+        _unusable("; ".join(unusable) + " (no parameter file written)")
     with write_errors("--out", out):
         out.parent.mkdir(parents=True, exist_ok=True)
-        write_parameter_file(out, [report], base=raw)
+        write_parameter_file(out, reports, base=raw)
     console.print(f"parameter file written to {out.resolve()}", highlight=False)
     if figures:
         with write_errors("--out", out):
             fig = save_fit_figure(report, out.with_name(f"{out.stem}-{kind}.png"))
         console.print(f"figure written to {fig.resolve()}", highlight=False)
+    flagged = sorted({n for rep in reports for n in rep.flagged()})
+    if flagged:
+        console.print(
+            f"[yellow]exit {EXIT_FLAGGED}:[/yellow] not identified or unreliable: "
+            f"{escape(', '.join(flagged))} (flagged in the parameter file)",
+            highlight=False,
+        )
+        raise typer.Exit(code=EXIT_FLAGGED)

@@ -37,7 +37,11 @@ def plot_fit(report: FitReport, dpi: int = 100):
     - static: plateau forces against speed (log scale, both directions)
       with the fitted Stribeck curve (eq. (6) plus viscous), and residuals;
     - dynamic: measured and simulated presliding position [µm], residual
-      [µm], and the applied force [N].
+      [µm], and the applied force [N];
+    - inverse: the force less spring and inertia against the fitted friction
+      curve and offset, and the residual [mN], over time;
+    - output_error: measured and simulated position (segments) [µm],
+      residual [µm], and the force [N].
 
     Parameters
     ----------
@@ -74,13 +78,18 @@ def plot_fit(report: FitReport, dpi: int = 100):
         b.set(xlabel="|v| [m/s]", ylabel="model - data [mN]")
         for ax in (a, b):
             plain_log_axis(ax.xaxis)
-    elif report.experiment == "plant":
+    elif report.experiment in ("plant", "inverse"):
         fig = new_figure(9, 6, dpi)
         a, b = fig.subplots(2, 1, sharex=True)
         t = c["time"]
-        a.plot(t, c["measured"], color=TRUE_COLOUR, lw=0.8, label="force K_F K_u u (filtered)")
-        a.plot(t, c["model"], color=MODEL_COLOUR, lw=0.8, ls="--", label="fit, eq. (1)")
-        a.set(ylabel="force [N]", title=f"plant fit: {report.source}")
+        what = "K_F K_u u" if report.experiment == "plant" else "F - K y - M a"
+        model = "eq. (1)" if report.experiment == "plant" else "friction curve + F0"
+        dots = {"ls": "none", "marker": ".", "ms": 1.5} if report.experiment == "inverse" else {}
+        a.plot(t, c["measured"], **{"color": TRUE_COLOUR, "lw": 0.8, **dots},
+               label=f"force {what} (filtered)")  # fmt: skip
+        a.plot(t, c["model"], **{"color": MODEL_COLOUR, "lw": 0.8, "ls": "--", **dots},
+               label=f"fit, {model}")  # fmt: skip
+        a.set(ylabel="force [N]", title=f"{report.experiment} fit: {report.source}")
         a.legend(loc="upper right")
         b.plot(t, c["residual"] * 1e3, color=TRUE_COLOUR, lw=0.5)
         b.axhline(0.0, color="0.4", lw=0.8)
@@ -92,7 +101,8 @@ def plot_fit(report: FitReport, dpi: int = 100):
         a.plot(t, c["measured"] * UM, color=TRUE_COLOUR, lw=1.0, label="measured")
         a.plot(t, c["model"] * UM, color=MODEL_COLOUR, lw=0.9, ls="--",
                label="simulated LuGre fit")  # fmt: skip
-        a.set(ylabel="position [µm]", title=f"dynamic (presliding) fit: {report.source}")
+        title = "dynamic (presliding)" if report.experiment == "dynamic" else "output-error"
+        a.set(ylabel="position [µm]", title=f"{title} fit: {report.source}")
         a.legend(loc="upper left")
         b.plot(t, c["residual"] * UM, color=TRUE_COLOUR, lw=0.5)
         b.axhline(0.0, color="0.4", lw=0.8)

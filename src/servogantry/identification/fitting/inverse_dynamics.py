@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import math
 import warnings
+from dataclasses import replace
 
 import numpy as np
 
@@ -41,6 +42,7 @@ from servogantry.identification.fitting.report import (
     UnusableFitError,
 )
 from servogantry.identification.fitting.signals import _check_signals, _force
+from servogantry.identification.fitting.starts import resolve_start
 from servogantry.lazy import lazy_module
 from servogantry.models.base import ParameterError
 from servogantry.models.parameters import Axis
@@ -322,6 +324,7 @@ def fit_inverse_dynamics(
     presliding_distance: float = 5e-5,
     split: bool = True,
     loss: str = "linear",
+    start: object = None,
 ) -> FitReport:
     """Fit mass, offset and friction curve by inverse dynamics.
 
@@ -371,6 +374,9 @@ def fit_inverse_dynamics(
         Run the split check.
     loss : str
         ``least_squares`` loss.
+    start : parameter file, mapping, ``NAME=VALUE,...`` or FitReport, optional
+        A further start of the joint search (:func:`.resolve_start`), beside the
+        variable-projection grid; the lower cost wins.
 
     Returns
     -------
@@ -427,10 +433,33 @@ def fit_inverse_dynamics(
         both = "with levels per direction and an offset only Fc + F0 and Fc_neg - F0 are measured"
         hints.update({"F0": both, "Fc": both, "Fc_neg": both, "Fs": both, "Fs_neg": both})
     hints.setdefault("M", "the acceleration does not vary independently of the speed")
-    start = _vs_grid_start(names, sig.v, sig.a, rhs)
-    est, warn_msgs, res, residuals = _fit(
-        names, sig, rhs, start, hints=hints, context=context, loss=loss
-    )
+    grid = _vs_grid_start(names, sig.v, sig.a, rhs)
+    starts = [grid]
+    given = resolve_start(start, data, axis, f"{context}: start") if start != "inverse" else None
+    if given:
+        alt = {**grid, **{k: v for k, v in given.items() if k in grid}}
+        if alt.get("vs", 1.0) > 0:
+            starts.append(alt)
+    best = None
+    for x0 in starts:
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            fit = _fit(names, sig, rhs, x0, hints=hints, context=context, loss=loss)
+        if best is None or fit[2].cost < best[0][2].cost:
+            best = (fit, caught)
+    (est, warn_msgs, res, residuals), caught = best
+    for w in caught:
+        warnings.warn(w.message, w.category, stacklevel=2)
+    if any(math.isinf(e.stderr) and not math.isfinite(e.low) for e in est.values()):
+        # a flat direction: the search wanders along it; the minimum-norm solution of the
+        # linear part at the fitted vs is the convention reported (it fits equally well)
+        lin = [n for n in names if n != "vs"]
+        X = _design(lin, sig.v, sig.a, est["vs"].value if "vs" in est else 1.0)
+        theta, *_ = np.linalg.lstsq(X, rhs, rcond=None)
+        for n, value in zip(lin, theta, strict=True):
+            e = est[n]
+            shift = float(value) - e.value
+            est[n] = replace(e, value=float(value), low=e.low + shift, high=e.high + shift)
     p = {k: e.value for k, e in est.items()}
     r = residuals(p)
     rms = float(np.sqrt(np.mean(r**2)))
