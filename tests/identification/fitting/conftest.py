@@ -11,6 +11,7 @@ from __future__ import annotations
 import pytest
 from identification_fit_helpers import _quiet
 from identification_stages import AXIS, VISCOUS
+from synthetic_records import SYMMETRIC, TRUTH, accelerating_sweep, closed_loop_traverses
 
 from servogantry import Axis, LuGre, Stribeck
 from servogantry.identification import fit_dynamic, fit_plant, fit_static
@@ -46,3 +47,19 @@ def dynamic(dynamic_data, plant_viscous, static):
         fit_dynamic, dynamic_data, axis=plant_viscous.axis, friction=static[0].friction,
         initial=guess,
     )  # fmt: skip
+
+
+# records like real logs, from an independent model (synthetic_records.py)
+@pytest.fixture(scope="session")
+def symmetric_loop():
+    return closed_loop_traverses(SYMMETRIC)
+
+
+@pytest.fixture(scope="session")
+def asymmetric_loop():
+    return closed_loop_traverses(TRUTH, seed=1)
+
+
+@pytest.fixture(scope="session")
+def sweep():
+    return accelerating_sweep(TRUTH)

@@ -33,7 +33,7 @@ TRUTH = {
 }
 SYMMETRIC = {**TRUTH, "Fc_neg": 20.0, "Fs_neg": 30.0, "viscous_neg": 100.0, "F0": 0.0}
 #: Width of the smoothed sign of the truth [m/s].
-V_EPS = 1e-5
+V_EPS = 1e-4
 
 
 def friction(v, p):
@@ -81,16 +81,21 @@ def accelerating_sweep(p=TRUTH, *, seed=0, Ts=1e-3, duration=4.0, noise=0.3, rpm
 
 
 def closed_loop_traverses(
-    p=TRUTH, *, seed=0, Ts=1e-3, speeds=(0.005, 0.02, 0.05, 0.1), phase=1.0, noise=0.2,
-    encoder=1e-7,
+    p=TRUTH, *, seed=0, Ts=1e-3, speeds=(0.005, 0.02, 0.08), phase=0.6, noise=0.2,
+    encoder=1e-7, one_speed_per_traverse=False,
 ):  # fmt: skip
     """PD-controlled traverses: each traverse holds each of ``speeds`` for ``phase`` s,
-    out (v > 0) then back (v < 0), twice; encoder quantised to ``encoder`` m."""
+    out (v > 0) then back (v < 0), twice; encoder quantised to ``encoder`` m. With
+    ``one_speed_per_traverse``, each traverse pair runs one speed (out and back)."""
     rng = np.random.default_rng(seed)
     plan = []
-    for _ in range(2):
-        for sgn in (1.0, -1.0):
-            plan += [sgn * s for s in speeds]
+    if one_speed_per_traverse:
+        for s in speeds:
+            plan += [s, -s]
+    else:
+        for _ in range(2):
+            for sgn in (1.0, -1.0):
+                plan += [sgn * s for s in speeds]
     T = phase * len(plan)
     t = np.arange(0.0, T, Ts)
     knots = np.arange(len(plan) + 1) * phase
@@ -112,7 +117,7 @@ def closed_loop_traverses(
     def rhs(tt, s):
         return [s[1], (ctrl(tt, s[0], s[1]) - friction(s[1], p)) / p["M"]]
 
-    sol = solve_ivp(rhs, (0.0, t[-1]), [0.0, 0.0], t_eval=t, max_step=Ts / 2, rtol=1e-8,
+    sol = solve_ivp(rhs, (0.0, t[-1]), [0.0, 0.0], t_eval=t, method="LSODA", rtol=1e-8,
                     atol=1e-11)  # fmt: skip
     y, v = sol.y
     F = ctrl(t, y, v) + noise * rng.standard_normal(t.size)

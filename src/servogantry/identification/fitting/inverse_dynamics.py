@@ -236,9 +236,9 @@ def _design(names: list[str], v: np.ndarray, a: np.ndarray, vs: float) -> np.nda
     """Columns of the linear parameters (all but ``vs``) at ``vs``."""
     pos = (v > 0).astype(np.float64)
     neg = (v < 0).astype(np.float64)
-    sym = "Fc_neg" not in names
+    sym = not any(n.endswith("_neg") for n in names)
     e = np.exp(-((v / vs) ** 2)) if vs > 0 else np.zeros_like(v)
-    stribeck = "Fs" in names
+    stribeck = "Fs" in names or "Fs_neg" in names
     one_minus = (1.0 - e) if stribeck else np.ones_like(v)
     cols = {
         "M": a,
