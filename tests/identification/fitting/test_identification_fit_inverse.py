@@ -55,7 +55,7 @@ def test_closed_loop_asymmetric_levels(asymmetric_loop):
 
 
 def test_levels_per_direction_and_offset_are_confounded(asymmetric_loop):
-    report, msgs = _quiet(fit_inverse_dynamics, asymmetric_loop)
+    report, _ = _quiet(fit_inverse_dynamics, asymmetric_loop)
     # only Fc + F0 and Fc_neg - F0 are measured: every level and F0 NOT IDENTIFIED,
     # with the partners named and no interval
     for name in ("Fc", "Fs", "Fc_neg", "Fs_neg", "F0"):
