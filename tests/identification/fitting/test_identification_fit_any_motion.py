@@ -165,7 +165,7 @@ def test_confounded_columns_are_named_with_no_interval():
     y = 2.0 + 3.0 * x + 0.01 * rng.normal(size=300)
     X = np.column_stack([np.ones(300), np.ones(300), x])  # "a" and "b" are one column twice
     names = ["a", "b", "c"]
-    est, msgs, _ = _quiet(
+    est, _, _ = _quiet(
         least_squares_fit, lambda p: X @ np.array([p[n] for n in names]) - y,
         dict.fromkeys(names, 1.0), units=dict.fromkeys(names, "N"),
         hints={"b": "a constant twice"},
