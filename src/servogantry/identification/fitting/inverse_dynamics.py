@@ -42,7 +42,7 @@ from servogantry.identification.fitting.report import (
     UnusableFitError,
 )
 from servogantry.identification.fitting.signals import _check_signals, _force
-from servogantry.identification.fitting.starts import resolve_start
+from servogantry.identification.fitting.starts import UNITS, resolve_start
 from servogantry.lazy import lazy_module
 from servogantry.models.base import ParameterError
 from servogantry.models.parameters import Axis
@@ -55,17 +55,6 @@ __all__ = ["InverseSignals", "fit_inverse_dynamics", "inverse_signals"]
 MODELS = ("stribeck", "coulomb_viscous")
 #: Parameters physical only when >= 0.
 NONNEGATIVE = ("M", "Fc", "Fs", "viscous", "Fc_neg", "Fs_neg", "viscous_neg")
-UNITS = {
-    "M": "kg",
-    "Fc": "N",
-    "Fs": "N",
-    "vs": "m/s",
-    "viscous": "N s/m",
-    "Fc_neg": "N",
-    "Fs_neg": "N",
-    "viscous_neg": "N s/m",
-    "F0": "N",
-}
 #: Fewest samples in the fit per parameter.
 MIN_SAMPLES_PER_PARAMETER = 10
 

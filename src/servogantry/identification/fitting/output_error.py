@@ -27,7 +27,6 @@ from servogantry.identification.data import ExperimentData
 from servogantry.identification.fitting.checks import goodness_of_fit, noise_level
 from servogantry.identification.fitting.inverse_dynamics import (
     NONNEGATIVE,
-    UNITS,
     _axis_fields,
     _physical_problems,
     _use_velocity,
@@ -37,7 +36,7 @@ from servogantry.identification.fitting.inverse_dynamics import (
 from servogantry.identification.fitting.least_squares import least_squares_fit
 from servogantry.identification.fitting.report import FitReport, UnusableFitError
 from servogantry.identification.fitting.signals import _check_signals, _force
-from servogantry.identification.fitting.starts import resolve_start
+from servogantry.identification.fitting.starts import UNITS, resolve_start
 from servogantry.models.base import ParameterError
 from servogantry.models.parameters import Axis
 

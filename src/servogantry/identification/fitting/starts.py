@@ -18,8 +18,8 @@ from servogantry.models.base import ParameterError
 
 __all__ = ["parse_start", "resolve_start"]
 
-#: Names a start may set, and their units (the inverse fit's parameters).
-START_NAMES = {
+#: The parameters of the inverse and output-error fits, and their SI units.
+UNITS = {
     "M": "kg",
     "Fc": "N",
     "Fs": "N",
@@ -29,8 +29,9 @@ START_NAMES = {
     "Fs_neg": "N",
     "viscous_neg": "N s/m",
     "F0": "N",
-    "K": "N/m",
 }
+#: Names a start may set: those, and the spring constant.
+START_NAMES = {**UNITS, "K": "N/m"}
 
 
 def parse_start(text: str, what: str = "--start") -> dict[str, float]:
