@@ -48,7 +48,8 @@ def test_set_overrides_the_parameter_file(runner, static_csv, tmp_path):
     done = runner.invoke(app, ["identify", "static", str(static_csv), "--no-figures",
                                "--params", str(prior), "--set", "axis.M=1.5",
                                "--out", str(out)])  # fmt: skip
-    assert done.exit_code == 0, done.output
+    # exit 3: with the mass 50 % off the viscous term is not identified (file written)
+    assert done.exit_code == 3, done.output
     params = yaml.safe_load(out.read_text())
     assert params["axis"]["M"] == 1.5 and params["axis"]["C"] == 0.5
 

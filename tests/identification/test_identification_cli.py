@@ -5,7 +5,8 @@ data.csv`` writes virtual-experiment data; ``identify plant|static|dynamic
 DATA --out params.yaml`` prints a table of estimates with 95 % intervals,
 writes a parameter file that ``servogantry run --params`` accepts and a PNG
 figure ``<stem>-<experiment>.png`` next to it. Errors exit with code 2 and a
-message.
+message; a usable fit with a parameter not identified exits with code 3 (the
+file written), an unusable one with code 4 (no file).
 """
 
 from __future__ import annotations
@@ -104,7 +105,7 @@ def test_identify_dynamic_on_stribeck_data_reports_not_identified(runner, tmp_pa
     out = tmp_path / "p.yaml"
     done = runner.invoke(app, ["identify", "dynamic", str(data), "--out", str(out), "--params",
                                str(stage), "--no-figures"])  # fmt: skip
-    assert done.exit_code == 0, done.output
+    assert done.exit_code == 3, done.output  # usable, some parameter NOT IDENTIFIED
     text = flat(done.output)
     assert "NOT IDENTIFIED" in done.output
     assert "beta0, beta1 not identified" in text
@@ -196,7 +197,7 @@ def test_identify_table_reads_at_80_columns(chain, tmp_path):
     for args in runs:
         done = narrow.invoke(app, ["identify", *args, "--out", str(tmp_path / "p.yaml"),
                                    "--params", str(d / "params.yaml"), "--no-figures"])  # fmt: skip
-        assert done.exit_code == 0, done.output
+        assert done.exit_code in (0, 3), done.output  # 3: a parameter not identified
         long = [line for line in done.output.splitlines() if len(line) > 80]
         assert not long, "\n".join(long)
         assert "…" not in done.output  # no number cut short

@@ -412,7 +412,7 @@ def identify(
         with write_errors("--out", out):
             fig = save_fit_figure(report, out.with_name(f"{out.stem}-{kind}.png"))
         console.print(f"figure written to {fig.resolve()}", highlight=False)
-    flagged = sorted({n for rep in reports for n in rep.flagged()})
+    flagged = sorted({n for rep in reports for n in rep.flagged(derived=False)})
     if flagged:
         console.print(
             f"[yellow]exit {EXIT_FLAGGED}:[/yellow] not identified or unreliable: "

@@ -29,6 +29,10 @@ __all__ = ["goodness_of_fit", "lowpass", "noise_level", "split_check"]
 
 #: Residual RMS above this many times the noise level in the fit's band: a warning.
 MAX_NOISE_RATIO = 3.0
+#: Parts that differ by less than this fraction of the value agree, whatever their
+#: intervals (a friction model is not good to better than that; the intervals of a
+#: long record are far narrower than its systematic errors).
+SPLIT_RELEVANCE = 0.01
 
 
 def lowpass(x: np.ndarray, cutoff_hz: float, Ts: float, order: int = 4) -> np.ndarray:
@@ -83,8 +87,9 @@ def split_check(
     """Mark UNRELIABLE each parameter whose estimates on two parts disagree.
 
     Two estimates disagree when ``|a - b|`` exceeds the sum of their 95 %
-    half-widths. A part that does not identify a parameter (one direction only,
-    too short) is left out of its comparison.
+    half-widths and :data:`SPLIT_RELEVANCE` (1 %) of the whole fit's value. A
+    part that does not identify a parameter (one direction only, too short) is
+    left out of its comparison.
 
     Parameters
     ----------
@@ -122,7 +127,8 @@ def split_check(
                 (la, a), (lb, b) = have[i], have[j]
                 half = 0.5 * ((a.high - a.low) + (b.high - b.low))
                 gap = abs(a.value - b.value)
-                if gap > half and (worst is None or gap / half > worst[0]):
+                floor = SPLIT_RELEVANCE * abs(out[n].value)
+                if gap > max(half, floor) and (worst is None or gap / half > worst[0]):
                     worst = (gap / half, la, a, lb, b)
         if worst is not None:
             _, la, a, lb, b = worst

@@ -11,6 +11,7 @@ from servogantry.identification.data import MAX_PRESLIDING_SPAN, ExperimentData
 from servogantry.identification.experiments.virtual import simulate_open_loop
 from servogantry.identification.fitting.least_squares import _best_fit, least_squares_fit
 from servogantry.identification.fitting.report import (
+    NOT_IDENTIFIED,
     Estimate,
     FitReport,
     IdentifiabilityWarning,
@@ -211,6 +212,7 @@ def fit_dynamic(
         "N/m",
         b0.identified,
         "tied to beta0 (only beta0 g / sigma0 is observable)",
+        derived=True,
     )
     p = {k: e.value for k, e in est.items()}
     fitted = simulate_position({"beta0": p["beta0"], "beta1": p["beta1"]})
@@ -239,17 +241,7 @@ def fit_dynamic(
         warnings.warn(msg, IdentifiabilityWarning, stacklevel=2)
     if problems:
         for n in ("beta0", "beta1", "sigma0"):
-            e = est[n]
-            est[n] = Estimate(
-                e.name,
-                e.value,
-                e.stderr,
-                e.low,
-                e.high,
-                e.unit,
-                False,
-                "; ".join([e.note, *problems]).strip("; "),
-            )
+            est[n] = est[n].flagged(NOT_IDENTIFIED, "; ".join(problems))
     friction_fields = None
     if est["beta0"].identified:
         friction_fields = {

@@ -9,12 +9,14 @@ import numpy as np
 from scipy import stats
 
 from servogantry.identification.data import ExperimentData
+from servogantry.identification.fitting.checks import split_check
 from servogantry.identification.fitting.least_squares import _robust_scale, least_squares_fit
 from servogantry.identification.fitting.report import (
     CONFIDENCE,
     Estimate,
     FitReport,
     IdentifiabilityWarning,
+    UnusableFitError,
 )
 from servogantry.identification.fitting.signals import (
     _check_experiment,
@@ -139,17 +141,31 @@ def fit_plant(
     def residuals(p: dict[str, float]) -> np.ndarray:
         return X @ np.array([p[n] for n in names]) - rhs
 
-    est, warn_msgs, res = least_squares_fit(
-        residuals,
-        x0,
+    options = dict(
         units=units,
         nuisance=("Fc", "F0"),
+        nonnegative=("M",),
         loss=loss,
         f_scale=3.0 * scale,
         correlated=True,
         residual_scale=scale,
         context=context,
     )
+    est, warn_msgs, res = least_squares_fit(residuals, x0, **options)
+    # the split check: the same regression on each half of the record
+    half = X.shape[0] // 2
+    parts = {}
+    for label, rows in (("first half", slice(0, half)), ("second half", slice(half, None))):
+        Xh, rh = X[rows], rhs[rows]
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            parts[label] = least_squares_fit(
+                lambda p, Xh=Xh, rh=rh: Xh @ np.array([p[n] for n in names]) - rh, x0, **options
+            )[0]
+    est, split_msgs, split_values = split_check(est, parts, ("M", "C", "K"), context)
+    for msg in split_msgs:
+        warn_msgs.append(msg)
+        warnings.warn(msg, IdentifiabilityWarning, stacklevel=2)
     assumed: dict[str, float] = {}
     kfku = axis.K_F * axis.K_u
     if data.force is not None and data.command is None:
@@ -169,7 +185,9 @@ def fit_plant(
     est.update(_derived_plant(est, res.covariance[:3, :3], kfku))
     Mv, Cv, Kv = est["M"].value, est["C"].value, est["K"].value
     if Mv <= 0:
-        raise ParameterError(f"{context}: fitted M = {Mv:.4g} kg <= 0: the data do not fit eq. (1)")
+        raise UnusableFitError(
+            f"{context}: fitted M = {Mv:.4g} kg <= 0: the data do not fit eq. (1)"
+        )
     axis_fields = {
         "M": Mv,
         "C": max(Cv, 0.0),
@@ -206,6 +224,7 @@ def fit_plant(
         nfev=int(res.nfev),
         source=data.source,
         provenance=data.provenance,
+        details={"smoothing_s": smoothing, "split": split_values},
         curves={
             "time": t_f[ok],
             "measured": rhs,
@@ -239,5 +258,7 @@ def _derived_plant(est: dict[str, Estimate], cov: np.ndarray, kfku: float) -> di
     for name, val, grad, unit, deps, note in rows:
         sd = math.sqrt(max(float(grad @ cov @ grad), 0.0))
         ok = all(est[d].identified for d in deps) and 2 * tq * sd <= abs(val)
-        out[name] = Estimate(name, val, sd, val - tq * sd, val + tq * sd, unit, ok, note)
+        out[name] = Estimate(
+            name, val, sd, val - tq * sd, val + tq * sd, unit, ok, note, derived=True
+        )
     return out

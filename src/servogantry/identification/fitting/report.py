@@ -74,6 +74,9 @@ class Estimate:
     nuisance : bool
         A parameter fitted only to absorb an effect (offset, Coulomb term of
         the plant fit); not checked for identifiability.
+    derived : bool
+        A function of fitted parameters (``sigma2 = viscous - C``, ``b = K_F K_u /
+        M``), not fitted itself; its flags do not make a fit incomplete.
     status : str
         ``"identified"``, ``"NOT IDENTIFIED"`` or ``"UNRELIABLE"`` (default:
         from ``identified``); any status but ``"identified"`` sets
@@ -90,6 +93,7 @@ class Estimate:
     note: str = ""
     nuisance: bool = False
     status: str = ""
+    derived: bool = False
 
     def __post_init__(self) -> None:
         status = self.status or (IDENTIFIED if self.identified else NOT_IDENTIFIED)
@@ -131,6 +135,8 @@ class Estimate:
             out["note"] = self.note
         if self.nuisance:
             out["nuisance"] = True
+        if self.derived:
+            out["derived"] = True
         return out
 
 
@@ -207,8 +213,9 @@ class FitReport:
 
     @property
     def complete(self) -> bool:
-        """True when usable and every non-nuisance parameter is identified."""
-        return self.usable and not self.flagged()
+        """True when usable and every fitted (not nuisance, not derived) parameter is
+        identified."""
+        return self.usable and not self.flagged(derived=False)
 
     def __getitem__(self, name: str) -> Estimate:
         return self.estimates[name]
@@ -241,9 +248,14 @@ class FitReport:
             e.name for e in self.estimates.values() if e.status == UNRELIABLE and not e.nuisance
         ]
 
-    def flagged(self) -> list[str]:
-        """Names of the non-nuisance parameters not identified, for any reason."""
-        return [e.name for e in self.estimates.values() if not e.identified and not e.nuisance]
+    def flagged(self, derived: bool = True) -> list[str]:
+        """Names of the non-nuisance parameters not identified, for any reason (without
+        the derived ones when ``derived`` is False)."""
+        return [
+            e.name
+            for e in self.estimates.values()
+            if not e.identified and not e.nuisance and (derived or not e.derived)
+        ]
 
     def record(self) -> dict[str, Any]:
         """The ``identification.<experiment>`` section of the parameter file."""

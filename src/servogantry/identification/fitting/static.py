@@ -10,6 +10,7 @@ import numpy as np
 from scipy import ndimage
 
 from servogantry.identification.data import ExperimentData
+from servogantry.identification.fitting.checks import split_check
 from servogantry.identification.fitting.inverse_dynamics import _physical_problems
 from servogantry.identification.fitting.least_squares import (
     _best_fit,
@@ -314,6 +315,31 @@ def fit_static(
         ),
     )
     p = {k: e.value for k, e in est.items()}
+    details = {"phases": len(plateaus), "phases_v>0": n_pos, "phases_v<0": n_neg}
+    order = np.arange(v_j.size) // 2 % 2  # alternate pairs of phases: every other speed
+    if min(n_pos, n_neg) >= 5 and v_j.size >= 10:
+        # the split check: the curve on every other pair of phases (both halves span the
+        # speeds and directions), the offset fixed at the whole fit's; a parameter the
+        # halves disagree on beyond their intervals is UNRELIABLE
+        parts = {}
+        for label, sel in (("even phase pairs", order == 0), ("odd phase pairs", order == 1)):
+
+            def part(q, sel=sel):
+                return (model({**q, "F0": p["F0"]}, v_j[sel]) - F_j[sel]) * weights[sel]
+
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                parts[label] = least_squares_fit(
+                    part, {k: p[k] for k in ("Fc", "Fs", "vs", "viscous")},
+                    units=units, positive=("Fc", "Fs", "vs"), loss=loss, f_scale=3.0,
+                    bounds={"vs": (1e-3 * speed.min(), 1e3 * speed.max())}, context=context,
+                )[0]  # fmt: skip
+        est, split_msgs, details["split"] = split_check(
+            est, parts, ("Fc", "Fs", "vs", "viscous"), context
+        )
+        for m in split_msgs:
+            warn_msgs.append(m)
+            warnings.warn(m, IdentifiabilityWarning, stacklevel=2)
     # K of the plateaus as a nuisance estimate
     # the samples of a plateau are correlated: the interval of K is indicative only
     est["K"] = Estimate(
@@ -339,6 +365,7 @@ def fit_static(
         visc.identified and (hi2 - lo2) <= abs(s2),
         f"derived: viscous - C with C = {axis.C:.4g} N s/m of the axis (C and sigma2 act "
         "alike: only their sum is identifiable)",
+        derived=True,
     )
     if not est["sigma2"].identified:
         msg = (
@@ -403,5 +430,5 @@ def fit_static(
             "offset": np.array(p["F0"]),
         },
         problems=problems,
-        details={"phases": len(plateaus), "phases_v>0": n_pos, "phases_v<0": n_neg},
+        details=details,
     )
