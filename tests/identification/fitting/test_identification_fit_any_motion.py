@@ -241,3 +241,15 @@ def test_refine_and_start_on_the_command_line(runner, records):
     done = _identify(runner, "static", records / "sym.csv", "--start", "Fq=1",
                      "--out", records / "s.yaml")  # fmt: skip
     assert done.exit_code == 2 and "unknown parameter" in done.output
+
+
+def test_figures_of_the_inverse_and_output_error_fits(symmetric_loop):
+    from servogantry.identification import plot_fit
+
+    inverse, _ = _quiet(fit_inverse_dynamics, symmetric_loop, asymmetric=False)
+    refined, _ = _quiet(refine_output_error, symmetric_loop, inverse, segment=0.05)
+    for report in (inverse, refined):
+        fig = plot_fit(report)
+        titles = " ".join(ax.get_title() for ax in fig.axes)
+        assert report.experiment.replace("_", "-") in titles
+        assert all(ax.get_ylabel() for ax in fig.axes)
