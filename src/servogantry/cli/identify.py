@@ -55,10 +55,6 @@ FITS = (*EXPERIMENTS, "inverse")
 #: Exit codes of ``identify`` (docs/identification.md).
 EXIT_FLAGGED = 3
 EXIT_UNUSABLE = 4
-EXIT_HELP = (
-    "exit codes: 0 usable, every parameter identified; 2 usage or data error; 3 usable, "
-    "some parameter NOT IDENTIFIED or UNRELIABLE (file written); 4 not usable (no file)"
-)
 
 
 def _kind(kind: str, allowed: tuple[str, ...] = EXPERIMENTS) -> str:
@@ -339,7 +335,14 @@ def identify(
         axis = axis.replace(**changes) if changes else axis
     except ParameterError as err:
         _fail(str(err))
-    if params is None and not raw.get("axis"):
+    if params is None and not raw.get("axis") and kind == "inverse":
+        console.print(
+            "[yellow]note:[/yellow] no --params: M is fitted (or --mass), no spring force is "
+            f"subtracted (K = 0), and a command-only record's force is K_F K_u u with K_F K_u = "
+            f"{axis.K_F * axis.K_u:g} N/V",
+            highlight=False,
+        )
+    elif params is None and not raw.get("axis"):
         console.print(
             f"[yellow]note:[/yellow] no --params: the stage is taken as Axis() defaults "
             f"(M = {axis.M:g} kg, C = {axis.C:g} N s/m, K = {axis.K:g} N/m, K_F K_u = "
@@ -363,7 +366,11 @@ def identify(
             elif kind == "static":
                 report = fit_static(measured, axis=axis, start=start_value or "inverse")
             elif kind == "inverse":
-                given = axis if raw.get("axis") or params is not None or changes else None
+                # the stage of --params, else none: no spring, all viscous in the friction
+                # (the datasheet gains of a command-only record kept)
+                given = (
+                    axis if raw.get("axis") else (axis.replace(K=0.0, C=0.0) if changes else None)
+                )
                 report = fit_inverse_dynamics(
                     measured, axis=given, mass=mass, cutoff_hz=cutoff, asymmetric=asymmetric,
                     offset=offset, start=start_value,

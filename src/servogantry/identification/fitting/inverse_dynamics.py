@@ -558,12 +558,12 @@ def _assumed(axis, mass, data) -> dict[str, float]:
 
 
 def _axis_fields(p: dict[str, float], axis: Axis | None) -> dict[str, float]:
+    """The mass fitted, and the ``C`` and ``K`` the fit assumed (0 without an axis: the
+    viscous term is all in the friction, no spring was subtracted)."""
     out: dict[str, float] = {}
     if "M" in p and p["M"] > 0:
         out["M"] = p["M"]
-    if axis is None:
-        # the viscous term is all in the friction, no spring was subtracted
-        out.update(C=0.0, K=0.0)
+    out.update(C=axis.C if axis is not None else 0.0, K=axis.K if axis is not None else 0.0)
     return out
 
 
