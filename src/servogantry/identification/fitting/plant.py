@@ -9,7 +9,7 @@ import numpy as np
 from scipy import stats
 
 from servogantry.identification.data import ExperimentData
-from servogantry.identification.fitting.checks import split_check
+from servogantry.identification.fitting.checks import goodness_of_fit, noise_level, split_check
 from servogantry.identification.fitting.least_squares import _robust_scale, least_squares_fit
 from servogantry.identification.fitting.report import (
     CONFIDENCE,
@@ -163,6 +163,13 @@ def fit_plant(
                 lambda p, Xh=Xh, rh=rh: Xh @ np.array([p[n] for n in names]) - rh, x0, **options
             )[0]
     est, split_msgs, split_values = split_check(est, parts, ("M", "C", "K"), context)
+    # goodness of fit: the residual against the force's noise in the kernel's band
+    cutoff = 1.0 / (2.0 * math.pi * smoothing)
+    noise = noise_level(force, cutoff, Ts)
+    rms = float(np.sqrt(np.mean((X @ np.array([est[n].value for n in names]) - rhs) ** 2)))
+    ratio, gof = goodness_of_fit(rms, noise, min(2 * cutoff * Ts, 0.999), "N", context)
+    if gof:
+        split_msgs.append(gof)
     for msg in split_msgs:
         warn_msgs.append(msg)
         warnings.warn(msg, IdentifiabilityWarning, stacklevel=2)
@@ -224,7 +231,7 @@ def fit_plant(
         nfev=int(res.nfev),
         source=data.source,
         provenance=data.provenance,
-        details={"smoothing_s": smoothing, "split": split_values},
+        details={"smoothing_s": smoothing, "split": split_values, "residual_to_noise": ratio},
         curves={
             "time": t_f[ok],
             "measured": rhs,

@@ -10,7 +10,7 @@ import numpy as np
 from scipy import ndimage
 
 from servogantry.identification.data import ExperimentData
-from servogantry.identification.fitting.checks import split_check
+from servogantry.identification.fitting.checks import MAX_NOISE_RATIO, split_check
 from servogantry.identification.fitting.inverse_dynamics import _physical_problems
 from servogantry.identification.fitting.least_squares import (
     _best_fit,
@@ -316,6 +316,17 @@ def fit_static(
     )
     p = {k: e.value for k, e in est.items()}
     details = {"phases": len(plateaus), "phases_v>0": n_pos, "phases_v<0": n_neg}
+    # goodness of fit: the levels' scatter about the curve against their standard errors
+    chi = float(np.sqrt(np.mean(((model(p, v_j) - F_j) / np.maximum(se_j, 1e-300)) ** 2)))
+    details["residual_to_noise"] = chi
+    if chi > MAX_NOISE_RATIO:
+        msg = (
+            f"{context}: the plateau levels scatter {chi:.3g} times their standard errors "
+            "about the fitted curve: the model misses part of the record (a friction shape "
+            "other than Stribeck, a level that drifts, or phases not at steady state)"
+        )
+        warn_msgs.append(msg)
+        warnings.warn(msg, IdentifiabilityWarning, stacklevel=2)
     order = np.arange(v_j.size) // 2 % 2  # alternate pairs of phases: every other speed
     if min(n_pos, n_neg) >= 5 and v_j.size >= 10:
         # the split check: the curve on every other pair of phases (both halves span the
