@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-import warnings
 
 import numpy as np
 
@@ -14,8 +13,8 @@ from servogantry.identification.fitting.report import (
     NOT_IDENTIFIED,
     Estimate,
     FitReport,
-    IdentifiabilityWarning,
     UnusableFitError,
+    _warn,
 )
 from servogantry.identification.fitting.signals import _check_experiment, _check_signals
 from servogantry.identification.fitting.static import steady_state_levels
@@ -237,8 +236,7 @@ def fit_dynamic(
         )
     for text in problems:
         msg = f"{context}: beta0, beta1 not identified: {text}"
-        warn_msgs.append(msg)
-        warnings.warn(msg, IdentifiabilityWarning, stacklevel=2)
+        _warn(warn_msgs, msg)
     if problems:
         for n in ("beta0", "beta1", "sigma0"):
             est[n] = est[n].flagged(NOT_IDENTIFIED, "; ".join(problems))
@@ -256,8 +254,7 @@ def fit_dynamic(
         }
     else:
         msg = f"{context}: beta0 not identified: no LuGre model written (friction left as is)"
-        warn_msgs.append(msg)
-        warnings.warn(msg, IdentifiabilityWarning, stacklevel=2)
+        _warn(warn_msgs, msg)
     assumed = {
         "M": axis.M,
         "C": axis.C,

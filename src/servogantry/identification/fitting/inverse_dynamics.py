@@ -38,8 +38,8 @@ from servogantry.identification.fitting.least_squares import _robust_scale, leas
 from servogantry.identification.fitting.report import (
     Estimate,
     FitReport,
-    IdentifiabilityWarning,
     UnusableFitError,
+    _warn,
 )
 from servogantry.identification.fitting.signals import _check_signals, _force
 from servogantry.identification.fitting.starts import UNITS, resolve_start
@@ -412,8 +412,7 @@ def fit_inverse_dynamics(
             " the offset F0 and the Coulomb level cannot be told apart, and the other "
             "direction's levels are not measured"
         )
-        msgs.append(msg)
-        warnings.warn(msg, IdentifiabilityWarning, stacklevel=2)
+        _warn(msgs, msg)
         # the unmeasured direction's columns are all zero: leave them out
         if asymmetric:
             names = [n for n in names if not (n.endswith("_neg") if n_pos else
@@ -466,15 +465,13 @@ def fit_inverse_dynamics(
     details["force_noise_rms"] = noise
     details["residual_to_noise"] = ratio
     if gof:
-        warn_msgs.append(gof)
-        warnings.warn(gof, IdentifiabilityWarning, stacklevel=2)
+        _warn(warn_msgs, gof)
     if split:
         parts = _split_parts(names, sig, rhs, p, hints, context, loss)
         est, split_msgs, values = split_check(est, parts, names, context)
         details["split"] = values
         for m in split_msgs:
-            warn_msgs.append(m)
-            warnings.warn(m, IdentifiabilityWarning, stacklevel=2)
+            _warn(warn_msgs, m)
     problems = _physical_problems(est, context)
     if not res.success:
         problems.append(f"{context}: the search did not converge: {res.message}")

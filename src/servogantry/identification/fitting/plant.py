@@ -15,8 +15,8 @@ from servogantry.identification.fitting.report import (
     CONFIDENCE,
     Estimate,
     FitReport,
-    IdentifiabilityWarning,
     UnusableFitError,
+    _warn,
 )
 from servogantry.identification.fitting.signals import (
     _check_experiment,
@@ -171,8 +171,7 @@ def fit_plant(
     if gof:
         split_msgs.append(gof)
     for msg in split_msgs:
-        warn_msgs.append(msg)
-        warnings.warn(msg, IdentifiabilityWarning, stacklevel=2)
+        _warn(warn_msgs, msg)
     assumed: dict[str, float] = {}
     kfku = axis.K_F * axis.K_u
     if data.force is not None and data.command is None:
@@ -205,8 +204,7 @@ def fit_plant(
     for name, v in (("C", Cv), ("K", Kv)):
         if v < 0:
             msg = f"{context}: fitted {name} = {v:.4g} < 0 written as 0"
-            warn_msgs.append(msg)
-            warnings.warn(msg, IdentifiabilityWarning, stacklevel=2)
+            _warn(warn_msgs, msg)
     fitted = X @ np.array([est[n].value for n in names])
     t_f = data.time[m:-m]
     return FitReport(

@@ -8,6 +8,7 @@ applies those checks.
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import dataclass, field, replace
 from typing import Any
 
@@ -41,6 +42,13 @@ STATUSES = (IDENTIFIED, NOT_IDENTIFIED, UNRELIABLE)
 
 class IdentifiabilityWarning(UserWarning):
     """A parameter the data do not determine (named in the message)."""
+
+
+def _warn(messages: list[str], message: str) -> None:
+    """Append ``message`` to a report's ``messages`` and issue it as an
+    :class:`IdentifiabilityWarning` at the fit's caller."""
+    messages.append(message)
+    warnings.warn(message, IdentifiabilityWarning, stacklevel=3)
 
 
 class UnusableFitError(ParameterError):

@@ -21,8 +21,8 @@ from servogantry.identification.fitting.report import (
     CONFIDENCE,
     Estimate,
     FitReport,
-    IdentifiabilityWarning,
     UnusableFitError,
+    _warn,
 )
 from servogantry.identification.fitting.signals import (
     _check_experiment,
@@ -267,8 +267,7 @@ def fit_static(
             f"{context}: plateaus in one direction only: the offset F0 and the friction "
             "cannot be told apart"
         )
-        msgs.append(msg)
-        warnings.warn(msg, IdentifiabilityWarning, stacklevel=2)
+        _warn(msgs, msg)
     speed = np.abs(v_j)
     x0 = None
     if initial is not None:
@@ -325,8 +324,7 @@ def fit_static(
             "about the fitted curve: the model misses part of the record (a friction shape "
             "other than Stribeck, a level that drifts, or phases not at steady state)"
         )
-        warn_msgs.append(msg)
-        warnings.warn(msg, IdentifiabilityWarning, stacklevel=2)
+        _warn(warn_msgs, msg)
     order = np.arange(v_j.size) // 2 % 2  # alternate pairs of phases: every other speed
     if min(n_pos, n_neg) >= 5 and v_j.size >= 10:
         # the split check: the curve on every other pair of phases (both halves span the
@@ -349,8 +347,7 @@ def fit_static(
             est, parts, ("Fc", "Fs", "vs", "viscous"), context
         )
         for m in split_msgs:
-            warn_msgs.append(m)
-            warnings.warn(m, IdentifiabilityWarning, stacklevel=2)
+            _warn(warn_msgs, m)
     # K of the plateaus as a nuisance estimate
     # the samples of a plateau are correlated: the interval of K is indicative only
     est["K"] = Estimate(
@@ -384,23 +381,20 @@ def fit_static(
             f"[{lo2:.4g}, {hi2:.4g}] N s/m is wider than the estimate {s2:.4g} N s/m (sigma2 = "
             f"viscous - C with C = {axis.C:.4g} N s/m of the axis: only their sum is measured)"
         )
-        warn_msgs.append(msg)
-        warnings.warn(msg, IdentifiabilityWarning, stacklevel=2)
+        _warn(warn_msgs, msg)
     assumed = {"K_F": axis.K_F, "K_u": axis.K_u, "M": axis.M, "C": axis.C}
     if p["Fs"] < p["Fc"]:
         msg = (
             f"{context}: fitted Fs = {p['Fs']:.4g} N < Fc = {p['Fc']:.4g} N (no Stribeck "
             "effect): Fs written equal to Fc"
         )
-        warn_msgs.append(msg)
-        warnings.warn(msg, IdentifiabilityWarning, stacklevel=2)
+        _warn(warn_msgs, msg)
     if hi2 < 0:
         msg = (
             f"{context}: viscous coefficient {visc.value:.4g} N s/m is below the axis C = "
             f"{axis.C:g} N s/m: friction sigma2 written as 0 (C already holds the viscous drag)"
         )
-        warn_msgs.append(msg)
-        warnings.warn(msg, IdentifiabilityWarning, stacklevel=2)
+        _warn(warn_msgs, msg)
     friction_fields = {
         "model": "stribeck",
         "Fc": p["Fc"],
