@@ -14,6 +14,7 @@ from servogantry.identification.fitting.report import (
     Estimate,
     FitReport,
     UnusableFitError,
+    _outcome,
     _warn,
 )
 from servogantry.identification.fitting.signals import _check_experiment, _check_signals
@@ -273,11 +274,7 @@ def fit_dynamic(
         residual_rms=float(np.sqrt(np.mean(resid**2))),
         residual_unit="m",
         n_used=int(y.size),
-        success=bool(res.success),
-        message=str(res.message),
-        nfev=int(res.nfev),
-        source=data.source,
-        provenance=data.provenance,
+        **_outcome(res, data),
         curves={
             "time": data.time,
             "measured": y,

@@ -39,6 +39,7 @@ from servogantry.identification.fitting.report import (
     Estimate,
     FitReport,
     UnusableFitError,
+    _outcome,
     _warn,
 )
 from servogantry.identification.fitting.signals import _check_signals, _force
@@ -485,11 +486,7 @@ def fit_inverse_dynamics(
         residual_rms=rms,
         residual_unit="N",
         n_used=int(sig.v.size),
-        success=bool(res.success),
-        message=str(res.message),
-        nfev=int(res.nfev),
-        source=data.source,
-        provenance=data.provenance,
+        **_outcome(res, data),
         curves={
             "time": sig.time,
             "measured": rhs,

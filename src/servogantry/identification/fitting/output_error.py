@@ -34,7 +34,7 @@ from servogantry.identification.fitting.inverse_dynamics import (
     inverse_signals,
 )
 from servogantry.identification.fitting.least_squares import least_squares_fit
-from servogantry.identification.fitting.report import FitReport, UnusableFitError
+from servogantry.identification.fitting.report import FitReport, UnusableFitError, _outcome
 from servogantry.identification.fitting.signals import _check_signals, _force
 from servogantry.identification.fitting.starts import UNITS, resolve_start
 from servogantry.models.base import ParameterError
@@ -288,11 +288,7 @@ def refine_output_error(
         residual_rms=rms,
         residual_unit=unit,
         n_used=int(sel.size),
-        success=bool(res.success),
-        message=str(res.message),
-        nfev=int(res.nfev),
-        source=data.source,
-        provenance=data.provenance,
+        **_outcome(res, data),
         curves={
             "time": data.time[sel],
             "measured": measured[sel],

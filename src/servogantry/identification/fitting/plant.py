@@ -16,6 +16,7 @@ from servogantry.identification.fitting.report import (
     Estimate,
     FitReport,
     UnusableFitError,
+    _outcome,
     _warn,
 )
 from servogantry.identification.fitting.signals import (
@@ -224,11 +225,7 @@ def fit_plant(
         residual_rms=float(np.sqrt(np.mean((fitted - rhs) ** 2))),
         residual_unit="N",
         n_used=int(ok.sum()),
-        success=bool(res.success),
-        message=str(res.message),
-        nfev=int(res.nfev),
-        source=data.source,
-        provenance=data.provenance,
+        **_outcome(res, data),
         details={"smoothing_s": smoothing, "split": split_values, "residual_to_noise": ratio},
         curves={
             "time": t_f[ok],

@@ -44,6 +44,17 @@ class IdentifiabilityWarning(UserWarning):
     """A parameter the data do not determine (named in the message)."""
 
 
+def _outcome(res: Any, data: Any) -> dict[str, Any]:
+    """The search's outcome and the record's name and provenance, as FitReport fields."""
+    return {
+        "success": bool(res.success),
+        "message": str(res.message),
+        "nfev": int(res.nfev),
+        "source": data.source,
+        "provenance": data.provenance,
+    }
+
+
 def _warn(messages: list[str], message: str) -> None:
     """Append ``message`` to a report's ``messages`` and issue it as an
     :class:`IdentifiabilityWarning` at the fit's caller."""

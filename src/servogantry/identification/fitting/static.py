@@ -22,6 +22,7 @@ from servogantry.identification.fitting.report import (
     Estimate,
     FitReport,
     UnusableFitError,
+    _outcome,
     _warn,
 )
 from servogantry.identification.fitting.signals import (
@@ -418,11 +419,7 @@ def fit_static(
         residual_rms=float(np.sqrt(np.mean((model(p, v_j) - F_j) ** 2))),
         residual_unit="N",
         n_used=len(plateaus),
-        success=bool(res.success),
-        message=str(res.message),
-        nfev=int(res.nfev),
-        source=data.source,
-        provenance=data.provenance,
+        **_outcome(res, data),
         curves={
             "v": v_j,
             "force": F_j,
