@@ -253,3 +253,29 @@ def test_figures_of_the_inverse_and_output_error_fits(symmetric_loop):
         titles = " ".join(ax.get_title() for ax in fig.axes)
         assert report.experiment.replace("_", "-") in titles
         assert all(ax.get_ylabel() for ax in fig.axes)
+
+
+def test_report_friction_uses_only_the_models_fields(symmetric_loop):
+    report, _ = _quiet(fit_inverse_dynamics, symmetric_loop)
+    # the friction mapping holds every term (offset, v < 0 levels) ...
+    assert {"F0", "Fc_neg", "Fs_neg", "sigma2_neg"} <= set(report.friction_fields)
+    # ... the model is built from the fields its class has, before and after they grow
+    model = report.friction
+    assert isinstance(model, Stribeck)
+    assert set(model.model_dump()) <= set(Stribeck.model_fields)
+
+
+def test_estimate_status():
+    from servogantry.identification import UNRELIABLE, Estimate
+
+    e = Estimate("Fc", 20.0, 0.1, 19.8, 20.2, "N")
+    assert e.status == "identified" and e.identified
+    flagged = e.flagged(UNRELIABLE, "the halves disagree")
+    assert flagged.status == UNRELIABLE and not flagged.identified
+    assert flagged.record()["status"] == UNRELIABLE
+    # NOT IDENTIFIED wins over UNRELIABLE, and a confounded value loses its interval
+    worse = flagged.flagged(NOT_IDENTIFIED, "confounded", unbounded=True)
+    assert worse.status == NOT_IDENTIFIED and math.isinf(worse.high)
+    assert worse.flagged(UNRELIABLE, "again").status == NOT_IDENTIFIED
+    with pytest.raises(ValueError, match=r"Estimate\.status"):
+        Estimate("Fc", 1.0, 0.1, 0.9, 1.1, "N", status="fine")
