@@ -63,3 +63,10 @@ def asymmetric_loop():
 @pytest.fixture(scope="session")
 def sweep():
     return accelerating_sweep(TRUTH)
+
+
+@pytest.fixture(scope="session")
+def negative_viscous_loop():
+    # friction falling with speed: a fit of it must not pass for identified
+    truth = {**SYMMETRIC, "viscous": -60.0, "viscous_neg": -60.0}
+    return closed_loop_traverses(truth, speeds=(0.03, 0.06, 0.1))

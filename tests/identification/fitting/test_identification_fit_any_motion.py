@@ -144,10 +144,8 @@ def write_parameter_file_doc(report):
     return parameter_file([report])
 
 
-def test_unusable_report_writes_no_file(tmp_path):
-    truth = {**SYMMETRIC, "viscous": -60.0, "viscous_neg": -60.0}
-    data = closed_loop_traverses(truth, speeds=(0.03, 0.06, 0.1))
-    report, _ = _quiet(fit_inverse_dynamics, data, asymmetric=False)
+def test_unusable_report_writes_no_file(tmp_path, negative_viscous_loop):
+    report, _ = _quiet(fit_inverse_dynamics, negative_viscous_loop, asymmetric=False)
     with pytest.raises(ValueError, match="not usable"):
         write_parameter_file(tmp_path / "p.yaml", [report])
     assert not (tmp_path / "p.yaml").exists()

@@ -87,10 +87,8 @@ def test_one_direction_sweep(sweep):
     assert any("one direction only" in m for m in msgs)
 
 
-def test_negative_viscous_is_not_usable():
-    truth = {**SYMMETRIC, "viscous": -60.0, "viscous_neg": -60.0}
-    data = closed_loop_traverses(truth, speeds=(0.03, 0.06, 0.1))
-    report, _ = _quiet(fit_inverse_dynamics, data, asymmetric=False)
+def test_negative_viscous_is_not_usable(negative_viscous_loop):
+    report, _ = _quiet(fit_inverse_dynamics, negative_viscous_loop, asymmetric=False)
     assert report["viscous"].value < 0 and report["viscous"].status == NOT_IDENTIFIED
     assert "non-physical" in report["viscous"].note
     assert not report.usable
