@@ -38,7 +38,7 @@ from servogantry.models.friction import FRICTION_MODELS, LuGre, force_response
 STAGE = Axis(M=SYMMETRIC["M"], C=0.0, K=0.0)
 #: After the models carry the offset and the v < 0 levels, the round trip runs on the
 #: asymmetric truth with an offset; before, on the symmetric one without.
-MERGED = "F0" in LuGre.model_fields
+EXTENDED_MODELS = "F0" in LuGre.model_fields
 
 
 def test_static_finds_every_phase(symmetric_loop):
@@ -106,8 +106,8 @@ def test_output_error_default_start_is_the_inverse_fit(sweep):
 
 
 def test_parameter_file_reproduces_the_fit(tmp_path, symmetric_loop, asymmetric_loop):
-    data, truth = (asymmetric_loop, TRUTH) if MERGED else (symmetric_loop, SYMMETRIC)
-    report, _ = _quiet(fit_inverse_dynamics, data, asymmetric=MERGED)
+    data, truth = (asymmetric_loop, TRUTH) if EXTENDED_MODELS else (symmetric_loop, SYMMETRIC)
+    report, _ = _quiet(fit_inverse_dynamics, data, asymmetric=EXTENDED_MODELS)
     path = write_parameter_file(tmp_path / "p.yaml", [report])
     doc = read_parameter_file(path)
     terms = doc["identification"]["inverse"]["friction_terms"]
