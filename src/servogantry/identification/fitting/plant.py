@@ -9,12 +9,15 @@ import numpy as np
 from scipy import stats
 
 from servogantry.identification.data import ExperimentData
+from servogantry.identification.fitting.checks import goodness_of_fit, noise_level, split_check
 from servogantry.identification.fitting.least_squares import _robust_scale, least_squares_fit
 from servogantry.identification.fitting.report import (
     CONFIDENCE,
     Estimate,
     FitReport,
-    IdentifiabilityWarning,
+    UnusableFitError,
+    _outcome,
+    _warn,
 )
 from servogantry.identification.fitting.signals import (
     _check_experiment,
@@ -139,17 +142,37 @@ def fit_plant(
     def residuals(p: dict[str, float]) -> np.ndarray:
         return X @ np.array([p[n] for n in names]) - rhs
 
-    est, warn_msgs, res = least_squares_fit(
-        residuals,
-        x0,
+    options = dict(
         units=units,
         nuisance=("Fc", "F0"),
+        nonnegative=("M",),
         loss=loss,
         f_scale=3.0 * scale,
         correlated=True,
         residual_scale=scale,
         context=context,
     )
+    est, warn_msgs, res = least_squares_fit(residuals, x0, **options)
+    # the split check: the same regression on each half of the record
+    half = X.shape[0] // 2
+    parts = {}
+    for label, rows in (("first half", slice(0, half)), ("second half", slice(half, None))):
+        Xh, rh = X[rows], rhs[rows]
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            parts[label] = least_squares_fit(
+                lambda p, Xh=Xh, rh=rh: Xh @ np.array([p[n] for n in names]) - rh, x0, **options
+            )[0]
+    est, split_msgs, split_values = split_check(est, parts, ("M", "C", "K"), context)
+    # goodness of fit: the residual against the force's noise in the kernel's band
+    cutoff = 1.0 / (2.0 * math.pi * smoothing)
+    noise = noise_level(force, cutoff, Ts)
+    rms = float(np.sqrt(np.mean((X @ np.array([est[n].value for n in names]) - rhs) ** 2)))
+    ratio, gof = goodness_of_fit(rms, noise, min(2 * cutoff * Ts, 0.999), "N", context)
+    if gof:
+        split_msgs.append(gof)
+    for msg in split_msgs:
+        _warn(warn_msgs, msg)
     assumed: dict[str, float] = {}
     kfku = axis.K_F * axis.K_u
     if data.force is not None and data.command is None:
@@ -169,7 +192,9 @@ def fit_plant(
     est.update(_derived_plant(est, res.covariance[:3, :3], kfku))
     Mv, Cv, Kv = est["M"].value, est["C"].value, est["K"].value
     if Mv <= 0:
-        raise ParameterError(f"{context}: fitted M = {Mv:.4g} kg <= 0: the data do not fit eq. (1)")
+        raise UnusableFitError(
+            f"{context}: fitted M = {Mv:.4g} kg <= 0: the data do not fit eq. (1)"
+        )
     axis_fields = {
         "M": Mv,
         "C": max(Cv, 0.0),
@@ -180,8 +205,7 @@ def fit_plant(
     for name, v in (("C", Cv), ("K", Kv)):
         if v < 0:
             msg = f"{context}: fitted {name} = {v:.4g} < 0 written as 0"
-            warn_msgs.append(msg)
-            warnings.warn(msg, IdentifiabilityWarning, stacklevel=2)
+            _warn(warn_msgs, msg)
     fitted = X @ np.array([est[n].value for n in names])
     t_f = data.time[m:-m]
     return FitReport(
@@ -190,15 +214,19 @@ def fit_plant(
         assumed=assumed,
         warnings=msgs + warn_msgs,
         axis_fields=axis_fields,
-        friction_fields=None,
+        # the Coulomb term and offset of eq. (1)'s regression: C already holds the viscous
+        # term, so the friction's sigma2 is 0
+        friction_fields={
+            "model": "coulomb_viscous",
+            "Fc": max(est["Fc"].value, 1e-9),
+            "sigma2": 0.0,
+            "F0": est["F0"].value,
+        },
         residual_rms=float(np.sqrt(np.mean((fitted - rhs) ** 2))),
         residual_unit="N",
         n_used=int(ok.sum()),
-        success=bool(res.success),
-        message=str(res.message),
-        nfev=int(res.nfev),
-        source=data.source,
-        provenance=data.provenance,
+        **_outcome(res, data),
+        details={"smoothing_s": smoothing, "split": split_values, "residual_to_noise": ratio},
         curves={
             "time": t_f[ok],
             "measured": rhs,
@@ -232,5 +260,7 @@ def _derived_plant(est: dict[str, Estimate], cov: np.ndarray, kfku: float) -> di
     for name, val, grad, unit, deps, note in rows:
         sd = math.sqrt(max(float(grad @ cov @ grad), 0.0))
         ok = all(est[d].identified for d in deps) and 2 * tq * sd <= abs(val)
-        out[name] = Estimate(name, val, sd, val - tq * sd, val + tq * sd, unit, ok, note)
+        out[name] = Estimate(
+            name, val, sd, val - tq * sd, val + tq * sd, unit, ok, note, derived=True
+        )
     return out
