@@ -101,6 +101,7 @@ nav:
       - The X-Y gantry and paths: gantry.md
       - "Real logs: the record file": records.md
       - Identification: identification.md
+      - Friction from a measured log: friction-from-a-log.md
       - Validation: validation.md
       - Sweeps: sweeps.md
       - "Gymnasium environments": envs.md

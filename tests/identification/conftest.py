@@ -45,3 +45,19 @@ def stribeck_static_data():
 @pytest.fixture(scope="session")
 def stribeck_dynamic_data():
     return run_dynamic_experiment(axis=AXIS, friction=STRIBECK)
+
+
+@pytest.fixture(scope="session")
+def rack_record():
+    """The rack-and-pinion kind of log (real_traits.rack_sweep, seed 0): 0.5 s at 2 kHz."""
+    from real_traits import rack_sweep
+
+    return rack_sweep(0)
+
+
+@pytest.fixture(scope="session")
+def gantry_record():
+    """A closed-loop traverse log (real_traits.gantry_traverses, seed 0): 60 s at 1 kHz, ~3 s."""
+    from real_traits import gantry_traverses
+
+    return gantry_traverses(0)
