@@ -37,7 +37,9 @@ Generators, each with a ``seed`` (all noise from ``numpy.random.default_rng(seed
 
 Each returns :class:`servogantry.identification.ExperimentData` (SI units:
 s, m, m/s, V, N) whose ``metadata`` holds ``experiment``, ``generator``,
-``seed``, ``settings`` and ``true`` (:meth:`Truth.parameters`); with
+``seed``, ``settings``, ``true`` (:meth:`Truth.parameters`) and
+``identifiable`` (:meth:`Truth.identifiable`: ``F0`` is determined only
+together with the Coulomb and static levels); with
 ``return_states=True`` also the true ``(t, x, v, F_applied)`` samples.
 """
 
@@ -92,6 +94,20 @@ class Truth:
         out = asdict(self)
         out.pop("v_eps")
         return out
+
+    def identifiable(self) -> dict:
+        """What a record of both directions determines: the offset only with the levels.
+
+        ``F0`` shifts both branches alike, so (``Fc``, ``Fs``, ``Fc_neg``,
+        ``Fs_neg``, ``F0``) + d (1, 1, -1, -1, 1) gives the same map for any d:
+        with ``asymmetric`` and ``offset`` a fit can find the sums ``Fc + F0``,
+        ``Fs + F0`` and the differences ``Fc_neg - F0``, ``Fs_neg - F0``, not
+        ``F0`` itself. One direction (:func:`rack_sweep`) gives the ``+`` ones only.
+        """
+        return {"M": self.M, "vs": self.vs, "viscous": self.viscous,
+                "viscous_neg": self.viscous_neg, "Fc+F0": self.Fc + self.F0,
+                "Fs+F0": self.Fs + self.F0, "Fc_neg-F0": self.Fc_neg - self.F0,
+                "Fs_neg-F0": self.Fs_neg - self.F0}  # fmt: skip
 
 
 #: The rack of the public rack-and-pinion record (values of the same size as identified there).
@@ -225,6 +241,7 @@ def rack_sweep(
                 "integrator": integrator, "substeps": substeps}  # fmt: skip
     meta = {"experiment": "inverse", "generator": "rack_sweep", "seed": seed,
             "settings": settings, "true": truth.parameters()}  # fmt: skip
+    meta["identifiable"] = truth.identifiable()
     meta["derived"] = {"position": how}
     cols = {"position": position, "command": None, "velocity": v_log, "force": f_log}
     states = {"t": t, "x": xs, "v": vs_, "force": fs_}
@@ -348,7 +365,7 @@ def gantry_traverses(
                 "integrator": integrator, "substeps": substeps}  # fmt: skip
     meta = {"experiment": "inverse", "generator": "gantry_traverses", "seed": seed,
             "settings": settings, "true": truth.parameters(),
-            "pulses": [float(s) for s in starts]}  # fmt: skip
+            "identifiable": truth.identifiable(), "pulses": [float(s) for s in starts]}  # fmt: skip
     cols = {"position": ys, "command": us, "velocity": None, "force": f_log}
     states = {"t": t, "x": xs, "v": vs_, "force": fs_}
     return _record(t, cols, meta, f"gantry_traverses(seed={seed})", states, return_states)

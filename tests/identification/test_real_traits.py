@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -31,6 +32,16 @@ def test_the_regularised_map_is_the_closed_form_away_from_rest():
         assert truth.static_map(0.0) == truth.F0
         assert truth.static_map(1e-12) == pytest.approx(truth.Fs + truth.F0)
         assert truth.static_map(-1e-12) == pytest.approx(-truth.Fs_neg + truth.F0)
+
+
+def test_the_offset_is_determined_only_with_the_levels():
+    d = 2.0
+    shifted = replace(GANTRY_TRUTH, Fc=GANTRY_TRUTH.Fc + d, Fs=GANTRY_TRUTH.Fs + d,
+                      Fc_neg=GANTRY_TRUTH.Fc_neg - d, Fs_neg=GANTRY_TRUTH.Fs_neg - d,
+                      F0=GANTRY_TRUTH.F0 - d)  # fmt: skip
+    v = np.linspace(-0.5, 0.5, 1001)
+    np.testing.assert_allclose(shifted.static_map(v[v != 0]), GANTRY_TRUTH.static_map(v[v != 0]))
+    assert shifted.identifiable() == pytest.approx(GANTRY_TRUTH.identifiable())
 
 
 @pytest.mark.parametrize("force", [60.0, -40.0])
