@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 from dataclasses import replace
+from functools import partial
 
 import numpy as np
 import pytest
@@ -17,6 +18,7 @@ from real_traits import (
     traverse_reference,
 )
 from scipy.optimize import brentq
+from scipy.signal import butter, sosfiltfilt
 
 from servogantry.identification import ExperimentData, validate_frame
 
@@ -131,3 +133,35 @@ def test_pulses_push_the_plant_but_not_the_log():
     assert np.abs(s1["x"] - s0["x"]).max() > 1e-6  # the stage felt them
     residual = hit.force - 60.0 * hit.command  # the log: noise only
     assert np.abs(residual).max() < 5 * 0.5
+
+
+def _inverse_dynamics(data, velocity, vs, cutoff, mass=None, v_min=2e-3):
+    """Plain least squares of F = M a + f(v): the records are consistent with their truth."""
+    sos = butter(2, cutoff, fs=1.0 / data.Ts, output="sos")
+    filt = partial(sosfiltfilt, sos)
+    v_f = filt(velocity)
+    a_f = np.gradient(v_f, data.Ts)
+    pos, neg = (velocity > 0).astype(float), (velocity < 0).astype(float)
+    g = np.exp(-((velocity / vs) ** 2))
+    cols = [filt(c) for c in (pos, pos * g, pos * velocity, -neg, -neg * g, neg * velocity)]
+    force = filt(data.force) - (0.0 if mass is None else mass * a_f)
+    X = np.column_stack(cols if mass is not None else [a_f, *cols])
+    moving = np.abs(v_f) > v_min
+    theta, *_ = np.linalg.lstsq(X[moving], force[moving], rcond=None)
+    names = ["Fc", "dFs", "viscous", "Fc_neg", "dFs_neg", "viscous_neg"]
+    return dict(zip(names if mass is not None else ["M", *names], theta, strict=True))
+
+
+def test_the_records_obey_their_truth_under_inverse_dynamics():
+    gantry = gantry_traverses(0, duration=26.0)
+    truth = gantry.metadata["identifiable"]
+    fit = _inverse_dynamics(gantry, np.gradient(gantry.position, gantry.Ts), 0.01, 20.0)
+    assert fit["M"] == pytest.approx(truth["M"], rel=0.01)
+    assert fit["Fc"] == pytest.approx(truth["Fc+F0"], abs=0.5)
+    assert fit["Fc_neg"] == pytest.approx(truth["Fc_neg-F0"], abs=0.5)
+    assert fit["viscous"] == pytest.approx(truth["viscous"], rel=0.02)
+    assert fit["viscous_neg"] == pytest.approx(truth["viscous_neg"], rel=0.02)
+    rack = rack_sweep(0)
+    fit = _inverse_dynamics(rack, rack.velocity, 0.035, 30.0, mass=RACK_TRUTH.M)
+    assert fit["Fc"] == pytest.approx(rack.metadata["identifiable"]["Fc+F0"], abs=0.5)
+    assert fit["viscous"] == pytest.approx(RACK_TRUTH.viscous, rel=0.02)
