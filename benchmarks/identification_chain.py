@@ -1,6 +1,7 @@
 """The identification chain from any motion on a 60-s log: inverse dynamics, then output error.
 
     python benchmarks/identification_chain.py [--duration 60] [--repeats 3] [--seed 0]
+        [--filter-columns]
 
 The record is ``gantry_traverses`` of ``tests/identification/real_traits.py``:
 a 95-kg axis under a drive cascade (position P, velocity P on a filtered
@@ -9,7 +10,8 @@ in both directions, 1 kHz, 1-um encoder with noise, a noisy force reading,
 asymmetric Coulomb and viscous friction with an offset, integrated by a
 truth model of its own (not servogantry's simulator). The chain is
 
-1. ``fit_inverse_dynamics(data, asymmetric=True, offset=True)``: the start;
+1. ``fit_inverse_dynamics(data, asymmetric=True, offset=True)``: the start
+   (``--filter-columns``: with consistent filtering);
 2. ``refine_output_error(data, start)``: the record simulated in segments
    from that start.
 
@@ -20,7 +22,8 @@ same zero-phase filtered signals: the floor a fit of that regressor can
 reach), ``inverse``, ``refine``, ``chain``; wall seconds of the first
 (cold: numba compiles) and best of ``--repeats`` runs, their ratio to the
 baseline measured in the same invocation, and per parameter the estimate,
-the truth and its status. Exit code 1 when the chain is over budget, 2 when
+the truth and its status; ``chain`` also gives the split, the share of each
+fit in the chain's time. Exit code 1 when the chain is over budget, 2 when
 the fits are not there.
 """
 
@@ -108,6 +111,7 @@ def main() -> None:
     parser.add_argument("--duration", type=float, default=60.0)
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--filter-columns", action="store_true")
     args = parser.parse_args()
     fit_inverse_dynamics, refine_output_error = the_fits()
 
@@ -122,7 +126,8 @@ def main() -> None:
 
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        first, inv = timed(lambda: fit_inverse_dynamics(data, asymmetric=True, offset=True),
+        first, inv = timed(lambda: fit_inverse_dynamics(data, asymmetric=True, offset=True,
+                                                        filter_columns=args.filter_columns),
                            args.repeats)  # fmt: skip
         emit(stage("inverse", inv, floor) | {"estimates": estimates(first, truth)})
         refined, ref = timed(lambda: refine_output_error(data, first), args.repeats)
@@ -130,7 +135,11 @@ def main() -> None:
     chain_first, chain_best = inv[0] + ref[0], min(inv) + min(ref)
     emit(
         stage("chain", [chain_first, chain_best], floor)
-        | {"budget_s": BUDGET_S, "within_budget": chain_first <= BUDGET_S}
+        | {
+            "split": {"inverse": inv[0] / chain_first, "refine": ref[0] / chain_first},
+            "budget_s": BUDGET_S,
+            "within_budget": chain_first <= BUDGET_S,
+        }
     )
     if chain_first > BUDGET_S:
         sys.exit(1)

@@ -14,10 +14,11 @@ and gains. ``--set axis.M=24.7`` sets a field of the prior model
 (:mod:`~servogantry.cli.settings`).
 
 ``servogantry identify inverse DATA`` fits mass, offset and friction curve to
-any motion by inverse dynamics (``--mass``, ``--cutoff``, ``--symmetric``,
-``--no-offset``); ``--refine`` refines it by output error (simulating the
-record over ``--segment`` seconds). ``--start inverse|PARAMS.yaml|"Fc=20,
-viscous=100"`` starts the static curve fit or the refinement.
+any motion by inverse dynamics (``--mass``, ``--cutoff``, ``--window``,
+``--decimate``, ``--filter-columns``, ``--symmetric``, ``--no-offset``);
+``--refine`` refines it by output error (simulating the record over ``--segment`` seconds).
+``--start inverse|PARAMS.yaml|"Fc=20,viscous=100"`` starts the static curve fit
+or the refinement.
 
 Exit codes: 0 the fit is usable and every parameter identified; 2 usage or
 data error; 3 usable, but some parameter NOT IDENTIFIED or UNRELIABLE (the
@@ -211,6 +212,22 @@ def _notes(report) -> list[str]:
     return [f"  {e.name}: {e.note}" for e in report.estimates.values() if e.note]
 
 
+def _window(text: str) -> tuple[float | None, float | None]:
+    """``START,STOP`` [s] of ``--window`` (an empty side: open end)."""
+    parts = text.split(",")
+    try:
+        if len(parts) != 2:
+            raise ValueError
+        lo, hi = (float(p) if p.strip() else None for p in parts)
+    except ValueError:
+        _fail(f"--window {text!r}: START,STOP in s, e.g. 0.04,0.2655 (a side may be empty)")
+    if any(x is not None and not math.isfinite(x) for x in (lo, hi)) or (
+        lo is not None and hi is not None and not lo < hi
+    ):
+        _fail(f"--window {text!r}: finite START < STOP in s")
+    return lo, hi
+
+
 def identify(
     kind: Annotated[str, typer.Argument(help="plant, static, dynamic or inverse")],
     data: Annotated[
@@ -279,6 +296,26 @@ def identify(
         ),
     ] = True,
     offset: Annotated[bool, typer.Option(help="inverse: fit the constant force F0 [N]")] = True,
+    window: Annotated[
+        str | None,
+        typer.Option(
+            help="inverse: fit only the samples START <= t < STOP [s], START,STOP (either "
+            "may be empty: open end); the filter runs over the whole record"
+        ),
+    ] = None,
+    decimate: Annotated[
+        int | None,
+        typer.Option(
+            help="inverse: keep every n-th filtered sample (default: 5 per cut-off period)"
+        ),
+    ] = None,
+    filter_columns: Annotated[
+        bool,
+        typer.Option(
+            help="inverse: consistent filtering: regress on the low-passed friction columns of "
+            "the unfiltered velocity, not on the friction of the low-passed velocity"
+        ),
+    ] = False,
     segment: Annotated[
         float, typer.Option(help="inverse --refine: simulated segment length [s]")
     ] = 0.1,
@@ -308,8 +345,15 @@ def identify(
     kind = _kind(kind, FITS)
     if start is not None and kind not in ("static", "inverse"):
         _fail(f"--start: only for static and inverse, not {kind}")
-    if (refine or mass is not None or cutoff is not None) and kind != "inverse":
-        _fail(f"--refine, --mass, --cutoff: only for inverse, not {kind}")
+    inverse_only = (mass, cutoff, window, decimate)
+    if (refine or filter_columns or any(o is not None for o in inverse_only)) and kind != "inverse":
+        _fail(
+            f"--refine, --mass, --cutoff, --window, --decimate, --filter-columns: only for "
+            f"inverse, not {kind}"
+        )
+    if decimate is not None and decimate < 1:
+        _fail(f"--decimate {decimate!r}: an integer >= 1")
+    span = _window(window) if window is not None else None
     if mass is not None and not (math.isfinite(mass) and mass > 0):
         _fail(f"--mass {mass!r}: a mass > 0 kg")
     if cutoff is not None and not (math.isfinite(cutoff) and cutoff > 0):
@@ -366,7 +410,8 @@ def identify(
                 given = axis if raw.get("axis") or params is not None or changes else None
                 report = fit_inverse_dynamics(
                     measured, axis=given, mass=mass, cutoff_hz=cutoff, asymmetric=asymmetric,
-                    offset=offset, start=start_value,
+                    offset=offset, start=start_value, window=span, decimate=decimate,
+                    filter_columns=filter_columns,
                 )  # fmt: skip
                 if refine:
                     reports.append(report)

@@ -135,6 +135,8 @@ def inverse_signals(
     decimate: int | None = None,
     min_speed: float | None = None,
     presliding_distance: float = 5e-5,
+    filter_columns: bool = False,
+    window: tuple[float | None, float | None] | None = None,
     context: str = "inverse-dynamics fit",
 ) -> InverseSignals:
     """Filter, differentiate, select and decimate a record for the inverse fit.
@@ -147,6 +149,12 @@ def inverse_signals(
     99th percentile of the speed) or within ``presliding_distance`` after a
     reversal (not on the steady-state friction curve) left out; every
     ``decimate``-th sample kept (default: five samples per cut-off period).
+
+    ``filter_columns``: the friction columns are computed from the unfiltered
+    velocity and low-passed by the same filter as the force
+    (:class:`FilteredColumns`), and the reversal zone is not widened by the
+    filter's support. ``window``: only samples with ``start <= t < stop`` are
+    kept; the filter runs over the whole record (no edges lost inside it).
     """
     Ts = data.Ts
     by_velocity = _use_velocity(data)
@@ -185,7 +193,13 @@ def inverse_signals(
         inside = np.flatnonzero(travelled >= presliding_distance)
         # the zone, widened by the filter's support (a filtered sign jump reaches that far)
         stop = start + (inside[0] if inside.size else end - start)
-        keep[max(start - edge, 0) : stop + edge] = False
+        widen = 0 if filter_columns else edge
+        keep[max(start - widen, 0) : stop + widen] = False
+    if window is not None:
+        lo, hi = window
+        keep &= (data.time >= (-math.inf if lo is None else lo - 1e-9 * abs(lo))) & (
+            data.time < (math.inf if hi is None else hi)
+        )
     d = decimate if decimate is not None else max(1, int(1.0 / (5.0 * fc * Ts)))
     grid = np.zeros(n, dtype=bool)
     grid[::d] = True
@@ -207,7 +221,53 @@ def inverse_signals(
         y_full=y,
         v_full=v,
         F_full=F + K * y,
+        columns=FilteredColumns(raw_v, idx, fc, Ts) if filter_columns else None,
     )
+
+
+class FilteredColumns:
+    """The friction columns of the unfiltered velocity, low-passed like the force.
+
+    ``filt(sign(v))``, ``filt(sign(v) exp(-(v/vs)^2))``, ``filt(v)`` (per direction
+    when asymmetric) at the kept samples ``index``: the filter smears a jump of the
+    force (at a start or a reversal) and the model's columns alike, instead of
+    evaluating the friction at the smeared velocity. Linear in the columns, so
+    only the ``vs`` terms are filtered again per ``vs`` (cached).
+    """
+
+    def __init__(self, v_raw, index, cutoff_hz, Ts):
+        self.v, self.index, self.fc, self.Ts = v_raw, index, cutoff_hz, Ts
+        self._cache: dict = {}
+
+    def subset(self, mask: np.ndarray) -> FilteredColumns:
+        """The same columns at the kept samples ``index[mask]`` (shared cache)."""
+        out = FilteredColumns(self.v, self.index[mask], self.fc, self.Ts)
+        out._cache = self._cache
+        return out
+
+    def _filtered(self, key, make):
+        if key not in self._cache:
+            if len(self._cache) > 64:  # the vs of a long search: drop the oldest
+                self._cache.pop(next(iter(self._cache)))
+            self._cache[key] = lowpass(make(), self.fc, self.Ts)
+        return self._cache[key][self.index]
+
+    def get(self, name: str, vs: float) -> np.ndarray:
+        """Filtered column ``name`` (``sign, pos, neg, moving, v, v_pos, v_neg``, ``e_`` + one)."""
+        v = self.v
+        raw = {
+            "sign": lambda: np.sign(v),
+            "pos": lambda: (v > 0).astype(np.float64),
+            "neg": lambda: (v < 0).astype(np.float64),
+            "moving": lambda: (v != 0).astype(np.float64),
+            "v": lambda: v,
+            "v_pos": lambda: v * (v > 0),
+            "v_neg": lambda: v * (v < 0),
+        }
+        if name.startswith("e_"):
+            base = raw[name[2:]]
+            return self._filtered((name, vs), lambda: base() * np.exp(-((v / vs) ** 2)))
+        return self._filtered(name, raw[name])
 
 
 def _names(model: str, asymmetric: bool, offset: bool, fit_mass: bool) -> list[str]:
@@ -221,8 +281,17 @@ def _names(model: str, asymmetric: bool, offset: bool, fit_mass: bool) -> list[s
     return names
 
 
-def _design(names: list[str], v: np.ndarray, a: np.ndarray, vs: float) -> np.ndarray:
-    """Columns of the linear parameters (all but ``vs``) at ``vs``."""
+def _design(names: list[str], v: np.ndarray, a: np.ndarray, vs: float, columns=None) -> np.ndarray:
+    """Columns of the linear parameters (all but ``vs``) at ``vs``.
+
+    With ``columns`` (:class:`FilteredColumns`) the friction columns are the
+    filtered ones of the unfiltered velocity; ``a`` gives ``M``. The offset's
+    column is then the filtered indicator of motion, the sum of the levels'
+    columns: the record determines ``F0`` exactly as far as the levels leave it
+    free (not through the filter's transients at a start).
+    """
+    if columns is not None:
+        return _filtered_design(names, a, vs, columns)
     pos = (v > 0).astype(np.float64)
     neg = (v < 0).astype(np.float64)
     sym = not any(n.endswith("_neg") for n in names)
@@ -242,17 +311,38 @@ def _design(names: list[str], v: np.ndarray, a: np.ndarray, vs: float) -> np.nda
     return np.column_stack([cols[n] for n in names if n != "vs"])
 
 
-def _vs_grid_start(names, v, a, rhs):
+def _filtered_design(names, a, vs, columns):
+    sym = not any(n.endswith("_neg") for n in names)
+    stribeck = "Fs" in names or "Fs_neg" in names
+    p, n, pv, nv = ("sign", None, "v", None) if sym else ("pos", "neg", "v_pos", "v_neg")
+
+    def e(x):  # filt(x exp(-(v/vs)^2))
+        return columns.get("e_" + x, vs) if stribeck and vs > 0 else 0.0
+
+    cols = {
+        "M": lambda: a,
+        "Fc": lambda: columns.get(p, vs) - e(p),
+        "Fs": lambda: e(p),
+        "viscous": lambda: columns.get(pv, vs),
+        "Fc_neg": lambda: -(columns.get(n, vs) - e(n)),
+        "Fs_neg": lambda: -e(n),
+        "viscous_neg": lambda: columns.get(nv, vs),
+        "F0": lambda: columns.get("moving", vs),
+    }
+    return np.column_stack([np.broadcast_to(cols[k](), a.shape) for k in names if k != "vs"])
+
+
+def _vs_grid_start(names, v, a, rhs, columns=None):
     """Best ``vs`` on a log grid with the linear parameters solved (variable projection)."""
     speed = np.abs(v)
     lin = [n for n in names if n != "vs"]
     if "Fs" not in names:
-        theta, *_ = np.linalg.lstsq(_design(lin, v, a, 1.0), rhs, rcond=None)
+        theta, *_ = np.linalg.lstsq(_design(lin, v, a, 1.0, columns), rhs, rcond=None)
         return dict(zip(lin, map(float, theta), strict=True))
     best = (math.inf, None, None)
     lo, hi = max(float(speed.min()), 1e-9), float(speed.max())
     for vs in np.geomspace(lo / 3.0, hi, 80):
-        X = _design(lin, v, a, vs)
+        X = _design(lin, v, a, vs, columns)
         theta, *_ = np.linalg.lstsq(X, rhs, rcond=None)
         cost = float(np.sum((X @ theta - rhs) ** 2))
         if cost < best[0]:
@@ -271,7 +361,7 @@ def _fit(names, sig, rhs, start, *, hints, context, loss, quiet=False):
     def residuals(p):
         vs = p.get("vs", fixed_vs or 1.0)
         theta = np.array([p[n] for n in lin])
-        return _design(lin, sig.v, sig.a, vs) @ theta - rhs
+        return _design(lin, sig.v, sig.a, vs, sig.columns) @ theta - rhs
 
     x0 = {n: start[n] for n in names}
     base = residuals(x0)
@@ -314,6 +404,7 @@ def fit_inverse_dynamics(
     split: bool = True,
     loss: str = "linear",
     start: object = None,
+    filter_columns: bool = False,
 ) -> FitReport:
     """Fit mass, offset and friction curve by inverse dynamics.
 
@@ -354,7 +445,8 @@ def fit_inverse_dynamics(
     decimate : int, optional
         Keep every n-th sample; >= 1; default five samples per cut-off period.
     window : (float or None, float or None), optional
-        Fit only ``start <= t < stop`` [s].
+        Fit only the samples with ``start <= t < stop`` [s]; the filter runs over
+        the whole record, so a window loses no filter edges.
     min_speed : float, optional
         Slowest speed fitted [m/s]; >= 0; default 1 % of the 99th percentile.
     presliding_distance : float
@@ -366,6 +458,15 @@ def fit_inverse_dynamics(
     start : parameter file, mapping, ``NAME=VALUE,...`` or FitReport, optional
         A further start of the joint search (:func:`.resolve_start`), beside the
         variable-projection grid; the lower cost wins.
+    filter_columns : bool
+        Consistent filtering: regress the filtered ``F - M a`` on the
+        *filtered* friction columns of the unfiltered velocity (``sign(v)``,
+        ``sign(v) exp(-(v/vs)^2)``, ``v``), not on ``f(filtered v)``. A force
+        jump at a start or reversal is smeared by the filter over about
+        ``1 / cutoff``; evaluated at the filtered velocity, the smear is read
+        as friction at higher speeds. Off by default: the friction of the
+        filtered velocity, with the reversal zone widened by the filter's
+        support (on closed-loop records with many reversals the two agree).
 
     Returns
     -------
@@ -383,12 +484,10 @@ def fit_inverse_dynamics(
     _check_options(data.Ts, mass, model, cutoff_hz, decimate, window, min_speed, context)
     if not presliding_distance >= 0:
         raise ParameterError(f"{context}: presliding_distance = {presliding_distance!r}: >= 0 m")
-    if window is not None:
-        data = data.window(*window)
-        _check_signals(data, context)
     sig = inverse_signals(
         data, axis, cutoff_hz=cutoff_hz, decimate=decimate, min_speed=min_speed,
-        presliding_distance=presliding_distance, context=context,
+        presliding_distance=presliding_distance, filter_columns=filter_columns,
+        window=window, context=context,
     )  # fmt: skip
     names = _names(model, asymmetric, offset, mass is None)
     if model == "stribeck":
@@ -422,7 +521,7 @@ def fit_inverse_dynamics(
         both = "with levels per direction and an offset only Fc + F0 and Fc_neg - F0 are measured"
         hints.update({"F0": both, "Fc": both, "Fc_neg": both, "Fs": both, "Fs_neg": both})
     hints.setdefault("M", "the acceleration does not vary independently of the speed")
-    grid = _vs_grid_start(names, sig.v, sig.a, rhs)
+    grid = _vs_grid_start(names, sig.v, sig.a, rhs, sig.columns)
     starts = [grid]
     given = resolve_start(start, data, axis, f"{context}: start") if start != "inverse" else None
     if given:
@@ -443,7 +542,7 @@ def fit_inverse_dynamics(
         # a flat direction: the search wanders along it; the minimum-norm solution of the
         # linear part at the fitted vs is the convention reported (it fits equally well)
         lin = [n for n in names if n != "vs"]
-        X = _design(lin, sig.v, sig.a, est["vs"].value if "vs" in est else 1.0)
+        X = _design(lin, sig.v, sig.a, est["vs"].value if "vs" in est else 1.0, sig.columns)
         theta, *_ = np.linalg.lstsq(X, rhs, rcond=None)
         for n, value in zip(lin, theta, strict=True):
             e = est[n]
@@ -455,6 +554,7 @@ def fit_inverse_dynamics(
     details: dict = {
         "cutoff_hz": sig.cutoff_hz,
         "decimate": sig.decimate,
+        "filter_columns": filter_columns,
         "motion_from": sig.source,
         "min_speed": sig.min_speed,
         "samples": {"v > 0": n_pos, "v < 0": n_neg},
@@ -521,8 +621,10 @@ def _split_parts(names, sig, rhs, p, hints, context, loss):
     for label, m in sel.items():
         if m.sum() < MIN_SAMPLES_PER_PARAMETER * len(lin):
             continue
-        sub = InverseSignals(v=sig.v[m], a=sig.a[m])
-        cols = np.linalg.norm(_design(lin, sub.v, sub.a, p.get("vs", 1.0)), axis=0)
+        sub = InverseSignals(
+            v=sig.v[m], a=sig.a[m], columns=sig.columns.subset(m) if sig.columns else None
+        )
+        cols = np.linalg.norm(_design(lin, sub.v, sub.a, p.get("vs", 1.0), sub.columns), axis=0)
         use = [nm for nm, c in zip(lin, cols, strict=True) if c > 0]
         est, *_ = _fit(use, sub, rhs[m], start, hints=hints, context=context, loss=loss,
                        quiet=True)  # fmt: skip
