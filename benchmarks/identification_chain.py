@@ -20,7 +20,9 @@ stage: ``generate`` (the record, not part of the chain), ``baseline`` (a
 plain ``numpy.linalg.lstsq`` of the same inverse-dynamics regressor on the
 same zero-phase filtered signals: the floor a fit of that regressor can
 reach), ``inverse``, ``refine``, ``chain``; wall seconds of the first
-(cold: numba compiles) and best of ``--repeats`` runs, their ratio to the
+(cold: numba compiles) and best of ``--repeats`` runs, the process CPU
+seconds of the first (``cpu_first_s``: on a busy machine the wall time
+stretches, the CPU time much less), the best's ratio to the
 baseline measured in the same invocation, and per parameter the estimate,
 the truth and its status; ``chain`` also gives the split, the share of each
 fit in the chain's time. Exit code 1 when the chain is over budget, 2 when
@@ -79,18 +81,25 @@ def baseline(data) -> np.ndarray:
     return theta
 
 
+#: Process CPU seconds of the last ``timed`` call's runs (a busy machine stretches wall time).
+CPU: list[float] = []
+
+
 def timed(fn, repeats: int):
     walls, out = [], None
+    CPU.clear()
     for _ in range(repeats):
-        start = time.perf_counter()
+        start, cpu = time.perf_counter(), time.process_time()
         out = fn()
         walls.append(time.perf_counter() - start)
+        CPU.append(time.process_time() - cpu)
     return out, walls
 
 
 def stage(name: str, walls: list[float], floor: float) -> dict:
     """The first (cold) and best wall times [s] and the best's ratio to the baseline."""
     return {"stage": name, "first_s": walls[0], "best_s": min(walls),
+            "cpu_first_s": CPU[0] if CPU else None,
             "ratio_to_baseline": min(walls) / floor}  # fmt: skip
 
 
@@ -130,8 +139,10 @@ def main() -> None:
                                                         filter_columns=args.filter_columns),
                            args.repeats)  # fmt: skip
         emit(stage("inverse", inv, floor) | {"estimates": estimates(first, truth)})
+        cpu_inv = CPU[0]
         refined, ref = timed(lambda: refine_output_error(data, first), args.repeats)
         emit(stage("refine", ref, floor) | {"estimates": estimates(refined, truth)})
+        CPU[:] = [cpu_inv + CPU[0]]
     chain_first, chain_best = inv[0] + ref[0], min(inv) + min(ref)
     emit(
         stage("chain", [chain_first, chain_best], floor)
