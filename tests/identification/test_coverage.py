@@ -35,6 +35,8 @@ Tolerances of the single fits (one record each):
 
 Unusable records (no motion, too short, one direction for levels per
 direction) get an ``UnusableFitError`` naming what is missing, or the flags.
+The command line takes the options of the rack's fit (``--window``,
+``--decimate``, ``--filter-columns``) and refuses a malformed window.
 """
 
 from __future__ import annotations
@@ -44,9 +46,11 @@ import warnings
 from dataclasses import replace
 
 import pytest
+import yaml
 from real_traits import GANTRY_TRUTH, RACK_TRUTH, gantry_traverses
 
 from servogantry import Axis
+from servogantry.cli.main import app
 from servogantry.identification import (
     NOT_IDENTIFIED,
     IdentifiabilityWarning,
@@ -195,3 +199,19 @@ def test_an_unusable_record_is_refused_by_every_fit(record, inverse_match):
     # the refinement starts from the inverse fit, and says which fit could not run
     with pytest.raises(UnusableFitError, match=r"inverse-dynamics fit: .*usable moving samples"):
         _quiet(refine_output_error, data)
+
+
+def test_the_rack_options_on_the_command_line(runner, rack_record, tmp_path):
+    data = rack_record.write(tmp_path / "rack.csv")
+    out = tmp_path / "p.yaml"
+    args = ["identify", "inverse", str(data), "--mass", "24.7", "--cutoff", "30",
+            "--window", "0.040,0.26", "--decimate", "4", "--filter-columns", "--no-figures",
+            "--out", str(out)]  # fmt: skip
+    done = runner.invoke(app, args)
+    assert done.exit_code == 3, done.output  # Fc, F0 flagged: one direction
+    details = yaml.safe_load(out.read_text())["identification"]["inverse"]["details"]
+    assert details["filter_columns"] is True and details["decimate"] == 4
+    assert details["samples"]["v < 0"] == 0
+    for bad in ("0.3,0.1", "0.1", "a,b"):
+        done = runner.invoke(app, [*args[:8], bad, *args[9:]])
+        assert done.exit_code == 2 and "--window" in done.output, done.output

@@ -47,10 +47,18 @@ from servogantry.cli.output import (
     write_errors,
 )
 from servogantry.cli.output import fail as _fail
-from servogantry.cli.settings import SET_HELP, apply_settings
+from servogantry.cli.settings import SET_HELP, apply_settings, parse_window
 from servogantry.errors import ParameterError, describe_value
 
 EXPERIMENTS = ("plant", "static", "dynamic")
+WINDOW_HELP = (
+    "inverse: fit only the samples START <= t < STOP [s], START,STOP (a side may be empty: "
+    "open end); the filter runs over the whole record"
+)
+FILTER_COLUMNS_HELP = (
+    "inverse: consistent filtering: regress on the low-passed friction columns of the "
+    "unfiltered velocity, not on the friction of the low-passed velocity"
+)
 #: The fits of ``identify``: the experiments and the inverse-dynamics fit of any motion.
 FITS = (*EXPERIMENTS, "inverse")
 #: Exit codes of ``identify`` (docs/identification.md).
@@ -212,22 +220,6 @@ def _notes(report) -> list[str]:
     return [f"  {e.name}: {e.note}" for e in report.estimates.values() if e.note]
 
 
-def _window(text: str) -> tuple[float | None, float | None]:
-    """``START,STOP`` [s] of ``--window`` (an empty side: open end)."""
-    parts = text.split(",")
-    try:
-        if len(parts) != 2:
-            raise ValueError
-        lo, hi = (float(p) if p.strip() else None for p in parts)
-    except ValueError:
-        _fail(f"--window {text!r}: START,STOP in s, e.g. 0.04,0.2655 (a side may be empty)")
-    if any(x is not None and not math.isfinite(x) for x in (lo, hi)) or (
-        lo is not None and hi is not None and not lo < hi
-    ):
-        _fail(f"--window {text!r}: finite START < STOP in s")
-    return lo, hi
-
-
 def identify(
     kind: Annotated[str, typer.Argument(help="plant, static, dynamic or inverse")],
     data: Annotated[
@@ -296,26 +288,14 @@ def identify(
         ),
     ] = True,
     offset: Annotated[bool, typer.Option(help="inverse: fit the constant force F0 [N]")] = True,
-    window: Annotated[
-        str | None,
-        typer.Option(
-            help="inverse: fit only the samples START <= t < STOP [s], START,STOP (either "
-            "may be empty: open end); the filter runs over the whole record"
-        ),
-    ] = None,
+    window: Annotated[str | None, typer.Option(help=WINDOW_HELP)] = None,
     decimate: Annotated[
         int | None,
         typer.Option(
             help="inverse: keep every n-th filtered sample (default: 5 per cut-off period)"
         ),
     ] = None,
-    filter_columns: Annotated[
-        bool,
-        typer.Option(
-            help="inverse: consistent filtering: regress on the low-passed friction columns of "
-            "the unfiltered velocity, not on the friction of the low-passed velocity"
-        ),
-    ] = False,
+    filter_columns: Annotated[bool, typer.Option(help=FILTER_COLUMNS_HELP)] = False,
     segment: Annotated[
         float, typer.Option(help="inverse --refine: simulated segment length [s]")
     ] = 0.1,
@@ -353,7 +333,7 @@ def identify(
         )
     if decimate is not None and decimate < 1:
         _fail(f"--decimate {decimate!r}: an integer >= 1")
-    span = _window(window) if window is not None else None
+    span = parse_window(window) if window is not None else None
     if mass is not None and not (math.isfinite(mass) and mass > 0):
         _fail(f"--mass {mass!r}: a mass > 0 kg")
     if cutoff is not None and not (math.isfinite(cutoff) and cutoff > 0):

@@ -6,14 +6,18 @@ a parameter file (``axis``, ``friction``, ``nominal_axis``, ``nominal_friction``
 ``sensor``, ``disturbance``); the value is read as YAML (safe loader: numbers,
 text, ``true``/``false``, ``[1, 2]``). The fields themselves are checked where the
 parameter file is, with the same messages.
+
+``--window START,STOP``: a span of a record in seconds (:func:`parse_window`).
 """
 
 from __future__ import annotations
 
+import math
+
 from servogantry.cli.output import fail
 from servogantry.errors import ParameterError
 
-__all__ = ["SET_HELP", "apply_settings"]
+__all__ = ["SET_HELP", "apply_settings", "parse_window"]
 
 SET_HELP = (
     "set a model field, SECTION.FIELD=VALUE (repeatable): e.g. axis.M=24.7, friction.Fc=30; "
@@ -50,3 +54,19 @@ def apply_settings(raw: dict, settings: list[str] | None, option: str = "--set")
             fail(f"{option} {entry!r}: {section} in the parameter file is not a mapping")
         out[section] = {**(current or {}), name.strip(): value}
     return out
+
+
+def parse_window(text: str, option: str = "--window") -> tuple[float | None, float | None]:
+    """``START,STOP`` [s] of ``option`` (an empty side: open end); a usage error otherwise."""
+    parts = text.split(",")
+    try:
+        if len(parts) != 2:
+            raise ValueError
+        lo, hi = (float(p) if p.strip() else None for p in parts)
+    except ValueError:
+        fail(f"{option} {text!r}: START,STOP in s, e.g. 0.04,0.2655 (a side may be empty)")
+    if any(x is not None and not math.isfinite(x) for x in (lo, hi)) or (
+        lo is not None and hi is not None and not lo < hi
+    ):
+        fail(f"{option} {text!r}: finite START < STOP in s")
+    return lo, hi

@@ -34,6 +34,7 @@ from servogantry.identification.fitting.checks import (
     noise_level,
     split_check,
 )
+from servogantry.identification.fitting.filtered_columns import FilteredColumns, filtered_design
 from servogantry.identification.fitting.least_squares import _robust_scale, least_squares_fit
 from servogantry.identification.fitting.report import (
     Estimate,
@@ -152,7 +153,7 @@ def inverse_signals(
 
     ``filter_columns``: the friction columns are computed from the unfiltered
     velocity and low-passed by the same filter as the force
-    (:class:`FilteredColumns`), and the reversal zone is not widened by the
+    (:class:`.FilteredColumns`), and the reversal zone is not widened by the
     filter's support. ``window``: only samples with ``start <= t < stop`` are
     kept; the filter runs over the whole record (no edges lost inside it).
     """
@@ -225,51 +226,6 @@ def inverse_signals(
     )
 
 
-class FilteredColumns:
-    """The friction columns of the unfiltered velocity, low-passed like the force.
-
-    ``filt(sign(v))``, ``filt(sign(v) exp(-(v/vs)^2))``, ``filt(v)`` (per direction
-    when asymmetric) at the kept samples ``index``: the filter smears a jump of the
-    force (at a start or a reversal) and the model's columns alike, instead of
-    evaluating the friction at the smeared velocity. Linear in the columns, so
-    only the ``vs`` terms are filtered again per ``vs`` (cached).
-    """
-
-    def __init__(self, v_raw, index, cutoff_hz, Ts):
-        self.v, self.index, self.fc, self.Ts = v_raw, index, cutoff_hz, Ts
-        self._cache: dict = {}
-
-    def subset(self, mask: np.ndarray) -> FilteredColumns:
-        """The same columns at the kept samples ``index[mask]`` (shared cache)."""
-        out = FilteredColumns(self.v, self.index[mask], self.fc, self.Ts)
-        out._cache = self._cache
-        return out
-
-    def _filtered(self, key, make):
-        if key not in self._cache:
-            if len(self._cache) > 64:  # the vs of a long search: drop the oldest
-                self._cache.pop(next(iter(self._cache)))
-            self._cache[key] = lowpass(make(), self.fc, self.Ts)
-        return self._cache[key][self.index]
-
-    def get(self, name: str, vs: float) -> np.ndarray:
-        """Filtered column ``name`` (``sign, pos, neg, moving, v, v_pos, v_neg``, ``e_`` + one)."""
-        v = self.v
-        raw = {
-            "sign": lambda: np.sign(v),
-            "pos": lambda: (v > 0).astype(np.float64),
-            "neg": lambda: (v < 0).astype(np.float64),
-            "moving": lambda: (v != 0).astype(np.float64),
-            "v": lambda: v,
-            "v_pos": lambda: v * (v > 0),
-            "v_neg": lambda: v * (v < 0),
-        }
-        if name.startswith("e_"):
-            base = raw[name[2:]]
-            return self._filtered((name, vs), lambda: base() * np.exp(-((v / vs) ** 2)))
-        return self._filtered(name, raw[name])
-
-
 def _names(model: str, asymmetric: bool, offset: bool, fit_mass: bool) -> list[str]:
     names = ["M"] if fit_mass else []
     per = ["Fc", "Fs", "viscous"] if model == "stribeck" else ["Fc", "viscous"]
@@ -284,14 +240,14 @@ def _names(model: str, asymmetric: bool, offset: bool, fit_mass: bool) -> list[s
 def _design(names: list[str], v: np.ndarray, a: np.ndarray, vs: float, columns=None) -> np.ndarray:
     """Columns of the linear parameters (all but ``vs``) at ``vs``.
 
-    With ``columns`` (:class:`FilteredColumns`) the friction columns are the
+    With ``columns`` (:class:`.FilteredColumns`) the friction columns are the
     filtered ones of the unfiltered velocity; ``a`` gives ``M``. The offset's
     column is then the filtered indicator of motion, the sum of the levels'
     columns: the record determines ``F0`` exactly as far as the levels leave it
     free (not through the filter's transients at a start).
     """
     if columns is not None:
-        return _filtered_design(names, a, vs, columns)
+        return filtered_design(names, a, vs, columns)
     pos = (v > 0).astype(np.float64)
     neg = (v < 0).astype(np.float64)
     sym = not any(n.endswith("_neg") for n in names)
@@ -309,27 +265,6 @@ def _design(names: list[str], v: np.ndarray, a: np.ndarray, vs: float, columns=N
         "F0": np.ones_like(v),
     }
     return np.column_stack([cols[n] for n in names if n != "vs"])
-
-
-def _filtered_design(names, a, vs, columns):
-    sym = not any(n.endswith("_neg") for n in names)
-    stribeck = "Fs" in names or "Fs_neg" in names
-    p, n, pv, nv = ("sign", None, "v", None) if sym else ("pos", "neg", "v_pos", "v_neg")
-
-    def e(x):  # filt(x exp(-(v/vs)^2))
-        return columns.get("e_" + x, vs) if stribeck and vs > 0 else 0.0
-
-    cols = {
-        "M": lambda: a,
-        "Fc": lambda: columns.get(p, vs) - e(p),
-        "Fs": lambda: e(p),
-        "viscous": lambda: columns.get(pv, vs),
-        "Fc_neg": lambda: -(columns.get(n, vs) - e(n)),
-        "Fs_neg": lambda: -e(n),
-        "viscous_neg": lambda: columns.get(nv, vs),
-        "F0": lambda: columns.get("moving", vs),
-    }
-    return np.column_stack([np.broadcast_to(cols[k](), a.shape) for k in names if k != "vs"])
 
 
 def _vs_grid_start(names, v, a, rhs, columns=None):
