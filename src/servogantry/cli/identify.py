@@ -14,10 +14,11 @@ and gains. ``--set axis.M=24.7`` sets a field of the prior model
 (:mod:`~servogantry.cli.settings`).
 
 ``servogantry identify inverse DATA`` fits mass, offset and friction curve to
-any motion by inverse dynamics (``--mass``, ``--cutoff``, ``--symmetric``,
-``--no-offset``); ``--refine`` refines it by output error (simulating the
-record over ``--segment`` seconds). ``--start inverse|PARAMS.yaml|"Fc=20,
-viscous=100"`` starts the static curve fit or the refinement.
+any motion by inverse dynamics (``--mass``, ``--cutoff``, ``--window``,
+``--decimate``, ``--filter-columns``, ``--symmetric``, ``--no-offset``);
+``--refine`` refines it by output error (simulating the record over ``--segment`` seconds).
+``--start inverse|PARAMS.yaml|"Fc=20,viscous=100"`` starts the static curve fit
+or the refinement.
 
 Exit codes: 0 the fit is usable and every parameter identified; 2 usage or
 data error; 3 usable, but some parameter NOT IDENTIFIED or UNRELIABLE (the
@@ -46,10 +47,18 @@ from servogantry.cli.output import (
     write_errors,
 )
 from servogantry.cli.output import fail as _fail
-from servogantry.cli.settings import SET_HELP, apply_settings
+from servogantry.cli.settings import SET_HELP, apply_settings, parse_window
 from servogantry.errors import ParameterError, describe_value
 
 EXPERIMENTS = ("plant", "static", "dynamic")
+WINDOW_HELP = (
+    "inverse: fit only the samples START <= t < STOP [s], START,STOP (a side may be empty: "
+    "open end); the filter runs over the whole record"
+)
+FILTER_COLUMNS_HELP = (
+    "inverse: consistent filtering: regress on the low-passed friction columns of the "
+    "unfiltered velocity, not on the friction of the low-passed velocity"
+)
 #: The fits of ``identify``: the experiments and the inverse-dynamics fit of any motion.
 FITS = (*EXPERIMENTS, "inverse")
 #: Exit codes of ``identify`` (docs/identification.md).
@@ -275,6 +284,14 @@ def identify(
         ),
     ] = True,
     offset: Annotated[bool, typer.Option(help="inverse: fit the constant force F0 [N]")] = True,
+    window: Annotated[str | None, typer.Option(help=WINDOW_HELP)] = None,
+    decimate: Annotated[
+        int | None,
+        typer.Option(
+            help="inverse: keep every n-th filtered sample (default: 5 per cut-off period)"
+        ),
+    ] = None,
+    filter_columns: Annotated[bool, typer.Option(help=FILTER_COLUMNS_HELP)] = False,
     segment: Annotated[
         float, typer.Option(help="inverse --refine: simulated segment length [s]")
     ] = 0.1,
@@ -304,8 +321,15 @@ def identify(
     kind = _kind(kind, FITS)
     if start is not None and kind not in ("static", "inverse"):
         _fail(f"--start: only for static and inverse, not {kind}")
-    if (refine or mass is not None or cutoff is not None) and kind != "inverse":
-        _fail(f"--refine, --mass, --cutoff: only for inverse, not {kind}")
+    inverse_only = (mass, cutoff, window, decimate)
+    if (refine or filter_columns or any(o is not None for o in inverse_only)) and kind != "inverse":
+        _fail(
+            f"--refine, --mass, --cutoff, --window, --decimate, --filter-columns: only for "
+            f"inverse, not {kind}"
+        )
+    if decimate is not None and decimate < 1:
+        _fail(f"--decimate {decimate!r}: an integer >= 1")
+    span = parse_window(window) if window is not None else None
     if mass is not None and not (math.isfinite(mass) and mass > 0):
         _fail(f"--mass {mass!r}: a mass > 0 kg")
     if cutoff is not None and not (math.isfinite(cutoff) and cutoff > 0):
@@ -373,7 +397,8 @@ def identify(
                 )
                 report = fit_inverse_dynamics(
                     measured, axis=given, mass=mass, cutoff_hz=cutoff, asymmetric=asymmetric,
-                    offset=offset, start=start_value,
+                    offset=offset, start=start_value, window=span, decimate=decimate,
+                    filter_columns=filter_columns,
                 )  # fmt: skip
                 if refine:
                     reports.append(report)
