@@ -45,8 +45,13 @@ FRICTION_FIELDS = (
     ("Fc", "Coulomb level [N], eq. (6)"),
     ("Fs", "stiction level [N], eq. (6)"),
     ("vs", "Stribeck velocity [m/s], eq. (6)"),
-    ("sigma2", "viscous friction [N s/m], eq. (5)"),
+    ("sigma2", "viscous friction for v >= 0 [N s/m], eq. (5)"),
+    ("F0", "constant force offset, added always [N], eq. (5)"),
+    ("Fc_neg", "Coulomb level for v < 0 [N], eq. (6)"),
+    ("Fs_neg", "stiction level for v < 0 [N], eq. (6)"),
+    ("sigma2_neg", "viscous friction for v < 0 [N s/m], eq. (5)"),
 )
+assert tuple(n for n, _ in FRICTION_FIELDS) == friction_module.LAYOUT
 #: Fields of ``plant_axis_params`` (:class:`~servogantry.models.parameters.Axis`).
 AXIS_FIELDS = ("M", "C", "K", "K_F", "K_u", "u_max")
 #: The two flavours of the external force.
@@ -190,12 +195,14 @@ static double plant_friction_output(const plant_params *p, double x2, double z)
  * bristle mode (clamped at SG_MAX_SUBSTEPS, which the simulator refuses up front) */
 static double plant_minimum_substeps(const plant_params *p, double Ts)
 {{
-    double rate, steps;
+    double rate, steps, sigma2;
     if (p->friction.kind != PLANT_FRICTION_DYNAMIC || p->max_rate_step == 0.0) {{
         return p->substeps;
     }}
     rate = sqrt(p->friction.beta0 / p->axis.M);
-    steps = (p->friction.beta1 + p->friction.sigma2 + p->axis.C) / p->axis.M;
+    sigma2 = p->friction.sigma2 > p->friction.sigma2_neg ? p->friction.sigma2
+                                                         : p->friction.sigma2_neg;
+    steps = (p->friction.beta1 + sigma2 + p->axis.C) / p->axis.M;
     rate = steps > rate ? steps : rate;
     steps = rate * Ts / p->max_rate_step;
     if (!(steps <= SG_MAX_SUBSTEPS)) {{

@@ -8,6 +8,16 @@ update) and section 10 (per-unit adaptation rates, leakage, desired
 compensation, integral surface). The conventional SMC baseline (section 9)
 is the same kernel with friction compensation and adaptation off.
 
+The nominal friction's direction-dependent levels and offset (``LuGre.Fc_neg``,
+``Fs_neg``, ``F0``; docs/theory.md section 2): ``g`` of eq. (6) in
+``r = |x2|/g(x2)`` (the regressor of (7), the observers (10)-(11) and the
+adaptive law (14)) takes ``Fc_neg, Fs_neg`` for a negative (measured or
+desired) velocity; the known offset enters (7) as ``F0/M`` and the ASMC adds
+it to the compensation term of (9) (and to ``friction_estimate``), not
+adapted. The SMC baseline compensates no friction, the offset included: its
+switching gain must cover ``|F0|/M``. The viscous ``sigma2``, ``sigma2_neg``
+are not in (7) for either (section 2: an error of the nominal ``a1``).
+
 Order within a sample (as in the anchor loop): form ``u`` from the current
 estimates, then advance the adaptive laws and the observers with the values
 used to form ``u``.
@@ -41,7 +51,7 @@ LAYOUT = (
     "D_max", "u_max", "Ts",
     "adapt", "compensate", "antiwindup", "dead_zone_D", "dead_zone_theta",
     "exponential_observer", "leakage", "desired_compensation", "integral_surface",
-    "couple_theta23",
+    "couple_theta23", "Fc_neg", "Fs_neg", "F0",
 )  # fmt: skip
 (
     _B, _A1, _A2, _M, _SIGMA0, _FC, _FS, _VS,
@@ -51,7 +61,7 @@ LAYOUT = (
     _TH1MIN, _TH1MAX, _TH2MIN, _TH2MAX, _TH3MIN, _TH3MAX,
     _DMAX, _UMAX, _TS,
     _ADAPT, _COMP, _AW, _DZD, _DZT, _EXPOBS, _LEAK, _DESIRED, _INTEGRAL,
-    _COUPLE23,
+    _COUPLE23, _FC_NEG, _FS_NEG, _F0,
 ) = range(len(LAYOUT))  # fmt: skip
 
 # state layout
@@ -111,6 +121,9 @@ FIELD_DOCS = {
     "desired_compensation": "1: friction regressors on yd' instead of x2 [-], s. 10",
     "integral_surface": "1: s = e' + 2 lambda e + lambda^2 int e [-], s. 10",
     "couple_theta23": "1: theta3_hat = sigma0 theta2_hat, merged regressor [-], eq. (7)",
+    "Fc_neg": "nominal Coulomb force of g(v) for v < 0 [N], eq. (6)",
+    "Fs_neg": "nominal static force of g(v) for v < 0 [N], eq. (6)",
+    "F0": "nominal constant friction offset, compensated as F0/M in (9) [N], eq. (7)",
     "z0_hat": "dual-observer estimate z0_hat of z (theta1 term) [m], eq. (10)",
     "z1_hat": "dual-observer estimate z1_hat of z (theta3 term) [m], eq. (11)",
     "theta1_hat": "estimate of theta1 = beta0/M [1/s^2], eq. (12)",
@@ -157,10 +170,14 @@ def asmc_step(p, st, y, v, t, ref, sig):
     else:
         s = ed + lam * e
         surface_rate = lam * ed
-    # friction regressors on the measured (or desired) velocity; r = |x2|/g(x2)
+    # friction regressors on the measured (or desired) velocity; r = |x2|/g(x2), g of
+    # eq. (6) with the levels of the direction of the velocity
     vc = ref[1] if p[_DESIRED] != 0.0 else v
     w = vc / p[_VS]
-    g = p[_FC] + (p[_FS] - p[_FC]) * math.exp(-(w * w))
+    if vc < 0.0:
+        g = p[_FC_NEG] + (p[_FS_NEG] - p[_FC_NEG]) * math.exp(-(w * w))
+    else:
+        g = p[_FC] + (p[_FS] - p[_FC]) * math.exp(-(w * w))
     r = abs(vc) / g
     z0 = st[_Z0]
     z1 = st[_Z1]
@@ -173,8 +190,9 @@ def asmc_step(p, st, y, v, t, ref, sig):
         f1 = st[_TH1] * z0
         f2 = st[_TH2] * vc
         f3 = st[_TH3] * r * z1
-        comp = f1 + f2 - f3
-        uu = uu + f1 + f2 - f3
+        f0 = p[_F0] / p[_M]  # the nominal offset of (7), known: not adapted
+        comp = f1 + f2 - f3 + f0
+        uu = uu + f1 + f2 - f3 + f0
     uu = (uu - p[_K1] * s - p[_K2] * abs(s) ** p[_ALPHA] * sgn - st[_D] * sat) / p[_B]
     u = _clamp(uu, st[_ULO], st[_UHI])  # the window [-u_max, u_max] (controllers.filters)
     frozen = p[_AW] != 0.0 and u != uu
@@ -250,10 +268,15 @@ class _SlidingMode(Controller):
     def _base(self, ctx: ControlContext) -> dict[str, float]:
         lam, k1 = self.surface_gains()
         a, f = ctx.axis, ctx.friction
-        g_params = (f.sigma0, f.Fc, f.Fs, f.vs) if isinstance(f, LuGre) else (1.0, 1.0, 1.0, 1.0)
+        if isinstance(f, LuGre):
+            g_params = (f.sigma0, f.Fc, f.Fs, f.vs, f.resolved("Fc_neg"), f.resolved("Fs_neg"))
+            offset = f.F0
+        else:
+            g_params, offset = (1.0,) * 6, 0.0
         return {
             "b": a.b, "a1": a.a1, "a2": a.a2, "M": a.M,
             "sigma0": g_params[0], "Fc": g_params[1], "Fs": g_params[2], "vs": g_params[3],
+            "Fc_neg": g_params[4], "Fs_neg": g_params[5], "F0": offset,
             "lam": lam, "k1": k1, "k2": self.k2, "alpha": self.alpha, "phi": self.phi,
             "u_max": a.u_max, "Ts": ctx.Ts,
             "integral_surface": float(self.surface == "integral"),

@@ -6,7 +6,8 @@ or a two-mass stage, further modes, actuator lag and delay) with its
 friction linearised for one regime (``regime``):
 
 - ``"sliding"``: steady motion at a speed ``v0`` well above the Stribeck
-  velocity ``vs``. The LuGre force adds ``sigma2 v`` to the viscous term and
+  velocity ``vs`` (positive: the direction of ``sigma2``, not ``sigma2_neg``).
+  The LuGre force adds ``sigma2 v`` to the viscous term and
   its bristle perturbation decays (uncontrollable from ``u``, left out):
   ``a1 = (C + sigma2) / M``. For the static maps (Stribeck, Coulomb +
   viscous) the same: their viscous part ``sigma2`` only (the slope of
@@ -15,7 +16,10 @@ friction linearised for one regime (``regime``):
 - ``"presliding"``: about ``z = 0``, ``v = 0`` with a dynamic model (LuGre,
   Dahl): ``z' = v``, ``F_f = beta0 z + beta1 z' + sigma2 v``, a spring
   ``beta0`` and a damper ``beta1 + sigma2`` in parallel with the axis's
-  ``K`` and ``C``. A static map has no presliding (refused).
+  ``K`` and ``C`` (``sigma2`` here the mean of ``sigma2`` and ``sigma2_neg``,
+  the first harmonic of an asymmetric viscous term through ``v = 0``). A
+  static map has no presliding (refused). The friction's constant offset
+  ``F0`` and the Coulomb levels are biases, not dynamics.
 
 Friction, the axis's ``C`` and ``K`` act on the motor mass of a two-mass
 stage. States of the continuous model: ``x1, x1'`` (rigid body or motor),
@@ -55,7 +59,7 @@ INPUT = "u [V]"
 OUTPUT = "y [m]"
 
 # indices into the packed friction array (servogantry.models.friction)
-_KIND, _BETA0, _BETA1, _SIGMA2 = 0, 2, 3, 7
+_KIND, _BETA0, _BETA1, _SIGMA2, _SIGMA2_NEG = 0, 2, 3, 7, 11
 # packed dynamics (Dynamics.to_array): whole delay samples, fractional delay [s]
 _DELAY_WHOLE, _DELAY_FRACTION = 8, 9
 
@@ -88,13 +92,19 @@ def _check_inputs(axis, friction, dynamics, regime) -> Dynamics:
 
 
 def _friction_terms(friction: FrictionModel | None, regime: str) -> tuple[float, float]:
-    """Linearised friction ``(stiffness [N/m], damping [N s/m])`` on the (motor) mass."""
+    """Linearised friction ``(stiffness [N/m], damping [N s/m])`` on the (motor) mass.
+
+    Sliding is taken in the positive direction (``sigma2``, the frequency-response
+    experiment's traverse); presliding swings through ``v = 0``, where the first
+    harmonic of ``sigma2(v) v`` is the mean of ``sigma2`` and ``sigma2_neg`` (the same
+    value for a symmetric model). The offset ``F0`` is a constant force: a bias, not
+    a dynamic."""
     if friction is None:
         return 0.0, 0.0
     fp = friction.to_array()
     if regime == "sliding":
         return 0.0, float(fp[_SIGMA2])
-    return float(fp[_BETA0]), float(fp[_BETA1] + fp[_SIGMA2])
+    return float(fp[_BETA0]), float(fp[_BETA1] + 0.5 * (fp[_SIGMA2] + fp[_SIGMA2_NEG]))
 
 
 def _core_matrices(axis: Axis, friction, dynamics: Dynamics, regime: str):

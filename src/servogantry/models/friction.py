@@ -1,12 +1,30 @@
 """Friction models behind one interface: LuGre, Dahl, static Stribeck, Coulomb + viscous.
 
-All models pack into one float64 layout read by the compiled kernels::
+All models pack into one float64 layout of :data:`PACKED_SIZE` (12) entries
+read by the compiled kernels (:data:`LAYOUT`, index constants ``I_KIND`` ...
+``I_SIGMA2_NEG``)::
 
-    [kind, sigma0, beta0, beta1, Fc, Fs, vs, sigma2]
+    [kind, sigma0, beta0, beta1, Fc, Fs, vs, sigma2, F0, Fc_neg, Fs_neg, sigma2_neg]
 
 ``kind`` 0 is the dynamic single-state family of eqs. (4)-(6) (LuGre; Dahl
 is the special case ``beta0 = sigma0``, ``beta1 = 0``, ``Fs = Fc``); kind 1
-is a static map of velocity, ``F = g(v) sign(v) + sigma2 v``.
+is a static map of velocity, ``F = g(v) sign(v) + sigma2 v + F0``.
+
+Every model also has a constant force offset ``F0`` [N] (any sign; added to
+the friction force always, at rest too: a cable's pull or a gravity
+component) and direction-dependent levels: ``Fc_neg``, ``Fs_neg`` (models
+with a stiction level) and ``sigma2_neg`` apply for ``v < 0``, the positive
+``Fc``, ``Fs``, ``sigma2`` for ``v >= 0``. Left out (None) they equal the
+positive ones, and packing writes the resolved value, so a model without
+them packs and runs exactly as a symmetric one. With them the Stribeck
+curve of eq. (6) is
+
+    g(v) = Fc + (Fs - Fc) exp(-(v/vs)^2)                  v >= 0
+    g(v) = Fc_neg + (Fs_neg - Fc_neg) exp(-(v/vs)^2)      v < 0
+
+in the state equation (4) and in the steady state alike, and the force is
+``beta0 z + beta1 z' + sigma2(v) v + F0`` (eq. (5)); the steady state at
+constant ``v != 0`` is ``sign(v) g(v) beta0/sigma0 + sigma2(v) v + F0``.
 
 Public name: ``servogantry.friction`` (this very module).
 """
@@ -31,15 +49,35 @@ STATIC = 1
 #: Most RK4 sub-steps :func:`force_response` takes (about a minute of work).
 MAX_FORCE_RESPONSE_STEPS = 1e9
 
-# indices into the packed friction array
+#: Names of the packed friction array's entries, in order.
+LAYOUT = ("kind", "sigma0", "beta0", "beta1", "Fc", "Fs", "vs", "sigma2",
+          "F0", "Fc_neg", "Fs_neg", "sigma2_neg")  # fmt: skip
+#: Length of the packed friction array (``FrictionModel.to_array``).
+PACKED_SIZE = len(LAYOUT)
+#: Indices into the packed friction array.
+(I_KIND, I_SIGMA0, I_BETA0, I_BETA1, I_FC, I_FS, I_VS, I_SIGMA2,
+ I_F0, I_FC_NEG, I_FS_NEG, I_SIGMA2_NEG) = range(PACKED_SIZE)  # fmt: skip
+# the same, for the kernels
 _KIND, _SIGMA0, _BETA0, _BETA1, _FC, _FS, _VS, _SIGMA2 = range(8)
+_F0, _FC_NEG, _FS_NEG, _SIGMA2_NEG = I_F0, I_FC_NEG, I_FS_NEG, I_SIGMA2_NEG
 
 
 @nb.njit(cache=True, inline="always")
 def stribeck_g(v, fp):
-    """Stribeck curve ``g(v) = Fc + (Fs - Fc) exp(-(v/vs)^2)`` [N], eq. (6)."""
+    """Stribeck curve ``g(v) = Fc + (Fs - Fc) exp(-(v/vs)^2)`` [N], eq. (6);
+    ``Fc_neg``, ``Fs_neg`` in place of ``Fc``, ``Fs`` for ``v < 0``."""
     w = v / fp[_VS]
+    if v < 0.0:
+        return fp[_FC_NEG] + (fp[_FS_NEG] - fp[_FC_NEG]) * math.exp(-(w * w))
     return fp[_FC] + (fp[_FS] - fp[_FC]) * math.exp(-(w * w))
+
+
+@nb.njit(cache=True, inline="always")
+def viscous_coefficient(v, fp):
+    """Viscous coefficient ``sigma2`` [N s/m] at velocity ``v``: ``sigma2_neg`` for ``v < 0``."""
+    if v < 0.0:
+        return fp[_SIGMA2_NEG]
+    return fp[_SIGMA2]
 
 
 @nb.njit(cache=True, inline="always")
@@ -52,11 +90,12 @@ def friction_state_rate(v, z, fp):
 
 @nb.njit(cache=True, inline="always")
 def friction_force(v, z, zdot, fp):
-    """Friction force [N]: ``beta0 z + beta1 z' + sigma2 v``, eq. (5), or the static map."""
+    """Friction force [N]: ``beta0 z + beta1 z' + sigma2(v) v + F0``, eq. (5), or the
+    static map ``g(v) sign(v) + sigma2(v) v + F0``."""
     if fp[_KIND] == DYNAMIC:
-        return fp[_BETA0] * z + fp[_BETA1] * zdot + fp[_SIGMA2] * v
+        return fp[_BETA0] * z + fp[_BETA1] * zdot + viscous_coefficient(v, fp) * v + fp[_F0]
     sgn = 1.0 if v > 0.0 else (-1.0 if v < 0.0 else 0.0)
-    return stribeck_g(v, fp) * sgn + fp[_SIGMA2] * v
+    return stribeck_g(v, fp) * sgn + viscous_coefficient(v, fp) * v + fp[_F0]
 
 
 @nb.njit(cache=True)
@@ -73,9 +112,10 @@ def _rk4_z(z, v0, v1, h, fp):
 @nb.njit(cache=True)
 def _integrate_z(z, v0, v1, dt, fp, max_rate_step):
     """Advance z over one interval of linear velocity, sub-stepped so that
-    ``rate * h <= max_rate_step`` with ``rate = sigma0 |v| / Fc`` (its bound)."""
+    ``rate * h <= max_rate_step`` with ``rate = sigma0 |v| / min(Fc, Fc_neg)`` (its bound)."""
     vmax = max(abs(v0), abs(v1))
-    n = int(math.ceil(fp[_SIGMA0] * vmax / fp[_FC] * dt / max_rate_step))
+    fc = min(fp[_FC], fp[_FC_NEG])
+    n = int(math.ceil(fp[_SIGMA0] * vmax / fc * dt / max_rate_step))
     n = max(n, 1)
     h = dt / n
     for j in range(n):
@@ -111,11 +151,48 @@ def _check_stiction_above_coulomb(model):
     return model
 
 
+def _check_negative_side(model):
+    """``Fs_neg >= Fc_neg`` for the models with a stiction level, None resolved."""
+    fc, fs = model.resolved("Fc_neg"), model.resolved("Fs_neg")
+    if fs < fc:
+        shown = {n: repr(getattr(model, n)) for n in ("Fc_neg", "Fs_neg")}
+        for n, value in (("Fc_neg", "Fc"), ("Fs_neg", "Fs")):
+            if getattr(model, n) is None:
+                shown[n] = f"None (= {value} = {getattr(model, value)!r})"
+        raise ValueError(
+            f"Fs_neg = {shown['Fs_neg']} must be >= Fc_neg = {shown['Fc_neg']} "
+            "(stiction >= Coulomb for v < 0)"
+        )
+    return model
+
+
+def _offset_field():
+    return Field(0.0, description="constant force offset, any sign, added always [N]")
+
+
+def _coulomb_neg_field():
+    return Field(None, gt=0, description="Coulomb level for v < 0 [N]; None: Fc")
+
+
+def _stiction_neg_field():
+    return Field(None, gt=0, description="stiction level for v < 0 [N]; None: Fs")
+
+
+def _viscous_neg_field():
+    return Field(None, ge=0, description="viscous friction for v < 0 [N s/m]; None: sigma2")
+
+
+#: The direction-dependent fields and the positive field each defaults to.
+NEGATIVE_SIDE = {"Fc_neg": "Fc", "Fs_neg": "Fs", "sigma2_neg": "sigma2"}
+
+
 class FrictionModel(Params):
     """Interface of every friction model.
 
     Subclasses define ``to_array()`` (the packed layout above); the methods
-    here are then shared.
+    here are then shared. Every model has the offset ``F0`` [N] and the
+    levels for ``v < 0`` (``Fc_neg``, ``sigma2_neg`` and, with a stiction
+    level, ``Fs_neg``); see the module docstring.
     """
 
     kind: ClassVar[int]
@@ -123,28 +200,64 @@ class FrictionModel(Params):
     def to_array(self) -> np.ndarray:  # pragma: no cover - abstract
         raise NotImplementedError
 
+    def resolved(self, name: str) -> float:
+        """A direction-dependent field (``Fc_neg``, ``Fs_neg``, ``sigma2_neg``) with None
+        resolved to its positive counterpart (``Fs_neg`` of a model without ``Fs``:
+        its ``Fc`` side)."""
+        value = getattr(self, name, None)
+        if value is not None:
+            return float(value)
+        positive = NEGATIVE_SIDE[name]
+        if positive == "Fs" and "Fs" not in type(self).model_fields:
+            return self.resolved("Fc_neg")
+        return float(getattr(self, positive))
+
+    def _negative_side(self) -> list[float]:
+        """``[F0, Fc_neg, Fs_neg, sigma2_neg]`` of the packed layout, resolved."""
+        return [float(self.F0), *(self.resolved(n) for n in NEGATIVE_SIDE)]
+
     @property
     def is_dynamic(self) -> bool:
         """True when the model has an internal state z (LuGre, Dahl)."""
         return self.kind == DYNAMIC
 
+    @property
+    def is_symmetric(self) -> bool:
+        """True when no ``v < 0`` level differs from its ``v >= 0`` one and ``F0 == 0``."""
+        p = self.to_array()
+        return bool(
+            p[_F0] == 0.0
+            and p[_FC_NEG] == p[_FC]
+            and p[_FS_NEG] == p[_FS]
+            and p[_SIGMA2_NEG] == p[_SIGMA2]
+        )
+
     def g(self, v: np.ndarray) -> np.ndarray:
-        """Stribeck curve ``g(v)`` [N], eq. (6), vectorised."""
+        """Stribeck curve ``g(v)`` [N], eq. (6), vectorised; the ``v < 0`` levels below 0."""
         p = self.to_array()
         v = np.asarray(v, dtype=np.float64)
-        return p[_FC] + (p[_FS] - p[_FC]) * np.exp(-((v / p[_VS]) ** 2))
+        neg = v < 0.0
+        fc = np.where(neg, p[_FC_NEG], p[_FC])
+        fs = np.where(neg, p[_FS_NEG], p[_FS])
+        return fc + (fs - fc) * np.exp(-((v / p[_VS]) ** 2))
+
+    def viscous(self, v: np.ndarray) -> np.ndarray:
+        """Viscous coefficient ``sigma2(v)`` [N s/m]: ``sigma2_neg`` for ``v < 0``, vectorised."""
+        p = self.to_array()
+        return np.where(np.asarray(v, dtype=np.float64) < 0.0, p[_SIGMA2_NEG], p[_SIGMA2])
 
     def steady_state_force(self, v: np.ndarray) -> np.ndarray:
         """Steady-state force at constant velocity [N] (array in, array out).
 
-        ``F_ss = beta0/sigma0 g(v) sign(v) + sigma2 v`` for the dynamic models
-        (``z_ss = g(v) sign(v) / sigma0``, docs/theory.md section 2), and
-        ``g(v) sign(v) + sigma2 v`` for the static ones.
+        ``F_ss = beta0/sigma0 g(v) sign(v) + sigma2(v) v + F0`` for the dynamic
+        models (``z_ss = g(v) sign(v) / sigma0``, docs/theory.md section 2), and
+        ``g(v) sign(v) + sigma2(v) v + F0`` for the static ones; ``g`` and
+        ``sigma2`` of the direction of ``v``. At ``v = 0``: ``F0``.
         """
         p = self.to_array()
         v = np.asarray(v, dtype=np.float64)
         scale = p[_BETA0] / p[_SIGMA0] if self.is_dynamic else 1.0
-        return scale * self.g(v) * np.sign(v) + p[_SIGMA2] * v
+        return scale * self.g(v) * np.sign(v) + self.viscous(v) * v + p[_F0]
 
     def steady_state_z(self, v: np.ndarray) -> np.ndarray:
         """Steady-state bristle deflection ``g(v) sign(v) / sigma0`` [m] (dynamic models)."""
@@ -164,13 +277,22 @@ class LuGre(FrictionModel):
     beta1 : float
         Bristle damping [N s/m], eq. (5); >= 0.
     Fc : float
-        Coulomb friction level [N], eq. (6); > 0.
+        Coulomb friction level [N], eq. (6), for v >= 0; > 0.
     Fs : float
-        Stiction level [N], eq. (6); >= Fc.
+        Stiction level [N], eq. (6), for v >= 0; >= Fc.
     vs : float
         Stribeck velocity [m/s], eq. (6); > 0.
     sigma2 : float
-        Optional viscous friction [N s/m] added to eq. (5); >= 0.
+        Optional viscous friction [N s/m] added to eq. (5), for v >= 0; >= 0.
+    F0 : float
+        Constant force offset [N], any sign, added to the friction force always
+        (at rest too): ``F_f = beta0 z + beta1 z' + sigma2(v) v + F0``. Default 0.
+    Fc_neg : float, optional
+        Coulomb level for v < 0 [N] (a magnitude); > 0. None: ``Fc``.
+    Fs_neg : float, optional
+        Stiction level for v < 0 [N] (a magnitude); >= ``Fc_neg``. None: ``Fs``.
+    sigma2_neg : float, optional
+        Viscous friction for v < 0 [N s/m]; >= 0. None: ``sigma2``.
     """
 
     kind: ClassVar[int] = DYNAMIC
@@ -181,59 +303,86 @@ class LuGre(FrictionModel):
     Fs: float = Field(1.5, gt=0, description="stiction level [N], eq. (6)")
     vs: float = Field(1e-3, gt=0, description="Stribeck velocity [m/s], eq. (6)")
     sigma2: float = Field(0.0, ge=0, description="viscous friction [N s/m]")
+    F0: float = _offset_field()
+    Fc_neg: float | None = _coulomb_neg_field()
+    Fs_neg: float | None = _stiction_neg_field()
+    sigma2_neg: float | None = _viscous_neg_field()
 
     @model_validator(mode="after")
     def _fs_above_fc(self) -> LuGre:
-        return _check_stiction_above_coulomb(self)
+        return _check_negative_side(_check_stiction_above_coulomb(self))
 
     def to_array(self) -> np.ndarray:
         return np.array(
-            [DYNAMIC, self.sigma0, self.beta0, self.beta1, self.Fc, self.Fs, self.vs, self.sigma2],
+            [DYNAMIC, self.sigma0, self.beta0, self.beta1, self.Fc, self.Fs, self.vs, self.sigma2,
+             *self._negative_side()],
             dtype=np.float64,
-        )
+        )  # fmt: skip
 
 
 class Dahl(FrictionModel):
-    """Dahl model: ``z' = v - sigma0 |v| / Fc z``, ``F = sigma0 z + sigma2 v``.
+    """Dahl model: ``z' = v - sigma0 |v| / Fc z``, ``F = sigma0 z + sigma2 v + F0``.
+
+    ``Fc_neg`` and ``sigma2_neg`` replace ``Fc`` and ``sigma2`` for v < 0.
 
     Parameters
     ----------
     sigma0 : float
         Rest stiffness [N/m]; > 0.
     Fc : float
-        Coulomb level [N]; > 0.
+        Coulomb level [N], for v >= 0; > 0.
     sigma2 : float
-        Viscous friction [N s/m]; >= 0.
+        Viscous friction [N s/m], for v >= 0; >= 0.
+    F0 : float
+        Constant force offset [N], any sign, added always (at rest too). Default 0.
+    Fc_neg : float, optional
+        Coulomb level for v < 0 [N] (a magnitude); > 0. None: ``Fc``.
+    sigma2_neg : float, optional
+        Viscous friction for v < 0 [N s/m]; >= 0. None: ``sigma2``.
     """
 
     kind: ClassVar[int] = DYNAMIC
     sigma0: float = Field(1e5, gt=0, description="rest stiffness [N/m]")
     Fc: float = Field(1.0, gt=0, description="Coulomb level [N]")
     sigma2: float = Field(0.0, ge=0, description="viscous friction [N s/m]")
+    F0: float = _offset_field()
+    Fc_neg: float | None = _coulomb_neg_field()
+    sigma2_neg: float | None = _viscous_neg_field()
 
     def to_array(self) -> np.ndarray:
         return np.array(
-            [DYNAMIC, self.sigma0, self.sigma0, 0.0, self.Fc, self.Fc, 1.0, self.sigma2],
+            [DYNAMIC, self.sigma0, self.sigma0, 0.0, self.Fc, self.Fc, 1.0, self.sigma2,
+             *self._negative_side()],
             dtype=np.float64,
-        )
+        )  # fmt: skip
 
 
 class Stribeck(FrictionModel):
-    """Static Stribeck friction ``F = g(v) sign(v) + sigma2 v``, g of eq. (6).
+    """Static Stribeck friction ``F = g(v) sign(v) + sigma2 v + F0``, g of eq. (6).
 
-    A static map has no presliding: at v = 0 it gives 0 N (no stiction
-    memory). Use LuGre for stick-slip and presliding.
+    A static map has no presliding: at v = 0 it gives ``F0`` (0 N by
+    default; no stiction memory). Use LuGre for stick-slip and presliding.
+    ``Fc_neg``, ``Fs_neg``, ``sigma2_neg`` replace ``Fc``, ``Fs``, ``sigma2``
+    for v < 0.
 
     Parameters
     ----------
     Fc : float
-        Coulomb level [N]; > 0.
+        Coulomb level [N], for v >= 0; > 0.
     Fs : float
-        Stiction level [N]; >= Fc.
+        Stiction level [N], for v >= 0; >= Fc.
     vs : float
         Stribeck velocity [m/s]; > 0.
     sigma2 : float
-        Viscous friction [N s/m]; >= 0.
+        Viscous friction [N s/m], for v >= 0; >= 0.
+    F0 : float
+        Constant force offset [N], any sign, added always (at rest too). Default 0.
+    Fc_neg : float, optional
+        Coulomb level for v < 0 [N] (a magnitude); > 0. None: ``Fc``.
+    Fs_neg : float, optional
+        Stiction level for v < 0 [N] (a magnitude); >= ``Fc_neg``. None: ``Fs``.
+    sigma2_neg : float, optional
+        Viscous friction for v < 0 [N s/m]; >= 0. None: ``sigma2``.
     """
 
     kind: ClassVar[int] = STATIC
@@ -241,34 +390,54 @@ class Stribeck(FrictionModel):
     Fs: float = Field(1.5, gt=0, description="stiction level [N]")
     vs: float = Field(1e-3, gt=0, description="Stribeck velocity [m/s]")
     sigma2: float = Field(0.0, ge=0, description="viscous friction [N s/m]")
+    F0: float = _offset_field()
+    Fc_neg: float | None = _coulomb_neg_field()
+    Fs_neg: float | None = _stiction_neg_field()
+    sigma2_neg: float | None = _viscous_neg_field()
 
     @model_validator(mode="after")
     def _fs_above_fc(self) -> Stribeck:
-        return _check_stiction_above_coulomb(self)
+        return _check_negative_side(_check_stiction_above_coulomb(self))
 
     def to_array(self) -> np.ndarray:
         return np.array(
-            [STATIC, 1.0, 1.0, 0.0, self.Fc, self.Fs, self.vs, self.sigma2], dtype=np.float64
-        )
+            [STATIC, 1.0, 1.0, 0.0, self.Fc, self.Fs, self.vs, self.sigma2,
+             *self._negative_side()],
+            dtype=np.float64,
+        )  # fmt: skip
 
 
 class CoulombViscous(FrictionModel):
-    """Coulomb plus viscous friction ``F = Fc sign(v) + sigma2 v``.
+    """Coulomb plus viscous friction ``F = Fc sign(v) + sigma2 v + F0``.
+
+    ``Fc_neg`` and ``sigma2_neg`` replace ``Fc`` and ``sigma2`` for v < 0.
 
     Parameters
     ----------
     Fc : float
-        Coulomb level [N]; > 0.
+        Coulomb level [N], for v >= 0; > 0.
     sigma2 : float
-        Viscous friction [N s/m]; >= 0.
+        Viscous friction [N s/m], for v >= 0; >= 0.
+    F0 : float
+        Constant force offset [N], any sign, added always (at rest too). Default 0.
+    Fc_neg : float, optional
+        Coulomb level for v < 0 [N] (a magnitude); > 0. None: ``Fc``.
+    sigma2_neg : float, optional
+        Viscous friction for v < 0 [N s/m]; >= 0. None: ``sigma2``.
     """
 
     kind: ClassVar[int] = STATIC
     Fc: float = Field(1.0, gt=0, description="Coulomb level [N]")
     sigma2: float = Field(0.0, ge=0, description="viscous friction [N s/m]")
+    F0: float = _offset_field()
+    Fc_neg: float | None = _coulomb_neg_field()
+    sigma2_neg: float | None = _viscous_neg_field()
 
     def to_array(self) -> np.ndarray:
-        return np.array([STATIC, 1.0, 1.0, 0.0, self.Fc, self.Fc, 1.0, self.sigma2], np.float64)
+        return np.array(
+            [STATIC, 1.0, 1.0, 0.0, self.Fc, self.Fc, 1.0, self.sigma2, *self._negative_side()],
+            np.float64,
+        )
 
 
 FRICTION_MODELS: dict[str, type[FrictionModel]] = {
@@ -291,7 +460,7 @@ def force_response(
     """Friction force for a prescribed velocity history.
 
     Velocity is linear between the samples; eq. (4) is integrated by RK4
-    sub-stepped so that ``sigma0 |v| / Fc * h <= max_rate_step`` and split
+    sub-stepped so that ``sigma0 |v| / min(Fc, Fc_neg) * h <= max_rate_step`` and split
     exactly at every zero crossing of v (where eq. (4) has a kink).
 
     Parameters
@@ -327,7 +496,7 @@ def force_response(
     fp = model.to_array()
     if fp[_KIND] == DYNAMIC and t.size > 1:
         # sub-steps _integrate_z takes, bounded before the compiled cast to int
-        rate = fp[_SIGMA0] * np.max(np.abs(v)) / fp[_FC]
+        rate = fp[_SIGMA0] * np.max(np.abs(v)) / min(fp[_FC], fp[_FC_NEG])
         steps = rate * float(np.sum(np.diff(t))) / max_rate_step + t.size
         if not steps <= MAX_FORCE_RESPONSE_STEPS:
             raise ParameterError(
@@ -343,6 +512,8 @@ def force_response(
 
 __all__ = [
     "FRICTION_MODELS",
+    "LAYOUT",
+    "PACKED_SIZE",
     "CoulombViscous",
     "Dahl",
     "FrictionModel",

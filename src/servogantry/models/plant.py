@@ -96,13 +96,24 @@ def plant_slopes(t, x1, x2, z, force, ap, fp, dp):
 
 
 @nb.njit(**INLINE)
+def lugre_levels(x2, fp):
+    """``(g(x2), sigma2(x2))`` of the direction of ``x2``: eq. (6) with ``Fc, Fs`` for
+    ``x2 >= 0`` and ``Fc_neg, Fs_neg`` below, and the viscous coefficient of that
+    direction (packed layout of :mod:`servogantry.models.friction`)."""
+    w = x2 / fp[6]
+    if x2 < 0.0:
+        return fp[9] + (fp[10] - fp[9]) * math.exp(-(w * w)), fp[11]
+    return fp[4] + (fp[5] - fp[4]) * math.exp(-(w * w)), fp[7]
+
+
+@nb.njit(**INLINE)
 def lugre_sine_slopes(t, x1, x2, z, force, ap, fp, dp):
     """:func:`plant_slopes` for LuGre friction (eqs. (4)-(6)) and a disturbance
-    of sines only: the same arithmetic without the model branches."""
-    w = x2 / fp[6]
-    g = fp[4] + (fp[5] - fp[4]) * math.exp(-(w * w))
+    of sines only: the same arithmetic without the model branches (the
+    direction of ``x2`` picks the levels, :func:`lugre_levels`; ``F0`` added)."""
+    g, s2 = lugre_levels(x2, fp)
     zdot = x2 - fp[1] * abs(x2) / g * z
-    ff = fp[2] * z + fp[3] * zdot + fp[7] * x2
+    ff = fp[2] * z + fp[3] * zdot + s2 * x2 + fp[8]
     d = 0.0
     for i in range(int(dp[0])):
         d += dp[1 + 3 * i] * math.sin(TWO_PI * dp[2 + 3 * i] * t + dp[3 + 3 * i])
@@ -219,10 +230,9 @@ _B1, _B3, _B4, _B5, _B6 = _DP_A[6, 0], _DP_A[6, 2], _DP_A[6, 3], _DP_A[6, 4], _D
 def lugre_sine_terms(t, x1, x2, z, force, ap, fp, dp):
     """:func:`lugre_sine_slopes` plus what the log and the sub-step count
     reuse: ``(x1', x2', z', friction force, disturbance, g(x2))``."""
-    w = x2 / fp[6]
-    g = fp[4] + (fp[5] - fp[4]) * math.exp(-(w * w))
+    g, s2 = lugre_levels(x2, fp)
     zdot = x2 - fp[1] * abs(x2) / g * z
-    ff = fp[2] * z + fp[3] * zdot + fp[7] * x2
+    ff = fp[2] * z + fp[3] * zdot + s2 * x2 + fp[8]
     d = 0.0
     for i in range(int(dp[0])):
         d += dp[1 + 3 * i] * math.sin(TWO_PI * dp[2 + 3 * i] * t + dp[3 + 3 * i])

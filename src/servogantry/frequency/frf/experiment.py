@@ -217,6 +217,8 @@ def _nominal_response(sc: Scenario, regime: str, f_hz: np.ndarray) -> np.ndarray
     s = 2j * np.pi * f_hz
     damping, spring = axis.C + fp[7], axis.K
     if regime == "presliding":
+        # through v = 0: the mean viscous coefficient (frequency.linear_plant)
+        damping = axis.C + 0.5 * (fp[7] + fp[11])
         damping, spring = damping + fp[3], spring + fp[2]
     g = axis.K_F * axis.K_u / (axis.M * s * s + damping * s + spring)
     return g * s if regime == "sliding" else g

@@ -65,7 +65,7 @@ DEFAULT_SUBSTEPS = {"dp5": 1, "rk4": 10}
 
 def minimum_substeps(integrator: Integrator, axis: Axis, friction, Ts: float) -> int:
     """At least ``integrator.substeps``; more when the sticking bristle mode
-    (``sqrt(beta0/M)``, damping ``(beta1 + sigma2 + C)/M``) times the
+    (``sqrt(beta0/M)``, damping ``(beta1 + max(sigma2, sigma2_neg) + C)/M``) times the
     sub-step exceeds ``max_rate_step`` (the sliding rate is handled per sample).
 
     Raises :class:`ParameterError` when that count exceeds :data:`MAX_SUBSTEPS`
@@ -73,7 +73,7 @@ def minimum_substeps(integrator: Integrator, axis: Axis, friction, Ts: float) ->
     if not friction.is_dynamic or integrator.max_rate_step == 0.0:
         return integrator.substeps
     p = friction.to_array()
-    beta0, beta1, sigma2 = p[2], p[3], p[7]
+    beta0, beta1, sigma2 = p[2], p[3], max(p[7], p[11])
     with np.errstate(over="ignore", divide="ignore", invalid="ignore"):
         rate = max(np.sqrt(beta0 / axis.M), (beta1 + sigma2 + axis.C) / axis.M)
         steps = float(rate * Ts / integrator.max_rate_step)
@@ -90,11 +90,11 @@ def minimum_substeps(integrator: Integrator, axis: Axis, friction, Ts: float) ->
 
 def sliding_substeps(integrator: Integrator, friction, Ts: float, speed: float) -> float:
     """Sub-steps per sample the LuGre sliding rate ``sigma0 |x2| / g(x2)`` asks for
-    at ``speed`` [m/s] (``g >= min(Fc, Fs)``; 0 for a static friction model);
+    at ``speed`` [m/s] (``g >= min(Fc, Fs, Fc_neg, Fs_neg)``; 0 for a static friction model);
     a float, possibly beyond :data:`MAX_SUBSTEPS` or inf."""
     if not friction.is_dynamic or integrator.max_rate_step == 0.0:
         return 0.0
     p = friction.to_array()
     with np.errstate(over="ignore", divide="ignore", invalid="ignore"):
-        rate = p[1] * abs(speed) / min(p[4], p[5])
+        rate = p[1] * abs(speed) / min(p[4], p[5], p[9], p[10])
         return float(np.ceil(rate * Ts / integrator.max_rate_step))
