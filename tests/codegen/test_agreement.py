@@ -111,3 +111,27 @@ def test_reset_restarts_from_the_initial_state(libraries, sine_runs, references)
     second, _ = lib.run(y, ref)
     np.testing.assert_array_equal(first, second)  # deterministic: same state, same commands
     assert lib.state_value("k") == 5000
+
+
+#: A nominal (and true) LuGre with direction-dependent levels and an offset.
+ASYMMETRIC = sg.LuGre(Fc=1.0, Fs=1.5, sigma2=0.4, F0=0.3, Fc_neg=0.7, Fs_neg=1.1, sigma2_neg=0.8)
+
+
+@pytest.mark.parametrize("name", ["asmc", "pid-lugre"])
+def test_asymmetric_offset_nominal_friction_in_c(name, cc, tmp_path, references):
+    """The laws that compensate friction with the nominal ``g(x2)`` of each direction and
+    the offset ``F0``: the C step equals the Python kernel on a run that moves both ways."""
+    ctx = ControlContext(Ts=1e-4, friction=ASYMMETRIC)
+    ctrl = CONTROLLERS[name]()
+    run = sg.simulate(ctrl, duration=1.0, friction=ASYMMETRIC, nominal_friction=ASYMMETRIC)
+    assert run.success
+    v = run["velocity"]
+    assert v.max() > 1e-3 and v.min() < -1e-3  # both directions' levels are exercised
+    lib = build(generate(ctrl, ctx), tmp_path)
+    u, sig = lib.run(run["measured_position"], references(run))
+    # measured: identical bit for bit, as the symmetric kernels above
+    np.testing.assert_allclose(u, run["command"], rtol=1e-12, atol=0.0)
+    for i, signal in enumerate(lib.code.signal_names):
+        np.testing.assert_allclose(sig[:, i], run[signal], rtol=1e-12, atol=0.0, err_msg=signal)
+    # the offset is in the compensation: the estimate at rest-like samples is not 0-centred
+    assert abs(np.mean(run["friction_estimate"])) > 0.05

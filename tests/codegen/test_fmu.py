@@ -192,8 +192,13 @@ def test_missing_fmpy_is_a_clear_error(monkeypatch, tmp_path):
 # --- plant -----------------------------------------------------------------------------------
 
 
-def test_plant_fmu_reproduces_the_open_loop_simulation(cc, tmp_path):
-    Ts, axis, friction = 1e-4, Axis(), LuGre()
+#: Direction-dependent levels and a constant offset (the parameters friction.F0 ...).
+ASYMMETRIC = LuGre(Fc=1.0, Fs=1.5, sigma2=0.4, F0=0.3, Fc_neg=0.7, Fs_neg=1.1, sigma2_neg=0.8)
+
+
+@pytest.mark.parametrize("friction", [LuGre(), ASYMMETRIC], ids=["lugre", "asymmetric-offset"])
+def test_plant_fmu_reproduces_the_open_loop_simulation(cc, tmp_path, friction):
+    Ts, axis = 1e-4, Axis()
     t = np.arange(N_SAMPLES) * Ts
     u = 11.0 * np.sin(2 * np.pi * 5.0 * t) + 0.5  # clipped at u_max = 10 V, reversals
     command = OpenLoopCommand(command=tuple(u))
@@ -205,6 +210,9 @@ def test_plant_fmu_reproduces_the_open_loop_simulation(cc, tmp_path):
     assert validate_fmu(str(path)) == []
     outputs = ["position", "velocity", "z", "friction_force"]
     slave = Slave(path, tmp_path)
+    names = ("friction.F0", "friction.Fc_neg", "friction.Fs_neg", "friction.sigma2_neg")
+    # the packed layout's new entries are parameters (None resolved to the positive value)
+    assert slave.get(names) == list(friction.to_array()[8:])
     x = np.empty((N_SAMPLES, len(outputs)))
     try:
         for k in range(N_SAMPLES):

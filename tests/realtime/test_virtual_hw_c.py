@@ -27,7 +27,7 @@ from servogantry.cli.main import app
 from servogantry.codegen import stage as c_stage
 from servogantry.codegen.build import STRICT_FLAGS
 from servogantry.codegen.wire import WIRE_HEADER, wire_header
-from servogantry.models.friction import Stribeck
+from servogantry.models.friction import LuGre, Stribeck
 from servogantry.models.parameters import Disturbance
 from servogantry.realtime import (
     LoopStatus,
@@ -135,14 +135,36 @@ def _variant(sine):
     return sine.model_copy(update={"friction": Stribeck(), "disturbance": dist})
 
 
-@pytest.mark.parametrize("which", ["sine", "static-friction-steps-ripple"])
+#: Direction-dependent levels and an offset (LuGre: the specialised right-hand side).
+ASYMMETRIC = {"Fc": 1.0, "Fs": 1.5, "sigma2": 0.4, "F0": 0.3, "Fc_neg": 0.7, "Fs_neg": 1.1,
+              "sigma2_neg": 0.8}  # fmt: skip
+
+
+def _asymmetric(sine, which):
+    """The sine scenario with an asymmetric LuGre plus offset, or the static variant's
+    general right-hand side with an asymmetric Stribeck plus offset."""
+    if which == "asymmetric-offset":
+        return sine.model_copy(update={"friction": LuGre(**ASYMMETRIC)})
+    return _variant(sine).model_copy(update={"friction": Stribeck(**ASYMMETRIC)})
+
+
+VARIANTS = ["sine", "static-friction-steps-ripple", "asymmetric-offset",
+            "asymmetric-offset-static"]  # fmt: skip
+
+
+@pytest.mark.parametrize("which", VARIANTS)
 def test_replay_matches_the_python_stage(sine, program, tmp_path, which):
     # The C performs the float64 operations of the numba kernels in the same order
     # (-ffp-contract=off, numba without fastmath, exp and sin from the same libm): the
     # result is bit-exact here; the assertion allows 1e-12 relative for another libm.
-    sc = sine if which == "sine" else _variant(sine)
+    if which == "sine":
+        sc = sine
+    elif which == "static-friction-steps-ripple":
+        sc = _variant(sine)
+    else:
+        sc = _asymmetric(sine, which)
     exe = program if which == "sine" else _build(VirtualStage(sc), tmp_path)
-    events = _events(seed=3 if which == "sine" else 4)
+    events = _events(seed={"sine": 3}.get(which, 4))
     c = _replay(exe, events)
     py = _python(VirtualStage(sc), events)
     assert c.shape == (len(py), 8)
@@ -152,6 +174,23 @@ def test_replay_matches_the_python_stage(sine, program, tmp_path, which):
     # the encoder: the same quantisation (a 1e-12 difference may flip one count at most)
     assert np.max(np.abs(c[:, 1] - py[:, 1])) <= 1.0001 * sc.sensor.resolution
     assert np.ptp(py[:, 3]) > 100 * sc.sensor.resolution  # the stage did move
+    if which.startswith("asymmetric"):
+        # both directions' levels are exercised, and the printed friction force is the
+        # model's: eq. (5) (or the static map) with the levels of the direction, plus F0
+        v, z = c[:, 4], c[:, 5]
+        assert v.max() > 1e-3 and v.min() < -1e-3
+        neg = v < 0.0
+        fc = np.where(neg, ASYMMETRIC["Fc_neg"], ASYMMETRIC["Fc"])
+        fs = np.where(neg, ASYMMETRIC["Fs_neg"], ASYMMETRIC["Fs"])
+        s2 = np.where(neg, ASYMMETRIC["sigma2_neg"], ASYMMETRIC["sigma2"])
+        f = sc.friction
+        g = fc + (fs - fc) * np.exp(-((v / f.vs) ** 2))
+        if f.is_dynamic:
+            zdot = v - f.sigma0 * np.abs(v) / g * z
+            ff = f.beta0 * z + f.beta1 * zdot + s2 * v + ASYMMETRIC["F0"]
+        else:
+            ff = g * np.sign(v) + s2 * v + ASYMMETRIC["F0"]
+        np.testing.assert_allclose(c[:, 7], ff, rtol=1e-9, atol=1e-9)
 
 
 # --- protocol on loopback -------------------------------------------------------------------------
