@@ -1,7 +1,7 @@
 """The plant of one axis in C: eqs. (1)-(6), shared by the plant FMU and the C virtual stage.
 
 The friction rate and force (``friction_state_rate``, ``friction_force``,
-``stribeck_g`` of :mod:`servogantry.models.friction`) are translated from
+``stribeck_g`` of :mod:`servogantry.models.friction_kernels`) are translated from
 the simulator's numba source; the right-hand side and the RK4 step are
 written here in C (the translator refuses loops): the simulator's classic
 RK4 (:func:`~servogantry.models.plant.plant_step_rk4`, zero-order hold)
@@ -32,7 +32,7 @@ from __future__ import annotations
 import math
 
 from servogantry.codegen.translate import REAL, Scalar, Struct, Translator
-from servogantry.models import friction as friction_module
+from servogantry.models import friction_kernels as friction_module
 from servogantry.models.plant import MAX_SUBSTEPS, TWO_PI
 from servogantry.simulation.results import package_version
 
@@ -170,7 +170,7 @@ typedef struct {{
     double max_rate_step; /* bound on the LuGre rate times the sub-step [1] */
 {dp_field if model else ""}}} plant_params;
 
-/* translated from servogantry.models.friction */
+/* translated from servogantry.models.friction_kernels */
 {friction_c}
 {_DISTURBANCE_C if model else ""}
 /* eqs. (2), (4): (x1', x2', z') as servogantry.models.plant.plant_slopes */
@@ -196,7 +196,7 @@ static double plant_friction_output(const plant_params *p, double x2, double z)
 static double plant_minimum_substeps(const plant_params *p, double Ts)
 {{
     double rate, steps, sigma2;
-    if (p->friction.kind != PLANT_FRICTION_DYNAMIC || p->max_rate_step == 0.0) {{
+    if (p->friction.kind != PLANT_FRICTION_KERNELS_DYNAMIC || p->max_rate_step == 0.0) {{
         return p->substeps;
     }}
     rate = sqrt(p->friction.beta0 / p->axis.M);
@@ -221,7 +221,7 @@ static long plant_rk4_step(const plant_params *p, double n_min, {signature})
     double x1 = x[0], x2 = x[1], z = x[2];
     long j, count;
 {head}    n = n_min;
-    if (p->friction.kind == PLANT_FRICTION_DYNAMIC && p->max_rate_step > 0.0) {{
+    if (p->friction.kind == PLANT_FRICTION_KERNELS_DYNAMIC && p->max_rate_step > 0.0) {{
         steps = p->friction.sigma0 * fabs(x[1]) / plant_stribeck_g(x[1], &p->friction) * Ts
                 / p->max_rate_step;
         if (!(steps <= SG_MAX_SUBSTEPS)) {{

@@ -8,15 +8,9 @@ update) and section 10 (per-unit adaptation rates, leakage, desired
 compensation, integral surface). The conventional SMC baseline (section 9)
 is the same kernel with friction compensation and adaptation off.
 
-The nominal friction's direction-dependent levels and offset (``LuGre.Fc_neg``,
-``Fs_neg``, ``F0``; docs/theory.md section 2): ``g`` of eq. (6) in
-``r = |x2|/g(x2)`` (the regressor of (7), the observers (10)-(11) and the
-adaptive law (14)) takes ``Fc_neg, Fs_neg`` for a negative (measured or
-desired) velocity; the known offset enters (7) as ``F0/M`` and the ASMC adds
-it to the compensation term of (9) (and to ``friction_estimate``), not
-adapted. The SMC baseline compensates no friction, the offset included: its
-switching gain must cover ``|F0|/M``. The viscous ``sigma2``, ``sigma2_neg``
-are not in (7) for either (section 2: an error of the nominal ``a1``).
+Nominal asymmetry and offset (docs/theory.md section 2): ``g`` in ``r = |x2|/g(x2)``
+takes ``Fc_neg, Fs_neg`` for a negative velocity; the ASMC adds the known ``F0/M`` of
+(7) to (9), not adapted; the SMC compensates no friction, ``F0`` included.
 
 Order within a sample (as in the anchor loop): form ``u`` from the current
 estimates, then advance the adaptive laws and the observers with the values
@@ -170,8 +164,7 @@ def asmc_step(p, st, y, v, t, ref, sig):
     else:
         s = ed + lam * e
         surface_rate = lam * ed
-    # friction regressors on the measured (or desired) velocity; r = |x2|/g(x2), g of
-    # eq. (6) with the levels of the direction of the velocity
+    # friction regressors on the measured (or desired) velocity; r = |x2|/g(x2), g by direction
     vc = ref[1] if p[_DESIRED] != 0.0 else v
     w = vc / p[_VS]
     if vc < 0.0:
@@ -190,9 +183,8 @@ def asmc_step(p, st, y, v, t, ref, sig):
         f1 = st[_TH1] * z0
         f2 = st[_TH2] * vc
         f3 = st[_TH3] * r * z1
-        f0 = p[_F0] / p[_M]  # the nominal offset of (7), known: not adapted
-        comp = f1 + f2 - f3 + f0
-        uu = uu + f1 + f2 - f3 + f0
+        comp = f1 + f2 - f3 + p[_F0] / p[_M]  # the offset of (7): known, not adapted
+        uu = uu + f1 + f2 - f3 + p[_F0] / p[_M]
     uu = (uu - p[_K1] * s - p[_K2] * abs(s) ** p[_ALPHA] * sgn - st[_D] * sat) / p[_B]
     u = _clamp(uu, st[_ULO], st[_UHI])  # the window [-u_max, u_max] (controllers.filters)
     frozen = p[_AW] != 0.0 and u != uu
@@ -268,15 +260,12 @@ class _SlidingMode(Controller):
     def _base(self, ctx: ControlContext) -> dict[str, float]:
         lam, k1 = self.surface_gains()
         a, f = ctx.axis, ctx.friction
-        if isinstance(f, LuGre):
-            g_params = (f.sigma0, f.Fc, f.Fs, f.vs, f.resolved("Fc_neg"), f.resolved("Fs_neg"))
-            offset = f.F0
-        else:
-            g_params, offset = (1.0,) * 6, 0.0
+        g_params = ((f.sigma0, f.Fc, f.Fs, f.vs, f.resolved("Fc_neg"), f.resolved("Fs_neg"), f.F0)
+                    if isinstance(f, LuGre) else (1.0,) * 6 + (0.0,))  # fmt: skip
         return {
             "b": a.b, "a1": a.a1, "a2": a.a2, "M": a.M,
             "sigma0": g_params[0], "Fc": g_params[1], "Fs": g_params[2], "vs": g_params[3],
-            "Fc_neg": g_params[4], "Fs_neg": g_params[5], "F0": offset,
+            "Fc_neg": g_params[4], "Fs_neg": g_params[5], "F0": g_params[6],
             "lam": lam, "k1": k1, "k2": self.k2, "alpha": self.alpha, "phi": self.phi,
             "u_max": a.u_max, "Ts": ctx.Ts,
             "integral_surface": float(self.surface == "integral"),

@@ -92,7 +92,9 @@ def pid_lugre_step(p, s, y, v, t, ref, sig):
 class PIDLuGre(PID):
     """PID (see :class:`PID`) plus nominal LuGre friction compensation.
 
-    Uses the controller's nominal friction model (must be LuGre) and mass.
+    Uses the controller's nominal friction model (must be LuGre) and mass:
+    its direction-dependent ``Fc_neg``, ``Fs_neg``, ``sigma2_neg`` in the
+    observer and ``F_hat``, its offset ``F0`` fed forward (module docstring).
     """
 
     name: ClassVar[str] = "pid-lugre"

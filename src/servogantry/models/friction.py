@@ -10,21 +10,15 @@ read by the compiled kernels (:data:`LAYOUT`, index constants ``I_KIND`` ...
 is the special case ``beta0 = sigma0``, ``beta1 = 0``, ``Fs = Fc``); kind 1
 is a static map of velocity, ``F = g(v) sign(v) + sigma2 v + F0``.
 
-Every model also has a constant force offset ``F0`` [N] (any sign; added to
-the friction force always, at rest too: a cable's pull or a gravity
-component) and direction-dependent levels: ``Fc_neg``, ``Fs_neg`` (models
-with a stiction level) and ``sigma2_neg`` apply for ``v < 0``, the positive
-``Fc``, ``Fs``, ``sigma2`` for ``v >= 0``. Left out (None) they equal the
-positive ones, and packing writes the resolved value, so a model without
-them packs and runs exactly as a symmetric one. With them the Stribeck
-curve of eq. (6) is
-
-    g(v) = Fc + (Fs - Fc) exp(-(v/vs)^2)                  v >= 0
-    g(v) = Fc_neg + (Fs_neg - Fc_neg) exp(-(v/vs)^2)      v < 0
-
-in the state equation (4) and in the steady state alike, and the force is
-``beta0 z + beta1 z' + sigma2(v) v + F0`` (eq. (5)); the steady state at
-constant ``v != 0`` is ``sign(v) g(v) beta0/sigma0 + sigma2(v) v + F0``.
+Every model also has a constant force offset ``F0`` [N] (any sign, added to
+the friction force always, at rest too: a cable's pull, a gravity component)
+and levels for ``v < 0``: ``Fc_neg``, ``Fs_neg`` (models with a stiction
+level), ``sigma2_neg``; ``Fc``, ``Fs``, ``sigma2`` apply for ``v >= 0``. Left
+out (None) they are the positive ones (packed resolved: such a model runs
+exactly as before). ``g(v)`` of eq. (6) takes ``Fc_neg, Fs_neg`` for
+``v < 0`` in the state equation (4) and in the steady state alike; the force
+is ``beta0 z + beta1 z' + sigma2(v) v + F0`` (eq. (5)), its steady state at
+constant ``v != 0`` ``sign(v) g(v) beta0/sigma0 + sigma2(v) v + F0``.
 
 Public name: ``servogantry.friction`` (this very module).
 """
@@ -39,63 +33,33 @@ import numpy as np
 from pydantic import Field, model_validator
 
 from servogantry.compiled import announce_compilation
-from servogantry.models.base import ParameterError, Params
+from servogantry.models.base import Params
+from servogantry.models.friction_kernels import (
+    DYNAMIC,
+    I_BETA0,
+    I_BETA1,
+    I_F0,
+    I_FC,
+    I_FC_NEG,
+    I_FS,
+    I_FS_NEG,
+    I_KIND,
+    I_SIGMA0,
+    I_SIGMA2,
+    I_SIGMA2_NEG,
+    I_VS,
+    LAYOUT,
+    MAX_FORCE_RESPONSE_STEPS,
+    PACKED_SIZE,
+    STATIC,
+    checked_history,
+    friction_force,
+    friction_state_rate,
+    stribeck_g,
+    viscous_coefficient,
+)
 
 announce_compilation()  # a first compilation of this module's kernels says so
-
-DYNAMIC = 0
-STATIC = 1
-
-#: Most RK4 sub-steps :func:`force_response` takes (about a minute of work).
-MAX_FORCE_RESPONSE_STEPS = 1e9
-
-#: Names of the packed friction array's entries, in order.
-LAYOUT = ("kind", "sigma0", "beta0", "beta1", "Fc", "Fs", "vs", "sigma2",
-          "F0", "Fc_neg", "Fs_neg", "sigma2_neg")  # fmt: skip
-#: Length of the packed friction array (``FrictionModel.to_array``).
-PACKED_SIZE = len(LAYOUT)
-#: Indices into the packed friction array.
-(I_KIND, I_SIGMA0, I_BETA0, I_BETA1, I_FC, I_FS, I_VS, I_SIGMA2,
- I_F0, I_FC_NEG, I_FS_NEG, I_SIGMA2_NEG) = range(PACKED_SIZE)  # fmt: skip
-# the same, for the kernels
-_KIND, _SIGMA0, _BETA0, _BETA1, _FC, _FS, _VS, _SIGMA2 = range(8)
-_F0, _FC_NEG, _FS_NEG, _SIGMA2_NEG = I_F0, I_FC_NEG, I_FS_NEG, I_SIGMA2_NEG
-
-
-@nb.njit(cache=True, inline="always")
-def stribeck_g(v, fp):
-    """Stribeck curve ``g(v) = Fc + (Fs - Fc) exp(-(v/vs)^2)`` [N], eq. (6);
-    ``Fc_neg``, ``Fs_neg`` in place of ``Fc``, ``Fs`` for ``v < 0``."""
-    w = v / fp[_VS]
-    if v < 0.0:
-        return fp[_FC_NEG] + (fp[_FS_NEG] - fp[_FC_NEG]) * math.exp(-(w * w))
-    return fp[_FC] + (fp[_FS] - fp[_FC]) * math.exp(-(w * w))
-
-
-@nb.njit(cache=True, inline="always")
-def viscous_coefficient(v, fp):
-    """Viscous coefficient ``sigma2`` [N s/m] at velocity ``v``: ``sigma2_neg`` for ``v < 0``."""
-    if v < 0.0:
-        return fp[_SIGMA2_NEG]
-    return fp[_SIGMA2]
-
-
-@nb.njit(cache=True, inline="always")
-def friction_state_rate(v, z, fp):
-    """Bristle deflection rate ``z' = v - sigma0 |v| / g(v) z`` [m/s], eq. (4)."""
-    if fp[_KIND] != DYNAMIC:
-        return 0.0
-    return v - fp[_SIGMA0] * abs(v) / stribeck_g(v, fp) * z
-
-
-@nb.njit(cache=True, inline="always")
-def friction_force(v, z, zdot, fp):
-    """Friction force [N]: ``beta0 z + beta1 z' + sigma2(v) v + F0``, eq. (5), or the
-    static map ``g(v) sign(v) + sigma2(v) v + F0``."""
-    if fp[_KIND] == DYNAMIC:
-        return fp[_BETA0] * z + fp[_BETA1] * zdot + viscous_coefficient(v, fp) * v + fp[_F0]
-    sgn = 1.0 if v > 0.0 else (-1.0 if v < 0.0 else 0.0)
-    return stribeck_g(v, fp) * sgn + viscous_coefficient(v, fp) * v + fp[_F0]
 
 
 @nb.njit(cache=True)
@@ -114,8 +78,8 @@ def _integrate_z(z, v0, v1, dt, fp, max_rate_step):
     """Advance z over one interval of linear velocity, sub-stepped so that
     ``rate * h <= max_rate_step`` with ``rate = sigma0 |v| / min(Fc, Fc_neg)`` (its bound)."""
     vmax = max(abs(v0), abs(v1))
-    fc = min(fp[_FC], fp[_FC_NEG])
-    n = int(math.ceil(fp[_SIGMA0] * vmax / fc * dt / max_rate_step))
+    fc = min(fp[I_FC], fp[I_FC_NEG])
+    n = int(math.ceil(fp[I_SIGMA0] * vmax / fc * dt / max_rate_step))
     n = max(n, 1)
     h = dt / n
     for j in range(n):
@@ -166,21 +130,12 @@ def _check_negative_side(model):
     return model
 
 
-def _offset_field():
-    return Field(0.0, description="constant force offset, any sign, added always [N]")
-
-
-def _coulomb_neg_field():
-    return Field(None, gt=0, description="Coulomb level for v < 0 [N]; None: Fc")
-
-
-def _stiction_neg_field():
-    return Field(None, gt=0, description="stiction level for v < 0 [N]; None: Fs")
-
-
-def _viscous_neg_field():
-    return Field(None, ge=0, description="viscous friction for v < 0 [N s/m]; None: sigma2")
-
+#: Constraints and descriptions of the optional fields, shared by the four models.
+_F0 = {"default": 0.0, "description": "constant force offset, any sign, added always [N]"}
+_FC_NEG = {"default": None, "gt": 0, "description": "Coulomb level for v < 0 [N]; None: Fc"}
+_FS_NEG = {"default": None, "gt": 0, "description": "stiction level for v < 0 [N]; None: Fs"}
+_SIGMA2_NEG = {"default": None, "ge": 0,
+               "description": "viscous friction for v < 0 [N s/m]; None: sigma2"}  # fmt: skip
 
 #: The direction-dependent fields and the positive field each defaults to.
 NEGATIVE_SIDE = {"Fc_neg": "Fc", "Fs_neg": "Fs", "sigma2_neg": "sigma2"}
@@ -190,9 +145,20 @@ class FrictionModel(Params):
     """Interface of every friction model.
 
     Subclasses define ``to_array()`` (the packed layout above); the methods
-    here are then shared. Every model has the offset ``F0`` [N] and the
-    levels for ``v < 0`` (``Fc_neg``, ``sigma2_neg`` and, with a stiction
-    level, ``Fs_neg``); see the module docstring.
+    here are then shared. Every model has these optional fields (the
+    module docstring; ``Fs_neg`` only with a stiction level ``Fs``):
+
+    Parameters
+    ----------
+    F0 : float
+        Constant force offset [N], any sign, added to the friction force always
+        (at rest too), e.g. a cable's pull. Default 0.
+    Fc_neg : float, optional
+        Coulomb level for v < 0 [N] (a magnitude); > 0. None: ``Fc``.
+    Fs_neg : float, optional
+        Stiction level for v < 0 [N] (a magnitude); >= ``Fc_neg``. None: ``Fs``.
+    sigma2_neg : float, optional
+        Viscous friction for v < 0 [N s/m]; >= 0. None: ``sigma2``.
     """
 
     kind: ClassVar[int]
@@ -226,10 +192,10 @@ class FrictionModel(Params):
         """True when no ``v < 0`` level differs from its ``v >= 0`` one and ``F0 == 0``."""
         p = self.to_array()
         return bool(
-            p[_F0] == 0.0
-            and p[_FC_NEG] == p[_FC]
-            and p[_FS_NEG] == p[_FS]
-            and p[_SIGMA2_NEG] == p[_SIGMA2]
+            p[I_F0] == 0.0
+            and p[I_FC_NEG] == p[I_FC]
+            and p[I_FS_NEG] == p[I_FS]
+            and p[I_SIGMA2_NEG] == p[I_SIGMA2]
         )
 
     def g(self, v: np.ndarray) -> np.ndarray:
@@ -237,14 +203,14 @@ class FrictionModel(Params):
         p = self.to_array()
         v = np.asarray(v, dtype=np.float64)
         neg = v < 0.0
-        fc = np.where(neg, p[_FC_NEG], p[_FC])
-        fs = np.where(neg, p[_FS_NEG], p[_FS])
-        return fc + (fs - fc) * np.exp(-((v / p[_VS]) ** 2))
+        fc = np.where(neg, p[I_FC_NEG], p[I_FC])
+        fs = np.where(neg, p[I_FS_NEG], p[I_FS])
+        return fc + (fs - fc) * np.exp(-((v / p[I_VS]) ** 2))
 
     def viscous(self, v: np.ndarray) -> np.ndarray:
         """Viscous coefficient ``sigma2(v)`` [N s/m]: ``sigma2_neg`` for ``v < 0``, vectorised."""
         p = self.to_array()
-        return np.where(np.asarray(v, dtype=np.float64) < 0.0, p[_SIGMA2_NEG], p[_SIGMA2])
+        return np.where(np.asarray(v, dtype=np.float64) < 0.0, p[I_SIGMA2_NEG], p[I_SIGMA2])
 
     def steady_state_force(self, v: np.ndarray) -> np.ndarray:
         """Steady-state force at constant velocity [N] (array in, array out).
@@ -256,13 +222,13 @@ class FrictionModel(Params):
         """
         p = self.to_array()
         v = np.asarray(v, dtype=np.float64)
-        scale = p[_BETA0] / p[_SIGMA0] if self.is_dynamic else 1.0
-        return scale * self.g(v) * np.sign(v) + self.viscous(v) * v + p[_F0]
+        scale = p[I_BETA0] / p[I_SIGMA0] if self.is_dynamic else 1.0
+        return scale * self.g(v) * np.sign(v) + self.viscous(v) * v + p[I_F0]
 
     def steady_state_z(self, v: np.ndarray) -> np.ndarray:
         """Steady-state bristle deflection ``g(v) sign(v) / sigma0`` [m] (dynamic models)."""
         p = self.to_array()
-        return self.g(v) * np.sign(v) / p[_SIGMA0]
+        return self.g(v) * np.sign(v) / p[I_SIGMA0]
 
 
 class LuGre(FrictionModel):
@@ -284,15 +250,9 @@ class LuGre(FrictionModel):
         Stribeck velocity [m/s], eq. (6); > 0.
     sigma2 : float
         Optional viscous friction [N s/m] added to eq. (5), for v >= 0; >= 0.
-    F0 : float
-        Constant force offset [N], any sign, added to the friction force always
-        (at rest too): ``F_f = beta0 z + beta1 z' + sigma2(v) v + F0``. Default 0.
-    Fc_neg : float, optional
-        Coulomb level for v < 0 [N] (a magnitude); > 0. None: ``Fc``.
-    Fs_neg : float, optional
-        Stiction level for v < 0 [N] (a magnitude); >= ``Fc_neg``. None: ``Fs``.
-    sigma2_neg : float, optional
-        Viscous friction for v < 0 [N s/m]; >= 0. None: ``sigma2``.
+    F0, Fc_neg, Fs_neg, sigma2_neg : float, optional
+        Offset [N] and the levels for v < 0 (:class:`FrictionModel`):
+        ``F_f = beta0 z + beta1 z' + sigma2(v) v + F0``, ``g`` of the direction.
     """
 
     kind: ClassVar[int] = DYNAMIC
@@ -303,10 +263,10 @@ class LuGre(FrictionModel):
     Fs: float = Field(1.5, gt=0, description="stiction level [N], eq. (6)")
     vs: float = Field(1e-3, gt=0, description="Stribeck velocity [m/s], eq. (6)")
     sigma2: float = Field(0.0, ge=0, description="viscous friction [N s/m]")
-    F0: float = _offset_field()
-    Fc_neg: float | None = _coulomb_neg_field()
-    Fs_neg: float | None = _stiction_neg_field()
-    sigma2_neg: float | None = _viscous_neg_field()
+    F0: float = Field(**_F0)
+    Fc_neg: float | None = Field(**_FC_NEG)
+    Fs_neg: float | None = Field(**_FS_NEG)
+    sigma2_neg: float | None = Field(**_SIGMA2_NEG)
 
     @model_validator(mode="after")
     def _fs_above_fc(self) -> LuGre:
@@ -333,21 +293,17 @@ class Dahl(FrictionModel):
         Coulomb level [N], for v >= 0; > 0.
     sigma2 : float
         Viscous friction [N s/m], for v >= 0; >= 0.
-    F0 : float
-        Constant force offset [N], any sign, added always (at rest too). Default 0.
-    Fc_neg : float, optional
-        Coulomb level for v < 0 [N] (a magnitude); > 0. None: ``Fc``.
-    sigma2_neg : float, optional
-        Viscous friction for v < 0 [N s/m]; >= 0. None: ``sigma2``.
+    F0, Fc_neg, sigma2_neg : float, optional
+        Offset [N] and the levels for v < 0 (:class:`FrictionModel`).
     """
 
     kind: ClassVar[int] = DYNAMIC
     sigma0: float = Field(1e5, gt=0, description="rest stiffness [N/m]")
     Fc: float = Field(1.0, gt=0, description="Coulomb level [N]")
     sigma2: float = Field(0.0, ge=0, description="viscous friction [N s/m]")
-    F0: float = _offset_field()
-    Fc_neg: float | None = _coulomb_neg_field()
-    sigma2_neg: float | None = _viscous_neg_field()
+    F0: float = Field(**_F0)
+    Fc_neg: float | None = Field(**_FC_NEG)
+    sigma2_neg: float | None = Field(**_SIGMA2_NEG)
 
     def to_array(self) -> np.ndarray:
         return np.array(
@@ -375,14 +331,8 @@ class Stribeck(FrictionModel):
         Stribeck velocity [m/s]; > 0.
     sigma2 : float
         Viscous friction [N s/m], for v >= 0; >= 0.
-    F0 : float
-        Constant force offset [N], any sign, added always (at rest too). Default 0.
-    Fc_neg : float, optional
-        Coulomb level for v < 0 [N] (a magnitude); > 0. None: ``Fc``.
-    Fs_neg : float, optional
-        Stiction level for v < 0 [N] (a magnitude); >= ``Fc_neg``. None: ``Fs``.
-    sigma2_neg : float, optional
-        Viscous friction for v < 0 [N s/m]; >= 0. None: ``sigma2``.
+    F0, Fc_neg, Fs_neg, sigma2_neg : float, optional
+        Offset [N] and the levels for v < 0 (:class:`FrictionModel`).
     """
 
     kind: ClassVar[int] = STATIC
@@ -390,10 +340,10 @@ class Stribeck(FrictionModel):
     Fs: float = Field(1.5, gt=0, description="stiction level [N]")
     vs: float = Field(1e-3, gt=0, description="Stribeck velocity [m/s]")
     sigma2: float = Field(0.0, ge=0, description="viscous friction [N s/m]")
-    F0: float = _offset_field()
-    Fc_neg: float | None = _coulomb_neg_field()
-    Fs_neg: float | None = _stiction_neg_field()
-    sigma2_neg: float | None = _viscous_neg_field()
+    F0: float = Field(**_F0)
+    Fc_neg: float | None = Field(**_FC_NEG)
+    Fs_neg: float | None = Field(**_FS_NEG)
+    sigma2_neg: float | None = Field(**_SIGMA2_NEG)
 
     @model_validator(mode="after")
     def _fs_above_fc(self) -> Stribeck:
@@ -418,20 +368,16 @@ class CoulombViscous(FrictionModel):
         Coulomb level [N], for v >= 0; > 0.
     sigma2 : float
         Viscous friction [N s/m], for v >= 0; >= 0.
-    F0 : float
-        Constant force offset [N], any sign, added always (at rest too). Default 0.
-    Fc_neg : float, optional
-        Coulomb level for v < 0 [N] (a magnitude); > 0. None: ``Fc``.
-    sigma2_neg : float, optional
-        Viscous friction for v < 0 [N s/m]; >= 0. None: ``sigma2``.
+    F0, Fc_neg, sigma2_neg : float, optional
+        Offset [N] and the levels for v < 0 (:class:`FrictionModel`).
     """
 
     kind: ClassVar[int] = STATIC
     Fc: float = Field(1.0, gt=0, description="Coulomb level [N]")
     sigma2: float = Field(0.0, ge=0, description="viscous friction [N s/m]")
-    F0: float = _offset_field()
-    Fc_neg: float | None = _coulomb_neg_field()
-    sigma2_neg: float | None = _viscous_neg_field()
+    F0: float = Field(**_F0)
+    Fc_neg: float | None = Field(**_FC_NEG)
+    sigma2_neg: float | None = Field(**_SIGMA2_NEG)
 
     def to_array(self) -> np.ndarray:
         return np.array(
@@ -483,27 +429,8 @@ def force_response(
     F : array, shape (n,)
         Friction force [N] at each t; and ``z`` [m] if ``return_state``.
     """
-    t = np.ascontiguousarray(t, dtype=np.float64)
-    v = np.ascontiguousarray(v, dtype=np.float64)
-    if t.ndim != 1 or v.shape != t.shape:
-        raise ParameterError(f"t and v must be 1-D of equal length, got {t.shape} and {v.shape}")
-    if not (np.all(np.isfinite(t)) and np.all(np.isfinite(v))):
-        raise ParameterError("t and v must be finite (no NaN or inf)")
-    if t.size > 1 and not np.all(np.diff(t) > 0):
-        raise ParameterError("t must be strictly increasing")
-    if not max_rate_step > 0:
-        raise ParameterError(f"max_rate_step = {max_rate_step!r}: must be > 0")
     fp = model.to_array()
-    if fp[_KIND] == DYNAMIC and t.size > 1:
-        # sub-steps _integrate_z takes, bounded before the compiled cast to int
-        rate = fp[_SIGMA0] * np.max(np.abs(v)) / min(fp[_FC], fp[_FC_NEG])
-        steps = rate * float(np.sum(np.diff(t))) / max_rate_step + t.size
-        if not steps <= MAX_FORCE_RESPONSE_STEPS:
-            raise ParameterError(
-                f"force_response: about {steps:.3g} RK4 sub-steps needed (sigma0 |v|_max / Fc "
-                f"= {rate:.3g} 1/s over {t[-1] - t[0]:.3g} s at max_rate_step = "
-                f"{max_rate_step:g}); the limit is {MAX_FORCE_RESPONSE_STEPS:.0e}"
-            )
+    t, v = checked_history(t, v, fp, max_rate_step)
     force = np.empty_like(t)
     z = np.empty_like(t)
     _force_response_kernel(t, v, fp, float(z0), float(max_rate_step), force, z)
@@ -511,13 +438,9 @@ def force_response(
 
 
 __all__ = [
-    "FRICTION_MODELS",
-    "LAYOUT",
-    "PACKED_SIZE",
-    "CoulombViscous",
-    "Dahl",
-    "FrictionModel",
-    "LuGre",
-    "Stribeck",
-    "force_response",
-]
+    "DYNAMIC", "FRICTION_MODELS", "I_BETA0", "I_BETA1", "I_F0", "I_FC", "I_FC_NEG", "I_FS",
+    "I_FS_NEG", "I_KIND", "I_SIGMA0", "I_SIGMA2", "I_SIGMA2_NEG", "I_VS", "LAYOUT",
+    "MAX_FORCE_RESPONSE_STEPS", "PACKED_SIZE", "STATIC", "CoulombViscous", "Dahl",
+    "FrictionModel", "LuGre", "Stribeck", "force_response", "friction_force",
+    "friction_state_rate", "stribeck_g", "viscous_coefficient",
+]  # fmt: skip
