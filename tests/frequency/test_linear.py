@@ -384,3 +384,26 @@ def test_the_loop_model_predicts_the_simulated_coupling_mode_instability():
 def test_bad_input_names_the_field(call, field):
     with pytest.raises(ParameterError, match=field.replace(".", r"\.")):
         call()
+
+
+def test_asymmetric_friction_linearises_by_regime():
+    """Sliding (positive traverse) takes ``sigma2``; presliding through v = 0 the mean
+    of ``sigma2`` and ``sigma2_neg`` (first harmonic of ``sigma2(v) v``); the offset
+    ``F0`` and the Coulomb levels are biases, outside the small-signal model."""
+    axis = Axis()
+    asym = LuGre(sigma2=0.4, sigma2_neg=0.8, F0=0.3, Fc_neg=0.7, Fs_neg=1.1)
+    f = np.logspace(0, 3, 7)
+
+    def response(friction, regime):
+        return control.frequency_response(
+            plant_model(axis, friction, regime=regime), 2 * np.pi * f
+        ).complex.ravel()
+
+    np.testing.assert_array_equal(response(asym, "sliding"), response(LuGre(sigma2=0.4), "sliding"))
+    np.testing.assert_allclose(
+        response(asym, "presliding"), response(LuGre(sigma2=0.6), "presliding"), rtol=1e-14
+    )
+    # and the presliding damping really moved: not the positive side's alone
+    assert not np.allclose(
+        response(asym, "presliding"), response(LuGre(sigma2=0.4), "presliding"), rtol=1e-6
+    )

@@ -64,10 +64,8 @@ def viscous_coefficient(v, fp):
 
     Parameters
     ----------
-    v : float
-        Velocity [m/s].
-    fp : array, shape (PACKED_SIZE,)
-        Packed friction (:data:`LAYOUT`).
+    v, fp : float, array
+        Velocity [m/s] and packed friction, as for :func:`stribeck_g`.
     """
     if v < 0.0:
         return fp[_SIGMA2_NEG]
