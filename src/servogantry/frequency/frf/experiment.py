@@ -215,10 +215,11 @@ def _nominal_response(sc: Scenario, regime: str, f_hz: np.ndarray) -> np.ndarray
     axis = sc.nominal_axis or sc.axis
     fp = (sc.nominal_friction or sc.friction).to_array()
     s = 2j * np.pi * f_hz
-    damping, spring = axis.C + fp[7], axis.K
+    # sliding: the positive traverse's sigma2; presliding through v = 0: the mean of the
+    # two directions' (frequency.linear_plant)
+    viscous = fp[7] if regime == "sliding" else 0.5 * (fp[7] + fp[11])
+    damping, spring = axis.C + viscous, axis.K
     if regime == "presliding":
-        # through v = 0: the mean viscous coefficient (frequency.linear_plant)
-        damping = axis.C + 0.5 * (fp[7] + fp[11])
         damping, spring = damping + fp[3], spring + fp[2]
     g = axis.K_F * axis.K_u / (axis.M * s * s + damping * s + spring)
     return g * s if regime == "sliding" else g
