@@ -347,3 +347,13 @@ def test_parameter_file_bad_value_names_the_section(tmp_path):
     path.write_text(yaml.safe_dump({"friction": {"model": "lugre", "Fs_neg": 0.5}}))
     with pytest.raises(ParameterError, match=r"Fs_neg = 0\.5 must be >= Fc_neg"):
         apply_parameter_file(load_scenario("sine"), path)
+
+
+@pytest.mark.parametrize("cls", [LuGre, Dahl, Stribeck, CoulombViscous])
+def test_dumps_leave_the_options_out_at_their_defaults(cls):
+    # a symmetric model's records, files and hashes stay those from before the options
+    assert not {"F0", "Fc_neg", "Fs_neg", "sigma2_neg"} & set(cls().model_dump())
+    model = cls(F0=-0.1, Fc_neg=0.9, sigma2_neg=0.0)  # sigma2_neg = 0 given: kept
+    dumped = model.model_dump(mode="json")
+    assert (dumped["F0"], dumped["Fc_neg"], dumped["sigma2_neg"]) == (-0.1, 0.9, 0.0)
+    assert cls(**dumped) == model

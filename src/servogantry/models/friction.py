@@ -30,7 +30,7 @@ from typing import ClassVar
 
 import numba as nb
 import numpy as np
-from pydantic import Field, model_validator
+from pydantic import Field, model_serializer, model_validator
 
 from servogantry.compiled import announce_compilation
 from servogantry.models.base import Params
@@ -134,11 +134,11 @@ def _check_negative_side(model):
 _F0 = {"default": 0.0, "description": "constant force offset, any sign, added always [N]"}
 _FC_NEG = {"default": None, "gt": 0, "description": "Coulomb level for v < 0 [N]; None: Fc"}
 _FS_NEG = {"default": None, "gt": 0, "description": "stiction level for v < 0 [N]; None: Fs"}
-_SIGMA2_NEG = {"default": None, "ge": 0,
-               "description": "viscous friction for v < 0 [N s/m]; None: sigma2"}  # fmt: skip
+_SIGMA2_NEG = {"default": None, "ge": 0, "description": "viscous, v < 0 [N s/m]; None: sigma2"}
 
 #: The direction-dependent fields and the positive field each defaults to.
 NEGATIVE_SIDE = {"Fc_neg": "Fc", "Fs_neg": "Fs", "sigma2_neg": "sigma2"}
+_OPTIONAL_DEFAULTS = {"F0": 0.0, **dict.fromkeys(NEGATIVE_SIDE)}
 
 
 class FrictionModel(Params):
@@ -166,10 +166,17 @@ class FrictionModel(Params):
     def to_array(self) -> np.ndarray:  # pragma: no cover - abstract
         raise NotImplementedError
 
+    @model_serializer(mode="wrap")
+    def _dump_without_defaults_of_the_options(self, handler):
+        """Dumps leave ``F0``, ``Fc_neg``, ``Fs_neg``, ``sigma2_neg`` out at their defaults:
+        a symmetric model's records, files and hashes are those it had before them."""
+        data = handler(self)
+        optional = _OPTIONAL_DEFAULTS
+        return {k: v for k, v in data.items() if not (k in optional and v == optional[k])}
+
     def resolved(self, name: str) -> float:
-        """A direction-dependent field (``Fc_neg``, ``Fs_neg``, ``sigma2_neg``) with None
-        resolved to its positive counterpart (``Fs_neg`` of a model without ``Fs``:
-        its ``Fc`` side)."""
+        """``Fc_neg``, ``Fs_neg`` or ``sigma2_neg``, None resolved to the positive value
+        (``Fs_neg`` of a model without ``Fs``: its ``Fc_neg``)."""
         value = getattr(self, name, None)
         if value is not None:
             return float(value)
@@ -191,12 +198,8 @@ class FrictionModel(Params):
     def is_symmetric(self) -> bool:
         """True when no ``v < 0`` level differs from its ``v >= 0`` one and ``F0 == 0``."""
         p = self.to_array()
-        return bool(
-            p[I_F0] == 0.0
-            and p[I_FC_NEG] == p[I_FC]
-            and p[I_FS_NEG] == p[I_FS]
-            and p[I_SIGMA2_NEG] == p[I_SIGMA2]
-        )
+        neg, pos = p[[I_FC_NEG, I_FS_NEG, I_SIGMA2_NEG]], p[[I_FC, I_FS, I_SIGMA2]]
+        return bool(p[I_F0] == 0.0 and np.array_equal(neg, pos))
 
     def g(self, v: np.ndarray) -> np.ndarray:
         """Stribeck curve ``g(v)`` [N], eq. (6), vectorised; the ``v < 0`` levels below 0."""
