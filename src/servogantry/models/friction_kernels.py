@@ -32,9 +32,20 @@ LAYOUT = ("kind", "sigma0", "beta0", "beta1", "Fc", "Fs", "vs", "sigma2",
           "F0", "Fc_neg", "Fs_neg", "sigma2_neg")  # fmt: skip
 #: Length of the packed friction array (``FrictionModel.to_array``).
 PACKED_SIZE = len(LAYOUT)
-#: Indices into the packed friction array.
-(I_KIND, I_SIGMA0, I_BETA0, I_BETA1, I_FC, I_FS, I_VS, I_SIGMA2,
- I_F0, I_FC_NEG, I_FS_NEG, I_SIGMA2_NEG) = range(PACKED_SIZE)  # fmt: skip
+# indices into the packed friction array, in the order of LAYOUT (one assignment each:
+# the API reference lists them)
+I_KIND = 0
+I_SIGMA0 = 1
+I_BETA0 = 2
+I_BETA1 = 3
+I_FC = 4
+I_FS = 5
+I_VS = 6
+I_SIGMA2 = 7
+I_F0 = 8
+I_FC_NEG = 9
+I_FS_NEG = 10
+I_SIGMA2_NEG = 11
 # the same, for the kernels
 _KIND, _SIGMA0, _BETA0, _BETA1, _FC, _FS, _VS, _SIGMA2 = range(8)
 _F0, _FC_NEG, _FS_NEG, _SIGMA2_NEG = I_F0, I_FC_NEG, I_FS_NEG, I_SIGMA2_NEG
