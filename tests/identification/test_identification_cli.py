@@ -213,7 +213,7 @@ def test_identify_table_reads_at_80_columns(chain, tmp_path):
 
 
 def test_identify_table_cells():
-    from servogantry.cli.identify import _interval, _quantity
+    from servogantry.cli.fit_tables import _interval, _quantity
     from servogantry.identification.fitting.report import Estimate
 
     assert _quantity(1.0, "kg") == "1.000 kg"

@@ -28,265 +28,38 @@ from dataclasses import replace
 import numpy as np
 
 from servogantry.identification.data import ExperimentData
-from servogantry.identification.fitting.checks import (
-    goodness_of_fit,
-    lowpass,
-    noise_level,
-    split_check,
+from servogantry.identification.fitting.checks import goodness_of_fit, noise_level, split_check
+from servogantry.identification.fitting.inverse_model import (
+    NONNEGATIVE,
+    _assumed,
+    _axis_fields,
+    _design,
+    _names,
+    _physical_problems,
+    _vs_grid_start,
+    friction_fields,
 )
-from servogantry.identification.fitting.filtered_columns import FilteredColumns, filtered_design
+from servogantry.identification.fitting.inverse_signals import (
+    InverseSignals,
+    _check_options,
+    inverse_signals,
+)
 from servogantry.identification.fitting.least_squares import _robust_scale, least_squares_fit
 from servogantry.identification.fitting.report import (
-    Estimate,
     FitReport,
     UnusableFitError,
     _outcome,
     _warn,
 )
 from servogantry.identification.fitting.signals import _check_signals, _force
-from servogantry.identification.fitting.starts import UNITS, resolve_start
-from servogantry.lazy import lazy_module
+from servogantry.identification.fitting.start_values import UNITS, resolve_given
 from servogantry.models.base import ParameterError
 from servogantry.models.parameters import Axis
 
-signal = lazy_module("scipy.signal")  # imported on first use
-
 __all__ = ["InverseSignals", "fit_inverse_dynamics", "inverse_signals"]
 
-#: Friction shapes of the inverse fit.
-MODELS = ("stribeck", "coulomb_viscous")
-#: Parameters physical only when >= 0.
-NONNEGATIVE = ("M", "Fc", "Fs", "viscous", "Fc_neg", "Fs_neg", "viscous_neg")
 #: Fewest samples in the fit per parameter.
 MIN_SAMPLES_PER_PARAMETER = 10
-
-
-class InverseSignals:
-    """The filtered, differentiated and selected signals of one record.
-
-    Attributes: ``time, y, v, a, F`` (arrays of the kept samples, SI),
-    ``cutoff_hz``, ``decimate``, ``source`` (``"position"`` or ``"velocity"``),
-    ``Ts`` (of the kept samples), ``K`` (spring constant subtracted), and the
-    full-rate filtered ``time_full, y_full, v_full`` (for the starting states of
-    the output-error fit).
-    """
-
-    def __init__(self, **kw):
-        self.__dict__.update(kw)
-
-
-def _check_options(Ts, mass, model, cutoff_hz, decimate, window, min_speed, context):
-    if model not in MODELS:
-        raise ParameterError(f"{context}: model = {model!r}: one of {', '.join(MODELS)}")
-    if mass is not None and not (
-        isinstance(mass, int | float) and math.isfinite(mass) and mass > 0
-    ):
-        raise ParameterError(f"{context}: mass = {mass!r}: a number > 0 kg, or None to fit it")
-    nyq = 0.5 / Ts
-    if cutoff_hz is not None and not (isinstance(cutoff_hz, int | float) and 0 < cutoff_hz < nyq):
-        raise ParameterError(
-            f"{context}: cutoff_hz = {cutoff_hz!r}: between 0 and the Nyquist frequency "
-            f"{nyq:g} Hz (exclusive), or None to choose it from the record"
-        )
-    if decimate is not None and not (isinstance(decimate, int) and decimate >= 1):
-        raise ParameterError(f"{context}: decimate = {decimate!r}: an integer >= 1, or None")
-    if window is not None:
-        ok = (
-            isinstance(window, tuple | list)
-            and len(window) == 2
-            and all(w is None or isinstance(w, int | float) for w in window)
-            and (None in window or window[0] < window[1])
-        )
-        if not ok:
-            raise ParameterError(
-                f"{context}: window = {window!r}: (start, stop) in s with start < stop "
-                "(None: open end)"
-            )
-    if min_speed is not None and not (isinstance(min_speed, int | float) and min_speed >= 0):
-        raise ParameterError(f"{context}: min_speed = {min_speed!r}: a speed >= 0 m/s, or None")
-
-
-def _auto_cutoff(x: np.ndarray, Ts: float) -> float:
-    """Cut-off [Hz] where the spectrum of ``x`` (a velocity) meets its noise floor.
-
-    The highest frequency whose Welch power exceeds 100 times the median power of the
-    upper half of the band (the floor), doubled; within [``20 / T``, ``Nyquist / 4``].
-    """
-    nyq = 0.5 / Ts
-    n = x.size
-    x = signal.detrend(x)
-    f, P = signal.welch(x, fs=1.0 / Ts, nperseg=min(n, 4096))
-    floor = float(np.median(P[f > 0.5 * nyq])) if np.any(f > 0.5 * nyq) else 0.0
-    above = f[(100.0 * floor < P) & (f > 0)] if floor > 0 else f[f > 0]
-    fc = 2.0 * float(above.max()) if above.size else 0.1 * nyq
-    lo = min(20.0 / (n * Ts), 0.05 * nyq)
-    return float(min(max(fc, lo), 0.25 * nyq))
-
-
-def _use_velocity(data: ExperimentData) -> bool:
-    """The velocity column, not the position, is the measured motion (position derived)."""
-    derived = (data.metadata or {}).get("derived") or {}
-    return data.velocity is not None and "position" in derived
-
-
-def inverse_signals(
-    data: ExperimentData,
-    axis: Axis | None,
-    *,
-    cutoff_hz: float | None = None,
-    decimate: int | None = None,
-    min_speed: float | None = None,
-    presliding_distance: float = 5e-5,
-    filter_columns: bool = False,
-    window: tuple[float | None, float | None] | None = None,
-    context: str = "inverse-dynamics fit",
-) -> InverseSignals:
-    """Filter, differentiate, select and decimate a record for the inverse fit.
-
-    Zero-phase Butterworth low-pass (order 4, ``sosfiltfilt``) of the position
-    (or of the velocity column when the position was derived from it), of the
-    force and of the command (re-centred half a sample: zero-order hold); central
-    differences for velocity and acceleration; the edges (one filter time constant
-    ``1 / cutoff``) dropped; samples slower than ``min_speed`` (default 1 % of the
-    99th percentile of the speed) or within ``presliding_distance`` after a
-    reversal (not on the steady-state friction curve) left out; every
-    ``decimate``-th sample kept (default: five samples per cut-off period).
-
-    ``filter_columns``: the friction columns are computed from the unfiltered
-    velocity and low-passed by the same filter as the force
-    (:class:`.FilteredColumns`), and the reversal zone is not widened by the
-    filter's support. ``window``: only samples with ``start <= t < stop`` are
-    kept; the filter runs over the whole record (no edges lost inside it).
-    """
-    Ts = data.Ts
-    by_velocity = _use_velocity(data)
-    raw_v = data.velocity if by_velocity else np.gradient(data.position) / Ts
-    fc = float(cutoff_hz) if cutoff_hz is not None else _auto_cutoff(raw_v, Ts)
-    if by_velocity:
-        v = lowpass(data.velocity, fc, Ts)
-        y = data.position[0] + np.concatenate(([0.0], np.cumsum(0.5 * (v[1:] + v[:-1]) * Ts)))
-    else:
-        y = lowpass(data.position, fc, Ts)
-        v = np.gradient(y) / Ts
-    a = np.gradient(v) / Ts
-    axis_ = axis or Axis()
-    F = lowpass(_force(data, axis_), fc, Ts)
-    if data.force is None:  # a held command acts half a sample late
-        F = np.r_[F[0], 0.5 * (F[1:] + F[:-1])]
-    K = axis.K if axis is not None else 0.0
-    F = F - K * y
-    n = y.size
-    edge = int(math.ceil(1.0 / (fc * Ts)))
-    if n <= 2 * edge + 20:
-        raise UnusableFitError(
-            f"{context}: {n} samples are too few for the cut-off {fc:.3g} Hz (the filter's "
-            f"edges take {edge} samples at each end); a longer record or a higher cutoff_hz"
-        )
-    speed = np.abs(v)
-    if min_speed is None:
-        min_speed = 0.01 * float(np.percentile(speed[edge:-edge], 99))
-    keep = np.zeros(n, dtype=bool)
-    keep[edge:-edge] = True
-    keep &= speed >= min_speed
-    sgn = np.sign(v)
-    flips = np.flatnonzero(np.diff(sgn) != 0) + 1
-    for start, end in zip(flips, np.r_[flips[1:], n], strict=True):
-        travelled = np.abs(y[start:end] - y[start])
-        inside = np.flatnonzero(travelled >= presliding_distance)
-        # the zone, widened by the filter's support (a filtered sign jump reaches that far)
-        stop = start + (inside[0] if inside.size else end - start)
-        widen = 0 if filter_columns else edge
-        keep[max(start - widen, 0) : stop + widen] = False
-    if window is not None:
-        lo, hi = window
-        keep &= (data.time >= (-math.inf if lo is None else lo - 1e-9 * abs(lo))) & (
-            data.time < (math.inf if hi is None else hi)
-        )
-    d = decimate if decimate is not None else max(1, int(1.0 / (5.0 * fc * Ts)))
-    grid = np.zeros(n, dtype=bool)
-    grid[::d] = True
-    idx = np.flatnonzero(keep & grid)
-    return InverseSignals(
-        time=data.time[idx],
-        y=y[idx],
-        v=v[idx],
-        a=a[idx],
-        F=F[idx],
-        cutoff_hz=fc,
-        decimate=d,
-        source="velocity" if by_velocity else "position",
-        Ts=Ts,
-        K=K,
-        min_speed=float(min_speed),
-        index=idx,
-        time_full=data.time,
-        y_full=y,
-        v_full=v,
-        F_full=F + K * y,
-        columns=FilteredColumns(raw_v, idx, fc, Ts) if filter_columns else None,
-    )
-
-
-def _names(model: str, asymmetric: bool, offset: bool, fit_mass: bool) -> list[str]:
-    names = ["M"] if fit_mass else []
-    per = ["Fc", "Fs", "viscous"] if model == "stribeck" else ["Fc", "viscous"]
-    names += per
-    if asymmetric:
-        names += [f"{n}_neg" for n in per]
-    if offset:
-        names.append("F0")
-    return names
-
-
-def _design(names: list[str], v: np.ndarray, a: np.ndarray, vs: float, columns=None) -> np.ndarray:
-    """Columns of the linear parameters (all but ``vs``) at ``vs``.
-
-    With ``columns`` (:class:`.FilteredColumns`) the friction columns are the
-    filtered ones of the unfiltered velocity; ``a`` gives ``M``. The offset's
-    column is then the filtered indicator of motion, the sum of the levels'
-    columns: the record determines ``F0`` exactly as far as the levels leave it
-    free (not through the filter's transients at a start).
-    """
-    if columns is not None:
-        return filtered_design(names, a, vs, columns)
-    pos = (v > 0).astype(np.float64)
-    neg = (v < 0).astype(np.float64)
-    sym = not any(n.endswith("_neg") for n in names)
-    e = np.exp(-((v / vs) ** 2)) if vs > 0 else np.zeros_like(v)
-    stribeck = "Fs" in names or "Fs_neg" in names
-    one_minus = (1.0 - e) if stribeck else np.ones_like(v)
-    cols = {
-        "M": a,
-        "Fc": one_minus * (np.sign(v) if sym else pos),
-        "Fs": e * (np.sign(v) if sym else pos),
-        "viscous": v if sym else v * pos,
-        "Fc_neg": -one_minus * neg,
-        "Fs_neg": -e * neg,
-        "viscous_neg": v * neg,
-        "F0": np.ones_like(v),
-    }
-    return np.column_stack([cols[n] for n in names if n != "vs"])
-
-
-def _vs_grid_start(names, v, a, rhs, columns=None):
-    """Best ``vs`` on a log grid with the linear parameters solved (variable projection)."""
-    speed = np.abs(v)
-    lin = [n for n in names if n != "vs"]
-    if "Fs" not in names:
-        theta, *_ = np.linalg.lstsq(_design(lin, v, a, 1.0, columns), rhs, rcond=None)
-        return dict(zip(lin, map(float, theta), strict=True))
-    best = (math.inf, None, None)
-    lo, hi = max(float(speed.min()), 1e-9), float(speed.max())
-    for vs in np.geomspace(lo / 3.0, hi, 80):
-        X = _design(lin, v, a, vs, columns)
-        theta, *_ = np.linalg.lstsq(X, rhs, rcond=None)
-        cost = float(np.sum((X @ theta - rhs) ** 2))
-        if cost < best[0]:
-            best = (cost, vs, theta)
-    _, vs, theta = best
-    out = dict(zip(lin, map(float, theta), strict=True))
-    out["vs"] = float(vs)
-    return out
 
 
 def _fit(names, sig, rhs, start, *, hints, context, loss, quiet=False):
@@ -458,7 +231,7 @@ def fit_inverse_dynamics(
     hints.setdefault("M", "the acceleration does not vary independently of the speed")
     grid = _vs_grid_start(names, sig.v, sig.a, rhs, sig.columns)
     starts = [grid]
-    given = resolve_start(start, data, axis, f"{context}: start") if start != "inverse" else None
+    given = resolve_given(start, f"{context}: start") if start != "inverse" else None
     if given:
         alt = {**grid, **{k: v for k, v in given.items() if k in grid}}
         if alt.get("vs", 1.0) > 0:
@@ -559,77 +332,3 @@ def _split_parts(names, sig, rhs, p, hints, context, loss):
                        quiet=True)  # fmt: skip
         parts[label] = est
     return parts
-
-
-def _physical_problems(est: dict[str, Estimate], context: str) -> list[str]:
-    """A mass or friction level negative beyond its interval makes the fit unusable."""
-    out = []
-    for n in NONNEGATIVE:
-        e = est.get(n)
-        if e is not None and e.value < 0 and e.high < 0:
-            out.append(
-                f"{context}: non-physical {n} = {e.value:.4g} {e.unit} (95 % interval "
-                f"[{e.low:.4g}, {e.high:.4g}] below 0): the model does not fit the record "
-                "(a wrong mass or force scale, an unmodelled force, or a bad segment)"
-            )
-    return out
-
-
-def _assumed(axis, mass, data) -> dict[str, float]:
-    out: dict[str, float] = {}
-    if mass is not None:
-        out["M"] = float(mass)
-    if axis is not None:
-        out["K"] = axis.K
-        out["C"] = axis.C
-    if data.force is None:
-        a = axis or Axis()
-        out.update(K_F=a.K_F, K_u=a.K_u)
-    return out
-
-
-def _axis_fields(p: dict[str, float], axis: Axis | None) -> dict[str, float]:
-    """The mass fitted, and the ``C`` and ``K`` the fit assumed (0 without an axis: the
-    viscous term is all in the friction, no spring was subtracted)."""
-    out: dict[str, float] = {}
-    if "M" in p and p["M"] > 0:
-        out["M"] = p["M"]
-    out.update(C=axis.C if axis is not None else 0.0, K=axis.K if axis is not None else 0.0)
-    return out
-
-
-def friction_fields(p: dict[str, float], model: str, C: float) -> dict[str, float | str]:
-    """The friction section of a fit's parameters ``p`` (every fitted term).
-
-    ``sigma2 = viscous - C`` (clipped at 0), ``Fs >= Fc``; the v < 0 levels as
-    ``Fc_neg, Fs_neg, sigma2_neg`` and the offset as ``F0`` when fitted. Levels
-    are floored at a tiny positive value (the models need ``Fc > 0``).
-    """
-    tiny = 1e-9
-
-    def levels(suffix: str) -> dict[str, float]:
-        Fc = max(p.get("Fc" + suffix, tiny), tiny)
-        out = {"Fc": Fc}
-        if model == "stribeck":
-            out["Fs"] = max(p.get("Fs" + suffix, Fc), Fc)
-        out["sigma2"] = max(p.get("viscous" + suffix, C) - C, 0.0)
-        return out
-
-    has_pos = "Fc" in p
-    has_neg = "Fc_neg" in p
-    main = levels("" if has_pos or not has_neg else "_neg")
-    fields: dict[str, float | str] = {"model": model}
-    fields["Fc"] = main["Fc"]
-    if model == "stribeck":
-        fields["Fs"] = main["Fs"]
-        fields["vs"] = p.get("vs", 1e-3)
-    fields["sigma2"] = main["sigma2"]
-    if has_pos and has_neg:
-        neg = levels("_neg")
-        fields["Fc_neg"] = neg["Fc"]
-        if model == "stribeck":
-            fields["Fs_neg"] = neg["Fs"]
-        fields["sigma2_neg"] = neg["sigma2"]
-    if "F0" in p:
-        fields["F0"] = p["F0"]
-    return fields

@@ -25,18 +25,18 @@ import numpy as np
 from servogantry.compiled import LOOP
 from servogantry.identification.data import ExperimentData
 from servogantry.identification.fitting.checks import goodness_of_fit, noise_level
-from servogantry.identification.fitting.inverse_dynamics import (
+from servogantry.identification.fitting.inverse_model import (
     NONNEGATIVE,
     _axis_fields,
     _physical_problems,
-    _use_velocity,
     friction_fields,
-    inverse_signals,
 )
+from servogantry.identification.fitting.inverse_signals import _use_velocity, inverse_signals
 from servogantry.identification.fitting.least_squares import least_squares_fit
 from servogantry.identification.fitting.report import FitReport, UnusableFitError, _outcome
 from servogantry.identification.fitting.signals import _check_signals, _force
-from servogantry.identification.fitting.starts import UNITS, resolve_start
+from servogantry.identification.fitting.start_values import UNITS
+from servogantry.identification.fitting.starts import resolve_start
 from servogantry.models.base import ParameterError
 from servogantry.models.parameters import Axis
 

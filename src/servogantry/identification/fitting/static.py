@@ -11,7 +11,7 @@ from scipy import ndimage
 
 from servogantry.identification.data import ExperimentData
 from servogantry.identification.fitting.checks import MAX_NOISE_RATIO, split_check
-from servogantry.identification.fitting.inverse_dynamics import _physical_problems
+from servogantry.identification.fitting.inverse_model import _physical_problems
 from servogantry.identification.fitting.least_squares import (
     _best_fit,
     _integrated_autocorrelation,
