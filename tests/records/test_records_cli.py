@@ -30,10 +30,12 @@ def test_identify_plant_from_a_record_file_writes_its_provenance(runner, short_p
     record = tared_load_cell(tmp_path, short_plant)
     out = tmp_path / "p.yaml"
     done = _identify(runner, record, out)
-    assert done.exit_code == 0, done.output
+    # 1 s of record does not bound the small damping C: exit 3, the file written with the flag
+    assert done.exit_code == 3, done.output
     assert "plant fit: record.yaml" in flat(done.output)
     params = yaml.safe_load(out.read_text())
     plant = params["identification"]["plant"]
+    assert plant["estimates"]["C"]["status"] == "NOT IDENTIFIED"
     assert plant["data"] == "record.yaml"
     rec = plant["record"]
     assert rec["record"] == "record.yaml"
