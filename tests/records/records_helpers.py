@@ -36,8 +36,12 @@ from servogantry.identification import (
 
 #: A 1 s multisine at 2 kHz (2000 samples; the fade-in dropped, the record starts at 0.2 s).
 PLANT = PlantExperiment(f_min=1.0, f_max=20.0, n_tones=8, periods=1, fade_time=0.2, Ts=5e-4)
-#: Six speeds both ways at 2 kHz (about 19 000 samples).
-STATIC = StaticExperiment(n_speeds=6, Ts=5e-4)
+#: Six speeds both ways at 2 kHz (about 21 000 samples). Plateaus of 0.3 s, not the
+#: default 0.15 s: at 2 kHz the fit's 200 samples after its 50 ms of settling take
+#: 0.15 s, which a 0.15 s plateau with its transitions does not hold (only the slow,
+#: travel-limited plateaus and the fastest would be usable: three speeds, too few for
+#: the curve's four parameters).
+STATIC = StaticExperiment(n_speeds=6, Ts=5e-4, min_duration=0.3)
 #: Viscous friction on top of the plant's C, as in the identification tests.
 FRICTION = LuGre(sigma2=0.4)
 #: The true K_F K_u of the virtual stage (Axis() defaults) [N/V]: force = K_FKU x command.

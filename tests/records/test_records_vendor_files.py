@@ -58,6 +58,16 @@ def test_plant_fit_of_each_vendor_file_equals_the_clean_si_fit(short_plant, tmp_
     assert bool(caught) == (variant == "rpm-speed"), caught
 
 
+def test_the_static_fit_uses_every_phase_of_the_short_record(short_static):
+    # six speeds both ways: twelve phases, the slowest ones too (0.1 mm/s, where the
+    # encoder's 0.1 µm steps make the differentiated velocity scatter by 3 %)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        report = fit_static(short_static)
+    assert report.details["phases"] == 12
+    assert report.complete, report.summary()
+
+
 # the rpm log is a plant-only variant: the static fit takes a logged velocity for its
 # plateaus, and this one (trapezoid_velocity) oscillates with the encoder's quantisation
 @pytest.mark.parametrize("variant", _variants(skip=("rpm-speed",)))

@@ -233,9 +233,11 @@ def test_refine_and_start_on_the_command_line(runner, records):
     doc = read_parameter_file(out)
     assert set(doc["identification"]) == {"inverse", "output_error"}
     assert doc["axis"]["M"] == pytest.approx(SYMMETRIC["M"], rel=0.02)
-    done = _identify(runner, "static", records / "sym.csv", "--start", "Fc=20,viscous=100",
-                     "--out", records / "s.yaml")  # fmt: skip
-    assert done.exit_code in (0, 3), done.output
+    # a given start (the static fit of this record's three speeds is not determined:
+    # whether its search converges is chance, so the start is tried on the inverse fit)
+    done = _identify(runner, "inverse", records / "sym.csv", "--symmetric", "--start",
+                     "Fc=20,viscous=100", "--out", records / "s.yaml")  # fmt: skip
+    assert done.exit_code == 0, done.output
     done = _identify(runner, "static", records / "sym.csv", "--start", "Fq=1",
                      "--out", records / "s.yaml")  # fmt: skip
     assert done.exit_code == 2 and "unknown parameter" in done.output

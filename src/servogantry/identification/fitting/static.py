@@ -74,8 +74,7 @@ def _plateaus(
     samples whose velocity level (its moving mean over a window of ``min_samples / 4``
     samples, so that the encoder's noise at slow speeds does not cut it) stays within
     ``tolerance`` of itself over such a window is a phase (several speeds per
-    traverse are several phases); the phase is the whole stretch about it whose
-    level is within ``tolerance`` of the phase's median. Of each phase,
+    traverse are several phases). Of each phase, half a window at each end,
     ``settle_time`` after its start and the travel up to ``settle_distance`` after
     the traverse's reversal are left out, and so are the last samples the
     smoothing of the next transition reaches.
@@ -101,27 +100,20 @@ def _plateaus(
         near = (spread <= tolerance * np.abs(level)) & (level != 0.0)
         edges = np.flatnonzero(np.diff(np.r_[0, near.astype(int), 0]))
         travelled = np.abs(y[a:b] - y[a])
-        seen = set()
         for i0, i1 in edges.reshape(-1, 2):
-            if i1 - i0 < width:  # a passing moment, not a phase
+            run = np.arange(a + i0, a + i1)
+            if run.size < min_samples:
                 continue
-            # the phase's level: the median of the steady core's middle half; the phase
-            # is the whole stretch about the core whose level stays within tolerance of it
-            # (the window test starts later: the settling time counts from the entry)
-            core = np.arange(i0, i1)
-            mid = core[core.size // 4 : max(core.size // 4 + 1, 3 * core.size // 4)]
-            vm = float(np.median(v[a + mid]))
-            inside = np.abs(level - vm) <= tolerance * abs(vm)
-            centre = int(mid[mid.size // 2])
-            if not inside[centre]:
+            # the phase's level: within tolerance of the median of its middle half
+            mid = run[run.size // 4 : max(run.size // 4 + 1, 3 * run.size // 4)]
+            vm = float(np.median(v[mid]))
+            inside = np.abs(level[run - a] - vm) <= tolerance * abs(vm)
+            sub = np.flatnonzero(np.diff(np.r_[0, inside.astype(int), 0]))
+            j0, j1 = max(sub.reshape(-1, 2), key=lambda r: r[1] - r[0])
+            # less half a window at each end: the mean there reaches into the transition
+            run = run[j0 + width // 2 : j1 - width // 2]
+            if run.size == 0:
                 continue
-            outside = np.flatnonzero(~inside)
-            j0 = int(outside[outside < centre].max(initial=-1)) + 1
-            j1 = int(outside[outside > centre].min(initial=b - a))
-            if (j0, j1) in seen or j1 - j0 < min_samples:
-                continue
-            seen.add((j0, j1))
-            run = np.arange(a + j0, a + j1)
             keep = run[(travelled[run - a] >= settle_distance) & (run >= run[0] + n_settle)]
             # stop before the smoothing of the next transition reaches in
             keep = keep[keep < run[-1] - n_tail] if keep.size else keep
