@@ -129,25 +129,35 @@ def test_the_intervals_hold_the_truth_in_17_of_20_seeds(coverage_runs, mode, nam
     assert covered >= need, f"{name}: {covered} of {identified} identified seeds cover"
 
 
-def test_the_rack_sweep_under_consistent_filtering(rack_record):
+@pytest.mark.parametrize("offset", [False, True], ids=["levels-only", "offset"])
+def test_the_rack_sweep_under_consistent_filtering(rack_record, offset):
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         report = fit_inverse_dynamics(
-            rack_record, mass=RACK_TRUTH.M, cutoff_hz=30.0, decimate=4, filter_columns=True
-        )
+            rack_record, mass=RACK_TRUTH.M, cutoff_hz=30.0, decimate=4, filter_columns=True,
+            offset=offset,
+        )  # fmt: skip
     true = rack_record.metadata["identifiable"]
-    assert _rel(report["Fc"].value + report["F0"].value, true["Fc+F0"]) < 0.04
+    # the level holds the constant force: the sum the record determines
+    assert _rel(report["Fc"].value, true["Fc+F0"]) < 0.04
     assert _rel(report["viscous"].value, true["viscous"]) < 0.04
     assert report["viscous"].identified
-    # one direction, levels per direction asked for: flagged, not failed
-    for name in ("Fc", "F0"):
-        assert report[name].status == NOT_IDENTIFIED and "one direction only" in report[name].note
     assert not any(n.endswith("_neg") for n in report.estimates)
+    assert any("one direction only" in str(w.message) for w in caught)
+    assert report.usable and report.details["filter_columns"] is True
+    if not offset:
+        assert "F0" not in report.estimates and "F0" not in report["Fc"].note
+        return
+    # one direction with an offset: every level of it and F0 flagged, no interval
+    assert report["F0"].value == 0.0
+    for name in ("Fc", "Fs", "F0"):
+        e = report[name]
+        assert e.status == NOT_IDENTIFIED and "one direction only" in e.note, e
+        assert e.low == -math.inf and e.high == math.inf, e
     assert any(
         issubclass(w.category, IdentifiabilityWarning) and "one direction only" in str(w.message)
         for w in caught
     )
-    assert report.usable and report.details["filter_columns"] is True
 
 
 @pytest.fixture(scope="module")

@@ -15,7 +15,7 @@ and gains. ``--set axis.M=24.7`` sets a field of the prior model
 
 ``servogantry identify inverse DATA`` fits mass, offset and friction curve to
 any motion by inverse dynamics (``--mass``, ``--cutoff``, ``--window``,
-``--decimate``, ``--filter-columns``, ``--symmetric``, ``--no-offset``);
+``--decimate``, ``--filter-columns``, ``--symmetric``, ``--offset``);
 ``--refine`` refines it by output error (simulating the record over ``--segment`` seconds).
 ``--start inverse|PARAMS.yaml|"Fc=20,viscous=100"`` starts the static curve fit
 or the refinement.
@@ -235,7 +235,13 @@ def identify(
             "--asymmetric/--symmetric", help="inverse: friction levels per direction (Fc_neg, ...)"
         ),
     ] = True,
-    offset: Annotated[bool, typer.Option(help="inverse: fit the constant force F0 [N]")] = True,
+    offset: Annotated[
+        bool,
+        typer.Option(
+            help="inverse: fit the constant force F0 [N] (off: with levels per direction the "
+            "levels absorb it; beside them it is never determined)"
+        ),
+    ] = False,
     window: Annotated[str | None, typer.Option(help=WINDOW_HELP)] = None,
     decimate: Annotated[
         int | None,

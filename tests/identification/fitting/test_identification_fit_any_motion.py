@@ -105,15 +105,22 @@ def test_output_error_default_start_is_the_inverse_fit(sweep):
     assert _rel(report["viscous"].value, TRUTH["viscous"]) < 0.10
 
 
-def test_parameter_file_reproduces_the_fit(tmp_path, symmetric_loop, asymmetric_loop):
+@pytest.mark.parametrize("offset", [False, True], ids=["levels-only", "confounded-offset"])
+def test_parameter_file_reproduces_the_fit(tmp_path, symmetric_loop, asymmetric_loop, offset):
     data, truth = (asymmetric_loop, TRUTH) if EXTENDED_MODELS else (symmetric_loop, SYMMETRIC)
-    report, _ = _quiet(fit_inverse_dynamics, data, asymmetric=EXTENDED_MODELS)
+    report, _ = _quiet(fit_inverse_dynamics, data, asymmetric=EXTENDED_MODELS, offset=offset)
     path = write_parameter_file(tmp_path / "p.yaml", [report])
     doc = read_parameter_file(path)
     terms = doc["identification"]["inverse"]["friction_terms"]
     # every fitted term is in the file: mass, offset, levels (per direction), viscous
     assert doc["axis"]["M"] == pytest.approx(report["M"].value)
-    assert {"Fc", "Fs", "vs", "sigma2", "F0"} <= set(terms)
+    assert {"Fc", "Fs", "vs", "sigma2", *(["F0"] if offset else [])} <= set(terms)
+    if EXTENDED_MODELS:
+        # what the data determine: the levels hold the constant force (a fitted offset
+        # beside levels per direction is confounded with them and written as 0)
+        assert doc["friction"].get("F0", 0.0) == 0.0
+        assert doc["friction"]["Fc"] == pytest.approx(truth["Fc"] + truth["F0"], rel=0.02)
+        assert doc["friction"]["Fc_neg"] == pytest.approx(truth["Fc_neg"] - truth["F0"], rel=0.02)
     fr = dict(doc["friction"])
     cls = FRICTION_MODELS[fr.pop("model")]
     model = cls(**fr)
@@ -209,7 +216,8 @@ def test_exit_0_when_every_parameter_is_identified(runner, records):
 
 def test_exit_3_when_some_parameter_is_flagged(runner, records):
     out = records / "asym.yaml"
-    done = _identify(runner, "inverse", records / "asym.csv", "--out", out)
+    # levels per direction and an offset: confounded, flagged
+    done = _identify(runner, "inverse", records / "asym.csv", "--offset", "--out", out)
     assert done.exit_code == 3, done.output
     ident = read_parameter_file(out)["identification"]["inverse"]
     assert "F0" in ident["not_identified"]
@@ -256,7 +264,7 @@ def test_figures_of_the_inverse_and_output_error_fits(symmetric_loop):
 
 
 def test_report_friction_uses_only_the_models_fields(symmetric_loop):
-    report, _ = _quiet(fit_inverse_dynamics, symmetric_loop)
+    report, _ = _quiet(fit_inverse_dynamics, symmetric_loop, offset=True)
     # the friction mapping holds every term (offset, v < 0 levels) ...
     assert {"F0", "Fc_neg", "Fs_neg", "sigma2_neg"} <= set(report.friction_fields)
     # ... the model is built from the fields its class has, before and after they grow

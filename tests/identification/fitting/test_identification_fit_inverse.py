@@ -26,7 +26,7 @@ from servogantry.models.base import ParameterError
 
 
 def test_closed_loop_symmetric_identified(symmetric_loop):
-    report, _ = _quiet(fit_inverse_dynamics, symmetric_loop, asymmetric=False)
+    report, _ = _quiet(fit_inverse_dynamics, symmetric_loop, asymmetric=False, offset=True)
     for name in ("M", "Fc", "Fs", "vs", "viscous"):
         assert _rel(report[name].value, SYMMETRIC[name]) < 0.02, report[name]
         assert report[name].status == "identified"
@@ -37,8 +37,9 @@ def test_closed_loop_symmetric_identified(symmetric_loop):
 
 
 def test_closed_loop_asymmetric_levels(asymmetric_loop):
-    # levels per direction without an offset: the offset sits in the levels
-    report, _ = _quiet(fit_inverse_dynamics, asymmetric_loop, offset=False)
+    # levels per direction without an offset (the default): the offset sits in the levels
+    report, _ = _quiet(fit_inverse_dynamics, asymmetric_loop)
+    assert "F0" not in report.estimates and "absorb" in report.details["offset"]
     F0 = TRUTH["F0"]
     expect = {
         "M": TRUTH["M"],
@@ -55,7 +56,7 @@ def test_closed_loop_asymmetric_levels(asymmetric_loop):
 
 
 def test_levels_per_direction_and_offset_are_confounded(asymmetric_loop):
-    report, _ = _quiet(fit_inverse_dynamics, asymmetric_loop)
+    report, msgs = _quiet(fit_inverse_dynamics, asymmetric_loop, offset=True)
     # only Fc + F0 and Fc_neg - F0 are measured: every level and F0 NOT IDENTIFIED,
     # with the partners named and no interval
     for name in ("Fc", "Fs", "Fc_neg", "Fs_neg", "F0"):
@@ -67,24 +68,47 @@ def test_levels_per_direction_and_offset_are_confounded(asymmetric_loop):
     for name in ("M", "viscous", "viscous_neg"):
         assert report[name].identified and _rel(report[name].value, TRUTH[name]) < 0.02
     assert report.usable and not report.complete
-    # the determined combination is right
-    assert report["Fc"].value + report["F0"].value == pytest.approx(
-        TRUTH["Fc"] + TRUTH["F0"], rel=0.02
-    )
+    # the determined combinations are right, held in the levels with F0 = 0
+    assert report["F0"].value == 0.0
+    for name, sign in (("Fc", 1), ("Fs", 1), ("Fc_neg", -1), ("Fs_neg", -1)):
+        true = TRUTH[name] + sign * TRUTH["F0"]
+        assert report[name].value == pytest.approx(true, rel=0.02), name
+        # the warning quotes the value of the table
+        assert any(f"{name} is poorly identifiable" in m and f"{report[name].value:.4g} N" in m
+                   for m in msgs), name  # fmt: skip
+    assert "confounded" in report.details["offset"]
 
 
-def test_one_direction_sweep(sweep):
-    report, msgs = _quiet(fit_inverse_dynamics, sweep)
+@pytest.mark.parametrize("asymmetric", [True, False], ids=["asymmetric", "symmetric"])
+def test_one_direction_sweep(sweep, asymmetric):
+    report, msgs = _quiet(fit_inverse_dynamics, sweep, offset=True, asymmetric=asymmetric)
     assert report.details["motion_from"] == "velocity"  # no position column: the drive's
     assert _rel(report["M"].value, TRUTH["M"]) < 0.03
     assert _rel(report["viscous"].value, TRUTH["viscous"]) < 0.05
-    # one direction: Coulomb level and offset are not told apart, and the note says so
-    for name in ("Fc", "F0"):
-        assert report[name].status == NOT_IDENTIFIED
-    note = report["Fc"].note
-    assert note.startswith("confounded with F0") and "one direction only" in note
+    # one direction: every level of it and the offset are not told apart, the note says
+    # so with the partners, no interval, the determined sum in the level
+    for name in ("Fc", "Fs", "F0"):
+        e = report[name]
+        assert e.status == NOT_IDENTIFIED, e
+        assert e.low == -float("inf") and e.high == float("inf"), e
+    for name, partners in (("Fc", "Fs, F0"), ("Fs", "Fc, F0"), ("F0", "Fc, Fs")):
+        note = report[name].note
+        assert note.startswith(f"confounded with {partners}") and "one direction only" in note
+    assert report["F0"].value == 0.0
+    # the sum the level holds: within 10 % (on this sweep the Stribeck hump trades with
+    # the viscous slope, test_refinement_on_the_sweep)
+    assert _rel(report["Fc"].value, TRUTH["Fc"] + TRUTH["F0"]) < 0.10
     assert not any(n.endswith("_neg") for n in report.estimates)
     assert any("one direction only" in m for m in msgs)
+
+
+def test_one_direction_sweep_without_offset(sweep):
+    # the default: the levels absorb the constant force, nothing to confound with them
+    report, msgs = _quiet(fit_inverse_dynamics, sweep)
+    assert "F0" not in report.estimates
+    assert "F0" not in report["Fc"].note
+    assert _rel(report["Fc"].value, TRUTH["Fc"] + TRUTH["F0"]) < 0.10
+    assert any("one direction only" in m and "cannot be told apart" not in m for m in msgs)
 
 
 def test_negative_viscous_is_not_usable(negative_viscous_loop):

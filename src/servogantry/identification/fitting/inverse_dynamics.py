@@ -44,9 +44,16 @@ from servogantry.identification.fitting.inverse_signals import (
     _check_options,
     inverse_signals,
 )
-from servogantry.identification.fitting.least_squares import _robust_scale, least_squares_fit
+from servogantry.identification.fitting.least_squares import (
+    _robust_scale,
+    least_squares_fit,
+    poorly_identifiable,
+)
 from servogantry.identification.fitting.report import (
+    NOT_IDENTIFIED,
+    Estimate,
     FitReport,
+    IdentifiabilityWarning,
     UnusableFitError,
     _outcome,
     _warn,
@@ -104,7 +111,7 @@ def fit_inverse_dynamics(
     mass: float | None = None,
     model: str = "stribeck",
     asymmetric: bool = True,
-    offset: bool = True,
+    offset: bool = False,
     cutoff_hz: float | None = None,
     decimate: int | None = None,
     window: tuple[float | None, float | None] | None = None,
@@ -147,6 +154,12 @@ def fit_inverse_dynamics(
         One set of levels per direction (``*_neg`` for v < 0).
     offset : bool
         Fit the constant force ``F0`` [N] (load-cell zero, gravity, cable).
+        Off by default: with levels per direction the levels absorb any constant
+        force (``Fc`` holds ``Fc + F0``, ``Fc_neg`` holds ``Fc_neg - F0``), and
+        an offset fitted beside them is never determined. Wherever the offset is
+        confounded with the levels (levels per direction, or one direction only),
+        those levels and ``F0`` are NOT IDENTIFIED with their partners named, and
+        the report holds the determined sums in the levels with ``F0 = 0``.
     cutoff_hz : float, optional
         Low-pass cut-off [Hz], ``0 < cutoff_hz < Nyquist``; default from the
         record (where the velocity spectrum meets its noise floor), stated in
@@ -181,7 +194,8 @@ def fit_inverse_dynamics(
     -------
     FitReport
         Experiment ``"inverse"``; estimates ``M`` (when fitted), ``Fc, Fs, vs,
-        viscous`` (+ ``Fc_neg, Fs_neg, viscous_neg`` when asymmetric), ``F0``.
+        viscous`` (+ ``Fc_neg, Fs_neg, viscous_neg`` when asymmetric), ``F0``
+        (when fitted); ``details["offset"]`` says how the offset was treated.
 
     Raises
     ------
@@ -214,11 +228,12 @@ def fit_inverse_dynamics(
     hints: dict[str, str] = {}
     if min(n_pos, n_neg) == 0:
         one = "one direction only"
-        hints = {"F0": one, "Fc": one, "Fc_neg": one, "Fs": one, "Fs_neg": one}
+        if offset:
+            hints = {"F0": one, "Fc": one, "Fc_neg": one, "Fs": one, "Fs_neg": one}
+        confused = " the offset F0 and that direction's levels cannot be told apart, and"
         msg = (
             f"{context}: the record moves in one direction only ({'v > 0' if n_pos else 'v < 0'}):"
-            " the offset F0 and the Coulomb level cannot be told apart, and the other "
-            "direction's levels are not measured"
+            f"{confused if offset else ''} the other direction's levels are not measured"
         )
         _warn(msgs, msg)
         # the unmeasured direction's columns are all zero: leave them out
@@ -244,8 +259,6 @@ def fit_inverse_dynamics(
         if best is None or fit[2].cost < best[0][2].cost:
             best = (fit, caught)
     (est, warn_msgs, res, residuals), caught = best
-    for w in caught:
-        warnings.warn(w.message, w.category, stacklevel=2)
     if any(math.isinf(e.stderr) and not math.isfinite(e.low) for e in est.values()):
         # a flat direction: the search wanders along it; the minimum-norm solution of the
         # linear part at the fitted vs is the convention reported (it fits equally well)
@@ -256,6 +269,17 @@ def fit_inverse_dynamics(
             e = est[n]
             shift = float(value) - e.value
             est[n] = replace(e, value=float(value), low=e.low + shift, high=e.high + shift)
+    group = offset_group(names, asymmetric, n_pos, n_neg)
+    if group:
+        est = _sums_in_levels(est, group, hints)
+    # the identifiability messages quote the values reported (after the steps above)
+    stale = set(warn_msgs)
+    warn_msgs = [poorly_identifiable(e, context) for e in est.values() if not e.identified]
+    for w in caught:
+        if str(w.message) not in stale:
+            warnings.warn(w.message, w.category, stacklevel=2)
+    for m in warn_msgs:
+        warnings.warn(m, IdentifiabilityWarning, stacklevel=2)
     p = {k: e.value for k, e in est.items()}
     r = residuals(p)
     rms = float(np.sqrt(np.mean(r**2)))
@@ -266,6 +290,7 @@ def fit_inverse_dynamics(
         "motion_from": sig.source,
         "min_speed": sig.min_speed,
         "samples": {"v > 0": n_pos, "v < 0": n_neg},
+        "offset": _offset_note(offset, asymmetric, group),
     }
     # goodness of fit: the residual against the force noise in the fit's band
     force_raw = _force(data, axis or Axis())
@@ -332,3 +357,58 @@ def _split_parts(names, sig, rhs, p, hints, context, loss):
                        quiet=True)  # fmt: skip
         parts[label] = est
     return parts
+
+
+#: The friction levels, which a constant force can shift.
+LEVELS = ("Fc", "Fs", "Fc_neg", "Fs_neg")
+
+
+def offset_group(names, asymmetric: bool, n_pos: int, n_neg: int) -> dict[str, int]:
+    """The levels the offset is confounded with, each with its sign: ``{name: s}``.
+
+    The record determines ``level + s F0`` only (``s = +1`` for a level of v > 0,
+    ``-1`` for one of v < 0) when ``F0`` is fitted beside levels per direction, or
+    on a record in one direction only; empty otherwise (and without ``F0``).
+    """
+    if "F0" not in names or not (asymmetric or min(n_pos, n_neg) == 0):
+        return {}
+    negative = not asymmetric and n_pos == 0
+    return {n: -1 if n.endswith("_neg") or negative else 1 for n in names if n in LEVELS}
+
+
+def _sums_in_levels(est: dict[str, Estimate], group: dict[str, int], hints) -> dict[str, Estimate]:
+    """The determined sums in the levels and ``F0 = 0``, all NOT IDENTIFIED, no interval."""
+    out = dict(est)
+    F0 = est["F0"].value
+    members = [*group, "F0"]
+    for n in members:
+        e = est[n]
+        why = hints.get(n, "")
+        others = ", ".join(m for m in members if m != n)
+        if n == "F0":
+            value = 0.0
+            held = "written as 0, its share in the levels"
+        else:
+            value = e.value + group[n] * F0
+            held = f"the value is {n} {'+' if group[n] > 0 else '-'} F0, the sum the data determine"
+        note = f"confounded with {others}" + (f": {why}" if why else "") + f"; {held}"
+        extra = [r for r in e.note.split("; ") if r and not r.startswith("confounded with")]
+        out[n] = replace(
+            e, value=value, note="; ".join([note, *extra]), identified=False,
+            status=NOT_IDENTIFIED, low=-math.inf, high=math.inf, stderr=math.inf,
+        )  # fmt: skip
+    return out
+
+
+def _offset_note(offset: bool, asymmetric: bool, group) -> str:
+    if not offset:
+        if asymmetric:
+            return "not fitted: the levels per direction absorb any constant force"
+        return "not fitted: no constant force assumed (F0 = 0)"
+    if group:
+        return (
+            "confounded with the levels: they hold the sums the data determine ("
+            + ", ".join(f"{n} {'+' if s > 0 else '-'} F0" for n, s in group.items())
+            + ") and F0 is written as 0"
+        )
+    return "fitted"

@@ -22,7 +22,7 @@ from servogantry.identification.fitting.report import (
 )
 from servogantry.models.base import ParameterError
 
-__all__ = ["confounded", "least_squares_fit"]
+__all__ = ["confounded", "least_squares_fit", "poorly_identifiable"]
 
 #: A Jacobian column (in units of one relative parameter change) below this
 #: fraction of the largest one counts as "near zero".
@@ -310,12 +310,17 @@ def least_squares_fit(
             n, value, stderr, low, high, units[n], identified, note, n in nuisance
         )
         if not identified:
-            where = f"{context}: " if context else ""
-            msg = f"{where}{n} is poorly identifiable: {note} (estimate {value:.4g} {units[n]})"
+            msg = poorly_identifiable(estimates[n], context)
             messages.append(msg)
             warnings.warn(msg, IdentifiabilityWarning, stacklevel=3)
     res.covariance = cov  # in the search coordinates (log for ``positive``)
     return estimates, messages, res
+
+
+def poorly_identifiable(e: Estimate, context: str = "") -> str:
+    """The message of a parameter not identified: its note and its estimate."""
+    where = f"{context}: " if context else ""
+    return f"{where}{e.name} is poorly identifiable: {e.note} (estimate {e.value:.4g} {e.unit})"
 
 
 def _best_fit(starts: Sequence[dict[str, float]], run: Callable[[dict[str, float]], tuple]):
