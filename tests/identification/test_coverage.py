@@ -109,7 +109,8 @@ CASES = [
     pytest.param(
         mode, name,
         marks=pytest.mark.xfail(strict=True, reason="the mass is biased low by 0.3-0.5 %, "
-                                "about 2 of its standard errors")
+                                "about 2 of its standard errors: the encoder noise in the "
+                                "differentiated acceleration dilutes its slope")
         if name == "M" else (),
         id=f"{'filter_columns' if mode else 'default'}-{name}",
     )
