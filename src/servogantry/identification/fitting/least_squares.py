@@ -178,10 +178,6 @@ def least_squares_fit(
     context : str
         Prefix of the warning messages (e.g. ``"dynamic fit"``).
 
-    A parameter in a direction the data do not determine (:func:`confounded`)
-    is NOT IDENTIFIED with its partners named, and its interval is
-    ``(-inf, inf)``: the pseudo-inverse would otherwise give it a tight one.
-
     Returns
     -------
     estimates : dict of str to Estimate
@@ -189,6 +185,12 @@ def least_squares_fit(
         Identifiability messages (also issued as :class:`IdentifiabilityWarning`).
     result : scipy.optimize.OptimizeResult
         The raw ``least_squares`` result.
+
+    Notes
+    -----
+    A parameter in a direction the data do not determine (:func:`confounded`)
+    is NOT IDENTIFIED with its partners named, and its interval is
+    ``(-inf, inf)``: the pseudo-inverse would otherwise give it a tight one.
     """
     names = list(initial)
     bounds = bounds or {}
