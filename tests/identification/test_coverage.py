@@ -12,10 +12,12 @@ probability of 1.6 %; so fewer than 17 means intervals too narrow for the
 scatter, or a bias of the estimate beyond its interval. The seeds are fixed,
 so the test is deterministic. Both processings of the fit are checked, the
 default (friction of the filtered velocity) and consistent filtering
-(``filter_columns=True``). The mass is known to fail in both: biased by
--0.46 % (default; 2.5 standard errors on average, 0 of 20 seeds covered) and
--0.30 % (consistent filtering; 1.8 standard errors, 15 of 20): strict xfails,
-so that a fix shows.
+(``filter_columns=True``). The mass's estimate is biased low, by -0.46 %
+(default) and -0.30 % (consistent filtering), 2.5 and 1.8 of its standard
+errors: the encoder noise in the differentiated acceleration dilutes its slope
+(errors in the regressor). Its interval holds the fit's errors-in-variables
+bound of that noise (``|M| rho`` upward, ``rho`` about 0.25 % and 0.20 %
+here), and so covers the truth in 20 of 20 seeds in both processings.
 
 Tolerances of the single fits (one record each):
 
@@ -106,17 +108,10 @@ def coverage_runs():
 
 NAMES = ("M", "Fc", "Fs", "vs", "viscous", "Fc_neg", "Fs_neg", "viscous_neg")
 CASES = [
-    pytest.param(
-        mode, name,
-        marks=pytest.mark.xfail(strict=True, reason="the mass is biased low by 0.3-0.5 %, "
-                                "about 2 of its standard errors: the encoder noise in the "
-                                "differentiated acceleration dilutes its slope")
-        if name == "M" else (),
-        id=f"{'filter_columns' if mode else 'default'}-{name}",
-    )
+    pytest.param(mode, name, id=f"{'filter_columns' if mode else 'default'}-{name}")
     for mode in (False, True)
     for name in NAMES
-]  # fmt: skip
+]
 
 
 @pytest.mark.slow
@@ -180,6 +175,17 @@ def test_the_traverses_by_inverse_dynamics_then_output_error(short_traverses):
         assert report.usable, (what, report.problems)
         for name, limit in tol.items():
             assert _rel(report[name].value, truth[name]) < limit, (what, report[name])
+
+
+def test_the_mass_interval_holds_the_errors_in_variables_bound(short_traverses):
+    report = _quiet(fit_inverse_dynamics, short_traverses, offset=False)
+    e = report["M"]
+    rho = report.details["acceleration_noise"]["attenuation_bound"]
+    assert 0.001 < rho < 0.005, rho  # encoder noise of 0.2 um and a 1 um quantum
+    assert "errors-in-variables bound" in e.note and f"{100 * rho:.2g} %" in e.note, e.note
+    # upward only: the noise dilutes the slope, the estimate is low
+    up, down = e.high - e.value, e.value - e.low
+    assert up - down == pytest.approx(abs(e.value) * rho, rel=1e-6)
 
 
 def test_the_static_fit_on_the_plateaus_of_the_traverses():

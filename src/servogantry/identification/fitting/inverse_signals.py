@@ -33,7 +33,8 @@ class InverseSignals:
 
     Attributes: ``time, y, v, a, F`` (arrays of the kept samples, SI),
     ``cutoff_hz``, ``decimate``, ``source`` (``"position"`` or ``"velocity"``),
-    ``Ts`` (of the kept samples), ``K`` (spring constant subtracted), and the
+    ``Ts`` (of the kept samples), ``K`` (spring constant subtracted),
+    ``a_noise_var`` (variance of the measurement noise in ``a``), and the
     full-rate filtered ``time_full, y_full, v_full`` (for the starting states of
     the output-error fit).
     """
@@ -88,6 +89,33 @@ def _auto_cutoff(x: np.ndarray, Ts: float) -> float:
     fc = 2.0 * float(above.max()) if above.size else 0.1 * nyq
     lo = min(20.0 / (n * Ts), 0.05 * nyq)
     return float(min(max(fc, lo), 0.25 * nyq))
+
+
+def _noise_in_acceleration(raw: np.ndarray, fc: float, Ts: float, by_velocity: bool) -> float:
+    """Variance [m^2/s^4] of the measurement noise in the fit's acceleration column.
+
+    The white noise level of the measured motion ``raw`` (the position, or the
+    velocity column) from its part above half the Nyquist frequency (``raw``
+    less its low-pass there; the motion has no content that high), scaled by
+    the high-pass's noise gain; propagated through the fit's own chain (the
+    low-pass at ``fc``, one or two central differences): ``sigma^2 sum(h^2)``
+    of its impulse response ``h``.
+    """
+    n = raw.size
+    edge = int(math.ceil(1.0 / (fc * Ts)))
+    length = min(n, 16 * edge + 401) | 1
+    if length < 41:
+        return 0.0
+    unit = np.zeros(length)
+    unit[length // 2] = 1.0
+    hi = 0.25 / Ts  # half the Nyquist frequency
+    gain_hp = float(np.sum((unit - lowpass(unit, hi, Ts)) ** 2))
+    hp = raw - lowpass(raw, hi, Ts)
+    sigma2 = float(np.mean(hp**2)) / gain_hp
+    h = np.gradient(lowpass(unit, fc, Ts)) / Ts
+    if not by_velocity:
+        h = np.gradient(h) / Ts
+    return sigma2 * float(np.sum(h**2))
 
 
 def _use_velocity(data: ExperimentData) -> bool:
@@ -173,7 +201,9 @@ def inverse_signals(
     grid = np.zeros(n, dtype=bool)
     grid[::d] = True
     idx = np.flatnonzero(keep & grid)
+    raw = data.velocity if by_velocity else data.position
     return InverseSignals(
+        a_noise_var=_noise_in_acceleration(np.asarray(raw, dtype=float), fc, Ts, by_velocity),
         time=data.time[idx],
         y=y[idx],
         v=v[idx],
