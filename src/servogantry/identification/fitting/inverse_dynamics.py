@@ -37,7 +37,9 @@ from servogantry.identification.fitting.inverse_model import (
     _names,
     _physical_problems,
     _vs_grid_start,
+    attenuation_bound,
     friction_fields,
+    with_attenuation_bound,
 )
 from servogantry.identification.fitting.inverse_signals import (
     InverseSignals,
@@ -310,13 +312,13 @@ def fit_inverse_dynamics(
         details["split"] = values
         for m in split_msgs:
             _warn(warn_msgs, m)
-    rho = _attenuation(sig)
+    rho = attenuation_bound(sig)
     details["acceleration_noise"] = {
         "rms": math.sqrt(sig.a_noise_var),
         "attenuation_bound": rho,
     }
     if "M" in est:
-        est["M"] = _with_attenuation_bound(est["M"], rho)
+        est["M"] = with_attenuation_bound(est["M"], rho)
     problems = _physical_problems(est, context)
     if not res.success:
         problems.append(f"{context}: the search did not converge: {res.message}")
@@ -341,36 +343,6 @@ def fit_inverse_dynamics(
         problems=problems,
         details=details,
     )
-
-
-#: Multiple of the attenuation ``rho`` added to the mass's interval (upward).
-ATTENUATION_MARGIN = 1.0
-
-
-def _attenuation(sig: InverseSignals) -> float:
-    """Errors-in-variables attenuation bound of the mass: ``rho = var(noise in a) / var(a)``.
-
-    The measurement noise in the acceleration column (:func:`inverse_signals`'s
-    ``a_noise_var``: the motion's noise propagated through the fit's filter and
-    differences) dilutes the regression's slope: ``M`` comes out low by about
-    ``M rho``; over the fitted samples.
-    """
-    var_a = float(np.var(sig.a)) if sig.a.size > 1 else 0.0
-    if not var_a > 0 or not math.isfinite(sig.a_noise_var):
-        return 0.0
-    return float(min(sig.a_noise_var / var_a, 1.0))
-
-
-def _with_attenuation_bound(e: Estimate, rho: float) -> Estimate:
-    """``e`` (the mass) with its interval extended upward by ``|M| rho`` (the bias is low)."""
-    if not (rho > 0 and math.isfinite(e.high) and math.isfinite(e.value)):
-        return e
-    bound = ATTENUATION_MARGIN * abs(e.value) * rho
-    note = (
-        "interval includes the errors-in-variables bound of the encoder noise in the "
-        f"acceleration: {100.0 * ATTENUATION_MARGIN * rho:.2g} % (upward: the bias is low)"
-    )
-    return replace(e, high=e.high + bound, note="; ".join(n for n in (e.note, note) if n))
 
 
 def _split_parts(names, sig, rhs, p, hints, context, loss):

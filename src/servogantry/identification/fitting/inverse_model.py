@@ -9,10 +9,12 @@ values into a parameter file's friction section.
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 
 from servogantry.identification.fitting.filtered_columns import filtered_design
+from servogantry.identification.fitting.inverse_signals import InverseSignals
 from servogantry.identification.fitting.report import Estimate
 from servogantry.models.parameters import Axis
 
@@ -156,3 +158,33 @@ def friction_fields(p: dict[str, float], model: str, C: float) -> dict[str, floa
     if "F0" in p:
         fields["F0"] = p["F0"]
     return fields
+
+
+#: Multiple of the attenuation ``rho`` added to the mass's interval (upward).
+ATTENUATION_MARGIN = 1.0
+
+
+def attenuation_bound(sig: InverseSignals) -> float:
+    """Errors-in-variables attenuation bound of the mass: ``rho = var(noise in a) / var(a)``.
+
+    The measurement noise in the acceleration column (:func:`inverse_signals`'s
+    ``a_noise_var``: the motion's noise propagated through the fit's filter and
+    differences) dilutes the regression's slope: ``M`` comes out low by about
+    ``M rho``; over the fitted samples.
+    """
+    var_a = float(np.var(sig.a)) if sig.a.size > 1 else 0.0
+    if not var_a > 0 or not math.isfinite(sig.a_noise_var):
+        return 0.0
+    return float(min(sig.a_noise_var / var_a, 1.0))
+
+
+def with_attenuation_bound(e: Estimate, rho: float) -> Estimate:
+    """``e`` (the mass) with its interval extended upward by ``|M| rho`` (the bias is low)."""
+    if not (rho > 0 and math.isfinite(e.high) and math.isfinite(e.value)):
+        return e
+    bound = ATTENUATION_MARGIN * abs(e.value) * rho
+    note = (
+        "interval includes the errors-in-variables bound of the encoder noise in the "
+        f"acceleration: {100.0 * ATTENUATION_MARGIN * rho:.2g} % (upward: the bias is low)"
+    )
+    return replace(e, high=e.high + bound, note="; ".join(n for n in (e.note, note) if n))
