@@ -10,8 +10,9 @@ in both directions, 1 kHz, 1-um encoder with noise, a noisy force reading,
 asymmetric Coulomb and viscous friction with an offset, integrated by a
 truth model of its own (not servogantry's simulator). The chain is
 
-1. ``fit_inverse_dynamics(data, asymmetric=True, offset=True)``: the start
-   (``--filter-columns``: with consistent filtering);
+1. ``fit_inverse_dynamics(data)`` (levels per direction, no separate offset:
+   the levels hold it, ``Fc + F0``, ``Fc_neg - F0``, ..., the sums the record
+   determines): the start (``--filter-columns``: with consistent filtering);
 2. ``refine_output_error(data, start)``: the record simulated in segments
    from that start.
 
@@ -127,7 +128,11 @@ def main() -> None:
     start = time.perf_counter()
     data = gantry_traverses(args.seed, duration=args.duration)
     emit({"stage": "generate", "samples": len(data), "wall_s": time.perf_counter() - start})
-    truth = data.metadata["true"]
+    # what a fit without a separate offset should find: the levels with the offset in them
+    t = data.metadata["identifiable"]
+    truth = {"M": t["M"], "Fc": t["Fc+F0"], "Fs": t["Fs+F0"], "vs": t["vs"],
+             "viscous": t["viscous"], "Fc_neg": t["Fc_neg-F0"], "Fs_neg": t["Fs_neg-F0"],
+             "viscous_neg": t["viscous_neg"]}  # fmt: skip
 
     _, base = timed(lambda: baseline(data), max(args.repeats, 5))
     floor = min(base)
@@ -135,7 +140,7 @@ def main() -> None:
 
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        first, inv = timed(lambda: fit_inverse_dynamics(data, asymmetric=True, offset=True,
+        first, inv = timed(lambda: fit_inverse_dynamics(data,
                                                         filter_columns=args.filter_columns),
                            args.repeats)  # fmt: skip
         emit(stage("inverse", inv, floor) | {"estimates": estimates(first, truth)})
