@@ -9,15 +9,24 @@ from __future__ import annotations
 
 import ctypes
 import shutil
+import subprocess
+import sys
+import threading
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 import servogantry as sg
+from servogantry.cli.codegen import build_runner
 from servogantry.codegen import build, generate
 from servogantry.codegen.build import STRICT_FLAGS, run_compiler
 from servogantry.codegen.translate import REAL, Scalar, Translator
 from servogantry.controllers import CONTROLLERS
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "realtime"))
+from rt_helpers import E2E_SCENARIO, LOOPBACK
+from runner_helpers import RATE
 
 #: The controllers of the issue (each with its velocity estimator) and the other kernels.
 REQUIRED = ("pid", "smc", "asmc")
@@ -112,3 +121,52 @@ def _compile_scalar_function(func, arg_types, tmp_path, float32=False):
     entry.argtypes = [cmap[ty] for ty in arg_types]
     entry.restype = cmap[fn.returns[0]]
     return entry, source
+
+
+# --- the C runner's tests (test_runner*.py) ---
+
+
+@pytest.fixture(scope="module")
+def scenario_file(tmp_path_factory) -> Path:
+    path = tmp_path_factory.mktemp("scenario") / "e2e.yaml"
+    path.write_text(E2E_SCENARIO)
+    return path
+
+
+@pytest.fixture(scope="module")
+def built(tmp_path_factory, scenario_file):
+    """Generated and built runner folders by controller (and reference length [s]):
+    ``(RunnerCode, folder, make output)``."""
+    cache = {}
+
+    def get(controller: str, duration: float = 1.5):
+        key = (controller, duration)
+        if key not in cache:
+            out = tmp_path_factory.mktemp(f"runner-{controller}")
+            code = build_runner(
+                controller, scenario_file, rate=RATE, duration=duration, force_rate=True
+            )  # the replay compared at RATE, however it tracks
+            code.write(out)
+            make = subprocess.run(["make", "-C", str(out)], capture_output=True, text=True)
+            assert make.returncode == 0, make.stdout + make.stderr
+            cache[key] = (code, out, make.stdout + make.stderr)
+        return cache[key]
+
+    return get
+
+
+@pytest.fixture
+def virtual_stage(scenario_file):
+    """The Python virtual stage (``servogantry virtual-hw``) in a thread on 127.0.0.1."""
+    from servogantry.realtime.simulate import load_supervised_scenario
+    from servogantry.realtime.virtual_hw import VirtualHardwareServer, VirtualStage
+
+    sc, _ = load_supervised_scenario(scenario_file)
+    server = VirtualHardwareServer(VirtualStage(sc, step=1e-4), host=LOOPBACK, port=0,
+                                   rate=2000.0)  # fmt: skip
+    thread = threading.Thread(target=server.serve, kwargs={"duration": 60.0}, daemon=True)
+    thread.start()
+    yield server
+    server.stop()
+    thread.join(10.0)
+    server.close()

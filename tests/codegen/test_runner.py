@@ -15,7 +15,6 @@ import shutil
 import signal
 import subprocess
 import sys
-import threading
 import time
 from pathlib import Path
 
@@ -37,51 +36,14 @@ from servogantry.codegen.runner import (
 from servogantry.models.base import ParameterError
 from servogantry.realtime.loop import runner as rt_runner
 from servogantry.realtime.loop.log import INT_COLUMNS, LOG_COLUMNS
-from servogantry.realtime.loop.runner import control_sample
-from servogantry.realtime.supervisor import TripReason, initial_state, supervisor_trip
+from servogantry.realtime.supervisor import TripReason
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "realtime"))
-from rt_helpers import E2E_SCENARIO, LOOPBACK, STALL_TRIPS
+from rt_helpers import LOOPBACK, STALL_TRIPS
+from runner_helpers import RATE, loopback_url, python_replay
 
-RATE = 1000.0
 #: Replay and end-to-end controllers (the three kernels PID, SMC, ASMC, and the drive cascade).
 CONTROLLERS = ("pid", "smc", "asmc", "cascade")
-
-
-def loopback_url(host: str, port: int) -> str:
-    """``udp://host:port`` for the tests, which talk to loopback only."""
-    if host != LOOPBACK:
-        raise AssertionError(f"the tests use {LOOPBACK} only, not {host!r}")
-    return f"udp://{host}:{port}"
-
-
-@pytest.fixture(scope="module")
-def scenario_file(tmp_path_factory) -> Path:
-    path = tmp_path_factory.mktemp("scenario") / "e2e.yaml"
-    path.write_text(E2E_SCENARIO)
-    return path
-
-
-@pytest.fixture(scope="module")
-def built(tmp_path_factory, scenario_file):
-    """Generated and built runner folders by controller (and reference length [s]):
-    ``(RunnerCode, folder, make output)``."""
-    cache = {}
-
-    def get(controller: str, duration: float = 1.5):
-        key = (controller, duration)
-        if key not in cache:
-            out = tmp_path_factory.mktemp(f"runner-{controller}")
-            code = build_runner(
-                controller, scenario_file, rate=RATE, duration=duration, force_rate=True
-            )  # the replay compared at RATE, however it tracks
-            code.write(out)
-            make = subprocess.run(["make", "-C", str(out)], capture_output=True, text=True)
-            assert make.returncode == 0, make.stdout + make.stderr
-            cache[key] = (code, out, make.stdout + make.stderr)
-        return cache[key]
-
-    return get
 
 
 # --- build ---
@@ -127,28 +89,6 @@ def test_the_runner_table_round_trips(tmp_path):
 
 
 # --- replay: the C supervisor and controller against the Python kernels ---
-
-
-def _python_replay(code, frame: pd.DataFrame) -> pd.DataFrame:
-    """What ``RealtimeLoop`` computes on these inputs: ``control_sample`` per row."""
-    c = code.controller.compiled
-    rt = c.runtime()
-    sp = code.supervisor_params.copy()
-    ss = initial_state()
-    out = np.zeros(2)
-    rows = []
-    req = frame["trip_request"] if "trip_request" in frame else np.zeros(len(frame))
-    req_t = frame["trip_request_time"] if "trip_request_time" in frame else frame["time"]
-    for i, r in enumerate(frame.itertuples(index=False)):
-        if req[i] > 0:
-            supervisor_trip(sp, ss, int(req[i]), float(req_t[i]))
-        ref = np.array([r.reference, r.reference_velocity, r.reference_acceleration])
-        u = control_sample(c.kind, c.params, rt.state, c.velocity_params, rt.velocity_state,
-                           rt.signals, sp, ss, r.position, 0.0, ref, r.time, r.sample_time,
-                           out, r.applied_command)  # fmt: skip
-        tripped = ss[0] != 0.0
-        rows.append((out[0], out[1], u, ss[0], ss[1], ss[2] if tripped else math.nan, ss[11]))
-    return pd.DataFrame(rows, columns=list(REPLAY_OUTPUT_COLUMNS))
 
 
 def _c_replay(out: Path, program: str, frame: pd.DataFrame, tmp: Path) -> pd.DataFrame:
@@ -229,7 +169,7 @@ def _assert_same(c_out: pd.DataFrame, py_out: pd.DataFrame) -> None:
 def test_replay_commands_and_trips_as_the_python_kernels(built, controller, fault, tmp_path):
     code, out, _ = built(controller)
     frame = _inputs(code, fault)
-    py_out = _python_replay(code, frame)
+    py_out = python_replay(code, frame)
     c_out = _c_replay(out, code.program, frame, tmp_path)
     _assert_same(c_out, py_out)
     expected = FAULTS[fault]
@@ -280,29 +220,12 @@ def _check_log_and_replay(code, out: Path, summary: dict, log: Path, tmp_path: P
         first = int(np.argmax(frame["tripped"].to_numpy() != 0))
         replay_in.loc[first, "trip_request"] = int(TripReason[summary["trip_reason"]])
         replay_in.loc[first, "trip_request_time"] = summary["trip_time"]
-    py_out = _python_replay(code, replay_in)
+    py_out = python_replay(code, replay_in)
     for col, logged in (("controller_command", "controller_command"), ("command", "command"),
                         ("velocity_estimate", "velocity_estimate"), ("tripped", "tripped"),
                         ("trip_reason", "trip_reason")):  # fmt: skip
         np.testing.assert_array_equal(py_out[col].to_numpy(), frame[logged].to_numpy(), col)
     _assert_same(_c_replay(out, code.program, replay_in, tmp_path), py_out)
-
-
-@pytest.fixture
-def virtual_stage(scenario_file):
-    """The Python virtual stage (``servogantry virtual-hw``) in a thread on 127.0.0.1."""
-    from servogantry.realtime.simulate import load_supervised_scenario
-    from servogantry.realtime.virtual_hw import VirtualHardwareServer, VirtualStage
-
-    sc, _ = load_supervised_scenario(scenario_file)
-    server = VirtualHardwareServer(VirtualStage(sc, step=1e-4), host=LOOPBACK, port=0,
-                                   rate=2000.0)  # fmt: skip
-    thread = threading.Thread(target=server.serve, kwargs={"duration": 60.0}, daemon=True)
-    thread.start()
-    yield server
-    server.stop()
-    thread.join(10.0)
-    server.close()
 
 
 def test_end_to_end_on_loopback(built, virtual_stage, tmp_path, runner):

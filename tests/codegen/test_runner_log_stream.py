@@ -1,4 +1,3 @@
-# ruff: noqa: F811 - the fixtures imported from test_runner are the tests' arguments
 """The C runner's log streamed to disk: what survives ``kill -9`` (docs/runner.md).
 
 The loop puts its rows into a ring, a writer thread appends them to the file
@@ -16,12 +15,12 @@ from __future__ import annotations
 
 import signal
 import subprocess
-import sys
 import time
 from pathlib import Path
 
 import numpy as np
 import pytest
+from runner_helpers import RATE, loopback_url, python_replay
 
 from servogantry.cli.main import app
 from servogantry.codegen.runner import (
@@ -34,16 +33,6 @@ from servogantry.codegen.runner import (
 )
 from servogantry.codegen.runner.logformat import COMPLETE, MAGIC, NAME_BYTES, OPEN
 from servogantry.models.base import ParameterError
-
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from test_runner import (  # noqa: F401 - fixtures
-    RATE,
-    _python_replay,
-    built,
-    loopback_url,
-    scenario_file,
-    virtual_stage,
-)
 
 #: The log's header [bytes] and row [bytes] (24 + 32 per column; 8 per value).
 HEADER_BYTES = 24 + NAME_BYTES * len(RUNNER_LOG_COLUMNS)
@@ -232,7 +221,7 @@ def test_a_runner_killed_mid_run_leaves_a_log_of_what_it_sent(built, virtual_sta
     # the rows are the run's: its inputs replayed give the logged commands (up to a trip)
     healthy = int(np.argmax(frame["tripped"].to_numpy() != 0)) if frame["tripped"].any() else rows
     replay_in = frame[list(REPLAY_INPUT_COLUMNS)].iloc[:healthy].reset_index(drop=True)
-    py_out = _python_replay(code, replay_in)
+    py_out = python_replay(code, replay_in)
     for col in ("controller_command", "command", "velocity_estimate"):
         np.testing.assert_array_equal(py_out[col].to_numpy(), frame[col].to_numpy()[:healthy])
     # the program's --replay reads the open log too: its complete rows
