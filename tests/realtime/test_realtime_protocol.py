@@ -33,6 +33,36 @@ def test_packets_round_trip_with_fixed_sizes():
     assert math.isnan(y)  # a NaN position travels as NaN
 
 
+def test_version_3_packets_carry_each_axis():
+    # the gantry's packets: fixed size for MAX_AXES = 2, n_axes of them used
+    assert (wire.VERSION_AXES, wire.MAX_AXES) == (3, 2)
+    assert wire.COMMAND_AXES_PACKET.size == 44 and wire.POSITION_AXES_PACKET.size == 60
+    v3 = wire.VERSION_AXES
+    both = wire.FLAG_ENABLED | wire.FLAG_LOCKSTEP
+    command = wire.encode_command_axes(9, 0.25, (1.5, -2.0), both)
+    assert command[2] == 3 and wire.decode(command, v3) == (wire.COMMAND, 9, 0.25, (1.5, -2.0),
+                                                            both)  # fmt: skip
+    position = wire.encode_position_axes(4, 1e-3, (2e-3, -1e-7), (0.5, 0.0), wire.FLAG_ENABLED)
+    assert wire.decode(position, v3) == (wire.POSITION, 4, 1e-3, (2e-3, -1e-7), (0.5, 0.0),
+                                         wire.FLAG_ENABLED)  # fmt: skip
+    one = wire.encode_command_axes(1, 0.0, (3.0,), 0)  # one axis in a version-3 packet
+    assert len(one) == 44 and wire.decode(one, v3)[3] == (3.0,)
+    assert wire.decode(wire.encode_hello(wire.BYE, v3), v3) == (wire.BYE, 0)
+    assert wire.decode(wire.encode_refuse(wire.REFUSE_AXES, "axes", v3), v3)[:3] == (
+        wire.REFUSE, wire.REFUSE_AXES, 3)  # fmt: skip
+    # each side speaks one version: version 2 and 3 packets do not mix
+    with pytest.raises(wire.ProtocolError, match="version 3: this side speaks version 2"):
+        wire.decode(command)
+    with pytest.raises(wire.ProtocolError, match="version 2: this side speaks version 3"):
+        wire.decode(wire.encode_command(0, 0.0, 1.0, 0), v3)
+    with pytest.raises(wire.ProtocolError, match="u: 3 axes, must be 1-2"):
+        wire.encode_command_axes(0, 0.0, (1.0, 2.0, 3.0), 0)
+    bad = bytearray(command)
+    bad[24:28] = (7).to_bytes(4, "little")
+    with pytest.raises(wire.ProtocolError, match="n_axes = 7, must be 1-2"):
+        wire.decode(bytes(bad), v3)
+
+
 def test_the_lockstep_flag_and_refusal_code():
     # an added flag bit of version 2: distinct from ENABLE, both travel together
     assert wire.VERSION == 2

@@ -332,7 +332,7 @@ def test_protocol_sessions_refusals_and_commands(c_server, sine):
         (["--backend", "c", "--fault", "stale@1"], "--backend c injects no faults"),
         (["--backend", "rust"], "--backend = 'rust': must be one of python, c"),
         (["--out", "x"], "--out is the build folder of --backend c"),
-        (["--backend", "c", "--scenario", "circle"], "2-D trajectory"),
+        (["--scenario", "circle"], "or --backend c for both"),  # the Python stage: one axis
     ],
 )
 def test_cli_errors(args, words):

@@ -61,7 +61,12 @@ def codegen(
         typer.Option(help="built-in name or FILE.yaml: Ts, nominal model, gains, command_filters"),
     ] = "sine",
     float32: Annotated[bool, typer.Option("--float32", help="single precision")] = False,
-    axis: Annotated[str, typer.Option(help="axis of a gantry scenario: x or y")] = "x",
+    axis: Annotated[
+        str | None,
+        typer.Option(
+            help="axis of a gantry scenario: x or y (default x; --runner: both axes in one program)"
+        ),
+    ] = None,
     name: Annotated[str | None, typer.Option(help="C prefix [controller name]")] = None,
     runner: Annotated[
         bool,
@@ -111,7 +116,7 @@ def codegen(
         controller_class(controller, "CONTROLLER")
     except ParameterError as err:
         _fail(str(err))
-    if axis not in ("x", "y"):
+    if axis not in ("x", "y", None):
         _fail(f"--axis = {axis!r}: must be x or y")
     check_output_path(out, "dir")
     if runner:
@@ -126,7 +131,7 @@ def codegen(
         if value is not None:
             _fail(f"{option}: an option of the runner: give --runner too")
     try:
-        sc, ctx, source = _scenario_context(scenario, params, axis)
+        sc, ctx, source = _scenario_context(scenario, params, axis or "x")
         code = generate(sc.controller(controller), ctx, float32=float32, name=name,
                         source=source, command_filters=sc.command_filters)  # fmt: skip
     except (ParameterError, TranslationError) as err:
@@ -147,7 +152,7 @@ def build_runner(
     name: str | None = None,
     hw: str = "udp://127.0.0.1:5555",
     max_consecutive_misses: int = 10,
-    axis: str = "x",
+    axis: str | None = None,
     force_rate: bool = False,
 ):
     """The runner of a controller for a scenario and a rate (``codegen --runner``).
@@ -165,8 +170,10 @@ def build_runner(
         A name of ``servogantry.controllers.CONTROLLERS`` with a C kernel; its
         gains from the scenario's ``gains:``.
     scenario : str or Path
-        Built-in name or YAML file (optional ``supervisor:`` section); of a
-        gantry scenario, the runner drives one axis (``axis``).
+        Built-in name or YAML file (optional ``supervisor:`` section, with
+        ``contour_error`` [m] for a gantry); of a gantry scenario the runner
+        drives both axes (one program, protocol version 3, a contour check:
+        ``circle`` paths), or one axis with ``axis``.
     rate : float, optional
         Loop rate [Hz], in (0, 100 000]; default the design rate ``1 / Ts`` of the
         scenario. Another rate re-discretises the controller after a simulation at it
@@ -181,9 +188,10 @@ def build_runner(
         Default hardware address ``udp://HOST:PORT`` of the program.
     max_consecutive_misses : int
         Default OVERRUN limit of the program (0-1 000 000; 0: never).
-    axis : {"x", "y"}
-        The axis of a gantry scenario: its stage, nominal model, supervisor
-        limits and its component of the path; a one-axis scenario has ``x`` only.
+    axis : {"x", "y"}, optional
+        One axis of a gantry scenario: its stage, nominal model, supervisor
+        limits and its component of the path; None (default): both axes of a
+        gantry scenario, the one axis ``x`` of the others.
     force_rate : bool
         Generate at ``rate`` even where its simulation is not ``OK``.
 
@@ -203,16 +211,16 @@ def build_runner(
 
     import numpy as np
 
-    from servogantry.codegen.generate import generate
+    from servogantry.cli.runner_axes import axis_parts, contour_c, gantry_spec
     from servogantry.codegen.runner import (
         SupervisorSpec,
         check_max_misses,
         check_rate,
         generate_runner,
     )
-    from servogantry.controllers import ControlContext, controller_class
+    from servogantry.controllers import controller_class
     from servogantry.realtime.hardware import parse_hw_url
-    from servogantry.realtime.rate_plan import design_rate, plan_rate
+    from servogantry.realtime.rate_plan import design_rate
     from servogantry.realtime.simulate import load_supervised_scenario
     from servogantry.realtime.supervisor import (
         PARAM_LAYOUT,
@@ -236,12 +244,12 @@ def build_runner(
     sc, config = load_supervised_scenario(scenario)
     if params is not None:
         sc = apply_parameter_file(sc, params)
-    if axis not in ("x", "y"):
+    if axis not in ("x", "y", None):
         raise ParameterError(f"--axis = {axis!r}: must be x or y")
     if axis == "y" and not sc.is_gantry:
         raise ParameterError(f"--axis y: scenario {sc.name!r} has one axis (x)")
-    suffix = "_y" if axis == "y" else ""
-    stage = getattr(sc, f"axis{suffix}")
+    both = sc.is_gantry and axis is None
+    axis = axis or "x"
     if rate is None:
         rate = check_rate(design_rate(sc), f"the design rate 1 / Ts of {sc.name!r}")
     run_time = sc.duration if duration is None else duration
@@ -251,43 +259,43 @@ def build_runner(
     if n < 1:
         raise ParameterError(f"--duration = {run_time!r} s is shorter than one period 1/rate")
     # the memory limit checked before the rate's simulation and the reference
-    check_work(f"runner: {n / rate:.6g} s at {rate:.6g} Hz", samples=n, values=24,
+    check_work(f"runner: {n / rate:.6g} s at {rate:.6g} Hz", samples=n, values=24 * (1 + both),
                hint="give a shorter --duration")  # fmt: skip
-    plan = plan_rate(sc, controller, rate, following_error_max=config.following_error_max,
-                     axis=axis, force=force_rate)  # fmt: skip
-    T = 1.0 / rate
-    ctx = ControlContext(
-        Ts=T,
-        axis=getattr(sc, f"nominal_axis{suffix}") or stage,
-        friction=getattr(sc, f"nominal_friction{suffix}") or getattr(sc, f"friction{suffix}"),
-    )
-    source = {"scenario": sc.name, "rate": rate, "runner": True, "axis": axis}
+    if both:
+        contour_c(sc.trajectory)  # a path without a contour check refused before the work
+    source = {"scenario": sc.name, "rate": rate, "runner": True}
     if params is not None:
         source["parameter_file"] = str(params)
+    parts = axis_parts(sc, config, controller, rate, axis, name=name, source=source,
+                       force_rate=force_rate)  # fmt: skip
+    gantry = None
+    if both:
+        y = axis_parts(sc, config, controller, rate, "y", name=name, source=source,
+                       force_rate=force_rate)  # fmt: skip
+        gantry = gantry_spec(sc, config, y)
     spec = SupervisorSpec(
         step=supervisor_step,
         trip=supervisor_trip,
         param_layout=PARAM_LAYOUT,
         state_layout=STATE_LAYOUT,
-        params=config.to_array(T, stage),
+        params=parts.supervisor_params,
         initial_state=initial_state(),
         reasons=tuple((int(r), r.name, r.message) for r in TripReason),
         stop_code=int(TripReason.STOP_REQUESTED),
         overrun_code=int(TripReason.OVERRUN),
     )
-    code = generate(
-        sc.controller(controller), ctx, name=name, source=source, command_filters=sc.command_filters
-    )  # the chain discretised for 1 / rate
-    reference = sc.trajectory.sample(np.arange(n) * T)
-    if sc.is_gantry:  # (n, 2, 3): this axis' position, velocity, acceleration
-        reference = np.ascontiguousarray(reference[:, 1 if axis == "y" else 0, :])
-    record = {"supervisor": config.model_dump(mode="json"), "axis": axis,
-              "design_rate": plan.design_rate, "rate_plan": plan.record()}  # fmt: skip
+    reference = sc.trajectory.sample(np.arange(n) * (1.0 / rate))
+    if sc.is_gantry:  # (n, 2, 3): this axis' (or both axes') position, velocity, acceleration
+        reference = reference.reshape(n, 6) if both else reference[:, 1 if axis == "y" else 0, :]
+    record = {"supervisor": config.model_dump(mode="json"), "axis": "xy" if both else axis,
+              "design_rate": parts.plan.design_rate, "rate_plan": parts.plan.record()}  # fmt: skip
+    if both:
+        record["rate_plan_y"] = y.plan.record()
     if params is not None:
         record["parameter_file"] = str(params)
-    return generate_runner(code, spec, reference, rate=rate, scenario=sc.name, hw=hw,
-                           max_consecutive_misses=max_consecutive_misses,
-                           record=record)  # fmt: skip
+    return generate_runner(parts.code, spec, np.ascontiguousarray(reference), rate=rate,
+                           scenario=sc.name, hw=hw, max_consecutive_misses=max_consecutive_misses,
+                           record=record, gantry=gantry)  # fmt: skip
 
 
 def _runner(controller, out, params, scenario, float32, axis, name, rate, duration, hw,

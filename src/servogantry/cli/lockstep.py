@@ -8,6 +8,10 @@ scenario's design period ``T = Ts`` and with the stage's RK4 step equal to
 ``Ts``, that is the sampled-data loop of :func:`servogantry.simulate` (RK4
 scenarios): :func:`simulate_reference` gives what the run must reproduce.
 
+A gantry scenario built without an axis (``axis=None``) is one runner and one
+C stage for both axes (protocol version 3): they reproduce
+:func:`servogantry.simulate_gantry` (:func:`simulate_gantry_reference`).
+
 Used by the tests and ``benchmarks/lockstep.py``; see docs/runner.md, Lockstep.
 """
 
@@ -37,7 +41,8 @@ LOOPBACK = "127.0.0.1"
 
 @dataclass
 class LockstepBuild:
-    """A built runner folder and C stage program for one controller, scenario and axis."""
+    """A built runner folder and C stage program for one controller, scenario and axis
+    (``axis`` ``"xy"``: both axes of a gantry)."""
 
     code: RunnerCode
     folder: Path
@@ -58,7 +63,7 @@ class LockstepBuild:
         return 1.0 / self.scenario.Ts
 
     def stage(self) -> VirtualStage:
-        """The Python virtual stage of the same axis (its RK4 step ``Ts``)."""
+        """The Python virtual stage of the same axis (its RK4 step ``Ts``; one axis only)."""
         return VirtualStage(self.scenario, step=self.scenario.Ts, axis=self._axis())
 
     def _axis(self) -> str | None:
@@ -81,7 +86,7 @@ class LockstepRun:
 
 
 def build_lockstep(controller: str, scenario: str | Path, out: Path, duration: float,
-                   axis: str = "x") -> LockstepBuild:  # fmt: skip
+                   axis: str | None = None) -> LockstepBuild:  # fmt: skip
     """Generate and build the runner (at the design rate) and the C stage into ``out``.
 
     Parameters
@@ -94,8 +99,9 @@ def build_lockstep(controller: str, scenario: str | Path, out: Path, duration: f
         Folder: the runner's files, the stage's in ``out / "stage"``.
     duration : float
         Reference length [s].
-    axis : {"x", "y"}
-        The axis of a gantry scenario.
+    axis : {"x", "y"}, optional
+        One axis of a gantry scenario; None (default): both axes of a gantry (one
+        runner, one stage), the one axis of the others.
     """
     sc, _ = load_supervised_scenario(scenario)
     code = build_runner(controller, scenario, rate=1.0 / sc.Ts, duration=duration, axis=axis)
@@ -103,9 +109,14 @@ def build_lockstep(controller: str, scenario: str | Path, out: Path, duration: f
     make = subprocess.run(["make", "-C", str(out)], capture_output=True, text=True)
     if make.returncode != 0:
         raise RuntimeError(f"make -C {out}: {make.stdout}{make.stderr}")
-    stage = VirtualStage(sc, step=sc.Ts, axis=axis if sc.is_gantry else None)
-    program = c_stage.build_stage(**c_backend.c_stage_values(stage), out=out / "stage")
-    return LockstepBuild(code, out, program, sc, controller, axis, float(duration))
+    if sc.is_gantry and axis is None:
+        values = c_backend.c_gantry_values(sc, step=sc.Ts)
+    else:
+        stage = VirtualStage(sc, step=sc.Ts, axis=axis if sc.is_gantry else None)
+        values = c_backend.c_stage_values(stage)
+    program = c_stage.build_stage(**values, out=out / "stage")
+    return LockstepBuild(code, out, program, sc, controller, code.record["axis"],
+                         float(duration))  # fmt: skip
 
 
 def _run_runner(build: LockstepBuild, port: int, log: Path, options: tuple[str, ...]):
@@ -115,7 +126,7 @@ def _run_runner(build: LockstepBuild, port: int, log: Path, options: tuple[str, 
                           timeout=600)  # fmt: skip
     wall = time.perf_counter() - start
     lines = [line for line in proc.stdout.splitlines() if line.startswith("{")]
-    if proc.returncode != 0 or not lines:
+    if proc.returncode not in (0, 1) or not lines:  # 1: tripped, a reported outcome
         raise RuntimeError(f"runner exit {proc.returncode}: {proc.stdout}{proc.stderr}")
     return json.loads(lines[-1]), wall
 
@@ -166,6 +177,16 @@ def run_lockstep(build: LockstepBuild, log: Path, backend: str = "c",
                 stage.wait()
         stats = json.loads(out.split("virtual-hw stopped: ", 1)[1])
     return LockstepRun(summary, read_runner_log(log), stats, wall)
+
+
+def simulate_gantry_reference(build: LockstepBuild):
+    """:func:`servogantry.simulate_gantry` of a gantry build (``axis`` ``"xy"``): the
+    :class:`~servogantry.simulation.gantry.GantryResult` the run must reproduce."""
+    from servogantry.simulation import simulate_gantry
+
+    sc = build.scenario
+    pair = (sc.controller(build.controller), sc.controller(build.controller))
+    return simulate_gantry(pair, **{**sc.gantry_kwargs(), "duration": build.duration})
 
 
 def simulate_reference(build: LockstepBuild) -> pd.DataFrame:

@@ -52,16 +52,24 @@ _BACKENDS = ("python", "c")
 
 
 def _virtual_hw_c(stage, schedule, host, port, rate, out, command_timeout, session_timeout,
-                  duration, exit_on_bye, lockstep=False) -> int:  # fmt: skip
-    """``virtual-hw --backend c``: build the C stage, run it on a socket bound here."""
+                  duration, exit_on_bye, lockstep=False, step=1e-4) -> int:  # fmt: skip
+    """``virtual-hw --backend c``: build the C stage, run it on a socket bound here.
+
+    ``stage`` is a :class:`VirtualStage`, or a gantry scenario: both axes in one program
+    (:func:`~servogantry.realtime.virtual_hw.c_backend.c_gantry_values`, RK4 step ``step``).
+    """
     from servogantry.codegen.build import CompilerError
     from servogantry.codegen.stage import build_stage
-    from servogantry.realtime.virtual_hw import c_backend
+    from servogantry.realtime.virtual_hw import VirtualStage, c_backend
 
-    c_backend.check_supported(stage, schedule)  # ParameterError: the caller fails with it
+    if isinstance(stage, VirtualStage):
+        c_backend.check_supported(stage, schedule)  # ParameterError: the caller fails with it
+        values = c_backend.c_stage_values(stage, command_timeout)
+    else:
+        c_backend.check_supported_faults(schedule)
+        values = c_backend.c_gantry_values(stage, step, command_timeout)
     if out is not None:
         check_output_path(out, "folder", "--out")
-    values = c_backend.c_stage_values(stage, command_timeout)
     try:
         program = build_stage(**values, out=out)
     except (CompilerError, OSError) as err:
@@ -144,7 +152,10 @@ def virtual_hw(
             "position latched at the next sample (no clock)",
         ),
     ] = False,
-    axis: Annotated[str | None, typer.Option(help="a gantry scenario's axis: x or y")] = None,
+    axis: Annotated[
+        str | None,
+        typer.Option(help="a gantry scenario's axis: x or y (--backend c: default both axes)"),
+    ] = None,
 ) -> None:
     """Simulate the stage in wall-clock time behind the UDP protocol (faults: Python backend)."""
     from servogantry.realtime.faults import FaultSchedule, load_faults, parse_fault
@@ -172,12 +183,13 @@ def virtual_hw(
             faults=schedule.faults + extra, seed=seed if seed is not None else schedule.seed
         )
         sc, _ = load_supervised_scenario(scenario)
-        stage = VirtualStage(sc, step=step, axis=axis)
+        gantry = backend == "c" and sc.is_gantry and axis is None  # both axes, one program
+        stage = sc if gantry else VirtualStage(sc, step=step, axis=axis)
         if backend == "c":
             _check_timeout(command_timeout)
             raise typer.Exit(_virtual_hw_c(stage, schedule, host, port, rate, out,
                                            command_timeout, session_timeout, duration,
-                                           exit_on_bye, lockstep))  # fmt: skip
+                                           exit_on_bye, lockstep, step))  # fmt: skip
         server = VirtualHardwareServer(stage, host=host, port=port, rate=rate, faults=schedule,
                                        command_timeout=command_timeout,
                                        session_timeout=session_timeout,

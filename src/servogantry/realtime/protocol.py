@@ -1,4 +1,4 @@
-"""The UDP wire format between a control loop and (virtual) hardware, version 2.
+"""The UDP wire format between a control loop and (virtual) hardware, versions 2 and 3.
 
 Every datagram is one packet, little-endian, fixed size, and starts with a
 4-byte header ``magic (2 bytes "SG"), version (u8), type (u8)``. A receiver
@@ -62,9 +62,34 @@ hardware on its own clock does the same for a COMMAND with it: a version-2
 peer that does not know the flag (it ignores bit 1) meets a REFUSE with the
 reason rather than a loop on stale samples.
 
+Version 3: several axes (a gantry). Everything above holds, the header
+carries version 3, and COMMAND and POSITION carry one value per axis:
+
+========  =========  ======  ====================================================
+type      direction  bytes   body after the header (version 3)
+========  =========  ======  ====================================================
+COMMAND   loop -> hw 44      ``seq`` u64, ``t_send`` f64 [s], ``flags`` u32,
+                             ``n_axes`` u32, ``u`` 2 x f64 [V]
+POSITION  hw -> loop 60      ``seq`` u64, ``t_sample`` f64 [s], ``flags`` u32,
+                             ``n_axes`` u32, ``position`` 2 x f64 [m],
+                             ``u_applied`` 2 x f64 [V]
+========  =========  ======  ====================================================
+
+The packets are fixed-size for :data:`MAX_AXES` axes, ``n_axes`` (1 to
+:data:`MAX_AXES`) says how many are used (the entries past it are 0); all axes
+are latched at the one ``t_sample`` and commanded by the one packet. HELLO,
+BYE and REFUSE keep their version-2 bodies. A peer speaks one version: a
+single-axis peer version 2, a gantry peer (``servogantry codegen --runner``
+and ``virtual-hw --backend c`` of a two-axis scenario) version 3, so a
+single-axis peer meets a gantry peer with ``REFUSE_VERSION`` naming both, and
+a version-3 peer answers a COMMAND whose ``n_axes`` is not its own with
+``REFUSE_AXES``.
+
 Version history: 1, no sessions (the hardware kept its state from one client
 to the next and served whichever address sent last); 2, sessions with a
-reset, REFUSE; then (still version 2) the LOCKSTEP flag and ``REFUSE_MODE``.
+reset, REFUSE; then (still version 2) the LOCKSTEP flag and ``REFUSE_MODE``;
+3, the gantry: per-axis COMMAND and POSITION with ``n_axes``, ``REFUSE_AXES``
+(version 2 stays the single-axis protocol).
 """
 
 from __future__ import annotations
@@ -72,7 +97,12 @@ from __future__ import annotations
 import struct
 
 MAGIC = b"SG"
+#: The single-axis protocol's version.
 VERSION = 2
+#: The version of the several-axis packets (a gantry).
+VERSION_AXES = 3
+#: Axes a version-3 COMMAND or POSITION has room for.
+MAX_AXES = 2
 
 HELLO = 1
 COMMAND = 2
@@ -86,6 +116,8 @@ REFUSE_BUSY = 1
 REFUSE_VERSION = 2
 #: REFUSE ``code``: lockstep and free-running (``FLAG_LOCKSTEP``) do not match.
 REFUSE_MODE = 3
+#: REFUSE ``code``: the COMMAND's ``n_axes`` is not the hardware's (version 3).
+REFUSE_AXES = 4
 #: Bytes of the REFUSE message field.
 REFUSE_MESSAGE_BYTES = 192
 
@@ -100,23 +132,80 @@ HELLO_PACKET = struct.Struct("<2sBBQ")
 COMMAND_PACKET = struct.Struct("<2sBBQddI")
 POSITION_PACKET = struct.Struct("<2sBBQdddI")
 REFUSE_PACKET = struct.Struct(f"<2sBBII{REFUSE_MESSAGE_BYTES}s")
+#: Version 3: ``seq, t_send, flags, n_axes, u[MAX_AXES]``.
+COMMAND_AXES_PACKET = struct.Struct(f"<2sBBQdII{MAX_AXES}d")
+#: Version 3: ``seq, t_sample, flags, n_axes, position[MAX_AXES], u_applied[MAX_AXES]``.
+POSITION_AXES_PACKET = struct.Struct(f"<2sBBQdII{MAX_AXES}d{MAX_AXES}d")
 _BY_TYPE = {HELLO: HELLO_PACKET, COMMAND: COMMAND_PACKET, POSITION: POSITION_PACKET,
             BYE: HELLO_PACKET, REFUSE: REFUSE_PACKET}  # fmt: skip
+_BY_TYPE_AXES = {**_BY_TYPE, COMMAND: COMMAND_AXES_PACKET, POSITION: POSITION_AXES_PACKET}
 
 
 class ProtocolError(ValueError):
     """A datagram that is not a valid packet of this protocol version."""
 
 
-def encode_hello(kind: int = HELLO) -> bytes:
+def encode_hello(kind: int = HELLO, version: int = VERSION) -> bytes:
     """A HELLO (or, with ``kind=BYE``, a BYE) packet.
 
     Parameters
     ----------
     kind : int
         ``HELLO`` or ``BYE``.
+    version : int
+        ``VERSION`` (2, one axis) or ``VERSION_AXES`` (3, a gantry).
     """
-    return HELLO_PACKET.pack(MAGIC, VERSION, kind, 0)
+    return HELLO_PACKET.pack(MAGIC, version, kind, 0)
+
+
+def _axes(name: str, values) -> tuple[int, list[float]]:
+    """``(n_axes, values padded to MAX_AXES)``; ProtocolError outside 1-MAX_AXES values."""
+    values = [float(v) for v in values]
+    if not 1 <= len(values) <= MAX_AXES:
+        raise ProtocolError(f"{name}: {len(values)} axes, must be 1-{MAX_AXES}")
+    return len(values), values + [0.0] * (MAX_AXES - len(values))
+
+
+def encode_command_axes(seq: int, t_send: float, u, flags: int) -> bytes:
+    """A version-3 COMMAND packet (one command per axis).
+
+    Parameters
+    ----------
+    seq : int
+        Command sequence number (>= 0).
+    t_send : float
+        Loop clock when sent [s].
+    u : sequence of float
+        Command per axis [V] (1 to ``MAX_AXES`` of them).
+    flags : int
+        As :func:`encode_command`.
+    """
+    n, values = _axes("u", u)
+    return COMMAND_AXES_PACKET.pack(MAGIC, VERSION_AXES, COMMAND, seq, t_send, flags, n, *values)
+
+
+def encode_position_axes(seq: int, t_sample: float, position, u_applied, flags: int) -> bytes:
+    """A version-3 POSITION packet (every axis latched at ``t_sample``).
+
+    Parameters
+    ----------
+    seq : int
+        Position sequence number (>= 0).
+    t_sample : float
+        Hardware clock when the positions were latched [s].
+    position : sequence of float
+        Measured position per axis [m].
+    u_applied : sequence of float
+        Command the amplifier applies per axis [V] (as many as ``position``).
+    flags : int
+        As :func:`encode_position`.
+    """
+    n, y = _axes("position", position)
+    m, u = _axes("u_applied", u_applied)
+    if m != n:
+        raise ProtocolError(f"u_applied: {m} axes, position {n}")
+    return POSITION_AXES_PACKET.pack(MAGIC, VERSION_AXES, POSITION, seq, t_sample, flags, n,
+                                     *y, *u)  # fmt: skip
 
 
 def encode_command(seq: int, t_send: float, u: float, flags: int) -> bytes:
@@ -159,18 +248,20 @@ def encode_position(seq: int, t_sample: float, position: float, u_applied: float
                                 flags)  # fmt: skip
 
 
-def encode_refuse(code: int, message: str) -> bytes:
+def encode_refuse(code: int, message: str, version: int = VERSION) -> bytes:
     """A REFUSE packet (the message is cut to 192 bytes of UTF-8).
 
     Parameters
     ----------
     code : int
-        ``REFUSE_BUSY``, ``REFUSE_VERSION`` or ``REFUSE_MODE``.
+        ``REFUSE_BUSY``, ``REFUSE_VERSION``, ``REFUSE_MODE`` or ``REFUSE_AXES``.
     message : str
         Why, in one line.
+    version : int
+        The version the sender speaks (header and ``version`` field).
     """
     text = message.encode("utf-8")[:REFUSE_MESSAGE_BYTES]
-    return REFUSE_PACKET.pack(MAGIC, VERSION, REFUSE, code, VERSION, text)
+    return REFUSE_PACKET.pack(MAGIC, version, REFUSE, code, version, text)
 
 
 def refuse_message(raw: bytes) -> str:
@@ -197,13 +288,18 @@ def peek_version(data: bytes | bytearray | memoryview) -> int | None:
     return data[2]
 
 
-def decode(data: bytes | bytearray | memoryview) -> tuple:
+def decode(data: bytes | bytearray | memoryview, version: int = VERSION) -> tuple:
     """Check and unpack one packet.
 
     Parameters
     ----------
     data : bytes-like
         One datagram.
+    version : int
+        The version this side speaks: ``VERSION`` (2) or ``VERSION_AXES`` (3,
+        whose COMMAND is ``(type, seq, t_send, u, flags)`` and POSITION
+        ``(type, seq, t_sample, position, u_applied, flags)`` with ``u``,
+        ``position``, ``u_applied`` tuples of ``n_axes`` values).
 
     Returns
     -------
@@ -221,14 +317,23 @@ def decode(data: bytes | bytearray | memoryview) -> tuple:
     """
     if len(data) < HEADER.size:
         raise ProtocolError(f"packet of {len(data)} bytes: shorter than the 4-byte header")
-    magic, version, kind = HEADER.unpack_from(data)
+    magic, got, kind = HEADER.unpack_from(data)
     if magic != MAGIC:
         raise ProtocolError(f"bad magic {magic!r} (expected {MAGIC!r})")
-    if version != VERSION:
-        raise ProtocolError(f"protocol version {version}: this side speaks version {VERSION}")
-    layout = _BY_TYPE.get(kind)
+    if got != version:
+        raise ProtocolError(f"protocol version {got}: this side speaks version {version}")
+    layout = (_BY_TYPE_AXES if version == VERSION_AXES else _BY_TYPE).get(kind)
     if layout is None:
         raise ProtocolError(f"unknown packet type {kind}")
     if len(data) != layout.size:
         raise ProtocolError(f"packet type {kind}: {len(data)} bytes, expected {layout.size}")
-    return layout.unpack_from(data)[2:]
+    fields = layout.unpack_from(data)[2:]
+    if version != VERSION_AXES or kind not in (COMMAND, POSITION):
+        return fields
+    kind, seq, t, flags, n = fields[:5]
+    if not 1 <= n <= MAX_AXES:
+        raise ProtocolError(f"packet type {kind}: n_axes = {n}, must be 1-{MAX_AXES}")
+    values = fields[5:]
+    if kind == COMMAND:
+        return (kind, seq, t, tuple(values[:n]), flags)
+    return (kind, seq, t, tuple(values[:n]), tuple(values[MAX_AXES : MAX_AXES + n]), flags)

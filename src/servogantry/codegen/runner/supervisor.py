@@ -74,6 +74,24 @@ def _quote(text: str) -> str:
     return '"' + text.replace("\\", "\\\\").replace('"', '\\"') + '"'
 
 
+def params_initializer(layout: tuple[str, ...], params) -> str:
+    """A C99 initialiser ``{ .name = value, ... }`` of ``sgsup_params`` (one line per field,
+    continued for a macro).
+
+    Parameters
+    ----------
+    layout : tuple of str
+        ``PARAM_LAYOUT``.
+    params : array_like
+        Packed parameters (``SupervisorConfig.to_array``), SI units.
+    """
+    values = np.asarray(params, dtype=np.float64)
+    if values.shape != (len(layout),):
+        raise ValueError(f"supervisor parameters of shape {values.shape}")
+    body = ", \\\n".join(f"    .{n} = {_c_value(v)}" for n, v in zip(layout, values, strict=True))
+    return "{ \\\n" + body + " \\\n}"
+
+
 def supervisor_c(spec: SupervisorSpec, header_name: str = "sg_supervisor.h") -> tuple[str, str]:
     """Header and source of the supervisor, translated from its kernels.
 

@@ -6,14 +6,18 @@ The template ``templates/virtual_stage.c`` is completed by :func:`stage_source`:
 parameters as exact C literals. The program has two modes:
 
 - server (``--fd N`` or ``--host H --port P``): protocol version 2 of
-  :mod:`servogantry.realtime.protocol` on UDP, one session at a time, the
+  :mod:`servogantry.realtime.protocol` on UDP (version 3 for a gantry: both
+  axes of a two-axis scenario, ``second=``, with the simulator's coupling),
+  one session at a time, the
   stage advanced to absolute deadlines ``origin + k / rate`` (CLOCK_MONOTONIC,
   ``clock_nanosleep`` with TIMER_ABSTIME); the kernel's receive time stamp of
   each command places it in the stage's time (takes effect on arrival);
 - replay (``--replay``): events on stdin, one per line, ``C t u flags`` (a
-  command at stage time ``t`` [s]), ``S t`` (a sample: prints ``t y
-  u_applied x1 x2 z enabled friction_force`` with 17 significant digits),
-  ``R`` (reset): the same stage code without a clock, for tests.
+  command at stage time ``t`` [s]; a gantry ``C t u_x u_y flags``), ``S t`` (a
+  sample: prints ``t y u_applied x1 x2 z enabled friction_force`` with 17
+  significant digits; a gantry ``t``, then ``y u_applied x1 x2 z`` per axis,
+  ``enabled``, the friction force per axis), ``R`` (reset): the same stage code
+  without a clock, for tests.
 
 The program includes ``sg_wire.h`` (the protocol's constants and byte
 helpers, :mod:`servogantry.codegen.wire`, shared with the runner), written
@@ -48,6 +52,31 @@ def _literals(values) -> str:
     return ", ".join(c_double(v) for v in values)
 
 
+#: Keys of one axis' values (``stage_source``'s, and those of ``second``).
+AXIS_KEYS = ("axis", "friction", "disturbance", "force_per_volt", "u_max", "resolution",
+             "initial_state")  # fmt: skip
+
+
+def _axes_c(axes: Sequence[Mapping], substeps: float, max_rate_step: float) -> str:
+    """The per-axis constants of the template (arrays over the axes)."""
+    lines = [f"static const double STAGE_DP_{i}[] = {{{_literals(a['disturbance'])}}};"
+             for i, a in enumerate(axes)]  # fmt: skip
+    plants = ",\n".join(
+        f"    {{{{{_literals(a['axis'][n] for n in AXIS_FIELDS)}}}, "
+        f"{{{_literals(a['friction'])}}}, "
+        f"{c_double(substeps)}, {c_double(max_rate_step)}, STAGE_DP_{i}}}"
+        for i, a in enumerate(axes)
+    )
+    lines.append(f"static const plant_params STAGE_PLANT[SG_N_AXES] = {{\n{plants}\n}};")
+    for name, key in (("FORCE_PER_VOLT", "force_per_volt"), ("U_MAX", "u_max"),
+                      ("RESOLUTION", "resolution")):  # fmt: skip
+        lines.append(f"static const double STAGE_{name}[SG_N_AXES] = "
+                     f"{{{_literals(a[key] for a in axes)}}};")  # fmt: skip
+    initial = ", ".join(f"{{{_literals(a['initial_state'])}}}" for a in axes)
+    lines.append(f"static const double STAGE_INITIAL[SG_N_AXES][3] = {{{initial}}};")
+    return "\n".join(lines)
+
+
 def stage_source(
     *,
     scenario: str,
@@ -62,6 +91,8 @@ def stage_source(
     resolution: float,
     initial_state: Sequence[float],
     command_timeout: float,
+    second: Mapping | None = None,
+    coupling: tuple[float, float] = (0.0, 0.0),
 ) -> str:
     """The C99 program of the stage (server and replay modes).
 
@@ -88,25 +119,33 @@ def stage_source(
         ``x1 x2 z`` at a session's start.
     command_timeout : float
         Default of the program's ``--command-timeout`` [s].
+    second : Mapping, optional
+        A gantry's y axis: its values by the keys of :data:`AXIS_KEYS` (``axis``,
+        ``friction``, ... as above); the program then simulates both axes
+        (protocol version 3).
+    coupling : (float, float)
+        ``(c_xy, c_yx)`` [kg] of a gantry (:class:`servogantry.simulation.gantry.Coupling`;
+        not 0: both axes integrated together, as the gantry simulator does).
 
     Returns
     -------
     str
     """
     name = "".join(c if c.isalnum() or c in "-_. " else "?" for c in scenario)
+    first = {"axis": axis, "friction": friction, "disturbance": disturbance,
+             "force_per_volt": force_per_volt, "u_max": u_max, "resolution": resolution,
+             "initial_state": initial_state}  # fmt: skip
+    axes = [first] if second is None else [first, second]
+    if second is None and any(c != 0.0 for c in coupling):
+        raise ValueError(f"coupling = {coupling!r}: a single axis has no coupling")
     fields = {
         "PLANT": plant_c("model"),
         "SCENARIO": name,
-        "DP": _literals(disturbance),
-        "AXIS": _literals(axis[n] for n in AXIS_FIELDS),
-        "FRICTION": _literals(friction),
-        "SUBSTEPS": c_double(substeps),
-        "MAX_RATE_STEP": c_double(max_rate_step),
+        "N_AXES": str(len(axes)),
+        "AXES": _axes_c(axes, substeps, max_rate_step),
         "STEP": c_double(step),
-        "FORCE_PER_VOLT": c_double(force_per_volt),
-        "U_MAX": c_double(u_max),
-        "RESOLUTION": c_double(resolution),
-        "INITIAL": _literals(initial_state),
+        "C_XY": c_double(coupling[0]),
+        "C_YX": c_double(coupling[1]),
         "COMMAND_TIMEOUT": c_double(command_timeout),
     }
     text = _template()

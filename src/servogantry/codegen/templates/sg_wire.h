@@ -1,6 +1,8 @@
 /*
  * sg_wire.h: the UDP wire format between a control loop and (virtual) hardware,
- * protocol version 2, in C99: its constants and little-endian byte helpers.
+ * protocol versions 2 (one axis) and 3 (several axes, a gantry), in C99: its
+ * constants and little-endian byte helpers. A program that includes it defines
+ * SG_N_AXES (1 or 2; default 1) first: it then speaks version SG_WIRE_VERSION.
  * Written by servogantry next to the generated runner (sg_runner.c) and the virtual
  * stage (virtual_stage.c); do not edit (regenerate).
  *
@@ -31,6 +33,23 @@
 #define SG_BYE 4      /* loop -> hw: end my session (seq u64 = 0) */
 #define SG_REFUSE 5   /* hw -> loop: code u32, version u32, message 192 bytes */
 
+/* version 3: COMMAND seq u64, t_send f64, flags u32, n_axes u32, u SG_MAX_AXES x f64;
+ * POSITION seq u64, t_sample f64, flags u32, n_axes u32, position SG_MAX_AXES x f64,
+ * u_applied SG_MAX_AXES x f64 (HELLO, BYE and REFUSE as in version 2) */
+#define SG_VERSION_AXES 3
+#define SG_MAX_AXES 2
+#define SG_COMMAND_AXES_BYTES 44
+#define SG_POSITION_AXES_BYTES 60
+
+#ifndef SG_N_AXES
+#define SG_N_AXES 1
+#endif
+#if SG_N_AXES == 1
+#define SG_WIRE_VERSION SG_VERSION /* the version this program speaks */
+#else
+#define SG_WIRE_VERSION SG_VERSION_AXES
+#endif
+
 /* packet sizes [bytes] (BYE: that of HELLO) */
 #define SG_HEADER_BYTES 4
 #define SG_HELLO_BYTES 12
@@ -50,6 +69,8 @@
 #define SG_REFUSE_BUSY 1u
 #define SG_REFUSE_VERSION 2u
 #define SG_REFUSE_MODE 3u
+/* REFUSE code (version 3): the COMMAND's n_axes is not the hardware's */
+#define SG_REFUSE_AXES 4u
 
 /* ---- little-endian bytes ---------------------------------------------------------- */
 
@@ -110,12 +131,12 @@ static SG_UNUSED double get_f64(const unsigned char *b)
 
 /* ---- the header of a packet -------------------------------------------------------- */
 
-/* magic, SG_VERSION and `type` into b[0..4) */
+/* magic, SG_WIRE_VERSION and `type` into b[0..4) */
 static SG_UNUSED void put_header(unsigned char *b, int type)
 {
     b[0] = SG_MAGIC_0;
     b[1] = SG_MAGIC_1;
-    b[2] = SG_VERSION;
+    b[2] = SG_WIRE_VERSION;
     b[3] = (unsigned char)type;
 }
 

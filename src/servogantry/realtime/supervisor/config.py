@@ -30,6 +30,12 @@ class SupervisorConfig(Params):
     following_error_max : float
         Following-error limit [m] on ``|y - yd|`` (rule 6); > 0. Default
         0.5 mm (about 100 times the PID tracking error of the built-in scenarios).
+    contour_error : float or None
+        Contour-error limit [m] of a gantry (the generated runner of a two-axis
+        scenario trips ``CONTOUR_ERROR`` beyond it); > 0. None (default):
+        ``following_error_max``, 0.5 mm (about 100 times the PID contour error of
+        the built-in ``circle``; a point within the following error of its
+        reference on both axes can be up to sqrt(2) times that from the path).
     u_max : float or None
         Command clamp [V]; > 0. None (default): the stage's ``Axis.u_max``.
     rate_max : float
@@ -81,6 +87,7 @@ class SupervisorConfig(Params):
     position_min: float = Field(-0.02, description="lower soft limit [m]")
     position_max: float = Field(0.02, description="upper soft limit [m]")
     following_error_max: float = Field(5e-4, gt=0, description="following-error limit [m]")
+    contour_error: float | None = Field(None, gt=0, description="gantry contour limit [m]")
     u_max: float | None = Field(None, gt=0, description="command clamp [V]")
     rate_max: float = Field(2000.0, gt=0, description="command rate limit [V/s]")
     stale_timeout: float = Field(5e-3, gt=0, description="sensor watchdog [s]")

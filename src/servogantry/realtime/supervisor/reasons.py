@@ -19,6 +19,7 @@ class TripReason(enum.IntEnum):
     STOP_REQUESTED = 8
     AMPLIFIER_MISMATCH = 9
     OVERRUN = 10
+    CONTOUR_ERROR = 11
 
     @property
     def message(self) -> str:
@@ -43,6 +44,10 @@ _MESSAGES = {
     TripReason.OVERRUN: (
         "the loop missed max_consecutive_misses consecutive deadlines (its releases "
         "passed without a command)"
+    ),
+    TripReason.CONTOUR_ERROR: (
+        "the gantry's contour error (distance of the measured point to the path) above "
+        "contour_error"
     ),
 }
 

@@ -20,6 +20,11 @@ command is placed in the stage's time at its kernel receive time stamp.
 
 In lockstep (``run_stage(..., lockstep=True)``, ``--lockstep``) the stage has
 no sample clock: one sample per command (``protocol.FLAG_LOCKSTEP``).
+
+A gantry scenario's stage (:func:`c_gantry_values`) simulates both axes in one
+program, as :func:`servogantry.simulation.gantry.simulate_gantry` does: each
+axis' plant, friction, disturbance and encoder, the coupling ``c_xy``, ``c_yx``
+(both axes then integrated together by RK4), protocol version 3.
 """
 
 from __future__ import annotations
@@ -47,16 +52,32 @@ def check_supported(stage: VirtualStage, faults: FaultSchedule | None = None) ->
     faults : FaultSchedule, optional
         Must be empty: fault injection is Python-only.
     """
-    if faults is not None and faults.faults:
-        raise ParameterError(
-            f"--backend c injects no faults (given: {faults.describe()}): fault injection "
-            "(--fault, --faults) is Python-only; use --backend python"
-        )
+    check_supported_faults(faults)
     if stage.noise_rms > 0.0:
         raise ParameterError(
             f"scenario {stage.scenario.name!r}: sensor.noise_rms = {stage.noise_rms:g} m: the "
             "C stage has no encoder noise (the Python stage draws it from numpy's generator, "
             "which the C does not reproduce); set noise_rms: 0 or use --backend python"
+        )
+
+
+#: The values of one axis (of :func:`c_stage_values`) that a gantry's y axis has its own of.
+_AXIS_KEYS = ("axis", "friction", "disturbance", "force_per_volt", "u_max", "resolution",
+              "initial_state")  # fmt: skip
+
+
+def check_supported_faults(faults: FaultSchedule | None) -> None:
+    """Raise :class:`ParameterError` for faults: the C stage injects none.
+
+    Parameters
+    ----------
+    faults : FaultSchedule, optional
+        Must be empty: fault injection is Python-only.
+    """
+    if faults is not None and faults.faults:
+        raise ParameterError(
+            f"--backend c injects no faults (given: {faults.describe()}): fault injection "
+            "(--fault, --faults) is Python-only; use --backend python"
         )
 
 
@@ -92,6 +113,37 @@ def c_stage_values(stage: VirtualStage, command_timeout: float = DEFAULT_COMMAND
         "initial_state": tuple(stage.initial_state),
         "command_timeout": float(command_timeout),
     }
+
+
+def c_gantry_values(scenario, step: float = 1e-4,
+                    command_timeout: float = DEFAULT_COMMAND_TIMEOUT) -> dict:  # fmt: skip
+    """The plain values of a gantry scenario's two-axis C stage (both axes checked).
+
+    Parameters
+    ----------
+    scenario : Scenario
+        A gantry scenario (two axes; its ``coupling`` compiled in).
+    step : float
+        Longest RK4 step [s]; > 0.
+    command_timeout : float
+        Default of the program's ``--command-timeout`` [s].
+
+    Returns
+    -------
+    dict
+        The keyword arguments of :func:`servogantry.codegen.stage.build_stage`, with
+        ``second`` (the y axis) and ``coupling``.
+    """
+    from servogantry.simulation.gantry import Coupling
+
+    if not scenario.is_gantry:
+        raise ParameterError(f"scenario {scenario.name!r} has one axis: not a gantry")
+    coupling = scenario.coupling
+    plain = scenario.replace(coupling=Coupling()) if coupling.active else scenario
+    x, y = (c_stage_values(VirtualStage(plain, step=step, axis=a), command_timeout)
+            for a in ("x", "y"))  # fmt: skip
+    return {**x, "second": {k: y[k] for k in _AXIS_KEYS},
+            "coupling": (float(coupling.xy), float(coupling.yx))}  # fmt: skip
 
 
 def bind_socket(host: str, port: int) -> socket.socket:

@@ -89,7 +89,7 @@ def _axis_suffix(scenario: Scenario, axis: str | None) -> str:
     if axis is None:
         raise ParameterError(
             f"scenario {scenario.name!r} has a 2-D trajectory: the virtual hardware "
-            "simulates one axis; choose it (--axis x|y)"
+            "simulates one axis; choose it (--axis x|y), or --backend c for both"
         )
     if scenario.coupling.active:
         raise ParameterError(

@@ -6,10 +6,13 @@
  *
  * - run (default): every period T = 1 / rate, on absolute deadlines
  *   r_k = t0 + k T of CLOCK_MONOTONIC (clock_nanosleep TIMER_ABSTIME), read the
- *   newest position from the hardware (UDP protocol v2 of
- *   servogantry.realtime.protocol), run the controller and the safety
- *   supervisor on it (servogantry.realtime.loop.runner.control_sample), send the
- *   command, log the sample. The overrun policy is the Python loop's: the last
+ *   newest position from the hardware (UDP protocol of
+ *   servogantry.realtime.protocol: version 2 for one axis, 3 for SG_N_AXES = 2, a
+ *   gantry), run the controller and the safety supervisor of each axis on it
+ *   (servogantry.realtime.loop.runner.control_sample), send the command(s), log the
+ *   sample. A gantry has one controller and one supervisor per axis, tied into one
+ *   supervisor: a trip of either axis trips the other, and a contour error beyond
+ *   SG_CONTOUR_MAX trips both (CONTOUR_ERROR). The overrun policy is the Python loop's: the last
  *   command is held on a miss, releases already past are skipped (no catch-up),
  *   max_consecutive_misses consecutive missed releases trip OVERRUN (0: never).
  *   At the end one JSON line of statistics goes to stdout. The log (--log) is
@@ -50,7 +53,7 @@
 
 #include "sg_runner_config.h"
 #include "sg_supervisor.h"
-#include "sg_wire.h" /* UDP protocol v2: constants, little-endian put_/get_ helpers */
+#include "sg_wire.h" /* UDP protocol v2/v3: constants, little-endian put_/get_ helpers */
 
 /* ------------------------------------------------------------------ limits */
 
@@ -83,7 +86,8 @@ static void usage(void)
     printf("   or: %s --replay INPUT --out OUTPUT\n\n", g_program);
     printf("Runs the %s controller (%s) and the safety supervisor at %g Hz against the\n",
            SG_CONTROLLER_NAME, SG_SCENARIO_NAME, SG_RATE);
-    printf("hardware (UDP protocol v2; default %s). See docs/runner.md.\n", SG_DEFAULT_HW);
+    printf("hardware (UDP protocol v%d, %d axis/axes; default %s). See docs/runner.md.\n",
+           SG_WIRE_VERSION, SG_N_AXES, SG_DEFAULT_HW);
 }
 
 /* ------------------------------------------------------------------ runner log format */
@@ -467,10 +471,18 @@ static void sleep_until_ns(int64_t t)
     }
 }
 
-/* ------------------------------------------------------------------ UDP client (protocol v2) */
+/* ------------------------------------------------------------------ UDP client (protocol v2/v3) */
+
+#if SG_N_AXES == 1
+#define RX_POSITION_BYTES SG_POSITION_BYTES /* v2 */
+#define TX_COMMAND_BYTES SG_COMMAND_BYTES
+#else
+#define RX_POSITION_BYTES SG_POSITION_AXES_BYTES /* v3: n_axes = SG_N_AXES */
+#define TX_COMMAND_BYTES SG_COMMAND_AXES_BYTES
+#endif
 
 typedef struct {
-    double position, sample_time, applied;
+    double position[SG_N_AXES], sample_time, applied[SG_N_AXES];
     int64_t seq;
     uint32_t flags;
 } measurement;
@@ -482,7 +494,7 @@ typedef struct {
     measurement last;
     int64_t first_seq;
     long received, stale_reads, out_of_order, malformed, send_errors, resent;
-    unsigned char last_command[SG_COMMAND_BYTES]; /* lockstep: sent again if unanswered */
+    unsigned char last_command[TX_COMMAND_BYTES]; /* lockstep: sent again if unanswered */
     char refusal[SG_REFUSE_MESSAGE_BYTES + 128];
 } hardware;
 
@@ -503,22 +515,66 @@ static void hw_other(hardware *h, const unsigned char *b, ssize_t n)
 {
     h->malformed++;
     if (!has_magic(b, (long)n)) return;
-    if (b[2] != SG_VERSION) {
-        sprintf(h->refusal, "it speaks protocol version %u, this client speaks version %d: "
-                "update one side", (unsigned)b[2], SG_VERSION);
+    if (b[2] != SG_WIRE_VERSION) {
+        sprintf(h->refusal, "it speaks protocol version %u, this client speaks version %d "
+                "(%d axis/axes): %s", (unsigned)b[2], SG_WIRE_VERSION, SG_N_AXES,
+                SG_N_AXES > 1 || b[2] == SG_VERSION_AXES
+                    ? "a gantry runner needs a gantry stage and a single-axis one a single "
+                      "axis (protocol 2 one axis, 3 a gantry)"
+                    : "update one side");
         return;
     }
+#if SG_N_AXES > 1
+    if (b[3] == SG_POSITION && n == RX_POSITION_BYTES) {
+        sprintf(h->refusal, "it serves %u axes, this runner drives %d",
+                (unsigned)get_u32(b + 24), SG_N_AXES);
+        return;
+    }
+#endif
     if (b[3] == SG_REFUSE && n == SG_REFUSE_BYTES) {
         memcpy(h->refusal, b + 12, SG_REFUSE_MESSAGE_BYTES);
         h->refusal[SG_REFUSE_MESSAGE_BYTES] = '\0';
     }
 }
 
+/* Whether the n bytes at b are a position packet of this runner's version and axes. */
+static int is_position(const unsigned char *b, ssize_t n)
+{
+    if (n != RX_POSITION_BYTES || !has_magic(b, (long)n) || b[2] != SG_WIRE_VERSION ||
+        b[3] != SG_POSITION)
+        return 0;
+#if SG_N_AXES > 1
+    if (get_u32(b + 24) != (uint32_t)SG_N_AXES) return 0;
+#endif
+    return 1;
+}
+
+/* The fields of a position packet (is_position) into m. */
+static void parse_position(measurement *m, const unsigned char *got)
+{
+#if SG_N_AXES == 1
+    m->seq = (int64_t)get_u64(got + 4);
+    m->sample_time = get_f64(got + 12);
+    m->position[0] = get_f64(got + 20);
+    m->applied[0] = get_f64(got + 28);
+    m->flags = get_u32(got + 36);
+#else
+    int a;
+    m->seq = (int64_t)get_u64(got + 4);
+    m->sample_time = get_f64(got + 12);
+    m->flags = get_u32(got + 20);
+    for (a = 0; a < SG_N_AXES; a++) {
+        m->position[a] = get_f64(got + 28 + 8 * a);
+        m->applied[a] = get_f64(got + 28 + 8 * SG_MAX_AXES + 8 * a);
+    }
+#endif
+}
+
 /* Drain the socket; h->last is the newest position packet (by seq) seen so far. */
 static const measurement *hw_read(hardware *h)
 {
     unsigned char b[2048];
-    unsigned char got[SG_POSITION_BYTES];
+    unsigned char got[RX_POSITION_BYTES];
     int have = 0;
     int64_t best = h->last.seq;
     for (;;) {
@@ -529,8 +585,7 @@ static const measurement *hw_read(hardware *h)
             if (errno != EAGAIN && errno != EWOULDBLOCK) h->send_errors++; /* ICMP errors */
             break;
         }
-        if (n != SG_POSITION_BYTES || !has_magic(b, (long)n) || b[2] != SG_VERSION ||
-            b[3] != SG_POSITION) {
+        if (!is_position(b, n)) {
             hw_other(h, b, n);
             continue;
         }
@@ -548,27 +603,35 @@ static const measurement *hw_read(hardware *h)
         h->stale_reads++;
         return &h->last;
     }
-    h->last.seq = (int64_t)get_u64(got + 4);
-    h->last.sample_time = get_f64(got + 12);
-    h->last.position = get_f64(got + 20);
-    h->last.applied = get_f64(got + 28);
-    h->last.flags = get_u32(got + 36);
+    parse_position(&h->last, got);
     if (h->first_seq < 0) h->first_seq = h->last.seq;
     return &h->last;
 }
 
-static void hw_command(hardware *h, double u)
+/* A command packet: u[a] [V] per axis. */
+static void hw_command(hardware *h, const double *u)
 {
-    unsigned char b[SG_COMMAND_BYTES];
+    unsigned char b[TX_COMMAND_BYTES];
     put_header(b, SG_COMMAND);
     put_u64(b + 4, h->cmd_seq);
     put_f64(b + 12, (double)now_ns() * 1e-9);
-    put_f64(b + 20, u);
+#if SG_N_AXES == 1
+    put_f64(b + 20, u[0]);
     put_u32(b + 28, h->flags);
+#else
+    {
+        int a;
+        put_u32(b + 20, h->flags);
+        put_u32(b + 24, (uint32_t)SG_N_AXES);
+        for (a = 0; a < SG_MAX_AXES; a++) put_f64(b + 28 + 8 * a, a < SG_N_AXES ? u[a] : 0.0);
+    }
+#endif
     hw_send(h, b, sizeof b);
     memcpy(h->last_command, b, sizeof b);
     h->cmd_seq++;
 }
+
+static const double ZERO_COMMAND[SG_N_AXES] = {0.0}; /* every axis 0 V */
 
 static volatile sig_atomic_t g_sigint = 0;
 
@@ -630,10 +693,10 @@ static void hw_open(hardware *h, int fd, const char *url, const char *port, doub
                     int lockstep)
 {
     int64_t deadline, next_hello = 0;
+    int a;
     memset(h, 0, sizeof *h);
-    h->last.position = NAN;
+    for (a = 0; a < SG_N_AXES; a++) h->last.position[a] = h->last.applied[a] = NAN;
     h->last.sample_time = NAN;
-    h->last.applied = NAN;
     h->last.seq = -1;
     h->first_seq = -1;
     h->fd = fd;
@@ -688,7 +751,7 @@ static void hw_enable(hardware *h, int lockstep)
     h->resent = 0;
     if (lockstep) h->received = 1; /* position 0, sample 0's */
     h->flags = SG_FLAG_ENABLED | (lockstep ? SG_FLAG_LOCKSTEP : 0u);
-    if (!lockstep) hw_command(h, 0.0);
+    if (!lockstep) hw_command(h, ZERO_COMMAND);
 }
 
 /* Amplifier off (sent three times: UDP may lose one), BYE, close. */
@@ -696,7 +759,7 @@ static void hw_close(hardware *h)
 {
     int i;
     h->flags &= SG_FLAG_LOCKSTEP; /* the amplifier off, the mode kept */
-    for (i = 0; i < 3; i++) hw_command(h, 0.0);
+    for (i = 0; i < 3; i++) hw_command(h, ZERO_COMMAND);
     hw_hello(h, SG_BYE);
     close(h->fd);
 }
@@ -710,10 +773,16 @@ typedef struct {
     sgsup_state ss;
 } loop_state;
 
-static void loop_state_init(loop_state *L)
+/* Each axis' controller and supervisor parameters (sg_runner_config.h): axis 0's are
+ * the controller's and the supervisor's defaults; a gantry's y axis has its own nominal
+ * model (the same controller code) and limits. */
+static const SG_CTRL_PARAMS CTRL_PARAMS[SG_N_AXES] = SG_CTRL_PARAMS_INITS;
+static const sgsup_params SUP_PARAMS[SG_N_AXES] = SG_SUP_PARAMS_INITS;
+
+static void loop_state_init(loop_state *L, int axis)
 {
-    L->sp = sgsup_default_params;
-    L->cp = SG_CTRL_DEFAULT_PARAMS;
+    L->sp = SUP_PARAMS[axis];
+    L->cp = CTRL_PARAMS[axis];
 #if SG_CTRL_FILTERED
     /* filtered_control_sample: the command filter chain's last clip is the supervisor's clamp */
     L->cp.u_max = L->sp.u_max;
@@ -739,6 +808,63 @@ static double control_sample(loop_state *L, double y, double yd, double yd_dot, 
     }
     return sgsup_step(&L->sp, &L->ss, t, y, t_y, yd, *uc, u_applied);
 }
+
+/* One axis' sample: its measurement, reference and what the loop computed from them. */
+typedef struct {
+    double y, applied, yd, yd_dot, yd_ddot; /* in: [m], [V], [m], [m/s], [m/s^2] */
+    double uc, v, u, e;                     /* out: [V], [m/s], [V], y - yd [m] */
+} axis_sample;
+
+/* control_sample of axis a on its sample */
+static void axis_control(loop_state *L, axis_sample *S, double t, double t_y)
+{
+    S->u = control_sample(L, S->y, S->yd, S->yd_dot, S->yd_ddot, t, t_y, S->applied, &S->uc,
+                          &S->v);
+    S->e = S->y - S->yd;
+}
+
+/* Latch a trip on every axis (the first latch of each counts). */
+static void trip_all(loop_state *L, int reason, double t)
+{
+    int a;
+    for (a = 0; a < SG_N_AXES; a++) (void)sgsup_trip(&L[a].sp, &L[a].ss, reason, t);
+}
+
+/* The first tripped axis, -1 while none is. */
+static int tripped_axis(const loop_state *L)
+{
+    int a;
+    for (a = 0; a < SG_N_AXES; a++)
+        if (L[a].ss.tripped != 0.0) return a;
+    return -1;
+}
+
+static int all_safe(const loop_state *L)
+{
+    int a;
+    for (a = 0; a < SG_N_AXES; a++)
+        if (L[a].ss.safe == 0.0) return 0;
+    return 1;
+}
+
+#if SG_N_AXES > 1
+/* The gantry's one supervisor, before the axes' steps: an axis tripped (at the previous
+ * sample) trips the others with its reason and time; a contour error of the measured point
+ * beyond SG_CONTOUR_MAX [m] trips every axis (CONTOUR_ERROR) at t. Returns the contour
+ * error [m] (SG_CONTOUR_ERROR of sg_runner_config.h: the path's distance function). */
+static double gantry_supervise(loop_state *L, const axis_sample *S, double t, int *trip_axis)
+{
+    double c = SG_CONTOUR_ERROR(S[0].y, S[1].y);
+    int lead = tripped_axis(L);
+    if (lead >= 0) {
+        trip_all(L, (int)L[lead].ss.reason, L[lead].ss.trip_time);
+    } else if (c > SG_CONTOUR_MAX) {
+        trip_all(L, SG_REASON_CONTOUR_ERROR, t);
+        *trip_axis = SG_N_AXES; /* all of them */
+    }
+    return c;
+}
+#endif
 
 /* ------------------------------------------------------------------ statistics */
 
@@ -838,6 +964,9 @@ static int replay(const options *o)
     size_t i, m;
     int c_t, c_y, c_ty, c_yd, c_v, c_a, c_app, c_req, c_req_t;
     const char *what = "--replay";
+    if (SG_N_AXES > 1)
+        usage_error("--replay: a single-axis runner's mode (this one drives %s axes)%s", "2",
+                    "");
     check_writable("--out", o->out);
     table_read(o->replay, what, &in);
     c_t = table_column(&in, "time", 1, what, o->replay);
@@ -852,7 +981,7 @@ static int replay(const options *o)
     m = in.columns;
     out = malloc((in.rows + 1) * REPLAY_OUT_COLUMNS * sizeof(double));
     if (out == NULL) usage_error("--replay %s: not enough memory%s", o->replay, "");
-    loop_state_init(&L);
+    loop_state_init(&L, 0);
     for (i = 0; i < in.rows; i++) {
         const double *r = in.data + i * m;
         double uc, v, u;
@@ -882,9 +1011,48 @@ static const char *const LOG_NAMES[] = SG_LOG_COLUMN_NAMES;
 enum {
     L_SEQ, L_TICK, L_TIME, L_JITTER, L_COMPUTE, L_POSITION, L_SAMPLE_TIME, L_HW_SEQ, L_FRESH,
     L_REF, L_REF_V, L_REF_A, L_ERROR, L_VELOCITY, L_UC, L_U, L_APPLIED, L_TRIPPED, L_REASON,
-    L_COLUMNS
+    L_AXIS_END
 };
+/* A gantry's log: axis 0's columns where a single axis has them, each further axis' nine
+ * after L_AXIS_END (position, reference, its velocity and acceleration, error, velocity
+ * estimate, controller command, command, applied command), then contour_error. */
+#define L_PER_AXIS 9
+#define L_COLUMNS (L_AXIS_END + L_PER_AXIS * (SG_N_AXES - 1) + (SG_N_AXES > 1 ? 1 : 0))
+#define L_CONTOUR (L_COLUMNS - 1) /* SG_N_AXES > 1 */
 typedef char log_columns_match[(sizeof LOG_NAMES / sizeof LOG_NAMES[0]) == L_COLUMNS ? 1 : -1];
+
+/* Axis a's columns of a log row. */
+static void log_axis(double *row, int a, const axis_sample *S)
+{
+    static const int first[L_PER_AXIS] = {
+        L_POSITION, L_REF, L_REF_V, L_REF_A, L_ERROR, L_VELOCITY, L_UC, L_U, L_APPLIED,
+    };
+    const double values[L_PER_AXIS] = {
+        S->y, S->yd, S->yd_dot, S->yd_ddot, S->e, S->v, S->uc, S->u, S->applied,
+    };
+    int j;
+    for (j = 0; j < L_PER_AXIS; j++)
+        row[a == 0 ? first[j] : L_AXIS_END + L_PER_AXIS * (a - 1) + j] = values[j];
+}
+
+/* Running sums of a tracking measure: rms and max over the samples counted. */
+typedef struct {
+    double sq, max;
+    size_t n;
+} error_sum;
+
+static void error_add(error_sum *E, double e)
+{
+    if (!isfinite(e)) return;
+    E->sq += e * e;
+    E->n++;
+    if (fabs(e) > E->max) E->max = fabs(e);
+}
+
+static double error_rms(const error_sum *E)
+{
+    return E->n ? sqrt(E->sq / (double)E->n) : NAN;
+}
 
 /* ------------------------------------------------------------------ the streamed log */
 /*
@@ -1114,15 +1282,18 @@ int main(int argc, char **argv)
     char ref_buf[4096], host[256], port[16], applied[256];
     struct sockaddr_in addr;
     hardware h;
-    loop_state L;
+    loop_state L[SG_N_AXES];
+    axis_sample S[SG_N_AXES];
+    error_sum E[SG_N_AXES], E_all, E_contour;
+    static const char *const REF_NAMES[SG_N_AXES][3] = SG_REF_COLUMN_NAMES;
     struct sigaction sa;
-    int c_yd, c_v, c_a, fd;
+    int c_ref[SG_N_AXES][3], fd, a, trip_axis = -1;
     size_t n, seq = 0, tick = 0, last_tick = 0, misses = 0, skipped = 0, streak = 0,
-           longest = 0, e_n = 0;
+           longest = 0;
     double *jitter, *compute;
-    double row[L_COLUMNS];
+    double row[L_COLUMNS], u_out[SG_N_AXES];
     log_stream logs;
-    double T = 1.0 / SG_RATE, last_ty = -INFINITY, e_sq = 0.0, e_max = 0.0, end_at = INFINITY;
+    double T = 1.0 / SG_RATE, last_ty = -INFINITY, end_at = INFINITY;
     double n_trip;
     int64_t t0;
     int status_tripped, stop, code, lockstep_lost = 0;
@@ -1140,9 +1311,11 @@ int main(int argc, char **argv)
         o.reference = ref_buf;
     }
     table_read(o.reference, "--reference", &ref);
-    c_yd = table_column(&ref, "reference", 1, "--reference", o.reference);
-    c_v = table_column(&ref, "reference_velocity", 1, "--reference", o.reference);
-    c_a = table_column(&ref, "reference_acceleration", 1, "--reference", o.reference);
+    for (a = 0; a < SG_N_AXES; a++) {
+        int j;
+        for (j = 0; j < 3; j++)
+            c_ref[a][j] = table_column(&ref, REF_NAMES[a][j], 1, "--reference", o.reference);
+    }
     if (ref.rows < 1) usage_error("--reference %s: no rows%s", o.reference, "");
     n = ref.rows;
     if (!isnan(o.duration)) {
@@ -1189,7 +1362,10 @@ int main(int argc, char **argv)
         hw_close(&h); /* BYE: the session is not held */
         exit(2);
     }
-    loop_state_init(&L);
+    for (a = 0; a < SG_N_AXES; a++) loop_state_init(&L[a], a);
+    memset(E, 0, sizeof E);
+    memset(&E_all, 0, sizeof E_all);
+    memset(&E_contour, 0, sizeof E_contour);
     fprintf(stderr, "%s: running %s with %s at %g Hz%s for %g s against %s (Ctrl-C stops)\n",
             g_program, SG_SCENARIO_NAME, SG_CONTROLLER_NAME, SG_RATE,
             o.lockstep ? " in lockstep" : "", (double)n * T, o.hw);
@@ -1201,7 +1377,7 @@ int main(int argc, char **argv)
     while (tick < n) {
         int64_t r = RELEASE(tick), now, done, late;
         const measurement *m;
-        double y, ty, t, uc, v, u, e, yd, fresh;
+        double ty, t, fresh, e_sq = 0.0, contour = NAN;
         if (o.lockstep) { /* sample `tick` is position `tick`: wait for it, whenever */
             if (hw_wait_position(&h, (int64_t)tick, o.connect_timeout) != 0) {
                 lockstep_lost = g_sigint < 2;
@@ -1214,40 +1390,44 @@ int main(int argc, char **argv)
             now = now_ns();
             m = hw_read(&h);
         }
-        y = m->position;
         ty = m->sample_time;
         fresh = ty > last_ty ? 1.0 : 0.0;
         if (fresh != 0.0) last_ty = ty;
-        yd = ref.data[tick * ref.columns + (size_t)c_yd];
+        for (a = 0; a < SG_N_AXES; a++) {
+            const double *r = ref.data + tick * ref.columns;
+            S[a].y = m->position[a];
+            S[a].applied = m->applied[a];
+            S[a].yd = r[c_ref[a][0]];
+            S[a].yd_dot = r[c_ref[a][1]];
+            S[a].yd_ddot = r[c_ref[a][2]];
+        }
         t = o.lockstep ? (double)tick * T : (double)(now - t0) * 1e-9;
-        if (g_sigint && L.ss.tripped == 0.0)
-            (void)sgsup_trip(&L.sp, &L.ss, SGSUP_REASON_STOP_REQUESTED, t);
-        u = control_sample(&L, y, yd, ref.data[tick * ref.columns + (size_t)c_v],
-                           ref.data[tick * ref.columns + (size_t)c_a], t, ty, m->applied, &uc,
-                           &v);
+        if (g_sigint && tripped_axis(L) < 0) trip_all(L, SGSUP_REASON_STOP_REQUESTED, t);
+#if SG_N_AXES > 1
+        contour = gantry_supervise(L, S, t, &trip_axis);
+#endif
+        for (a = 0; a < SG_N_AXES; a++) {
+            axis_control(&L[a], &S[a], t, ty);
+            u_out[a] = S[a].u;
+        }
+        if (trip_axis < 0) trip_axis = tripped_axis(L);
         if (o.lockstep) h.cmd_seq = tick; /* the command of position `tick` */
-        hw_command(&h, u);
+        hw_command(&h, u_out);
         done = now_ns();
-        e = y - yd;
         row[L_SEQ] = (double)seq;
         row[L_TICK] = (double)tick;
         row[L_TIME] = t;
         row[L_JITTER] = (double)(now - r) * 1e-9;
         row[L_COMPUTE] = (double)(done - now) * 1e-9;
-        row[L_POSITION] = y;
         row[L_SAMPLE_TIME] = ty;
         row[L_HW_SEQ] = (double)m->seq;
         row[L_FRESH] = fresh;
-        row[L_REF] = yd;
-        row[L_REF_V] = ref.data[tick * ref.columns + (size_t)c_v];
-        row[L_REF_A] = ref.data[tick * ref.columns + (size_t)c_a];
-        row[L_ERROR] = e;
-        row[L_VELOCITY] = v;
-        row[L_UC] = uc;
-        row[L_U] = u;
-        row[L_APPLIED] = m->applied;
-        row[L_TRIPPED] = L.ss.tripped;
-        row[L_REASON] = L.ss.reason;
+        for (a = 0; a < SG_N_AXES; a++) log_axis(row, a, &S[a]);
+        row[L_TRIPPED] = L[0].ss.tripped;
+        row[L_REASON] = L[0].ss.reason;
+#if SG_N_AXES > 1
+        row[L_CONTOUR] = contour;
+#endif
         if (o.log != NULL) log_push(&logs, row);
         jitter[seq] = row[L_JITTER];
         compute[seq] = row[L_COMPUTE];
@@ -1260,13 +1440,14 @@ int main(int argc, char **argv)
         } else {
             streak = 0;
         }
-        if (L.ss.tripped == 0.0) {
-            if (isfinite(e)) {
-                e_sq += e * e;
-                e_n++;
-                if (fabs(e) > e_max) e_max = fabs(e);
+        if (tripped_axis(L) < 0) {
+            for (a = 0; a < SG_N_AXES; a++) {
+                error_add(&E[a], S[a].e);
+                e_sq += S[a].e * S[a].e;
             }
-        } else if (isinf(end_at) && L.ss.safe != 0.0) { /* safe state reached */
+            error_add(&E_all, sqrt(e_sq)); /* |p - p_ref| */
+            error_add(&E_contour, contour);
+        } else if (isinf(end_at) && all_safe(L)) { /* safe state reached */
             end_at = t + AFTER_TRIP;
         }
         last_tick = tick;
@@ -1284,10 +1465,14 @@ int main(int argc, char **argv)
         if (streak > longest) {
             longest = streak;
             if ((double)streak >= n_trip)
-                (void)sgsup_trip(&L.sp, &L.ss, SGSUP_REASON_OVERRUN, (double)(done - t0) * 1e-9);
+                trip_all(L, SGSUP_REASON_OVERRUN, (double)(done - t0) * 1e-9);
         }
     }
     hw_close(&h);
+    if (trip_axis < 0) trip_axis = tripped_axis(L);
+    if (trip_axis >= 0) /* the gantry's one supervisor: every axis tripped (one axis: itself) */
+        trip_all(L, (int)L[trip_axis % SG_N_AXES].ss.reason,
+                 L[trip_axis % SG_N_AXES].ss.trip_time);
 
     first = seq ? jitter[0] : NAN;
     span = seq > 1 ? ((double)last_tick * T + jitter[seq - 1]) - first : NAN;
@@ -1302,8 +1487,8 @@ int main(int argc, char **argv)
     c99 = percentile(compute, seq, 99.0);
     cmax = seq ? compute[seq - 1] : NAN;
 
-    status_tripped = L.ss.tripped != 0.0;
-    stop = status_tripped && (int)L.ss.reason == SGSUP_REASON_STOP_REQUESTED;
+    status_tripped = L[0].ss.tripped != 0.0;
+    stop = status_tripped && (int)L[0].ss.reason == SGSUP_REASON_STOP_REQUESTED;
     if (status_tripped && !stop) {
         status = "tripped";
         code = 1;
@@ -1327,11 +1512,11 @@ int main(int argc, char **argv)
     }
     {
         char message[512];
-        int reason = (int)L.ss.reason;
+        int reason = (int)L[0].ss.reason;
         if (reason < 0 || reason > SGSUP_REASON_MAX) reason = 0;
         if (status_tripped)
             snprintf(message, sizeof message, "%s at t = %.6f s: %s", sgsup_reason_names[reason],
-                     L.ss.trip_time, sgsup_reason_messages[reason]);
+                     L[0].ss.trip_time, sgsup_reason_messages[reason]);
         else
             snprintf(message, sizeof message, "%s", sgsup_reason_messages[0]);
         lost = h.first_seq >= 0 ? (long)(h.last.seq - h.first_seq + 1) - h.received : 0;
@@ -1340,7 +1525,7 @@ int main(int argc, char **argv)
         json_string(stdout, "status", status, 1);
         printf("\"tripped\": %s, ", status_tripped ? "true" : "false");
         json_string(stdout, "trip_reason", status_tripped ? sgsup_reason_names[reason] : NULL, 1);
-        json_number(stdout, "trip_time", status_tripped ? L.ss.trip_time : NAN, 1);
+        json_number(stdout, "trip_time", status_tripped ? L[0].ss.trip_time : NAN, 1);
         json_string(stdout, "trip_message", message, 1);
         json_number(stdout, "rate", SG_RATE, 1);
         printf("\"lockstep\": %s, ", o.lockstep ? "true" : "false");
@@ -1361,8 +1546,37 @@ int main(int argc, char **argv)
                    (unsigned long)logs.dropped);
         else
             printf("\"log_rows\": null, \"log_dropped\": 0, ");
-        json_number(stdout, "rms_error", e_n ? sqrt(e_sq / (double)e_n) : NAN, 1);
-        json_number(stdout, "max_error", e_n ? e_max : NAN, 1);
+#if SG_N_AXES == 1
+        json_number(stdout, "rms_error", error_rms(&E[0]), 1);
+        json_number(stdout, "max_error", E[0].n ? E[0].max : NAN, 1);
+#else
+        /* a gantry: rms_error, max_error of |p - p_ref| (both axes' errors), per axis, and
+         * of the contour error */
+        json_number(stdout, "rms_error", error_rms(&E_all), 1);
+        json_number(stdout, "max_error", E_all.n ? E_all.max : NAN, 1);
+        for (a = 0; a < SG_N_AXES; a++) {
+            char key[32];
+            sprintf(key, "rms_error_%c", SG_AXIS_NAMES[a]);
+            json_number(stdout, key, error_rms(&E[a]), 1);
+            sprintf(key, "max_error_%c", SG_AXIS_NAMES[a]);
+            json_number(stdout, key, E[a].n ? E[a].max : NAN, 1);
+        }
+        json_number(stdout, "contour_rms", error_rms(&E_contour), 1);
+        json_number(stdout, "contour_max", E_contour.n ? E_contour.max : NAN, 1);
+        json_number(stdout, "contour_error_limit", SG_CONTOUR_MAX, 1);
+        {
+            char axis_name[SG_N_AXES + 1];
+            if (trip_axis >= 0 && trip_axis < SG_N_AXES) {
+                axis_name[0] = SG_AXIS_NAMES[trip_axis];
+                axis_name[1] = '\0';
+            } else {
+                memcpy(axis_name, SG_AXIS_NAMES, SG_N_AXES);
+                axis_name[SG_N_AXES] = '\0';
+            }
+            json_string(stdout, "trip_axis", status_tripped ? axis_name : NULL, 1);
+        }
+        printf("\"axes\": %d, ", SG_N_AXES);
+#endif
         json_string(stdout, "log_path", o.log, 1);
         json_string(stdout, "realtime", applied[0] ? applied : NULL, 1);
         printf("\"hardware\": {\"packets_received\": %ld, \"packets_lost\": %ld, "
