@@ -58,6 +58,8 @@ def gantry(tmp_path_factory):
         "plain": _scenario_file(folder, "circle-gantry"),
         "coupled": _scenario_file(folder, "circle-coupled", coupling={"xy": 0.05, "yx": 0.08}),
         "tight": _scenario_file(folder, "circle-tight", SUPERVISOR + "  contour_error: 3.0e-7\n"),
+        # x starts at the circle's (R, 0) = (2 mm, 0): beyond a 1.5 mm soft limit at once
+        "soft": _scenario_file(folder, "circle-soft", SUPERVISOR + "  position_max: 1.5e-3\n"),
     }
     cache = {}
 
@@ -133,6 +135,17 @@ def test_a_contour_error_beyond_the_limit_trips_both_axes(gantry, tmp_path):
     assert np.all(tripped[:k] == 0) and np.all(tripped[k:] == 1)
     reasons = run.log["trip_reason"].to_numpy()[k:]
     assert np.all(reasons == int(TripReason.CONTOUR_ERROR))
+
+
+def test_a_trip_of_one_axis_trips_the_other(gantry, tmp_path):
+    run = run_lockstep(gantry("pid", "soft"), tmp_path / "run.bin")
+    s = run.summary
+    assert (s["status"], s["trip_reason"], s["trip_axis"]) == ("tripped", "SOFT_LIMIT", "x")
+    assert s["trip_time"] == 0.0  # x's first sample, 2 mm > 1.5 mm
+    assert np.all(run.log["tripped"] == 1)  # the gantry's state, from the sample x tripped
+    # y trips at the next sample (its supervisor before its step): no controller after it
+    assert np.all(run.log["controller_command_y"].to_numpy()[1:] == 0.0)
+    assert np.all(run.log["controller_command_x"].to_numpy()[1:] == 0.0)
 
 
 def test_the_runner_log_cli_gives_the_contour_column(gantry, tmp_path):

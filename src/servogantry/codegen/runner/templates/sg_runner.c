@@ -1054,6 +1054,30 @@ static double error_rms(const error_sum *E)
     return E->n ? sqrt(E->sq / (double)E->n) : NAN;
 }
 
+/* A healthy sample's errors: each axis' |y - yd|, the error vector's length |p - p_ref|
+ * and the contour error (NaN with one axis: not counted). */
+static void tracking_add(error_sum *E, error_sum *E_all, error_sum *E_contour,
+                         const axis_sample *S, double contour)
+{
+    double e_sq = 0.0;
+    int a;
+    for (a = 0; a < SG_N_AXES; a++) {
+        error_add(&E[a], S[a].e);
+        e_sq += S[a].e * S[a].e;
+    }
+    error_add(E_all, sqrt(e_sq));
+    error_add(E_contour, contour);
+}
+
+/* The gantry's trip state in a log row: that of the axis tripped first (one axis: its). */
+static void log_trip(double *row, const loop_state *L)
+{
+    int lead = tripped_axis(L);
+    const loop_state *G = &L[lead >= 0 ? lead : 0];
+    row[L_TRIPPED] = G->ss.tripped;
+    row[L_REASON] = G->ss.reason;
+}
+
 /* ------------------------------------------------------------------ the streamed log */
 /*
  * The loop (the one producer) copies each row into a ring of preallocated slots
@@ -1377,7 +1401,7 @@ int main(int argc, char **argv)
     while (tick < n) {
         int64_t r = RELEASE(tick), now, done, late;
         const measurement *m;
-        double ty, t, fresh, e_sq = 0.0, contour = NAN;
+        double ty, t, fresh, contour = NAN;
         if (o.lockstep) { /* sample `tick` is position `tick`: wait for it, whenever */
             if (hw_wait_position(&h, (int64_t)tick, o.connect_timeout) != 0) {
                 lockstep_lost = g_sigint < 2;
@@ -1423,8 +1447,7 @@ int main(int argc, char **argv)
         row[L_HW_SEQ] = (double)m->seq;
         row[L_FRESH] = fresh;
         for (a = 0; a < SG_N_AXES; a++) log_axis(row, a, &S[a]);
-        row[L_TRIPPED] = L[0].ss.tripped;
-        row[L_REASON] = L[0].ss.reason;
+        log_trip(row, L);
 #if SG_N_AXES > 1
         row[L_CONTOUR] = contour;
 #endif
@@ -1441,12 +1464,7 @@ int main(int argc, char **argv)
             streak = 0;
         }
         if (tripped_axis(L) < 0) {
-            for (a = 0; a < SG_N_AXES; a++) {
-                error_add(&E[a], S[a].e);
-                e_sq += S[a].e * S[a].e;
-            }
-            error_add(&E_all, sqrt(e_sq)); /* |p - p_ref| */
-            error_add(&E_contour, contour);
+            tracking_add(E, &E_all, &E_contour, S, contour);
         } else if (isinf(end_at) && all_safe(L)) { /* safe state reached */
             end_at = t + AFTER_TRIP;
         }
