@@ -32,7 +32,7 @@ from servogantry.simulation.paths.lissajous import Lissajous
 from servogantry.simulation.scenario import load_scenario
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "realtime"))
-from rt_helpers import LOOPBACK
+from rt_helpers import LOOPBACK, Process
 
 #: Reference length [s]: 5000 samples at the design rate of 10 kHz.
 DURATION = 0.5
@@ -40,6 +40,8 @@ DURATION = 0.5
 SUPERVISOR = "supervisor:\n  rate_max: 1.0e9\n"
 #: Bound of every wait [s] (never a timing assertion).
 WAIT = 10.0
+#: Bound of a CLI process' run [s] (a cold numba cache compiles first).
+STARTUP = 180.0
 
 
 def _scenario_file(folder: Path, name: str, supervisor: str = SUPERVISOR, **changes) -> Path:
@@ -196,6 +198,46 @@ def test_a_path_without_a_closed_form_contour_is_refused(tmp_path):
     with pytest.raises(ParameterError, match=r"path 'lissajous' has no closed-form contour"):
         build_runner("pid", path, duration=0.05)
     assert build_runner("pid", path, duration=0.05, axis="x").record["axes"] == 1
+
+
+def test_the_codegen_cli_writes_one_gantry_runner_or_names_the_path(tmp_path):
+    from typer.testing import CliRunner
+
+    from servogantry.cli.main import app
+
+    out = tmp_path / "runner"
+    args = ["codegen", "pid", "--runner", "--duration", "0.05", "--out", str(out)]
+    result = CliRunner().invoke(app, [*args, "--scenario", "circle"])
+    assert result.exit_code == 0, result.output
+    record = json.loads((out / "runner.json").read_text())
+    assert (record["axes"], record["axis"], record["samples"]) == (2, "xy", 500)
+    liss = tmp_path / "liss.yaml"
+    liss.write_text(load_scenario("circle").replace(name="liss", trajectory=Lissajous()).to_yaml())
+    result = CliRunner().invoke(app, [*args, "--scenario", str(liss)], terminal_width=400)
+    words = " ".join(result.output.split())  # the message wrapped to the terminal
+    assert result.exit_code == 2 and "'lissajous' has no closed-form contour error" in words
+
+
+def test_the_virtual_hw_cli_serves_both_axes_of_a_gantry_in_c(gantry):
+    scenario = str(gantry.files["plain"])
+    proc = Process(["virtual-hw", "--backend", "c", "--scenario", scenario, "--port", "0",
+                    "--lockstep", "--rate", "10000", "--duration", "60"])  # fmt: skip
+    sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    sock.settimeout(WAIT)
+    try:
+        found = proc.wait_for(r"listening on udp://127\.0\.0\.1:(\d+) .*gantry: axes x and y")
+        address = (LOOPBACK, int(found.group(1)))
+        sock.sendto(wire.encode_hello(version=wire.VERSION_AXES), address)
+        fields = wire.decode(sock.recv(2048), wire.VERSION_AXES)
+        assert fields[0] == wire.POSITION and len(fields[3]) == 2  # both axes' positions
+        sock.sendto(wire.encode_hello(wire.BYE, wire.VERSION_AXES), address)
+    finally:
+        sock.close()
+        proc.stop()
+    faults = Process(["virtual-hw", "--backend", "c", "--scenario", "circle", "--port", "0",
+                      "--fault", "stale@1"])  # fmt: skip
+    assert faults.finish(STARTUP) == 2
+    assert "injects no faults" in faults.stdout + "".join(faults.err)
 
 
 def test_the_contour_limit_is_checked():
