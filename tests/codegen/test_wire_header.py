@@ -48,6 +48,12 @@ def test_the_header_constants_are_the_protocols():
     assert d["SG_REFUSE_VERSION"] == protocol.REFUSE_VERSION
     assert d["SG_FLAG_LOCKSTEP"] == protocol.FLAG_LOCKSTEP
     assert d["SG_REFUSE_MODE"] == protocol.REFUSE_MODE
+    # version 3 (a gantry): the per-axis packets
+    assert d["SG_VERSION_AXES"] == protocol.VERSION_AXES
+    assert d["SG_MAX_AXES"] == protocol.MAX_AXES
+    assert d["SG_COMMAND_AXES_BYTES"] == protocol.COMMAND_AXES_PACKET.size
+    assert d["SG_POSITION_AXES_BYTES"] == protocol.POSITION_AXES_PACKET.size
+    assert d["SG_REFUSE_AXES"] == protocol.REFUSE_AXES
     assert "servogantry.realtime.protocol" in wire_header()
 
 

@@ -12,8 +12,9 @@
  *   (servogantry.realtime.loop.runner.control_sample), send the command(s), log the
  *   sample. A gantry has one controller and one supervisor per axis, tied into one
  *   supervisor: a trip of either axis trips the other, and a contour error beyond
- *   SG_CONTOUR_MAX trips both (CONTOUR_ERROR). The overrun policy is the Python loop's: the last
- *   command is held on a miss, releases already past are skipped (no catch-up),
+ *   SG_CONTOUR_MAX trips both (CONTOUR_ERROR). The overrun policy is the Python
+ *   loop's: the last command is held on a miss, releases already past are skipped (no
+ *   catch-up),
  *   max_consecutive_misses consecutive missed releases trip OVERRUN (0: never).
  *   At the end one JSON line of statistics goes to stdout. The log (--log) is
  *   streamed to disk in the runner log format (sg_runner_config.h, docs/runner.md):
