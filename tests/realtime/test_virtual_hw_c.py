@@ -193,6 +193,29 @@ def test_replay_matches_the_python_stage(sine, program, tmp_path, which):
         np.testing.assert_allclose(c[:, 7], ff, rtol=1e-9, atol=1e-9)
 
 
+def test_the_gantry_stage_replays_both_axes_as_their_python_stages(tmp_path):
+    # one program for both axes of circle (uncoupled): each axis as its own VirtualStage,
+    # the commands of one event for both (the same instants); tolerance as above
+    circle = load_supervised_scenario("circle")[0]
+    exe = c_stage.build_stage(**c_backend.c_gantry_values(circle), out=tmp_path)
+    events = _events(seed=5, n=800)
+    lines = [f"C {e[1]!r} {e[2]!r} {-0.5 * e[2]!r} {e[3]}" if e[0] == "C" else f"S {e[1]!r}"
+             for e in events]  # fmt: skip
+    out = subprocess.run([str(exe), "--replay", "--command-timeout", "0"],
+                         input="\n".join(lines) + "\n", capture_output=True, text=True,
+                         check=True, timeout=60).stdout  # fmt: skip
+    c = np.array([[float(v) for v in line.split()] for line in out.splitlines()])
+    assert c.shape == (800, 14)  # t, (y u x1 x2 z) per axis, enabled, friction per axis
+    for i, (axis, gain) in enumerate((("x", 1.0), ("y", -0.5))):
+        scaled = [e if e[0] == "S" else (*e[:2], gain * e[2], e[3]) for e in events]
+        py = _python(VirtualStage(circle, axis=axis), scaled)
+        cols = c[:, 1 + 5 * i : 6 + 5 * i]
+        np.testing.assert_array_equal(cols[:, 1], py[:, 2])  # u_applied
+        np.testing.assert_allclose(cols[:, 2:5], py[:, 3:6], rtol=1e-12, atol=1e-18)
+        assert np.max(np.abs(cols[:, 0] - py[:, 1])) <= 1.0001 * circle.sensor.resolution
+        assert np.ptp(py[:, 3]) > 100 * circle.sensor.resolution  # the axis did move
+
+
 # --- protocol on loopback -------------------------------------------------------------------------
 
 
