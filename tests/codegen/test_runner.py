@@ -71,8 +71,12 @@ def test_the_runner_shares_the_python_loops_columns_and_limits():
     assert RUNNER_LOG_COLUMNS == LOG_COLUMNS
     assert crunner.INT_COLUMNS == INT_COLUMNS
     assert crunner.MAX_RATE == rt_runner.MAX_RATE
-    assert crunner.MAX_CONSECUTIVE_MISSES == rt_runner.MAX_CONSECUTIVE_MISSES
-    assert crunner.DEFAULT_MAX_CONSECUTIVE_MISSES == rt_runner.DEFAULT_MAX_CONSECUTIVE_MISSES
+    # the hold budget's default: 10 periods (until the controller's simulation gives it)
+    code = build_runner("pid", "sine", rate=2000.0, duration=0.01, force_rate=True)
+    assert crunner.DEFAULT_MAX_LATE_PERIODS == 10
+    assert code.record["max_late"] == 10 / 2000.0
+    assert f"#define SG_DEFAULT_MAX_LATE {10 / 2000.0!r}" in code.files["sg_runner_config.h"]
+    assert f"#define SGT_MAX_LATE_MAX {crunner.MAX_LATE}" in code.files["sg_timing.h"]
 
 
 def test_the_runner_table_round_trips(tmp_path):
@@ -212,7 +216,9 @@ def _check_log_and_replay(code, out: Path, summary: dict, log: Path, tmp_path: P
     result = runner.invoke(app, ["runner-log", str(log), "--out", str(parquet)])
     assert result.exit_code == 0, result.output
     pd.testing.assert_frame_equal(pd.read_parquet(parquet), frame)
-    # the recorded inputs replayed through the Python kernels give the logged commands
+    # the recorded inputs replayed through the Python kernels give the logged commands; a
+    # stale row (fresh 0) while healthy was not stepped (--stale hold): it is left out of
+    # the Python replay and repeats the step before it
     replay_in = frame[list(REPLAY_INPUT_COLUMNS)].copy()
     replay_in["trip_request"] = 0.0
     replay_in["trip_request_time"] = replay_in["time"]
@@ -220,12 +226,20 @@ def _check_log_and_replay(code, out: Path, summary: dict, log: Path, tmp_path: P
         first = int(np.argmax(frame["tripped"].to_numpy() != 0))
         replay_in.loc[first, "trip_request"] = int(TripReason[summary["trip_reason"]])
         replay_in.loc[first, "trip_request_time"] = summary["trip_time"]
-    py_out = python_replay(code, replay_in)
+    stepped = ((frame["fresh"] != 0) | (frame["tripped"] != 0)).to_numpy()
+    assert summary["stale_samples"] == int((frame["fresh"] == 0).sum())
+    py_out = python_replay(code, replay_in[stepped].reset_index(drop=True))
     for col, logged in (("controller_command", "controller_command"), ("command", "command"),
                         ("velocity_estimate", "velocity_estimate"), ("tripped", "tripped"),
                         ("trip_reason", "trip_reason")):  # fmt: skip
-        np.testing.assert_array_equal(py_out[col].to_numpy(), frame[logged].to_numpy(), col)
-    _assert_same(_c_replay(out, code.program, replay_in, tmp_path), py_out)
+        np.testing.assert_array_equal(py_out[col].to_numpy(), frame[logged].to_numpy()[stepped],
+                                      col)  # fmt: skip
+    # the program's replay holds the stale rows itself (its input's fresh column)
+    replay_in["fresh"] = frame["fresh"]
+    c_out = _c_replay(out, code.program, replay_in, tmp_path)
+    _assert_same(c_out[stepped].reset_index(drop=True), py_out)
+    for col in ("controller_command", "command", "velocity_estimate"):
+        np.testing.assert_array_equal(c_out[col].to_numpy(), frame[col].to_numpy(), col)
 
 
 def test_end_to_end_on_loopback(built, virtual_stage, tmp_path, runner):
@@ -233,7 +247,14 @@ def test_end_to_end_on_loopback(built, virtual_stage, tmp_path, runner):
     host, port = virtual_stage.address
     log = tmp_path / "run.bin"
     # the OS may grant or refuse these: either way the run goes on (a warning if refused)
-    options = ["--priority", "1", "--cpu", "0", "--lock-memory"]
+    options = [
+        "--priority",
+        "1",
+        "--cpu",
+        "0",
+        "--lock-memory",
+        "--force-platform",
+    ]  # a loaded machine's pre-check: run, the figures recorded
     proc = subprocess.run([str(out / code.program), "--hw", loopback_url(host, port), "--log",
                            str(log), *options], capture_output=True, text=True,
                           timeout=60)  # fmt: skip
@@ -268,8 +289,8 @@ def test_a_stall_trips_overrun_and_ctrl_c_stops(built, virtual_stage, tmp_path, 
     host, port = virtual_stage.address
     log = tmp_path / "run.bin"
     proc = subprocess.Popen([str(out / code.program), "--hw", loopback_url(host, port), "--log",
-                             str(log)], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                            text=True)  # fmt: skip
+                             str(log), "--force-platform"], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)  # fmt: skip
     try:
         line = proc.stderr.readline()  # a priority line may come first: none asked here
         assert line.startswith(f"{code.program}: running"), line
@@ -320,7 +341,12 @@ def test_a_stall_trips_overrun_and_ctrl_c_stops(built, virtual_stage, tmp_path, 
         (["--hw", "tcp://127.0.0.1:5555"], "udp://"),
         (["--hw", "udp://:5555"], "--hw"),
         (["--hw", "udp://192.0.2.1:5555"], "not a loopback address"),
-        (["--max-consecutive-misses", "-1"], "0-1000000"),
+        (["--max-consecutive-misses", "10"], "give --max-late SECONDS"),
+        (["--max-late", "-1"], "--max-late = '-1': must be a number in [0, 3600] s"),
+        (["--max-late", "nan"], "--max-late"),
+        (["--sync", "fast"], "--sync = 'fast': must be hardware"),
+        (["--stale", "skip"], "--stale = 'skip': must be hold"),
+        (["--platform-check", "61"], "--platform-check = '61': must be a number in [0, 60] s"),
         (["--priority", "0"], "--priority"),
         (["--cpu", "100000"], "--cpu"),
         (["--duration", "0"], "--duration"),
@@ -488,7 +514,11 @@ def test_the_tests_use_loopback_only():
         (["pid", "--runner", "--hw", "udp://127.0.0.1"], "--hw"),
         (["pid", "--runner", "--hw", "udp://127.0.0.1:65536"], "port in 1-65535"),
         (["pid", "--runner", "--hw", "http://127.0.0.1:5555"], "udp://"),
-        (["pid", "--runner", "--max-consecutive-misses", "-1"], "--max-consecutive-misses"),
+        (["pid", "--runner", "--max-consecutive-misses", "10"], "give --max-late SECONDS"),
+        (
+            ["pid", "--runner", "--max-late", "-1"],
+            "--max-late = -1.0: must be a number in [0, 3600]",
+        ),
         (["pid", "--runner", "--float32"], "--float32"),
         (["pid", "--runner", "--duration", "0"], "--duration"),
         (["pid", "--runner", "--axis", "y"], "has one axis"),

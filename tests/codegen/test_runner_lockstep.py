@@ -235,7 +235,8 @@ def test_the_runner_refuses_a_stage_of_the_other_mode(built, lockstep_runner):
     stage = _CStage(build.stage_program, build.rate, lockstep=not lockstep_runner)
     try:
         proc = subprocess.run([str(build.runner), "--hw", "udp://{}:{}".format(*stage.address),
-                               *(["--lockstep"] if lockstep_runner else [])],
+                               *(["--lockstep"] if lockstep_runner else
+                                 ["--platform-check", "0"])],  # the mode, not the platform
                               capture_output=True, text=True, timeout=60)  # fmt: skip
     finally:
         stage.stop()

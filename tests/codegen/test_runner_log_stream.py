@@ -178,7 +178,7 @@ def _killed_run(program: Path, url: str, log: Path, stage) -> tuple[int, int] | 
     """Run, SIGKILL once the log has rows; ``(commands the stage received, rows in the file)``,
     or None if the run ended by itself first (a trip a loaded machine explains)."""
     before = _settled(stage, quiet=0.05)
-    proc = subprocess.Popen([str(program), "--hw", url, "--log", str(log)],
+    proc = subprocess.Popen([str(program), "--hw", url, "--log", str(log), "--force-platform"],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE)  # fmt: skip
     try:
         while proc.poll() is None and _rows_in(log) < KILL_AFTER_ROWS:
@@ -217,13 +217,17 @@ def test_a_runner_killed_mid_run_leaves_a_log_of_what_it_sent(built, virtual_sta
     assert (np.diff(frame["tick"]) >= 1).all() and frame["tick"].iloc[0] == 0
     # the commands of the samples (all but the enable's zero command) against the rows kept
     sent = received - 1
-    assert abs(sent - rows) <= LOST_MAX, (sent, rows)
+    stepped = ((frame["fresh"] != 0) | (frame["tripped"] != 0)).to_numpy()  # stale rows: held
+    assert abs(sent - int(stepped.sum())) <= LOST_MAX, (sent, rows)
     # the rows are the run's: its inputs replayed give the logged commands (up to a trip)
     healthy = int(np.argmax(frame["tripped"].to_numpy() != 0)) if frame["tripped"].any() else rows
-    replay_in = frame[list(REPLAY_INPUT_COLUMNS)].iloc[:healthy].reset_index(drop=True)
+    fresh = stepped[:healthy]
+    replay_in = frame[list(REPLAY_INPUT_COLUMNS)].iloc[:healthy][fresh].reset_index(drop=True)
     py_out = python_replay(code, replay_in)
     for col in ("controller_command", "command", "velocity_estimate"):
-        np.testing.assert_array_equal(py_out[col].to_numpy(), frame[col].to_numpy()[:healthy])
+        np.testing.assert_array_equal(
+            py_out[col].to_numpy(), frame[col].to_numpy()[:healthy][fresh]
+        )
     # the program's --replay reads the open log too: its complete rows
     replayed = tmp_path / "replayed.bin"
     proc = subprocess.run([str(out / code.program), "--replay", str(log), "--out",

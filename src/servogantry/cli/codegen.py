@@ -91,11 +91,15 @@ def codegen(
         str | None,
         typer.Option("--hw", help="--runner: default hardware address udp://HOST:PORT"),
     ] = None,
-    max_consecutive_misses: Annotated[
-        int | None,
+    max_late: Annotated[
+        float | None,
         typer.Option(
-            help="--runner: default OVERRUN limit of consecutive missed releases (0: never)"
+            help="--runner: default hold beyond one period that trips OVERRUN (s, 0-3600; "
+            "default 10 periods)"
         ),
+    ] = None,
+    max_consecutive_misses: Annotated[
+        str | None, typer.Option(hidden=True, help="removed: give --max-late")
     ] = None,
     max_memory: Annotated[
         float | None,
@@ -113,14 +117,17 @@ def codegen(
         _fail(str(err))
     if axis not in ("x", "y"):
         _fail(f"--axis = {axis!r}: must be x or y")
+    if max_consecutive_misses is not None:
+        _fail("--max-consecutive-misses was removed: the overrun budget is a time, give "
+              "--max-late SECONDS (the hold beyond one period that trips OVERRUN)")  # fmt: skip
     check_output_path(out, "dir")
     if runner:
         with limits(max_memory):  # --max-memory checked here, before the work
             _runner(controller, out, params, scenario, float32, axis, name, rate, duration, hw,
-                    max_consecutive_misses, force_rate)  # fmt: skip
+                    max_late, force_rate)  # fmt: skip
         return
     for option, value in (("--rate", rate), ("--duration", duration), ("--hw", hw),
-                          ("--max-consecutive-misses", max_consecutive_misses),
+                          ("--max-late", max_late),
                           ("--max-memory", max_memory),
                           ("--force-rate", force_rate or None)):  # fmt: skip
         if value is not None:
@@ -146,7 +153,7 @@ def build_runner(
     params: str | Path | None = None,
     name: str | None = None,
     hw: str = "udp://127.0.0.1:5555",
-    max_consecutive_misses: int = 10,
+    max_late: float | None = None,
     axis: str = "x",
     force_rate: bool = False,
 ):
@@ -179,8 +186,9 @@ def build_runner(
         C prefix of the controller.
     hw : str
         Default hardware address ``udp://HOST:PORT`` of the program.
-    max_consecutive_misses : int
-        Default OVERRUN limit of the program (0-1 000 000; 0: never).
+    max_late : float, optional
+        Default ``--max-late`` of the program [s], in [0, 3600]: the hold beyond one period
+        that trips ``OVERRUN`` (default 10 periods).
     axis : {"x", "y"}
         The axis of a gantry scenario: its stage, nominal model, supervisor
         limits and its component of the path; a one-axis scenario has ``x`` only.
@@ -206,12 +214,13 @@ def build_runner(
     from servogantry.codegen.generate import generate
     from servogantry.codegen.runner import (
         SupervisorSpec,
-        check_max_misses,
+        check_max_late,
         check_rate,
         generate_runner,
     )
     from servogantry.controllers import ControlContext, controller_class
     from servogantry.realtime.hardware import parse_hw_url
+    from servogantry.realtime.platform_check import REMEDIES
     from servogantry.realtime.rate_plan import design_rate, plan_rate
     from servogantry.realtime.simulate import load_supervised_scenario
     from servogantry.realtime.supervisor import (
@@ -228,7 +237,6 @@ def build_runner(
     controller_class(controller, "CONTROLLER")
     if rate is not None:
         check_rate(rate)
-    check_max_misses(max_consecutive_misses)
     try:
         parse_hw_url(hw)
     except ValueError as err:
@@ -244,6 +252,7 @@ def build_runner(
     stage = getattr(sc, f"axis{suffix}")
     if rate is None:
         rate = check_rate(design_rate(sc), f"the design rate 1 / Ts of {sc.name!r}")
+    check_max_late(max_late, rate)  # before the rate's simulation
     run_time = sc.duration if duration is None else duration
     if not (isinstance(run_time, int | float) and math.isfinite(run_time) and run_time > 0):
         raise ParameterError(f"--duration = {run_time!r}: must be a finite number > 0 s")
@@ -286,20 +295,17 @@ def build_runner(
     if params is not None:
         record["parameter_file"] = str(params)
     return generate_runner(code, spec, reference, rate=rate, scenario=sc.name, hw=hw,
-                           max_consecutive_misses=max_consecutive_misses,
-                           record=record)  # fmt: skip
+                           max_late=max_late, remedies=REMEDIES, record=record)  # fmt: skip
 
 
 def _runner(controller, out, params, scenario, float32, axis, name, rate, duration, hw,
-            max_consecutive_misses, force_rate) -> None:  # fmt: skip
+            max_late, force_rate) -> None:  # fmt: skip
     """``codegen --runner``: validate, then write the runner folder."""
-    from servogantry.codegen.runner import DEFAULT_HW, DEFAULT_MAX_CONSECUTIVE_MISSES
+    from servogantry.codegen.runner import DEFAULT_HW
     from servogantry.codegen.translate import TranslationError
 
     if float32:
         _fail("--float32: the runner is float64 (its supervisor and log are); drop --float32")
-    if max_consecutive_misses is None:
-        max_consecutive_misses = DEFAULT_MAX_CONSECUTIVE_MISSES
     try:
         code = build_runner(
             controller,
@@ -309,7 +315,7 @@ def _runner(controller, out, params, scenario, float32, axis, name, rate, durati
             params=params,
             name=name,
             hw=DEFAULT_HW if hw is None else hw,
-            max_consecutive_misses=max_consecutive_misses,
+            max_late=max_late,
             axis=axis,
             force_rate=force_rate,
         )

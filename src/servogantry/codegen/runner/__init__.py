@@ -15,15 +15,15 @@ name and a scenario by :func:`servogantry.cli.codegen.build_runner`;
 
 from servogantry.codegen.runner.generator import (
     DEFAULT_HW,
-    DEFAULT_MAX_CONSECUTIVE_MISSES,
-    MAX_CONSECUTIVE_MISSES,
+    DEFAULT_MAX_LATE_PERIODS,
+    MAX_LATE,
     MAX_RATE,
     REFERENCE_COLUMNS,
     REPLAY_INPUT_COLUMNS,
     REPLAY_OUTPUT_COLUMNS,
     RUNNER_LOG_COLUMNS,
     RunnerCode,
-    check_max_misses,
+    check_max_late,
     check_rate,
     generate_runner,
 )
@@ -38,9 +38,9 @@ from servogantry.codegen.runner.supervisor import SupervisorSpec, supervisor_c
 
 __all__ = [
     "DEFAULT_HW",
-    "DEFAULT_MAX_CONSECUTIVE_MISSES",
+    "DEFAULT_MAX_LATE_PERIODS",
     "INT_COLUMNS",
-    "MAX_CONSECUTIVE_MISSES",
+    "MAX_LATE",
     "MAX_RATE",
     "REFERENCE_COLUMNS",
     "REPLAY_INPUT_COLUMNS",
@@ -48,7 +48,7 @@ __all__ = [
     "RUNNER_LOG_COLUMNS",
     "RunnerCode",
     "SupervisorSpec",
-    "check_max_misses",
+    "check_max_late",
     "check_rate",
     "generate_runner",
     "read_runner_log",

@@ -13,9 +13,11 @@ supervisor against hardware speaking the UDP protocol of
 - ``sg_supervisor.h``/``sg_supervisor.c``: the supervisor translated from its
   numba kernel (:mod:`~servogantry.codegen.runner.supervisor`), with the
   scenario's ``supervisor:`` limits for that period;
-- ``sg_runner.c``: the program (timing, UDP client, overrun policy, log,
-  statistics, replay), the package's template, unchanged;
-- ``sg_runner_config.h``: what ties them together (names, rate, defaults);
+- ``sg_runner.c``: the program (UDP client, log, statistics, replay) and
+  ``sg_timing.h``, its timing (sync, stale policy, hold budget, platform
+  pre-check): the package's templates, unchanged;
+- ``sg_runner_config.h``: what ties them together (names, rate, defaults, the
+  platform's remedies);
 - ``sg_wire.h``: the protocol's constants and little-endian helpers, shared with
   the C virtual stage (:mod:`servogantry.codegen.wire`);
 - ``reference.bin``: the scenario's reference ``yd, yd', yd''`` sampled at
@@ -49,9 +51,11 @@ from servogantry.simulation.results import package_version
 DEFAULT_HW = "udp://127.0.0.1:5555"
 #: Highest loop rate [Hz] (``servogantry.realtime.loop.MAX_RATE``: a period of 10 us).
 MAX_RATE = 100_000.0
-#: Default and largest ``--max-consecutive-misses`` (those of the Python loop).
-DEFAULT_MAX_CONSECUTIVE_MISSES = 10
-MAX_CONSECUTIVE_MISSES = 1_000_000
+#: Default ``--max-late`` in periods of the loop, until the controller's tolerated hold is
+#: computed from its simulation.
+DEFAULT_MAX_LATE_PERIODS = 10
+#: Largest ``--max-late`` [s] (``SGT_MAX_LATE_MAX`` of ``sg_timing.h``).
+MAX_LATE = 3600.0
 #: Columns of the runner's log, in the order ``sg_runner.c`` writes them: those of the
 #: Python loop's log (``servogantry.realtime.loop.log.LOG_COLUMNS``), all of which apply.
 RUNNER_LOG_COLUMNS = (
@@ -72,10 +76,11 @@ REPLAY_OUTPUT_COLUMNS = (
     "trip_time", "safe",
 )  # fmt: skip
 _TEMPLATE = "sg_runner.c"
+_TIMING = "sg_timing.h"
 
 
-def _template() -> str:
-    return resources.files(__package__).joinpath("templates", _TEMPLATE).read_text()
+def _template(name: str = _TEMPLATE) -> str:
+    return resources.files(__package__).joinpath("templates", name).read_text()
 
 
 @dataclass(frozen=True)
@@ -133,8 +138,13 @@ class RunnerCode:
         return paths
 
 
+def _c_string(text: str) -> str:
+    """A C string literal of ASCII ``text`` (µ written as u)."""
+    return json.dumps(text.replace("µ", "u"), ensure_ascii=True)
+
+
 def _config_header(code: GeneratedCode, program: str, rate: float, scenario: str, hw: str,
-                   max_misses: int) -> str:  # fmt: skip
+                   max_late: float, remedies: tuple[str, ...]) -> str:  # fmt: skip
     p = code.name
     names = ", ".join(json.dumps(c) for c in RUNNER_LOG_COLUMNS)
     vel = velocity.STATE_LAYOUT[1]  # control_sample: v = vs[1] while the controller is skipped
@@ -151,7 +161,10 @@ def _config_header(code: GeneratedCode, program: str, rate: float, scenario: str
 /** Loop rate [Hz] the controller, the supervisor and the reference were compiled for. */
 #define SG_RATE {rate!r}
 #define SG_DEFAULT_HW {json.dumps(hw)}
-#define SG_DEFAULT_MAX_MISSES {int(max_misses)}L
+/** Default --max-late [s]: the hold beyond one period that trips OVERRUN. */
+#define SG_DEFAULT_MAX_LATE {max_late!r}
+/** What helps a platform that does not hold the rate (platform_check.REMEDIES). */
+#define SG_REMEDIES {_c_string("; ".join(remedies) or "none listed")}
 /** The reference table, looked up beside the program unless --reference is given. */
 #define SG_REFERENCE_FILE "reference.bin"
 /** Columns of the log (servogantry.realtime.loop.log.LOG_COLUMNS). */
@@ -187,7 +200,7 @@ OBJECTS = {objects}
 $(PROGRAM): $(OBJECTS)
 \t$(CC) $(CFLAGS) $(LDFLAGS) -o $@ $(OBJECTS) $(LDLIBS)
 
-sg_runner.o: sg_runner.c sg_runner_config.h sg_supervisor.h sg_wire.h {name}.h
+sg_runner.o: sg_runner.c sg_timing.h sg_runner_config.h sg_supervisor.h sg_wire.h {name}.h
 sg_supervisor.o: sg_supervisor.c sg_supervisor.h
 {name}.o: {name}.c {name}.h
 
@@ -224,26 +237,31 @@ def check_rate(rate: float, option: str = "--rate") -> float:
     return float(rate)
 
 
-def check_max_misses(value: int, option: str = "--max-consecutive-misses") -> int:
-    """``value`` if it is an integer in 0-:data:`MAX_CONSECUTIVE_MISSES` (0: never trip).
+def check_max_late(value: float | None, rate: float, option: str = "--max-late") -> float:
+    """``value`` [s] if it is a number in [0, :data:`MAX_LATE`]; None: the default,
+    :data:`DEFAULT_MAX_LATE_PERIODS` periods of ``rate`` [Hz].
 
     Parameters
     ----------
-    value : int
-        Consecutive missed releases that trip ``OVERRUN``.
+    value : float or None
+        The hold beyond one period that trips ``OVERRUN`` [s].
+    rate : float
+        Loop rate [Hz].
     option : str
         Name for messages.
     """
+    if value is None:
+        return DEFAULT_MAX_LATE_PERIODS / rate
     if (
         isinstance(value, bool)
-        or not isinstance(value, int)
-        or not (0 <= value <= MAX_CONSECUTIVE_MISSES)
+        or not isinstance(value, int | float)
+        or not (0 <= value <= MAX_LATE)  # NaN fails too
     ):
         raise ParameterError(
-            f"{option} = {value!r}: must be an integer in 0-{MAX_CONSECUTIVE_MISSES} "
-            "(0: never trip on missed deadlines)"
+            f"{option} = {value!r}: must be a number in [0, {MAX_LATE:g}] s (the hold beyond "
+            "one period that trips OVERRUN)"
         )
-    return int(value)
+    return float(value)
 
 
 def generate_runner(
@@ -254,7 +272,8 @@ def generate_runner(
     rate: float,
     scenario: str,
     hw: str = DEFAULT_HW,
-    max_consecutive_misses: int = DEFAULT_MAX_CONSECUTIVE_MISSES,
+    max_late: float | None = None,
+    remedies: tuple[str, ...] = (),
     record: dict | None = None,
 ) -> RunnerCode:
     """Lay out the runner folder of a generated controller.
@@ -276,8 +295,12 @@ def generate_runner(
         Scenario name (shown by the program).
     hw : str
         Default hardware address ``udp://HOST:PORT`` of the program.
-    max_consecutive_misses : int
-        Default of the program's ``--max-consecutive-misses`` (0-1 000 000; 0: never).
+    max_late : float, optional
+        Default of the program's ``--max-late`` [s], in [0, 3600]: the hold beyond one
+        period that trips ``OVERRUN``; default :data:`DEFAULT_MAX_LATE_PERIODS` periods.
+    remedies : tuple of str
+        What helps a platform that does not hold the rate, for the program's refusal
+        (``servogantry.realtime.platform_check.REMEDIES``).
     record : dict, optional
         More of what it was generated from, for ``runner.json``.
 
@@ -292,7 +315,7 @@ def generate_runner(
         ``1 / rate`` or in float32.
     """
     rate = check_rate(rate)
-    n_max = check_max_misses(max_consecutive_misses)
+    late = check_max_late(max_late, rate)
     if code.float32:
         raise ParameterError("the runner is float64 (its supervisor and log are): drop --float32")
     ts = float(code.compiled.velocity_params[velocity.PARAM_LAYOUT.index("Ts")])
@@ -319,7 +342,7 @@ def generate_runner(
         "samples": n,
         "duration": n / rate,
         "hw": hw,
-        "max_consecutive_misses": n_max,
+        "max_late": late,
         "log_columns": list(RUNNER_LOG_COLUMNS),
         **({"command_filters": code.record["command_filters"]} if code.command_filters else {}),
         **(record or {}),
@@ -329,8 +352,11 @@ def generate_runner(
         f"{code.name}.c": code.source,
         "sg_supervisor.h": sup_h,
         "sg_supervisor.c": sup_c,
-        "sg_runner_config.h": _config_header(code, program, rate, scenario, hw, n_max),
+        "sg_runner_config.h": _config_header(
+            code, program, rate, scenario, hw, late, tuple(remedies)
+        ),
         "sg_runner.c": _template(),
+        _TIMING: _template(_TIMING),
         WIRE_HEADER: wire_header(),
         "Makefile": _makefile(code.name, program),
         "runner.json": json.dumps(full_record, indent=2) + "\n",

@@ -4,14 +4,18 @@
  *
  * One program, two modes (docs/runner.md):
  *
- * - run (default): every period T = 1 / rate, on absolute deadlines
- *   r_k = t0 + k T of CLOCK_MONOTONIC (clock_nanosleep TIMER_ABSTIME), read the
- *   newest position from the hardware (UDP protocol v2 of
- *   servogantry.realtime.protocol), run the controller and the safety
- *   supervisor on it (servogantry.realtime.loop.runner.control_sample), send the
- *   command, log the sample. The overrun policy is the Python loop's: the last
- *   command is held on a miss, releases already past are skipped (no catch-up),
- *   max_consecutive_misses consecutive missed releases trip OVERRUN (0: never).
+ * - run (default): every period T = 1 / rate, clocked by the hardware's position
+ *   packets (--sync hardware: each period runs when the packet after the one used
+ *   last arrives) or by absolute deadlines r_k = t0 + k T of CLOCK_MONOTONIC
+ *   (--sync clock: clock_nanosleep TIMER_ABSTIME, the newest packet read), run the
+ *   controller and the safety supervisor on it
+ *   (servogantry.realtime.loop.runner.control_sample), send the command, log the
+ *   sample (UDP protocol v2 of servogantry.realtime.protocol). The timing is in
+ *   sg_timing.h: a period without a new sample is stale (the controller not stepped,
+ *   the last command held), releases already past are skipped (no catch-up), a
+ *   command held longer than one period plus --max-late trips OVERRUN, and a
+ *   platform pre-check before the hardware is touched refuses a rate the machine
+ *   does not hold (exit 5).
  *   At the end one JSON line of statistics goes to stdout. The log (--log) is
  *   streamed to disk in the runner log format (sg_runner_config.h, docs/runner.md):
  *   the loop puts each row into a preallocated ring (no I/O, no allocation, no
@@ -21,7 +25,7 @@
  *   recorded inputs, without timing or network.
  *
  * Exit codes: 0 finished, 1 supervisor tripped, 130 interrupted (Ctrl-C),
- * 2 usage error, unreadable file or unreachable hardware.
+ * 2 usage error, unreadable file or unreachable hardware, 5 refused by the pre-check.
  */
 #define _GNU_SOURCE /* sched_setaffinity and CPU_SET (glibc); includes the POSIX 2008 API */
 
@@ -51,11 +55,11 @@
 #include "sg_runner_config.h"
 #include "sg_supervisor.h"
 #include "sg_wire.h" /* UDP protocol v2: constants, little-endian put_/get_ helpers */
+#include "sg_timing.h" /* sync, stale policy, hold budget, platform pre-check */
 
 /* ------------------------------------------------------------------ limits */
 
 #define MAX_RATE 100000.0             /* Hz: the Python loop's MAX_RATE */
-#define MAX_CONSECUTIVE_MISSES 1000000L
 #define AFTER_TRIP 0.05               /* s of log kept after the safe state */
 #define LEAD 0.02                     /* s from the start to the first release */
 #define HELLO_INTERVAL 0.1            /* s between two HELLO while connecting */
@@ -78,8 +82,9 @@ static void usage(void)
     printf("usage: %s [--hw udp://HOST:PORT] [--rate HZ] [--duration S] [--log FILE]\n",
            g_program);
     printf("       [--reference FILE] [--priority N] [--cpu N] [--lock-memory]\n");
-    printf("       [--max-consecutive-misses N] [--connect-timeout S] [--allow-remote]\n");
-    printf("       [--lockstep]\n");
+    printf("       [--sync hardware|clock] [--stale hold] [--max-late S]\n");
+    printf("       [--platform-check S] [--force-platform]\n");
+    printf("       [--connect-timeout S] [--allow-remote] [--lockstep]\n");
     printf("   or: %s --replay INPUT --out OUTPUT\n\n", g_program);
     printf("Runs the %s controller (%s) and the safety supervisor at %g Hz against the\n",
            SG_CONTROLLER_NAME, SG_SCENARIO_NAME, SG_RATE);
@@ -248,7 +253,7 @@ typedef struct {
     int lock_memory;
     int allow_remote;
     int lockstep;        /* --lockstep: one sample per position packet, no release clock */
-    long max_misses;
+    sgt_options timing;  /* --sync, --stale, --max-late, --platform-check, --force-platform */
 } options;
 
 static double parse_number(const char *opt, const char *text, const char *range)
@@ -284,12 +289,12 @@ static int known_option(const char *key)
 {
     static const char *const with_value[] = {
         "--hw", "--log", "--reference", "--replay", "--out", "--rate", "--duration",
-        "--connect-timeout", "--priority", "--cpu", "--max-consecutive-misses",
+        "--connect-timeout", "--priority", "--cpu",
     };
     size_t i;
     for (i = 0; i < sizeof with_value / sizeof with_value[0]; i++)
         if (strcmp(key, with_value[i]) == 0) return 1;
-    return 0;
+    return sgt_value_option(key);
 }
 
 static void parse_options(int argc, char **argv, options *o)
@@ -308,7 +313,7 @@ static void parse_options(int argc, char **argv, options *o)
     o->lock_memory = 0;
     o->allow_remote = 0;
     o->lockstep = 0;
-    o->max_misses = SG_DEFAULT_MAX_MISSES;
+    sgt_defaults(&o->timing);
     for (i = 1; i < argc; i++) {
         const char *a = argv[i];
         const char *v = NULL;
@@ -339,12 +344,19 @@ static void parse_options(int argc, char **argv, options *o)
             o->lockstep = 1;
             continue;
         }
+        if (strcmp(key, "--force-platform") == 0) {
+            o->timing.force_platform = 1;
+            continue;
+        }
+        sgt_removed_option(key);
         if (!known_option(key)) usage_error("unknown option %s%s (see --help)", key, "");
         if (v == NULL) {
             if (i + 1 >= argc) usage_error("%s: needs a value%s", key, "");
             v = argv[++i];
         }
-        if (strcmp(key, "--hw") == 0) {
+        if (sgt_parse(key, v, &o->timing)) {
+            continue;
+        } else if (strcmp(key, "--hw") == 0) {
             o->hw = v;
         } else if (strcmp(key, "--log") == 0) {
             o->log = v;
@@ -381,9 +393,6 @@ static void parse_options(int argc, char **argv, options *o)
             if (ncpu < 1) ncpu = 1;
             if (ncpu > CPU_SETSIZE) ncpu = CPU_SETSIZE;
             o->cpu = (int)parse_integer(key, v, 0, ncpu - 1, " (a CPU of this machine)");
-        } else if (strcmp(key, "--max-consecutive-misses") == 0) {
-            o->max_misses = parse_integer(key, v, 0, MAX_CONSECUTIVE_MISSES,
-                                          " (0: never trip on missed deadlines)");
         } else {
             usage_error("unknown option %s%s (see --help)", key, "");
         }
@@ -555,6 +564,12 @@ static const measurement *hw_read(hardware *h)
     h->last.flags = get_u32(got + 36);
     if (h->first_seq < 0) h->first_seq = h->last.seq;
     return &h->last;
+}
+
+/* sg_timing.h's reader: drain the socket; the seq of the newest position packet seen. */
+static int64_t hw_newest(void *h)
+{
+    return hw_read((hardware *)h)->seq;
 }
 
 static void hw_command(hardware *h, double u)
@@ -836,7 +851,8 @@ static int replay(const options *o)
     loop_state L;
     double *out;
     size_t i, m;
-    int c_t, c_y, c_ty, c_yd, c_v, c_a, c_app, c_req, c_req_t;
+    int c_t, c_y, c_ty, c_yd, c_v, c_a, c_app, c_req, c_req_t, c_fresh;
+    double held[3]; /* controller_command, velocity_estimate, command of the last step */
     const char *what = "--replay";
     check_writable("--out", o->out);
     table_read(o->replay, what, &in);
@@ -849,18 +865,31 @@ static int replay(const options *o)
     c_app = table_column(&in, "applied_command", 1, what, o->replay);
     c_req = table_column(&in, "trip_request", 0, what, o->replay);
     c_req_t = table_column(&in, "trip_request_time", 0, what, o->replay);
+    c_fresh = table_column(&in, "fresh", 0, what, o->replay); /* 0: a stale period, held */
     m = in.columns;
     out = malloc((in.rows + 1) * REPLAY_OUT_COLUMNS * sizeof(double));
     if (out == NULL) usage_error("--replay %s: not enough memory%s", o->replay, "");
     loop_state_init(&L);
+    held[0] = 0.0;
+    held[1] = SG_CTRL_VELOCITY(L.cs);
+    held[2] = 0.0; /* the enable's command */
     for (i = 0; i < in.rows; i++) {
         const double *r = in.data + i * m;
         double uc, v, u;
         double *w = out + i * REPLAY_OUT_COLUMNS;
         if (c_req >= 0 && r[c_req] > 0.0) /* a trip from outside (Ctrl-C, overrun) */
             (void)sgsup_trip(&L.sp, &L.ss, (int)r[c_req], c_req_t >= 0 ? r[c_req_t] : r[c_t]);
-        u = control_sample(&L, r[c_y], r[c_yd], r[c_v], r[c_a], r[c_t], r[c_ty], r[c_app], &uc,
-                           &v);
+        if (c_fresh >= 0 && r[c_fresh] == 0.0 && L.ss.tripped == 0.0) { /* --stale hold */
+            uc = held[0];
+            v = held[1];
+            u = held[2];
+        } else {
+            u = control_sample(&L, r[c_y], r[c_yd], r[c_v], r[c_a], r[c_t], r[c_ty], r[c_app],
+                               &uc, &v);
+            held[0] = uc;
+            held[1] = v;
+            held[2] = u;
+        }
         w[0] = uc;
         w[1] = v;
         w[2] = u;
@@ -1122,8 +1151,9 @@ int main(int argc, char **argv)
     double *jitter, *compute;
     double row[L_COLUMNS];
     log_stream logs;
-    double T = 1.0 / SG_RATE, last_ty = -INFINITY, e_sq = 0.0, e_max = 0.0, end_at = INFINITY;
-    double n_trip;
+    double T = 1.0 / SG_RATE, e_sq = 0.0, e_max = 0.0, end_at = INFINITY;
+    double held_uc = 0.0, held_v, held_u = 0.0; /* the command held on a stale period */
+    sgt_state tm;
     int64_t t0;
     int status_tripped, stop, code, lockstep_lost = 0;
     int64_t lockstep_start = 0, lockstep_last = 0;
@@ -1181,6 +1211,9 @@ int main(int argc, char **argv)
     /* before connecting: a refusal must not hold the hardware's session */
     realtime_setup(&o, applied, sizeof applied);
     if (applied[0]) fprintf(stderr, "%s: %s\n", g_program, applied);
+    sgt_init(&tm, &o.timing, o.lockstep);
+    sgt_platform_check(&tm); /* at the real-time settings, before the hardware is touched */
+    sgt_refuse_unless_held(&tm);
 
     hw_open(&h, fd, o.hw, port, o.connect_timeout, o.lockstep);
     if (o.log != NULL && log_open(&logs, o.log) != 0) {
@@ -1193,15 +1226,24 @@ int main(int argc, char **argv)
     fprintf(stderr, "%s: running %s with %s at %g Hz%s for %g s against %s (Ctrl-C stops)\n",
             g_program, SG_SCENARIO_NAME, SG_CONTROLLER_NAME, SG_RATE,
             o.lockstep ? " in lockstep" : "", (double)n * T, o.hw);
+    sgt_forced_warning(&tm);
 
-    n_trip = o.max_misses > 0 ? (double)o.max_misses : INFINITY;
     hw_enable(&h, o.lockstep);
-    t0 = now_ns() + (o.lockstep ? 0 : (int64_t)(LEAD * 1e9));
+    held_v = SG_CTRL_VELOCITY(L.cs);
+    t0 = o.lockstep ? now_ns() : sgt_first_release(&tm, h.fd, hw_newest, &h, LEAD,
+                                                   o.connect_timeout);
+    if (t0 < 0) {
+        hw_close(&h);
+        fprintf(stderr, "%s: error: no position packet from %s within %g s of the enable "
+                "(--connect-timeout)\n", g_program, o.hw, o.connect_timeout);
+        exit(2);
+    }
 #define RELEASE(k) (t0 + (int64_t)llround((double)(k) * T * 1e9))
     while (tick < n) {
         int64_t r = RELEASE(tick), now, done, late;
         const measurement *m;
-        double y, ty, t, uc, v, u, e, yd, fresh;
+        double y, ty, t, uc, v, u, e, yd;
+        int fresh = 1, stepped;
         if (o.lockstep) { /* sample `tick` is position `tick`: wait for it, whenever */
             if (hw_wait_position(&h, (int64_t)tick, o.connect_timeout) != 0) {
                 lockstep_lost = g_sigint < 2;
@@ -1209,24 +1251,33 @@ int main(int argc, char **argv)
             }
             now = r = now_ns();
             m = &h.last;
-        } else {
-            sleep_until_ns(r);
-            now = now_ns();
-            m = hw_read(&h);
+        } else { /* sg_timing.h: the next sample, or a stale period at its deadline */
+            fresh = sgt_wait(&tm, h.fd, hw_newest, &h, &r, &now);
+            m = &h.last;
         }
         y = m->position;
         ty = m->sample_time;
-        fresh = ty > last_ty ? 1.0 : 0.0;
-        if (fresh != 0.0) last_ty = ty;
         yd = ref.data[tick * ref.columns + (size_t)c_yd];
         t = o.lockstep ? (double)tick * T : (double)(now - t0) * 1e-9;
         if (g_sigint && L.ss.tripped == 0.0)
             (void)sgsup_trip(&L.sp, &L.ss, SGSUP_REASON_STOP_REQUESTED, t);
-        u = control_sample(&L, y, yd, ref.data[tick * ref.columns + (size_t)c_v],
-                           ref.data[tick * ref.columns + (size_t)c_a], t, ty, m->applied, &uc,
-                           &v);
-        if (o.lockstep) h.cmd_seq = tick; /* the command of position `tick` */
-        hw_command(&h, u);
+        if (!o.lockstep && L.ss.tripped == 0.0 && sgt_overrun(&tm, now, !fresh))
+            (void)sgsup_trip(&L.sp, &L.ss, SGSUP_REASON_OVERRUN, t);
+        stepped = fresh || L.ss.tripped != 0.0; /* --stale hold: a stale period holds */
+        if (stepped) {
+            u = control_sample(&L, y, yd, ref.data[tick * ref.columns + (size_t)c_v],
+                               ref.data[tick * ref.columns + (size_t)c_a], t, ty, m->applied,
+                               &uc, &v);
+            if (o.lockstep) h.cmd_seq = tick; /* the command of position `tick` */
+            hw_command(&h, u);
+            held_uc = uc;
+            held_v = v;
+            held_u = u;
+        } else { /* nothing sent: the hardware holds the last command */
+            uc = held_uc;
+            v = held_v;
+            u = held_u;
+        }
         done = now_ns();
         e = y - yd;
         row[L_SEQ] = (double)seq;
@@ -1254,20 +1305,25 @@ int main(int argc, char **argv)
         if (o.lockstep) {
             if (seq == 0) lockstep_start = now;
             lockstep_last = now;
-        } else if (done > RELEASE(tick + 1)) { /* the command left after the next release */
+        } else if (stepped && done > r + llround(T * 1e9)) { /* left after the next release */
             misses++;
             streak++;
         } else {
             streak = 0;
         }
         if (L.ss.tripped == 0.0) {
-            if (isfinite(e)) {
+            if (fresh && isfinite(e)) {
                 e_sq += e * e;
                 e_n++;
                 if (fabs(e) > e_max) e_max = fabs(e);
             }
         } else if (isinf(end_at) && L.ss.safe != 0.0) { /* safe state reached */
             end_at = t + AFTER_TRIP;
+        }
+        if (!o.lockstep) { /* the hold budget, after the row is logged */
+            if (L.ss.tripped == 0.0 && sgt_overrun(&tm, done, !fresh))
+                (void)sgsup_trip(&L.sp, &L.ss, SGSUP_REASON_OVERRUN, (double)(done - t0) * 1e-9);
+            sgt_period_end(&tm, done, stepped, fresh);
         }
         last_tick = tick;
         seq++;
@@ -1281,11 +1337,7 @@ int main(int argc, char **argv)
             tick += j;
             streak += j; /* each a release without a command: the last one is held */
         }
-        if (streak > longest) {
-            longest = streak;
-            if ((double)streak >= n_trip)
-                (void)sgsup_trip(&L.sp, &L.ss, SGSUP_REASON_OVERRUN, (double)(done - t0) * 1e-9);
-        }
+        if (streak > longest) longest = streak;
     }
     hw_close(&h);
 
@@ -1326,7 +1378,7 @@ int main(int argc, char **argv)
         code = 2;
     }
     {
-        char message[512];
+        char message[2048];
         int reason = (int)L.ss.reason;
         if (reason < 0 || reason > SGSUP_REASON_MAX) reason = 0;
         if (status_tripped)
@@ -1334,6 +1386,10 @@ int main(int argc, char **argv)
                      L.ss.trip_time, sgsup_reason_messages[reason]);
         else
             snprintf(message, sizeof message, "%s", sgsup_reason_messages[0]);
+        if (status_tripped && reason == SGSUP_REASON_OVERRUN) { /* caused by what, the numbers */
+            sgt_overrun_message(message + strlen(message), sizeof message - strlen(message), &tm);
+            fprintf(stderr, "%s: %s\n", g_program, message);
+        }
         lost = h.first_seq >= 0 ? (long)(h.last.seq - h.first_seq + 1) - h.received : 0;
         if (lost < 0) lost = 0;
         printf("{");
@@ -1353,9 +1409,9 @@ int main(int argc, char **argv)
         json_number(stdout, "compute_p50", c50, 1);
         json_number(stdout, "compute_p99", c99, 1);
         json_number(stdout, "compute_max", cmax, 1);
-        printf("\"deadline_misses\": %lu, \"skipped_ticks\": %lu, \"longest_miss_streak\": %lu, "
-               "\"max_consecutive_misses\": %ld, ", (unsigned long)misses,
-               (unsigned long)skipped, (unsigned long)longest, o.max_misses);
+        printf("\"deadline_misses\": %lu, \"skipped_ticks\": %lu, \"longest_miss_streak\": %lu, ",
+               (unsigned long)misses, (unsigned long)skipped, (unsigned long)longest);
+        sgt_json(stdout, &tm, seq);
         if (o.log != NULL)
             printf("\"log_rows\": %lu, \"log_dropped\": %lu, ", (unsigned long)logs.written,
                    (unsigned long)logs.dropped);
