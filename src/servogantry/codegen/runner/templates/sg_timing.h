@@ -42,7 +42,8 @@ typedef int64_t (*sgt_reader)(void *hardware);
 #define SGT_CHECK_MIN_PERIODS 10  /* periods: the fewest a pre-check measures */
 #define SGT_WINDOW 0.5            /* periods before the expected arrival the wait opens */
 #define SGT_EXIT_REFUSED 5        /* exit status of a run refused by the pre-check */
-/* Test hook: one wake-up of the pre-check is this many seconds late (a real sleep). */
+/* Test hook: one wake-up of the pre-check comes this many seconds [s] after the one before it
+ * (a real sleep), so that its longest hold is at least that. */
 #define SGT_CHECK_STALL_ENV "SG_RUNNER_CHECK_STALL"
 
 enum { SGT_SYNC_HARDWARE, SGT_SYNC_CLOCK, SGT_SYNC_LOCKSTEP };
@@ -184,7 +185,10 @@ static void sgt_platform_check(sgt_state *tm)
     for (i = 0; i < n; i++) {
         int64_t wake;
         deadline += period;
-        sleep_until_ns(i == n / 2 ? deadline + llround(stall * 1e9) : deadline);
+        if (i == n / 2 && stall > 0.0 && prev + llround(stall * 1e9) > deadline)
+            sleep_until_ns(prev + llround(stall * 1e9)); /* the test hook: a late wake-up */
+        else
+            sleep_until_ns(deadline);
         wake = now_ns();
         lat[i] = (double)(wake - deadline) * 1e-9;
         if (wake - prev > gap) gap = wake - prev;
@@ -288,9 +292,10 @@ static int64_t sgt_first_release(sgt_state *tm, int fd, sgt_reader read, void *h
                                  double timeout)
 {
     int64_t t0 = now_ns() + (int64_t)(lead * 1e9), until;
-    sleep_until_ns(t0);
-    tm->used_seq = read(hw); /* what came during the lead: old */
+    tm->used_seq = read(hw); /* what came before the enable: old */
     if (tm->opt.sync == SGT_SYNC_HARDWARE) {
+        sleep_until_ns(t0);
+        tm->used_seq = read(hw); /* what came during the lead: old too */
         until = now_ns() + (int64_t)(timeout * 1e9);
         for (;;) {
             if (sgt_readable(fd, until) > 0) {
