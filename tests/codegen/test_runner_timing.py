@@ -257,7 +257,6 @@ def test_max_consecutive_misses_is_refused_naming_max_late(built):
 
 
 def test_a_platform_that_does_not_hold_the_budget_is_refused_before_the_hardware(built):
-    code, out, _ = built("pid")
     with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as hw:  # hardware that only listens
         hw.bind((LOOPBACK, 0))
         hw.setblocking(False)
