@@ -41,6 +41,7 @@ typedef int64_t (*sgt_reader)(void *hardware);
 #define SGT_CHECK_MAX 60.0        /* s: the longest --platform-check */
 #define SGT_CHECK_MIN_PERIODS 10  /* periods: the fewest a pre-check measures */
 #define SGT_WINDOW 0.5            /* periods before the expected arrival the wait opens */
+#define SGT_PHASE_GAIN 8          /* a late arrival moves the expected ones by 1/8 of it */
 #define SGT_EXIT_REFUSED 5        /* exit status of a run refused by the pre-check */
 /* Test hook: one wake-up of the pre-check comes this many seconds [s] after the one before it
  * (a real sleep), so that its longest hold is at least that. */
@@ -73,7 +74,8 @@ typedef struct {
     double T;
     int64_t last_sent;        /* ns: when the command held now left */
     int64_t used_seq;         /* seq of the position packet used last */
-    int64_t phase;            /* ns (<= 0): the earliest arrival seen, against first + k T */
+    int64_t newest;           /* seq of the newest position packet read */
+    int64_t phase;            /* ns, in [-T/2, T/2]: the expected arrivals against first + k T */
     size_t stale, stale_run;  /* stale periods: all, and in a row now */
     double hold_max;          /* s: the longest hold of the run */
     double trip_hold;         /* s: the hold that tripped OVERRUN (NaN: none) */
@@ -292,15 +294,16 @@ static int64_t sgt_first_release(sgt_state *tm, int fd, sgt_reader read, void *h
                                  double timeout)
 {
     int64_t t0 = now_ns() + (int64_t)(lead * 1e9), until;
-    tm->used_seq = read(hw); /* what came before the enable: old */
+    tm->used_seq = tm->newest = read(hw); /* what came before the enable: old */
     if (tm->opt.sync == SGT_SYNC_HARDWARE) {
         sleep_until_ns(t0);
-        tm->used_seq = read(hw); /* what came during the lead: old too */
+        tm->used_seq = tm->newest = read(hw); /* what came during the lead: old too */
         until = now_ns() + (int64_t)(timeout * 1e9);
         for (;;) {
             if (sgt_readable(fd, until) > 0) {
                 t0 = now_ns();
-                if (read(hw) > tm->used_seq) break; /* used by period 0 */
+                tm->newest = read(hw);
+                if (tm->newest > tm->used_seq) break; /* period 0's */
             }
             if (now_ns() >= until) return -1;
         }
@@ -310,14 +313,17 @@ static int64_t sgt_first_release(sgt_state *tm, int fd, sgt_reader read, void *h
 }
 
 /* Period k's sample. In: *release [ns] first_arrival + k T (--sync clock: the release
- * t0 + k T). 1: a new packet, *now its arrival, *release its expected arrival (first_arrival
- * + k T moved by the phase: the earliest arrival seen sets it, so that a late first packet
- * does not shift the schedule); 0: stale, counted, *now the wake-up at the deadline,
- * *release the deadline (expected arrival + T; --sync clock: the release, after the read). */
+ * t0 + k T). 1: a new packet, *now its arrival, *release its expected arrival
+ * first_arrival + k T + phase; 0: stale, counted, *now the wake-up at the deadline,
+ * *release the deadline (expected arrival + T; --sync clock: the release, after the read).
+ * The phase follows the arrivals the loop waited for (not those it found queued): an
+ * early one sets it, a late one moves it by 1/SGT_PHASE_GAIN of its lateness, within half a
+ * period either way, so that the window [expected - T/2, expected + T] stays on the
+ * stream when the hardware's phase moves (a stall of its own, a late first packet). */
 static int sgt_wait(sgt_state *tm, int fd, sgt_reader read, void *hw, int64_t *release,
                     int64_t *now)
 {
-    int64_t T = llround(tm->T * 1e9), nominal = *release, seq = tm->used_seq;
+    int64_t T = llround(tm->T * 1e9), nominal = *release, seq = tm->newest;
     int64_t expected = nominal + tm->phase, deadline = expected + T;
     int observed = 0; /* the packet arrived while the loop waited (not found queued) */
     if (tm->opt.sync == SGT_SYNC_CLOCK) {
@@ -326,6 +332,7 @@ static int sgt_wait(sgt_state *tm, int fd, sgt_reader read, void *hw, int64_t *r
         seq = read(hw);
     } else {
         sleep_until_ns(expected - llround(SGT_WINDOW * (double)T));
+        *now = now_ns(); /* period 0: its packet already read (sgt_first_release) */
         if (sgt_readable(fd, 0) > 0) { /* queued: read at once, not an arrival observed */
             *now = now_ns();
             seq = read(hw);
@@ -341,13 +348,16 @@ static int sgt_wait(sgt_state *tm, int fd, sgt_reader read, void *hw, int64_t *r
             if (*now >= deadline) break;
         }
     }
+    tm->newest = seq;
     if (seq > tm->used_seq) {
         tm->used_seq = seq;
-        if (observed && *now - nominal < tm->phase) { /* bounded: never before -T/2 */
-            tm->phase = *now - nominal > -T / 2 ? *now - nominal : -T / 2;
-            expected = nominal + tm->phase;
-        }
         *release = expected;
+        if (observed) { /* follow the stream: an early arrival at once, a late one by 1/8 */
+            int64_t d = *now - expected;
+            tm->phase += d < 0 ? d : d / SGT_PHASE_GAIN;
+            if (tm->phase < -T / 2) tm->phase = -T / 2;
+            if (tm->phase > T / 2) tm->phase = T / 2;
+        }
         return 1;
     }
     tm->stale++;
