@@ -208,7 +208,7 @@ def main() -> None:
     parser.add_argument("--bisect", type=int, default=3, help="bisection steps")
     parser.add_argument("--sync", choices=("hardware", "clock"), default="hardware")
     parser.add_argument("--priority", type=int, default=0,
-                        help="SCHED_FIFO priority of runner (stage: one less); 0: none")  # fmt: skip
+                        help="SCHED_FIFO priority of the runner (stage: one less)")  # fmt: skip
     parser.add_argument("--cpu", type=int, default=None, help="pin the runner to this CPU")
     args = parser.parse_args()
     if not (args.factor > 1 and 0 < args.start <= args.max_rate <= 100_000 and args.duration > 0):
