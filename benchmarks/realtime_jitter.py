@@ -21,7 +21,8 @@ a JSON summary naming the highest rate the loop sustains: achieved rate within
 next release (a late sample and a skipped release are both missed).
 
 The supervisor limits are wide and the overrun trip is off
-(``--max-consecutive-misses 0``): a timing benchmark must not stop on a
+(``--max-consecutive-misses 0``; the C runner: ``--max-late 3600
+--force-platform``): a timing benchmark must not stop on a
 following error or a missed deadline. ``max_error_um`` is the tracking error of
 the PID (20 Hz) on the 1 mm, 0.5 Hz sine.
 
@@ -92,7 +93,8 @@ def run_rate(rate: float, duration: float, scenario: Path, loop: str, stage: str
     rt = ["--priority", str(priority), "--lock-memory"] if priority > 0 else []
     try:
         if loop == "c":
-            command = [str(runner), "--hw", address, "--max-consecutive-misses", "0", *rt]
+            command = [str(runner), "--hw", address, "--max-late", "3600", "--force-platform",
+                       "--platform-check", "0", *rt]  # fmt: skip
         else:
             command = [*CLI, "realtime", str(scenario), "--hw", address, "--rate", str(rate),
                        "--duration", str(duration), "--json",
