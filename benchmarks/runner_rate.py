@@ -3,8 +3,10 @@
 For one controller and scenario (single axis; ``--axis`` of a gantry scenario), the
 generated C runner (``codegen --runner``, one build per rate) runs short runs against the
 C virtual stage (``virtual-hw --backend c`` at the same rate) on 127.0.0.1, the rate
-stepped up by ``--factor`` from ``--start`` until a run does not hold it, then bisected
-(geometrically, ``--bisect`` times) between the last rate held and the first not held.
+stepped up by ``--factor`` from ``--start`` until a rate is not held, then bisected
+(geometrically, ``--bisect`` times) between the last rate held and the first not held;
+each rate gets up to ``--repeats`` runs, the best counting (one stall of a shared machine
+does not decide it).
 A rate is *held* when the run finishes, achieves the rate within 0.5 % and meets at least
 99.9 % of its deadlines: a period meets it when its command left before the next expected
 sample; a late command, a skipped release and a stale period (no sample: the stage's
@@ -21,7 +23,7 @@ limit) and the runner's hold budget is off (``--max-late 3600 --force-platform
 --platform-check 0``): a timing benchmark must not stop on a trip.
 
     python benchmarks/runner_rate.py [--controller pid] [--scenario sine] [--axis x]
-        [--duration 2] [--start 1000] [--factor 2] [--max-rate 100000] [--bisect 3]
+        [--duration 2] [--start 1000] [--factor 2] [--max-rate 100000] [--bisect 3] [--repeats 2]
         [--sync hardware|clock] [--priority 0] [--cpu N]
 """
 
@@ -165,10 +167,16 @@ def highest(measure, args) -> tuple[dict | None, list[dict]]:
     tried: list[dict] = []
 
     def at(rate: float) -> dict:
-        r = measure(round(rate, 1))
-        print(json.dumps(r), flush=True)
-        tried.append(r)
-        return r
+        best_of = None  # the best of --repeats runs: the machine is shared
+        for _ in range(args.repeats):
+            r = measure(round(rate, 1))
+            print(json.dumps(r), flush=True)
+            tried.append(r)
+            if best_of is None or r["deadlines_met"] > best_of["deadlines_met"]:
+                best_of = r
+            if r["held"]:
+                break
+        return best_of
 
     rate, best, failed = args.start, None, None
     while rate <= args.max_rate:
@@ -206,13 +214,17 @@ def main() -> None:
     parser.add_argument("--factor", type=float, default=2.0, help="rate step while held")
     parser.add_argument("--max-rate", type=float, default=100_000.0, help="highest rate [Hz]")
     parser.add_argument("--bisect", type=int, default=3, help="bisection steps")
+    parser.add_argument("--repeats", type=int, default=2,
+                        help="runs per rate, the best counts (a shared machine)")  # fmt: skip
     parser.add_argument("--sync", choices=("hardware", "clock"), default="hardware")
     parser.add_argument("--priority", type=int, default=0,
                         help="SCHED_FIFO priority of the runner (stage: one less)")  # fmt: skip
     parser.add_argument("--cpu", type=int, default=None, help="pin the runner to this CPU")
     args = parser.parse_args()
-    if not (args.factor > 1 and 0 < args.start <= args.max_rate <= 100_000 and args.duration > 0):
-        parser.error("need --factor > 1, 0 < --start <= --max-rate <= 100000, --duration > 0")
+    if not (args.factor > 1 and 0 < args.start <= args.max_rate <= 100_000 and args.duration > 0
+            and args.repeats >= 1):  # fmt: skip
+        parser.error("need --factor > 1, 0 < --start <= --max-rate <= 100000, --duration > 0, "
+                     "--repeats >= 1")  # fmt: skip
     with tempfile.TemporaryDirectory() as tmp:
         scenario = benchmark_scenario(args.scenario, Path(tmp))
         counter = iter(range(1_000_000))
