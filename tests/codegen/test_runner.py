@@ -397,8 +397,8 @@ def test_the_log_check_leaves_no_file(built, tmp_path):
     code, out, _ = built("pid")
     log = tmp_path / "run.bin"
     proc = subprocess.run([str(out / code.program), "--hw", "udp://127.0.0.1:9",
-                           "--connect-timeout", "0.2", "--log", str(log)], capture_output=True,
-                          text=True, timeout=30)  # fmt: skip
+                           "--connect-timeout", "0.2", "--log", str(log), "--platform-check",
+                           "0"], capture_output=True, text=True, timeout=30)  # fmt: skip
     assert proc.returncode == 2 and "no position packet" in proc.stderr
     assert not log.exists()  # created to check it, removed; the run wrote nothing
 
@@ -477,8 +477,8 @@ def test_the_program_without_hardware_fails_clearly(built):
         s.bind((LOOPBACK, 0))
         port = s.getsockname()[1]
         proc = subprocess.run([str(out / code.program), "--hw", loopback_url(LOOPBACK, port),
-                               "--connect-timeout", "0.3"], capture_output=True, text=True,
-                              timeout=30)  # fmt: skip
+                               "--connect-timeout", "0.3", "--platform-check", "0"],
+                              capture_output=True, text=True, timeout=30)  # fmt: skip
     assert proc.returncode == 2
     assert "no position packet" in proc.stderr
 
@@ -489,7 +489,8 @@ def test_a_refused_priority_is_a_warning_and_the_run_goes_on(built):
     # without CAP_SYS_NICE (and RLIMIT_RTPRIO 0, the default) SCHED_FIFO is refused
     proc = subprocess.run(["setpriv", "--bounding-set", "-sys_nice", str(out / code.program),
                            "--priority", "50", "--hw", "udp://127.0.0.1:9",
-                           "--connect-timeout", "0.2"], capture_output=True, text=True,
+                           "--connect-timeout", "0.2", "--platform-check", "0"],
+                          capture_output=True, text=True,
                           timeout=30)  # fmt: skip
     if "SCHED_FIFO priority 50" in proc.stderr:  # RLIMIT_RTPRIO allows it here
         return
@@ -540,7 +541,7 @@ def test_the_cli_writes_the_runner_folder(runner, tmp_path, scenario_file):
                               "--rate", "500", "--duration", "0.5", "--out", str(out)])  # fmt: skip
     assert result.exit_code == 0, result.output
     for name in ("pid.h", "pid.c", "sg_supervisor.h", "sg_supervisor.c", "sg_runner.c",
-                 "sg_runner_config.h", "sg_wire.h", "Makefile", "reference.bin",
+                 "sg_timing.h", "sg_runner_config.h", "sg_wire.h", "Makefile", "reference.bin",
                  "runner.json"):  # fmt: skip
         assert (out / name).is_file(), name
     record = json.loads((out / "runner.json").read_text())

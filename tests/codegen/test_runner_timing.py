@@ -244,6 +244,19 @@ def test_a_pause_of_the_stream_beyond_the_budget_trips_overrun(built, peer, tmp_
     assert p.commands()[-1][3] == 0.0
 
 
+def test_the_budget_given_at_generation_is_the_programs_default(runner, tmp_path):
+    from servogantry.cli.main import app
+
+    out = tmp_path / "gen"
+    result = runner.invoke(app, ["codegen", "pid", "--runner", "--rate", "1000", "--duration",
+                                 "0.2", "--force-rate", "--max-late", "0.0025", "--out",
+                                 str(out)])  # fmt: skip
+    assert result.exit_code == 0, result.output
+    assert json.loads((out / "runner.json").read_text())["max_late"] == 0.0025
+    assert "#define SG_DEFAULT_MAX_LATE 0.0025" in (out / "sg_runner_config.h").read_text()
+    assert "sg_timing.h" in (out / "Makefile").read_text()
+
+
 def test_max_consecutive_misses_is_refused_naming_max_late(built):
     code, out, _ = built("pid")
     proc = subprocess.run([str(out / code.program), "--max-consecutive-misses", "10"],
