@@ -333,7 +333,8 @@ def test_the_gantry_runs_on_the_free_running_stage(gantry, tmp_path):
     log = tmp_path / "rt.bin"
     try:
         proc = subprocess.run([str(build.runner), "--hw", f"udp://{LOOPBACK}:{port}",
-                               "--duration", "0.3", "--log", str(log)], capture_output=True,
+                               "--duration", "0.3", "--log", str(log), "--force-platform"],
+                              capture_output=True,
                               text=True, timeout=60)  # fmt: skip
         stats = stage.communicate(timeout=WAIT)[0]
     finally:

@@ -22,6 +22,9 @@ from servogantry.cli.output import fail as _fail
 from servogantry.cli.realtime import finite_positive as _finite_positive
 from servogantry.errors import ParameterError
 
+#: Default sample rate [Hz] of the Python stage on its own clock (a Python thread's pace).
+PYTHON_STAGE_RATE = 2000.0
+
 
 def _is_loopback(host: str) -> bool:
     import ipaddress
@@ -101,9 +104,14 @@ def virtual_hw(
     scenario: Annotated[
         str, typer.Option(help="built-in name or FILE.yaml: the simulated stage")
     ] = "sine",
-    rate: Annotated[float, typer.Option(help="encoder sample and position packet rate [Hz]")] = (
-        2000.0
-    ),
+    rate: Annotated[
+        float | None,
+        typer.Option(
+            help="encoder sample and position packet rate [Hz]; default: the scenario's design "
+            "rate 1 / Ts with --backend c or --lockstep (the rate its controllers and the "
+            f"runner run at), {PYTHON_STAGE_RATE:g} Hz for the Python backend on its own clock"
+        ),
+    ] = None,
     faults: Annotated[
         Path | None, typer.Option(help="fault file (YAML: faults: [...], seed:)")
     ] = None,
@@ -169,8 +177,9 @@ def virtual_hw(
         _fail(f"--backend = {backend!r}: must be one of {', '.join(_BACKENDS)}")
     if out is not None and backend != "c":
         _fail("--out is the build folder of --backend c")
-    _finite_positive("--rate", rate)
-    if rate > MAX_RATE:
+    if rate is not None:
+        _finite_positive("--rate", rate)
+    if rate is not None and rate > MAX_RATE:
         _fail(f"--rate = {rate:g} Hz: the virtual stage serves at most {MAX_RATE:g} Hz")
     _finite_positive("--step", step)
     _finite_positive("--session-timeout", session_timeout)
@@ -183,6 +192,8 @@ def virtual_hw(
             faults=schedule.faults + extra, seed=seed if seed is not None else schedule.seed
         )
         sc, _ = load_supervised_scenario(scenario)
+        if rate is None:
+            rate = 1.0 / float(sc.Ts) if backend == "c" or lockstep else PYTHON_STAGE_RATE
         gantry = backend == "c" and sc.is_gantry and axis is None  # both axes, one program
         stage = sc if gantry else VirtualStage(sc, step=step, axis=axis)
         if backend == "c":
