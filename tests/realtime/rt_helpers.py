@@ -138,3 +138,47 @@ def run_pid_loop(port: int, scenario, n: int, rate: float):
         return loop.run()
     finally:
         hw.close()  # BYE
+
+
+def holds_from_log(log):
+    """``(at_wake, at_send)`` per logged sample, as the loop measures them (independently of
+    its code): the time since the command of the last fresh sample left, at the sample's
+    wake-up, and for a fresh sample how long the previous fresh command was held until its
+    own left (NaN for a stale one). The enable's 0 V leaves at time 0."""
+    import numpy as np
+
+    time = log["time"].to_numpy()
+    done = time + log["compute"].to_numpy()
+    fresh = log["fresh"].to_numpy() != 0
+    at_wake = np.empty(len(log))
+    at_send = np.full(len(log), np.nan)
+    since = 0.0
+    for i in range(len(log)):
+        at_wake[i] = time[i] - since
+        if fresh[i]:
+            at_send[i] = done[i] - since
+            since = done[i]
+    return at_wake, at_send
+
+
+def check_hold_policy(log, summary: dict, period: float) -> None:
+    """What the overrun policy promises, from the log: no OVERRUN trip while every hold
+    stays within ``period + max_late``, one as soon as a hold exceeds it (1e-9 s slack for
+    the rounding of the logged times), and ``longest_hold`` at least the longest seen."""
+    import numpy as np
+
+    limit = period + (summary["max_late"] if summary["max_late"] is not None else np.inf)
+    at_wake, at_send = holds_from_log(log)
+    tripped = log["tripped"].to_numpy() != 0
+    first = int(np.argmax(tripped)) if tripped.any() else len(log)
+    wake, send = at_wake[: first + 1], np.nan_to_num(at_send[:first], nan=0.0)
+    if summary["trip_reason"] == "OVERRUN":
+        # tripped at this sample's wake-up, or when the previous sample's command left
+        assert wake[-1] > limit - 1e-9 or (first > 0 and send[-1] > limit - 1e-9), (first, limit)
+        assert (wake[:-1] <= limit + 1e-9).all() and (send[:-1] <= limit + 1e-9).all()
+        assert "held" in summary["trip_message"] and "budget" in summary["trip_message"]
+    else:
+        assert (wake[:first] <= limit + 1e-9).all() and (send <= limit + 1e-9).all()
+    if first:
+        longest = max(wake[:first].max(), send.max() if len(send) else 0.0)
+        assert summary["longest_hold"] >= longest - 1e-9

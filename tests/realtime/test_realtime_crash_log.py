@@ -81,7 +81,7 @@ def test_kill_9_keeps_every_flushed_row(virtual_hw, tmp_path, suffix):
     # the subject is the log of a killed run: a stall of the busy machine must not end the
     # run first (the overrun policy's trip is tested in test_realtime_degrade.py)
     rt = Process(["realtime", str(scenario), "--hw", f"udp://{LOOPBACK}:{port}", "--rate",
-                  "1000", "--log", str(log), "--max-consecutive-misses", "0"])  # fmt: skip
+                  "1000", "--log", str(log), "--max-late", "inf"])  # fmt: skip
     try:
         rt.wait_for("running kill-hold", stream="err")
         header = stream.stat().st_size

@@ -3,8 +3,8 @@
 Spec: ``virtual-hw`` starts every client session from a fresh stage (protocol
 version 2: the HELLO of a new session resets the stage and its clock) and
 refuses a second concurrent client with a message; the loop's overrun policy
-holds the last command, skips late releases and trips ``OVERRUN`` only after
-``max_consecutive_misses`` consecutive missed releases; the summary never holds
+holds the last command, skips late releases and trips ``OVERRUN`` only when the
+command has been held longer than one period plus ``max_late``; the summary never holds
 NaN (an immediate trip included). The end-to-end checks run also next to a
 bounded busy-loop neighbour process. Only what the loop promises is asserted
 whatever the load: no jitter or tracking bounds (the benchmark measures those).
@@ -23,7 +23,7 @@ import time
 import numpy as np
 import pandas as pd
 import pytest
-from rt_helpers import LOOPBACK, STALL_TRIPS, Process, summary_of
+from rt_helpers import LOOPBACK, STALL_TRIPS, Process, check_hold_policy, summary_of
 
 from servogantry.models.base import ParameterError
 from servogantry.realtime import (
@@ -41,8 +41,7 @@ from servogantry.realtime import (
     scheduling,
 )
 from servogantry.realtime import protocol as wire
-from servogantry.realtime.loop import MemorySink
-from servogantry.realtime.loop.runner import DEFAULT_MAX_CONSECUTIVE_MISSES
+from servogantry.realtime.loop import DEFAULT_MAX_LATE_PERIODS, MemorySink
 from servogantry.realtime.simulate import compile_for
 
 RATE = 1000.0
@@ -96,43 +95,6 @@ def _assert_finite(value) -> None:
             _assert_finite(v)
     elif isinstance(value, float):
         assert math.isfinite(value)
-
-
-def miss_streaks(log: pd.DataFrame, period: float) -> np.ndarray:
-    """The consecutive-missed-release count after each logged sample, as the loop counts it.
-
-    A sample misses when its command left after the next release (``time + compute >
-    (tick + 1) T``); the releases skipped after it (the gap in ``tick``) are missed too.
-    """
-    tick = log["tick"].to_numpy()
-    done = log["time"].to_numpy() + log["compute"].to_numpy()
-    skipped = np.append(np.diff(tick) - 1, 0)
-    streaks = np.empty(len(log), dtype=int)
-    streak = 0
-    for i in range(len(log)):
-        late = done[i] > (tick[i] + 1) * period
-        streak = streak + 1 + skipped[i] if late else 0
-        streaks[i] = streak
-    return streaks
-
-
-def check_overrun_policy(log: pd.DataFrame, summary: dict, period: float) -> None:
-    """What the policy promises, from the log: no OVERRUN trip before N consecutive misses,
-    and one as soon as N are reached (N = 0: never)."""
-    n = summary["max_consecutive_misses"]
-    streaks = miss_streaks(log, period)
-    tripped = log["tripped"].to_numpy() != 0
-    first_trip = int(np.argmax(tripped)) if tripped.any() else len(log)
-    healthy = streaks[:first_trip]  # streaks before any trip was latched
-    if summary["trip_reason"] == "OVERRUN":
-        assert n > 0 and first_trip > 0
-        # latched right after the sample whose streak reached N, not before
-        assert healthy[-1] >= n, (healthy[-5:], n)
-        assert (healthy[:-1] < n).all()
-        assert log["trip_reason"].iloc[first_trip] == int(TripReason.OVERRUN)
-    elif n > 0:
-        assert (healthy < n).all(), (healthy.max(), n)
-    assert summary["longest_miss_streak"] >= (healthy.max() if len(healthy) else 0)
 
 
 def check_log(log: pd.DataFrame, summary: dict) -> None:
@@ -281,7 +243,7 @@ def test_second_session_starts_from_a_fresh_stage(virtual_hw, e2e_scenario, tmp_
         summary = _no_nan([x for x in rt.out if x.startswith("{")][-1])
         log = pd.read_csv(log_path)
         check_log(log, summary)
-        check_overrun_policy(log, summary, T)
+        check_hold_policy(log, summary, T)
         # the stage starts where the reference does (0 m), in a clock that starts at 0:
         # before the reset, the second client found the stage 3.41 mm off and tripped at
         # its first sample
@@ -324,18 +286,19 @@ def _sim_loop(hw, n=400, sc=None, config=None, **kw):
 
 @pytest.mark.parametrize(
     ("limit", "k", "trips"),
-    [(None, DEFAULT_MAX_CONSECUTIVE_MISSES - 1, False), (None, DEFAULT_MAX_CONSECUTIVE_MISSES,
-     True), (3, 2, False), (3, 3, True), (3, 25, True), (0, 40, False)],
+    [(None, DEFAULT_MAX_LATE_PERIODS - 1, False), (None, DEFAULT_MAX_LATE_PERIODS, True),
+     (3, 2, False), (3, 3, True), (3, 25, True), (math.inf, 40, False)],
 )  # fmt: skip
-def test_overrun_trips_exactly_at_n_consecutive_misses(limit, k, trips):
+def test_overrun_trips_when_a_hold_exceeds_one_period_plus_max_late(limit, k, trips):
     sc = load_supervised_scenario("sine")[0]
     hw = StallingHardware(sc, at=100, stall=(k + 0.5) * T)  # k releases pass without a command
-    kw = {} if limit is None else {"max_consecutive_misses": limit}
+    kw = {} if limit is None else {"max_late": limit * T}
     r = _sim_loop(hw, sc=sc, **kw).run()
-    n = DEFAULT_MAX_CONSECUTIVE_MISSES if limit is None else limit
-    assert r.max_consecutive_misses == n
-    assert r.longest_miss_streak == k
-    assert r.deadline_misses == 1 and r.skipped_ticks == k - 1
+    max_late = DEFAULT_MAX_LATE_PERIODS * T if limit is None else limit * T
+    assert r.max_late == pytest.approx(max_late)
+    # the command of sample 99 held until sample 100's left: (k + 1.5) T
+    assert r.longest_hold == pytest.approx((k + 1.5) * T, abs=1e-9)
+    assert r.deadline_misses == 1 and r.skipped_ticks == k - 1 and r.stale_samples == 0
     log = r.log
     assert log["tick"].diff().max() == k  # the late releases skipped: no catch-up burst
     assert hw.writes == r.samples  # one command per sample: the last one held meanwhile
@@ -346,18 +309,20 @@ def test_overrun_trips_exactly_at_n_consecutive_misses(limit, k, trips):
         # latched when the stalled sample's command finally left, (100 + k + 0.5) T
         assert r.supervisor.time == pytest.approx((100 + k + 0.5) * T, abs=1e-9)
         assert log["command"].iloc[-1] == 0.0  # safe state zero reached
-        assert "OVERRUN" in r.supervisor.message
+        message = summary["trip_message"]
+        assert "OVERRUN" in message and "the platform" in message
+        assert f"{(k + 1.5):.1f} periods" in message and f"{max_late * 1e3:.3f} ms" in message
     else:
         assert r.status is LoopStatus.FINISHED, r.supervisor.message
         assert r.ticks == 400
-    check_overrun_policy(log, summary, T)
+    check_hold_policy(log, summary, T)
 
 
-def test_bad_max_consecutive_misses_is_refused():
+def test_bad_max_late_is_refused():
     sc = load_supervised_scenario("sine")[0]
-    for bad in (-1, 1.5, True, 10**7):
-        with pytest.raises(ParameterError, match=r"max_consecutive_misses .* integer in 0-"):
-            _sim_loop(SimulatedHardware(sc, step=T), max_consecutive_misses=bad)
+    for bad in (-1e-3, math.nan, True, "1"):
+        with pytest.raises(ParameterError, match=r"max_late .* number >= 0 s"):
+            _sim_loop(SimulatedHardware(sc, step=T), max_late=bad)
 
 
 # --- the summary never holds NaN ----------------------------------------------------------------
@@ -426,8 +391,7 @@ def test_wall_clock_stall_of_n_periods_trips_overrun(virtual_hw, e2e_scenario, n
     n_limit = 5
     # a sleep never ends early: at least n_limit releases pass without a command
     hw = StallingUdp(LOOPBACK, port, at=300, stall=(n_limit + 0.5) * T)
-    loop = _sim_loop(hw, n=1000, sc=sc, config=config, max_consecutive_misses=n_limit,
-                     log=MemorySink())  # fmt: skip
+    loop = _sim_loop(hw, n=1000, sc=sc, config=config, max_late=n_limit * T, log=MemorySink())
     hw.open()
     try:
         r = loop.run()
@@ -437,7 +401,7 @@ def test_wall_clock_stall_of_n_periods_trips_overrun(virtual_hw, e2e_scenario, n
     _no_nan(json.dumps(summary, allow_nan=False))
     log = r.log
     check_log(log, summary)
-    check_overrun_policy(log, summary, T)
+    check_hold_policy(log, summary, T)
     tripped = log["tripped"].to_numpy() != 0
     assert tripped.any(), "no trip after a stall of more than n_limit periods"
     first_trip = int(np.argmax(tripped))
@@ -448,7 +412,8 @@ def test_wall_clock_stall_of_n_periods_trips_overrun(virtual_hw, e2e_scenario, n
         return
     assert r.supervisor.reason is TripReason.OVERRUN, r.supervisor.message
     assert first_trip == stalled_seq + 1  # latched right after the stalled sample
-    assert r.longest_miss_streak >= n_limit
+    assert r.longest_hold > (n_limit + 1) * T
+    assert "held" in summary["trip_message"] and "the platform" in summary["trip_message"]
 
 
 @pytest.mark.slow
@@ -462,8 +427,8 @@ def test_end_to_end_promises_hold_under_load(virtual_hw, e2e_scenario, tmp_path,
     summary = _no_nan([x for x in rt.out if x.startswith("{")][-1])
     log = pd.read_parquet(log_path)
     check_log(log, summary)
-    check_overrun_policy(log, summary, T)
-    assert summary["max_consecutive_misses"] == DEFAULT_MAX_CONSECUTIVE_MISSES
+    check_hold_policy(log, summary, T)
+    assert summary["max_late_source"] == "simulation" and summary["max_late"] > 0
     fault_trip = fault and summary["trip_reason"] == "STALE_SENSOR" and summary["trip_time"] > 1.5
     if summary["tripped"] and not fault_trip:
         # the load tripped it (a stale sensor included, before any fault's watchdog could):

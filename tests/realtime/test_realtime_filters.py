@@ -97,7 +97,7 @@ def _replay(sc, controller, filters):
                            run["reference_acceleration"]])  # fmt: skip
     loop = RealtimeLoop(hw, compile_for(sc, controller, T), Supervisor(OPEN, T, sc.axis), ref,
                         1.0 / T, log=MemorySink(), command_filters=filters,
-                        max_consecutive_misses=0)  # fmt: skip
+                        max_late=math.inf)  # fmt: skip
     return run, loop.run()
 
 

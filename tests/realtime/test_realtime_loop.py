@@ -63,7 +63,7 @@ class FakeStage(HardwareInterface):
 def make_loop(hw, n=300, log=None, controller="pid", **kw):
     # the overrun trip is tested in test_realtime_degrade.py; here a loaded machine that
     # deschedules the loop for 10 periods must not end a run that tests something else
-    kw.setdefault("max_consecutive_misses", 0)
+    kw.setdefault("max_late", math.inf)
     hold = SCENARIO.replace(trajectory={"kind": "hold"})
     compiled = compile_for(hold, controller, T)
     sup = Supervisor(SupervisorConfig(stale_timeout=0.1), T, hold.axis)

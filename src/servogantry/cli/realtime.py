@@ -4,8 +4,12 @@ Registered on the ``servogantry`` app by :mod:`servogantry.cli.main`
 (``servogantry virtual-hw``, the stage on the other side: :mod:`servogantry.cli.virtual_hw`).
 
 ``realtime`` exits with 0 when the run finished, 1 when the safety
-supervisor tripped, 130 when interrupted (Ctrl-C) and 2 on a usage error
-or unreachable hardware. The log (``--log``) keeps every sample in every case.
+supervisor tripped, 130 when interrupted (Ctrl-C), 2 on a usage error or
+unreachable hardware and 5 when the platform pre-check refused the run
+(:mod:`servogantry.realtime.platform_check`: the machine's wake-up latency
+exceeds the hold budget ``--max-late``, by default the controller's tolerated
+hold, :mod:`servogantry.realtime.hold_budget`). The log (``--log``) keeps
+every sample in every case.
 A scenario's ``command_filters`` run in the loop, discretised for ``--rate``,
 as the simulator runs them; its ``dynamics`` describe the machine, which the
 loop drives as it is. The loop runs at the controller's design rate unless
@@ -27,7 +31,7 @@ from servogantry.cli.output import MAX_MEMORY_HELP, check_output_path, console, 
 from servogantry.cli.output import fail as _fail
 from servogantry.errors import ParameterError
 
-_EXIT = {"finished": 0, "tripped": 1, "interrupted": 130}
+_EXIT = {"finished": 0, "tripped": 1, "interrupted": 130, "refused": 5}
 #: The loop's CPU affinity and memory lock (``realtime``, ``rt-check``).
 CpuOption = Annotated[
     str | None, typer.Option(help="pin the loop to these CPUs (e.g. 1, 0,1 or 0-1)")
@@ -52,7 +56,7 @@ def _summary_table(summary: dict) -> Table:
     table.add_column("figure")
     table.add_column("value", justify="right")
     hw = summary["hardware"]
-    limit = summary["max_consecutive_misses"]
+    limit = summary["max_late"]
     rows = [
         ("samples / releases", f"{summary['samples']} / {summary['ticks']}"),
         ("rate requested / achieved [Hz]",
@@ -61,8 +65,10 @@ def _summary_table(summary: dict) -> Table:
         ("compute p50 / p99 / max [us]", _triple(summary, "compute")),
         ("deadline misses", str(summary["deadline_misses"])),
         ("skipped releases", str(summary["skipped_ticks"])),
-        ("longest miss streak / trip at",
-         f"{summary['longest_miss_streak']} / {limit if limit else 'never'}"),
+        ("stale periods (share)",
+         f"{summary['stale_samples']} ({_num(summary['stale_share'], 100, '.2f')} %)"),
+        ("longest hold / budget [ms]", f"{_num(summary['longest_hold'], 1e3, '.3f')} / "
+         f"{_num(None if limit is None else summary['period'] + limit, 1e3, '.3f')}"),
         ("log rows dropped", str(summary["log_dropped"])),
         ("tracking error RMS / max [µm]",
          f"{_num(summary['rms_error'], _US, '.3f')} / {_num(summary['max_error'], _US, '.3f')}"),
@@ -118,13 +124,37 @@ def realtime(
         float, typer.Option(help="wait this long for the hardware's first position (s; <= 3600)")
     ] = 3.0,
     max_memory: Annotated[float | None, typer.Option(help=MAX_MEMORY_HELP)] = None,
-    max_consecutive_misses: Annotated[
-        int,
+    max_late: Annotated[
+        float | None,
         typer.Option(
-            help="trip OVERRUN after this many consecutive missed releases (count; 0: never; "
-            "0-1000000)"
+            help="hold budget [s]: trip OVERRUN when the command is held longer than one period "
+            "plus this (>= 0; inf: never; default the controller's tolerated hold, simulated)"
         ),
-    ] = 10,
+    ] = None,
+    max_consecutive_misses: Annotated[
+        int | None, typer.Option(hidden=True, help="removed: give --max-late")
+    ] = None,
+    sync: Annotated[
+        str,
+        typer.Option(
+            help="what releases a period: hardware (the arrival of each sample; hardware that "
+            "streams at --rate) or clock (the loop's own clock, the newest sample read)"
+        ),
+    ] = "hardware",
+    stale: Annotated[
+        str, typer.Option(help="a period without a new sample: hold (the last command)")
+    ] = "hold",
+    platform_check: Annotated[
+        float,
+        typer.Option(
+            help="measure this machine's wake-up latency at --rate for this long before the "
+            "run, refuse (exit 5) when it exceeds --max-late (s; 0: off)"
+        ),
+    ] = 0.5,
+    force_platform: Annotated[
+        bool,
+        typer.Option("--force-platform", help="run even where the platform pre-check refuses"),
+    ] = False,
     priority: Annotated[
         int | None,
         typer.Option(help="run the loop at real-time priority SCHED_FIFO (1-99; Linux)"),
@@ -153,13 +183,15 @@ def realtime(
     from servogantry.realtime.lockstep_hw import LockstepUdpHardware
     from servogantry.realtime.loop import (
         MAX_RATE,
+        STALE_POLICIES,
+        SYNC_MODES,
         CommandChain,
         FileSink,
         RealtimeLoop,
         check_loop_work,
     )
     from servogantry.realtime.loop.logfile import check_log_path
-    from servogantry.realtime.loop.runner import MAX_CONSECUTIVE_MISSES
+    from servogantry.realtime.loop.overrun import platform_figures
     from servogantry.realtime.rate_plan import design_rate, plan_rate
     from servogantry.realtime.scheduling import (
         RealtimeSetupError,
@@ -188,9 +220,17 @@ def realtime(
     finite_positive("--connect-timeout", connect_timeout)
     if connect_timeout > 3600:  # the C runner's bound: a typo must not wait for ever
         _fail(f"--connect-timeout = {connect_timeout:g} s: must be in (0, 3600] s")
-    if not 0 <= max_consecutive_misses <= MAX_CONSECUTIVE_MISSES:
-        _fail(f"--max-consecutive-misses = {max_consecutive_misses}: must be an integer in "
-              f"0-{MAX_CONSECUTIVE_MISSES} (0: never trip on missed deadlines)")  # fmt: skip
+    if max_consecutive_misses is not None:
+        _fail("--max-consecutive-misses was removed: the miss budget is a time, give --max-late "
+              "SECONDS (the longest the command may be held beyond one period)")  # fmt: skip
+    if max_late is not None and not max_late >= 0:
+        _fail(f"--max-late = {max_late!r}: must be a number >= 0 s (inf: never trip)")
+    if sync not in SYNC_MODES:
+        _fail(f"--sync = {sync!r}: must be one of {', '.join(SYNC_MODES)}")
+    if stale not in STALE_POLICIES:
+        _fail(f"--stale = {stale!r}: must be one of {', '.join(STALE_POLICIES)}")
+    if not (math.isfinite(platform_check) and 0 <= platform_check <= 60):
+        _fail(f"--platform-check = {platform_check!r}: must be in 0-60 s (0: off)")
     lo, hi = priority_range()
     if priority is not None and not lo <= priority <= hi:
         _fail(f"--priority = {priority}: must be an integer in {lo}-{hi} (SCHED_FIFO)")
@@ -230,6 +270,7 @@ def realtime(
             check_loop_work(rate, n, in_memory=False)  # before the simulation and reference
         plan = plan_rate(sc, controller, rate, following_error_max=config.following_error_max,
                          force=force_rate)  # fmt: skip
+        budget = _hold_budget(sc, controller, rate, config, max_late)
         compiled = compile_for(sc, controller, T)
         supervisor = Supervisor(config, T, sc.axis)
         chain = CommandChain(sc.command_filters, T, compiled, supervisor.u_max)  # checked here
@@ -251,8 +292,9 @@ def realtime(
         with limits(max_memory), write_errors("--log", log or ""):
             loop = RealtimeLoop(hardware, compiled, supervisor, reference, rate, log=log,
                                 spin=spin, metadata=metadata,
-                                max_consecutive_misses=max_consecutive_misses,
-                                command_filters=sc.command_filters)  # fmt: skip
+                                command_filters=sc.command_filters,
+                                max_late=budget["max_late"], stale=stale,
+                                sync="clock" if lockstep else sync)  # fmt: skip
     except ParameterError as err:
         _fail(str(err))
     try:  # before connecting: a refusal fails without holding the hardware's session
@@ -263,6 +305,13 @@ def realtime(
         typer.echo(f"warning: {warning}; running without it", err=True)
     if setup.applied:
         typer.echo(f"realtime: {', '.join(setup.applied)}", err=True)
+    typer.echo(f"realtime: hold budget: {budget['statement']}", err=True)
+    check = {"seconds": 0.0, "held": None, "forced": False}
+    if platform_check > 0 and not lockstep:
+        check = _platform_check(rate, platform_check, budget["max_late"], force_platform)
+        if not check["held"] and not force_platform:
+            setup.restore()
+            _refuse(check, budget, json_output)
     try:
         hardware.open()
     except HardwareError as err:
@@ -280,7 +329,11 @@ def realtime(
     finally:
         hardware.close()
         setup.restore()
-    summary = {**result.summary(), "design_rate": plan.design_rate, "rate_plan": plan.record()}
+    summary = {**result.summary(), "design_rate": plan.design_rate, "rate_plan": plan.record(),
+               "period": T, "max_late_source": budget["source"], "hold_budget": budget,
+               "platform_check": check}  # fmt: skip
+    if result.overrun_message and check["held"] is not None:
+        summary["trip_message"] += f"; {platform_figures(check)}"
     if json_output:
         typer.echo(json.dumps(summary, allow_nan=False))
     else:
@@ -288,6 +341,69 @@ def realtime(
         if result.log_path is not None:
             console.print(f"log written to {result.log_path.resolve()}", highlight=False)
     raise typer.Exit(code=_EXIT[summary["status"]])
+
+
+def _hold_budget(scenario, controller: str, rate: float, config, given) -> dict:
+    """The run's hold budget: ``--max-late`` when given, else the controller's tolerated hold
+    (its simulation; the default of 10 periods where the stage cannot be simulated)."""
+    from servogantry.realtime.hold_budget import tolerated_hold
+    from servogantry.realtime.loop.overrun import DEFAULT_MAX_LATE_PERIODS, default_max_late
+
+    if given is not None:
+        return {"max_late": given, "source": "given", "statement": f"--max-late {given:g} s"}
+    try:
+        hold = tolerated_hold(
+            scenario,
+            controller,
+            rate,
+            following_error_max=config.following_error_max,
+            supervisor=config,
+        )
+    except ParameterError as err:  # e.g. non-rigid dynamics: the virtual stage cannot run them
+        late = default_max_late(1.0 / rate)
+        return {"max_late": late, "source": "default",
+                "statement": f"{DEFAULT_MAX_LATE_PERIODS} periods, {late * 1e3:.4g} ms (the "
+                             f"tolerated hold cannot be simulated: {err})"}  # fmt: skip
+    return {**hold.record(), "source": "simulation"}
+
+
+def _platform_check(rate: float, seconds: float, max_late: float, forced: bool) -> dict:
+    """The pre-check: this machine's wake-up latency at ``rate`` [Hz] for ``seconds`` [s]
+    (a bare ``clock_nanosleep`` loop, :func:`~servogantry.realtime.platform_check.measure_wakeups`,
+    under the priority, affinity and memory lock already applied) against ``max_late`` [s]."""
+    from servogantry.realtime import platform_check as pc
+
+    try:
+        stats = pc.measure_wakeups(rate, seconds)
+    except pc.PlatformCheckError as err:
+        _fail(f"--platform-check {seconds:g}: {err} (give --platform-check 0 to skip it)")
+    return {"seconds": seconds, "p50": stats.latency_p50, "p99": stats.latency_p99,
+            "max": stats.latency_max, "extra_hold": stats.extra_hold,
+            "late_periods": stats.late_periods, "periods": stats.periods,
+            "held": stats.extra_hold <= max_late,
+            "forced": forced and stats.extra_hold > max_late}  # fmt: skip
+
+
+def _refuse(check: dict, budget: dict, json_output: bool) -> None:
+    """Exit 5: the platform's longest extra hold exceeds the budget (nothing touched)."""
+    from servogantry.realtime.platform_check import REMEDIES
+
+    us = 1e6
+    message = (
+        f"refused: this platform does not hold the rate: in {check['seconds']:g} s its wake-up "
+        f"latency was p50 {check['p50'] * us:.0f} µs, p99 {check['p99'] * us:.0f} µs, max "
+        f"{check['max'] * us:.0f} µs, and its longest hold beyond one period, "
+        f"{check['extra_hold'] * us:.0f} µs, exceeds the budget --max-late = "
+        f"{budget['max_late'] * us:.0f} µs ({budget['source']}). What helps: "
+        f"{'; '.join(REMEDIES)}. Give --force-platform to run anyway"
+    )
+    if json_output:
+        typer.echo(json.dumps({"status": "refused", "message": message, "platform_check": check,
+                               "max_late": budget["max_late"],
+                               "max_late_source": budget["source"]}, allow_nan=False))  # fmt: skip
+    else:
+        typer.echo(f"realtime: {message}", err=True)
+    raise typer.Exit(code=_EXIT["refused"])
 
 
 def recover_log(

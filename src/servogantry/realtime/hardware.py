@@ -1,16 +1,14 @@
 """The hardware interface the real-time loop drives, and its UDP implementation.
 
 To run a controller on your own DAQ or drive, subclass
-:class:`HardwareInterface` and implement four methods: ``read_position``
-(non-blocking: the newest position sample and the time it was latched),
-``write_command`` (non-blocking: the amplifier command in volts, held until
-the next), ``enable`` and ``disable`` (amplifier power). Optionally
-override ``open``/``close`` (acquire and release the device) and ``clock``
-(the time base the loop schedules against; default
-``time.perf_counter``). Every method is called from the loop thread only,
-and must return in a small fraction of the control period.
-
-:class:`UdpHardware` is the implementation for the protocol of
+:class:`HardwareInterface` and implement ``read_position`` (non-blocking: the
+newest position sample and when it was latched), ``write_command``
+(non-blocking: the command in volts, held until the next), ``enable`` and
+``disable`` (amplifier power); optionally ``open``/``close``, ``clock`` (the
+loop's time base; default ``time.perf_counter``) and ``await_packet`` (a
+blocking receive for a loop clocked by the samples). Every method is called
+from the loop thread only and must return in a small fraction of the period.
+:class:`UdpHardware` implements the protocol of
 :mod:`servogantry.realtime.protocol` (``servogantry virtual-hw`` speaks it).
 """
 
@@ -20,6 +18,7 @@ import abc
 import errno
 import ipaddress
 import math
+import select
 import socket
 import struct
 import time
@@ -67,26 +66,6 @@ class Measurement(NamedTuple):
 NO_MEASUREMENT = Measurement(math.nan, math.nan, -1, 0, math.nan)
 
 
-def wait_until_clock(clock, t: float, spin: float) -> None:
-    """Sleep, then busy-wait, until ``clock() >= t``.
-
-    Parameters
-    ----------
-    clock : callable
-        Returns the time [s].
-    t : float
-        Target time [s] on ``clock``.
-    spin : float
-        Busy-wait for the last ``spin`` seconds [s] (the OS wakes a sleeper
-        late by tens to hundreds of microseconds); >= 0.
-    """
-    remaining = t - clock()
-    if remaining > spin:
-        time.sleep(remaining - spin)
-    while clock() < t:
-        pass
-
-
 class HardwareInterface(abc.ABC):
     """What the real-time loop needs from a stage: subclass this for your hardware.
 
@@ -129,16 +108,39 @@ class HardwareInterface(abc.ABC):
         return time.perf_counter()
 
     def wait_until(self, t: float, spin: float = 2e-4) -> None:
-        """Return at time ``t`` on :meth:`clock` (sleep, then busy-wait).
+        """Return at time ``t`` [s] on :meth:`clock`: sleep, then busy-wait the last ``spin``
+        seconds [s] (the OS wakes a sleeper late by tens to hundreds of microseconds)."""
+        clock = self.clock
+        remaining = t - clock()
+        if remaining > spin:
+            time.sleep(remaining - spin)
+        while clock() < t:
+            pass
 
-        Parameters
-        ----------
-        t : float
-            Target time [s].
-        spin : float
-            Busy-wait margin [s] (see :func:`wait_until_clock`).
+    def wait_sample(self, after_seq: int, not_before: float, deadline: float) -> Measurement:
+        """Wait for a position sample newer than ``after_seq`` seen at or after ``not_before``
+        [s], until ``deadline`` [s] (both on :meth:`clock`); the newest sample either way.
+
+        The release of a loop clocked by the hardware (``sync="hardware"``). A sample
+        seen before ``not_before`` is kept as the newest, and the wait goes on for the
+        next. The default polls :meth:`read_position` (calling :meth:`await_packet`
+        between polls); a driver with a blocking receive overrides ``await_packet``.
         """
-        wait_until_clock(self.clock, t, spin)
+        early = after_seq
+        while True:
+            m = self.read_position()
+            now = self.clock()
+            if m.seq > early:
+                if now >= not_before:
+                    return m
+                early = m.seq
+            if now >= deadline:
+                return m
+            self.await_packet(deadline - now)
+
+    def await_packet(self, timeout: float) -> None:  # noqa: B027 - optional hook
+        """Block at most ``timeout`` [s] until a packet may be readable (default: return
+        at once, i.e. :meth:`wait_sample` busy-polls)."""
 
     def stats(self) -> dict:
         """Counters for the run report (default: none)."""
@@ -389,6 +391,10 @@ class UdpHardware(HardwareInterface):
             self._first_seq = seq
         self._last = Measurement(y, t_sample, seq, flags, applied)
         return self._last
+
+    def await_packet(self, timeout: float) -> None:
+        """Block in ``select`` until the socket is readable, at most ``timeout`` [s]."""
+        select.select((self._sock,), (), (), max(timeout, 0.0))
 
     def _reset_counters(self) -> None:
         self.read_position()  # drain what queued up before

@@ -1,7 +1,9 @@
 """The fixed-rate real-time loop and its non-blocking log.
 
 - :mod:`~servogantry.realtime.loop.runner`: :class:`RealtimeLoop`, the loop
-  itself (release timing, deadline misses, stopping);
+  itself (releases, stale periods, deadline misses, stopping);
+- :mod:`~servogantry.realtime.loop.overrun`: its timing policy (``sync``,
+  ``stale``, the hold budget ``max_late``) and the ``OVERRUN`` message;
 - :mod:`~servogantry.realtime.loop.kernels`: its compiled per-sample steps
   ``control_sample`` and ``filtered_control_sample`` (with a scenario's
   command filter chain, :class:`CommandChain`);
@@ -28,15 +30,25 @@ from servogantry.realtime.loop.log import (
     RingLog,
 )
 from servogantry.realtime.loop.logfile import FLUSH_SECONDS, FileSink, read_log, recover_log
+from servogantry.realtime.loop.overrun import (
+    DEFAULT_MAX_LATE_PERIODS,
+    MAX_RATE,
+    STALE_POLICIES,
+    SYNC_MODES,
+    check_loop_work,
+)
 from servogantry.realtime.loop.result import LoopResult, LoopStatus
-from servogantry.realtime.loop.runner import MAX_RATE, RealtimeLoop, check_loop_work
+from servogantry.realtime.loop.runner import RealtimeLoop
 from servogantry.realtime.loop.writer import LogWriter
 
 __all__ = [
+    "DEFAULT_MAX_LATE_PERIODS",
     "FLUSH_SECONDS",
     "INT_COLUMNS",
     "LOG_COLUMNS",
     "MAX_RATE",
+    "STALE_POLICIES",
+    "SYNC_MODES",
     "CommandChain",
     "FileSink",
     "LogSink",

@@ -7,9 +7,12 @@ import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 
-from servogantry.realtime.supervisor import SupervisorStatus
+from servogantry.realtime.loop.log import MemorySink
+from servogantry.realtime.loop.logfile import FileSink
+from servogantry.realtime.supervisor import SupervisorStatus, TripReason
 
 
 class LoopStatus(enum.Enum):
@@ -46,11 +49,18 @@ class LoopResult:
         Samples whose command left after the next release.
     skipped_ticks : int
         Releases skipped because the loop was more than a period late.
-    longest_miss_streak : int
-        Most consecutive missed releases (late samples and skipped releases).
-    max_consecutive_misses : int
-        The overrun limit: consecutive missed releases that trip ``OVERRUN``
-        (0: never).
+    stale_samples : int
+        Periods without a fresh sample (the controller not stepped, the last
+        command held); ``stale_share`` in :meth:`summary` is their share of ``samples``.
+    longest_hold : float
+        Longest time the command of a fresh sample was held, measured at the
+        releases [s].
+    max_late : float
+        The hold budget [s]: ``OVERRUN`` when a hold exceeds ``1 / rate + max_late``.
+    sync, stale_policy : str
+        What released the periods (``"hardware"``, ``"clock"``) and the stale policy.
+    overrun_message : str or None
+        Why ``OVERRUN`` tripped, with the numbers (the summary's ``trip_message``).
     log_dropped : int
         Rows lost to a full ring (0 unless the writer starved).
     rms_error, max_error : float
@@ -86,8 +96,12 @@ class LoopResult:
     rms_error: float
     max_error: float
     hardware: dict = field(default_factory=dict)
-    longest_miss_streak: int = 0
-    max_consecutive_misses: int = 0
+    stale_samples: int = 0
+    longest_hold: float = math.nan
+    max_late: float = math.inf
+    sync: str = "clock"
+    stale_policy: str = "hold"
+    overrun_message: str | None = None
     log: pd.DataFrame | None = None
     log_path: Path | None = None
     truth: pd.DataFrame | None = None
@@ -104,7 +118,8 @@ class LoopResult:
                 "tripped": sup.tripped,
                 "trip_reason": sup.reason.name if sup.tripped else None,
                 "trip_time": sup.time if sup.tripped else None,
-                "trip_message": sup.message,
+                "trip_message": sup.message
+                + (f": {self.overrun_message}" if self.overrun_message else ""),
                 "rate": self.rate,
                 "samples": self.samples,
                 "ticks": self.ticks,
@@ -117,8 +132,12 @@ class LoopResult:
                 "compute_max": self.compute_max,
                 "deadline_misses": self.deadline_misses,
                 "skipped_ticks": self.skipped_ticks,
-                "longest_miss_streak": self.longest_miss_streak,
-                "max_consecutive_misses": self.max_consecutive_misses,
+                "stale_samples": self.stale_samples,
+                "stale_share": self.stale_samples / self.samples if self.samples else math.nan,
+                "longest_hold": self.longest_hold,
+                "max_late": self.max_late,
+                "sync": self.sync,
+                "stale_policy": self.stale_policy,
                 "log_dropped": self.log_dropped,
                 "rms_error": self.rms_error,
                 "max_error": self.max_error,
@@ -137,3 +156,38 @@ def _finite(value):
     if isinstance(value, float) and not math.isfinite(value):
         return None
     return value
+
+
+def percentiles(x: np.ndarray) -> tuple[float, float, float]:
+    """Median, 99th percentile and maximum of ``x`` (NaN for none)."""
+    if x.size == 0:
+        return (math.nan, math.nan, math.nan)
+    p50, p99 = np.percentile(x, [50.0, 99.0])
+    return float(p50), float(p99), float(np.max(x))
+
+
+def build_result(loop, st: dict) -> LoopResult:
+    """The :class:`LoopResult` of a finished run of ``loop`` (a ``RealtimeLoop``) from the
+    figures ``st`` its run collected."""
+    status_sup = loop.supervisor.status()
+    if status_sup.tripped:
+        stop = status_sup.reason == TripReason.STOP_REQUESTED
+        status = LoopStatus.INTERRUPTED if stop else LoopStatus.TRIPPED
+    else:
+        status = LoopStatus.INTERRUPTED if loop._abort else LoopStatus.FINISHED
+    j50, j99, jmax = percentiles(st["jitter"])
+    c50, c99, cmax = percentiles(st["compute"])
+    sink = loop.sink
+    return LoopResult(
+        status=status, supervisor=status_sup, rate=loop.rate, samples=st["samples"],
+        ticks=st["ticks"], rate_achieved=float(st["rate_achieved"]), jitter_p50=j50,
+        jitter_p99=j99, jitter_max=jmax, compute_p50=c50, compute_p99=c99, compute_max=cmax,
+        deadline_misses=st["misses"], skipped_ticks=st["skipped"], stale_samples=st["stale"],
+        longest_hold=float(st["longest_hold"]), max_late=loop.max_late, sync=loop.sync,
+        stale_policy=loop.stale,
+        overrun_message=loop.overrun if status_sup.reason == TripReason.OVERRUN else None,
+        log_dropped=loop.ring.dropped, rms_error=st["rms"], max_error=st["e_max"],
+        hardware=loop.hardware.stats(),
+        log=sink.frame() if isinstance(sink, MemorySink) else None,
+        log_path=sink.path if isinstance(sink, FileSink) else None,
+    )  # fmt: skip

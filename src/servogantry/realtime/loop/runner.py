@@ -1,44 +1,50 @@
-"""The fixed-rate real-time loop: hardware -> controller -> supervisor -> hardware.
+"""The real-time loop: hardware -> controller -> supervisor -> hardware, once a period.
 
 Each period ``T = 1 / rate`` the loop
 
-1. waits for the release time ``r_k = t0 + k T`` on the hardware's clock
-   (sleep, then busy-wait the last ``spin`` seconds),
-2. reads the newest position sample,
-3. runs the controller (the compiled kernel the simulator runs) on it with
-   the reference ``ref[k]``, unless the supervisor has tripped or the
-   position is not finite; with ``command_filters`` through the chain as
-   the simulator does (:mod:`~servogantry.realtime.loop.kernels`),
-4. passes the controller's output through the safety supervisor and
-   writes the result to the hardware,
-5. logs the sample into a preallocated ring buffer (never blocking: a
-   writer thread drains it to Parquet/CSV or memory).
+1. waits for its release: with ``sync="hardware"`` (hardware that streams a
+   sample a period, as a drive's sync event clocks a servo cycle) a blocking
+   receive of the position packet after the one used last, whose arrival
+   is the release; with ``sync="clock"`` the loop's own release time
+   ``r_k = t0 + k T`` (sleep, then busy-wait the last ``spin`` seconds),
+   then the newest packet is read;
+2. runs the controller (the compiled kernel the simulator runs) on a
+   *fresh* sample (its sample time later than any seen) with the reference
+   ``ref[k]``, unless the supervisor has tripped or the position is not
+   finite; with ``command_filters`` through the chain as the simulator does
+   (:mod:`~servogantry.realtime.loop.kernels`);
+3. passes the output through the safety supervisor, writes the result and
+   logs the sample into a preallocated ring (a writer thread drains it).
 
-Timing: the *jitter* of a sample is its wake-up lateness ``t_wake - r_k``;
-a *deadline miss* is a sample whose command left after the next release
-``r_(k+1)``. The overrun policy, on a miss:
+A period without a fresh sample is *stale* (:mod:`~servogantry.realtime.loop.overrun`):
+with ``sync="hardware"`` its deadline, the expected arrival plus one period,
+passed without a new packet; with ``sync="clock"`` the read found none. The
+controller is not stepped (never fed an old sample as new); the supervisor
+is, with the last controller output (its watchdog and a trip's ramp to the
+safe state go on), and its command is re-sent: while healthy the last
+command. Stale periods are counted (``stale_samples``, the log's ``fresh``).
 
-- the last command is held (the hardware keeps it: zero-order hold); no
-  command is sent for a release the loop missed;
-- the releases already past are skipped (``skipped_ticks``) instead of
-  bursting to catch up, so ``tick`` (the release index, which selects the
-  reference) can jump while ``seq`` (the sample index) never does;
-- a release is *missed* when no command left for it before the next
-  release: a late sample, or a skipped release. After
-  ``max_consecutive_misses`` consecutive missed releases (default
-  :data:`DEFAULT_MAX_CONSECUTIVE_MISSES`; 0: never) the supervisor trips
-  with ``OVERRUN`` (safe state ``"zero"``); fewer are counted, never fatal.
+Timing: with ``sync="hardware"`` the expected arrival of period ``k`` is
+``t_a + k T`` (``t_a``: the first sample's arrival) and the *jitter* is the
+arrival (the loop's wake-up) minus it; a packet seen more than half a period
+before it does not release the period (hardware streaming faster than the
+loop). With ``sync="clock"`` the jitter is the wake-up lateness
+``t_wake - r_k``. A *deadline miss* is a sample whose command left after the
+next release. When the loop is more than a period late it skips the
+releases already past (``skipped_ticks``), without a catch-up burst:
+``tick`` (the release index, which selects the reference) jumps, ``seq``
+never does. The loop trips ``OVERRUN`` (safe state ``"zero"``) when the
+command computed from the last fresh sample has been held longer than one
+period plus ``max_late`` [s]: a late loop, skipped releases and stale
+periods all hold it.
 
 The loop ends after the last release, on a supervisor trip once the
 command has reached the safe state (plus ``after_trip`` seconds of log), or
 on SIGINT: the first Ctrl-C asks the supervisor for a stop
 (``STOP_REQUESTED``, the configured safe state), a second one ends at once.
 The hardware is disabled at the end in every case, and every logged sample
-is written.
-
-While the loop runs it disables the cyclic garbage collector and lowers the
-interpreter's thread switch interval (so that the writer thread cannot hold
-the GIL for long); both are restored afterwards.
+is written. While the loop runs it disables the cyclic garbage collector
+and lowers the interpreter's thread switch interval; both are restored.
 """
 
 from __future__ import annotations
@@ -60,50 +66,29 @@ from servogantry.realtime.loop.kernels import (
     control_sample,
     filtered_control_sample,
 )
-from servogantry.realtime.loop.log import LOG_COLUMNS, LogSink, MemorySink, RingLog
+from servogantry.realtime.loop.log import LogSink, MemorySink, RingLog
 from servogantry.realtime.loop.logfile import FLUSH_SECONDS, FileSink
-from servogantry.realtime.loop.result import LoopResult, LoopStatus
+from servogantry.realtime.loop.overrun import (
+    HOLD_SLACK,
+    STALE_POLICIES,
+    SYNC_MODES,
+    SampleSync,
+    check_choice,
+    check_loop_work,
+    check_max_late,
+    default_max_late,
+    overrun_message,
+)
+from servogantry.realtime.loop.result import LoopResult, build_result
 from servogantry.realtime.loop.writer import LogWriter
 from servogantry.realtime.supervisor import STATE_LAYOUT, Supervisor, TripReason, supervisor_step
 from servogantry.realtime.supervisor.kernel import supervisor_trip
-from servogantry.simulation.engine import check_work
 
-#: Highest loop rate [Hz]: a period under 10 us is below what the loop (a
-#: Python thread: read, compiled step, write, log) can hold on any machine.
-MAX_RATE = 100_000.0
-
-#: Consecutive missed releases that trip ``OVERRUN`` by default: 10 periods of the
-#: last command held open loop (10 ms at 1 kHz), see docs/realtime.md.
-DEFAULT_MAX_CONSECUTIVE_MISSES = 10
-#: Largest ``max_consecutive_misses`` accepted.
-MAX_CONSECUTIVE_MISSES = 1_000_000
 _OVERRUN = int(TripReason.OVERRUN)
-
 # supervisor state entries the loop reads every sample
 _TRIPPED = STATE_LAYOUT.index("tripped")
 _REASON = STATE_LAYOUT.index("reason")
 _SAFE = STATE_LAYOUT.index("safe")
-
-
-def check_loop_work(rate: float, n: int, in_memory: bool) -> None:
-    """Refuse, before anything is allocated, a loop faster than :data:`MAX_RATE` or
-    whose ``n`` samples (reference, jitter and compute time, and the log rows when
-    held in memory) need more memory than ``work_limit("memory")`` (2 GiB)."""
-    if not rate <= MAX_RATE:
-        raise ParameterError(
-            f"realtime: rate = {rate:.6g} Hz is beyond the limit of {MAX_RATE:g} Hz (a period "
-            f"of {1e6 / MAX_RATE:g} us): the loop cannot be scheduled that fast"
-        )
-    check_work(f"realtime: {n / rate:.6g} s at {rate:.6g} Hz", samples=n,
-               values=5 + (len(LOG_COLUMNS) if in_memory else 0),
-               hint="give a shorter duration")  # fmt: skip
-
-
-def _percentiles(x: np.ndarray) -> tuple[float, float, float]:
-    if x.size == 0:
-        return (math.nan, math.nan, math.nan)
-    p50, p99 = np.percentile(x, [50.0, 99.0])
-    return float(p50), float(p99), float(np.max(x))
 
 
 class RealtimeLoop:
@@ -138,9 +123,16 @@ class RealtimeLoop:
         Interpreter thread switch interval while running [s].
     metadata : dict, optional
         JSON-ready description stored in a Parquet log.
-    max_consecutive_misses : int
-        Trip ``OVERRUN`` after this many consecutive missed releases; 0: never
-        (misses are only counted); 0 to 1 000 000.
+    max_late : float, optional
+        Hold budget [s]: trip ``OVERRUN`` when the command computed from the
+        last fresh sample has been held longer than ``1 / rate + max_late``;
+        >= 0, ``inf``: never. Default ``DEFAULT_MAX_LATE_PERIODS`` periods.
+    sync : {"clock", "hardware"}
+        What releases a period: the loop's clock (default; the newest sample
+        is read) or the hardware's samples (wall-clock hardware only, see
+        the module docstring).
+    stale : {"hold"}
+        What a period without a fresh sample does (module docstring).
     command_filters : sequence of Notch, LowPass or mappings
         Command filter chain on the controller's output (a scenario's
         ``command_filters``), discretised for ``1 / rate``, run as the
@@ -161,20 +153,20 @@ class RealtimeLoop:
         lead: float = 0.02,
         switch_interval: float = 5e-5,
         metadata: dict | None = None,
-        max_consecutive_misses: int = DEFAULT_MAX_CONSECUTIVE_MISSES,
         command_filters=(),
+        max_late: float | None = None,
+        sync: str = "clock",
+        stale: str = "hold",
     ) -> None:
-        n_max = max_consecutive_misses
-        if (
-            isinstance(n_max, bool)
-            or not isinstance(n_max, int | np.integer)
-            or not (0 <= n_max <= MAX_CONSECUTIVE_MISSES)
-        ):
+        self.sync = check_choice(sync, SYNC_MODES, "sync")
+        self.stale = check_choice(stale, STALE_POLICIES, "stale")
+        if sync == "hardware" and not hardware.realtime:
             raise ParameterError(
-                f"realtime: max_consecutive_misses = {n_max!r}: must be an integer in "
-                f"0-{MAX_CONSECUTIVE_MISSES} (0: never trip on missed deadlines)"
+                "realtime: sync = 'hardware' needs hardware that streams samples in wall-clock "
+                f"time; {type(hardware).__name__} does not (give sync='clock')"
             )
-        self.max_consecutive_misses = int(n_max)
+        if max_late is not None:
+            check_max_late(max_late)
         if not (isinstance(rate, int | float) and math.isfinite(rate) and rate > 0):
             raise ParameterError(f"realtime: rate = {rate!r}: must be a finite number > 0 Hz")
         if not (math.isfinite(spin) and spin >= 0):
@@ -184,6 +176,7 @@ class RealtimeLoop:
         if ref.ndim != 2 or ref.shape[1] != 3 or ref.shape[0] < 1:
             raise ParameterError(f"realtime: reference must have shape (n, 3), got {ref.shape}")
         period = 1.0 / rate
+        self.max_late = default_max_late(period) if max_late is None else float(max_late)
         if abs(supervisor.Ts - period) > 1e-9 * period:
             raise ParameterError(
                 f"realtime: the supervisor was built for Ts = {supervisor.Ts!r} s, "
@@ -220,6 +213,7 @@ class RealtimeLoop:
         self.ring = RingLog(capacity)
         self._stop_requested = False
         self._abort = False
+        self.overrun: str | None = None  # why OVERRUN tripped, with the numbers
         self._warm_up()
 
     def stop(self) -> None:
@@ -288,9 +282,9 @@ class RealtimeLoop:
                 if in_main:
                     signal.signal(signal.SIGINT, old_handler)
                 writer.close()
-        return self._result(*stats)
+        return build_result(self, stats)
 
-    def _run(self, hw: HardwareInterface, realtime: bool, writer: LogWriter):
+    def _run(self, hw: HardwareInterface, realtime: bool, writer: LogWriter) -> dict:
         ref = self.reference
         n = ref.shape[0]
         T = self.period
@@ -299,6 +293,7 @@ class RealtimeLoop:
         wait = hw.wait_until
         read = hw.read_position
         write = hw.write_command
+        sync = self.sync == "hardware"
         rt = self.runtime
         c = rt.compiled
         kind = c.kind
@@ -322,9 +317,11 @@ class RealtimeLoop:
         isfinite = math.isfinite
         jitter = np.empty(n)
         compute = np.empty(n)
-        tick = seq = misses = skipped = streak = longest = 0
-        n_trip = self.max_consecutive_misses or math.inf
+        tick = seq = misses = skipped = stale_n = stale_run = 0
+        hold_limit = T + self.max_late + HOLD_SLACK * T
+        longest = 0.0
         last_ty = -math.inf
+        uc = v = 0.0
         e_sq = 0.0
         e_max = 0.0
         e_n = 0
@@ -332,30 +329,51 @@ class RealtimeLoop:
         last_tick = 0
         hw.enable()
         t0 = clock() + (self.lead if realtime else 0.0)
+        held_since = t0  # when the command of the last fresh sample left (the enable's 0 V)
+        if sync:
+            wait(t0, spin)
+            release = SampleSync(hw, T, t0).release  # packets before t0 are not this run's
         while tick < n:
-            r = t0 + tick * T
-            wait(r, spin)
-            now = clock()
-            m = read()
+            if sync:  # released by the next sample's arrival, its tick from its sample time
+                m, k, r, now = release(tick)
+                skipped += k - tick
+                tick = k
+            else:
+                r = t0 + tick * T
+                wait(r, spin)
+                now = clock()
+                m = read()
             y = m[0]
             ty = m[1]
-            fresh = 1.0 if ty > last_ty else 0.0
-            if fresh:
-                last_ty = ty
+            fresh = ty > last_ty
             row = ref[tick]
             t = now - t0
-            if self._stop_requested and ss[_TRIPPED] == 0.0:
-                sup.request_stop(t)
-            if custom:
+            held = now - held_since
+            if held > longest:
+                longest = held
+            if ss[_TRIPPED] == 0.0:
+                if held > hold_limit:
+                    supervisor_trip(sp, ss, _OVERRUN, t)
+                    self.overrun = overrun_message(held, T, self.max_late, stale_run)
+                elif self._stop_requested:
+                    sup.request_stop(t)
+            if not fresh:  # stale: the controller is not stepped, the last command held
+                stale_n += 1
+                stale_run += 1
+                u = supervisor_step(sp, ss, t, y, ty, row[0], uc, m[4])
+            elif custom:
+                last_ty = ty
                 uc = step(rt, y, tick * T, row) if ss[_TRIPPED] == 0.0 and isfinite(y) else 0.0
                 u = supervisor_step(sp, ss, t, y, ty, row[0], uc, m[4])
                 v = rt.velocity
             elif filtered:
+                last_ty = ty
                 u = filtered_control_sample(kind, cp, cs, wi, u_law, fp, fs, vp, vs, sig, sp, ss,
                                             y, tick * T, row, t, ty, out, m[4])  # fmt: skip
                 uc = out[0]
                 v = out[1]
             else:
+                last_ty = ty
                 u = control_sample(kind, cp, cs, vp, vs, sig, sp, ss, y, tick * T, row, t, ty,
                                    out, m[4])  # fmt: skip
                 uc = out[0]
@@ -373,15 +391,21 @@ class RealtimeLoop:
                     kick()
             else:
                 ring.dropped += 1
+            if fresh:  # the previous command was held until this one left (logged: healthy)
+                held = done - held_since
+                if held > longest:
+                    longest = held
+                if held > hold_limit and ss[_TRIPPED] == 0.0:
+                    supervisor_trip(sp, ss, _OVERRUN, done - t0)
+                    self.overrun = overrun_message(held, T, self.max_late, stale_run)
+                held_since = done
+                stale_run = 0
             jitter[seq] = now - r
             compute[seq] = done - now
             if done > r + T:  # the command for release r left after the next release
                 misses += 1
-                streak += 1
-            else:
-                streak = 0
             if ss[_TRIPPED] == 0.0:
-                if isfinite(e):
+                if fresh and isfinite(e):
                     e_sq += e * e
                     e_n += 1
                     if abs(e) > e_max:
@@ -394,56 +418,17 @@ class RealtimeLoop:
             if t >= end_at or self._abort:
                 break
             late = done - (t0 + tick * T)
-            if late > T:  # skip the releases already past: no catch-up burst
+            if late > T and not sync:  # skip the releases already past: no catch-up burst
                 j = min(int(late / T), n - tick)  # releases past the end are not run
                 skipped += j
                 tick += j
-                streak += j  # each a release without a command: the last one is held
-            if streak > longest:
-                longest = streak
-                if streak >= n_trip:
-                    supervisor_trip(sp, ss, _OVERRUN, done - t0)
         first = jitter[0] if seq else math.nan
         span = (last_tick * T + jitter[seq - 1]) - first if seq > 1 else math.nan
-        rate_achieved = (seq - 1) / span if seq > 1 and span > 0 else math.nan
-        rms = math.sqrt(e_sq / e_n) if e_n else math.nan
-        return (seq, min(tick, n), jitter[:seq], compute[:seq], misses, skipped, longest,
-                float(rate_achieved), rms, float(e_max) if e_n else math.nan)  # fmt: skip
-
-    def _result(self, samples, ticks, jitter, compute, misses, skipped, longest, rate_achieved,
-                rms, e_max) -> LoopResult:  # fmt: skip
-        status_sup = self.supervisor.status()
-        if status_sup.tripped:
-            stop = status_sup.reason == TripReason.STOP_REQUESTED
-            status = LoopStatus.INTERRUPTED if stop else LoopStatus.TRIPPED
-        elif self._abort:
-            status = LoopStatus.INTERRUPTED
-        else:
-            status = LoopStatus.FINISHED
-        j50, j99, jmax = _percentiles(jitter)
-        c50, c99, cmax = _percentiles(compute)
-        sink = self.sink
-        return LoopResult(
-            status=status,
-            supervisor=status_sup,
-            rate=self.rate,
-            samples=samples,
-            ticks=ticks,
-            rate_achieved=rate_achieved,
-            jitter_p50=j50,
-            jitter_p99=j99,
-            jitter_max=jmax,
-            compute_p50=c50,
-            compute_p99=c99,
-            compute_max=cmax,
-            deadline_misses=misses,
-            skipped_ticks=skipped,
-            longest_miss_streak=longest,
-            max_consecutive_misses=self.max_consecutive_misses,
-            log_dropped=self.ring.dropped,
-            rms_error=rms,
-            max_error=e_max,
-            hardware=self.hardware.stats(),
-            log=sink.frame() if isinstance(sink, MemorySink) else None,
-            log_path=sink.path if isinstance(sink, FileSink) else None,
-        )
+        return {
+            "samples": seq, "ticks": min(tick, n), "jitter": jitter[:seq],
+            "compute": compute[:seq], "misses": misses, "skipped": skipped,
+            "stale": stale_n, "longest_hold": longest,
+            "rate_achieved": (seq - 1) / span if seq > 1 and span > 0 else math.nan,
+            "rms": math.sqrt(e_sq / e_n) if e_n else math.nan,
+            "e_max": float(e_max) if e_n else math.nan,
+        }  # fmt: skip
