@@ -158,7 +158,9 @@ def _check_log(log: pd.DataFrame, summary: dict) -> None:
 def _check_jitter(summary: dict) -> None:
     for key in ("jitter_p50", "jitter_p99", "jitter_max", "rate_achieved", "deadline_misses"):
         assert math.isfinite(summary[key]), key
-    assert 0.0 <= summary["jitter_p50"] <= summary["jitter_p99"] <= summary["jitter_max"]
+    # clocked by the samples (--sync hardware), a sample may arrive up to a period earlier
+    # than the previous arrival plus a period
+    assert -1.0 / RATE <= summary["jitter_p50"] <= summary["jitter_p99"] <= summary["jitter_max"]
     assert 0.0 < summary["rate_achieved"] <= 1.01 * RATE
     assert 0 <= summary["deadline_misses"] <= summary["samples"]
     # timing itself depends on the machine's load: benchmarks/realtime_jitter.py measures it

@@ -285,17 +285,28 @@ def tolerated_hold(
     while best and (bad := [i for i in range(len(snaps)) if error(i, best) > fe]):
         best = search(bad[0], best - 1)
     capped = best > 0 and best == min(cap, len(loop.ref) - instants[-1])
-    worst = max(error(i, best) for i in range(len(snaps))) if best else base_error
-    budget = _budget(period, fe, [k * period for k in instants], best, worst, capped)
+    if best or base_error <= fe:  # the error of the tolerated hold, or of the first that breaks
+        worst = max(error(i, max(best, 1)) for i in range(len(snaps)))
+    else:
+        worst = base_error
+    budget = _budget(
+        period, fe, [k * period for k in instants], best, worst, capped, unheld=base_error > fe
+    )
     if key is not None:
         _CACHE[key] = budget
     return budget
 
 
-def _budget(period, fe, instants, k, worst, capped) -> HoldBudget:
+def _budget(period, fe, instants, k, worst, capped, unheld) -> HoldBudget:
     us = 1e6
     at = ", ".join(f"{t:g}" for t in instants)
-    if k == 0:
+    if unheld:
+        statement = (
+            f"At {1 / period:g} Hz the error leaves the following-error limit {fe * us:.4g} µm "
+            f"even without a hold (largest {worst * us:.4g} µm from t = {at} s): no late period "
+            "is tolerated, max_late = 0"
+        )
+    elif k == 0:
         statement = (
             f"A single held period at {1 / period:g} Hz already takes the error beyond the "
             f"following-error limit {fe * us:.4g} µm (largest {worst * us:.4g} µm, holds from t = "

@@ -74,6 +74,7 @@ def simulate_supervised(
     Ts: float | None = None,
     initial_state: tuple[float, float, float] = (0.0, 0.0, 0.0),
     after_trip: float = 0.05,
+    max_late: float | None = None,
 ) -> LoopResult:
     """Run a scenario through the supervised real-time loop in simulated time.
 
@@ -102,6 +103,9 @@ def simulate_supervised(
         Initial position [m], velocity [m/s], bristle deflection [m].
     after_trip : float
         Simulated seconds [s] run after a trip has reached the safe state.
+    max_late : float, optional
+        The loop's hold budget [s] (``OVERRUN`` beyond one period plus it; ``inf``:
+        never); default ``loop.DEFAULT_MAX_LATE_PERIODS`` periods.
 
     Returns
     -------
@@ -132,7 +136,7 @@ def simulate_supervised(
     sup = Supervisor(supervisor or SupervisorConfig(), Ts, sc.axis)
     reference = sc.trajectory.sample(np.arange(n) * Ts)
     loop = RealtimeLoop(hw, compiled, sup, reference, rate=1.0 / Ts, after_trip=after_trip,
-                        command_filters=sc.command_filters)  # fmt: skip
+                        command_filters=sc.command_filters, max_late=max_late)  # fmt: skip
     result = loop.run()
     result.truth = hw.truth()
     return result

@@ -105,9 +105,11 @@ class SampleSync:
     """The releases of a loop clocked by the hardware's samples (``sync="hardware"``).
 
     The period a sample belongs to comes from its sample time (the hardware's
-    clock): ``k = round((t_sample - t_first) / T)`` with ``t_first`` the first
-    sample's. A sample of a period already run (hardware that streams faster
-    than the loop, or a frozen sensor) does not release one. The expected
+    clock): ``k = floor((t_sample - t_0) / T + 1/4)``, with ``t_0`` the earliest
+    ``t_sample - k T`` seen (a sample latched up to a quarter period early or
+    three quarters late is its period's). A sample of a period already run
+    (hardware that streams faster than the loop, or a frozen sensor) does not
+    release one. The expected
     arrival of period ``k`` is the previous fresh release plus ``T`` per period
     since (so the loop follows the hardware's phase), and its deadline is the
     expected arrival plus ``T``.
@@ -145,8 +147,10 @@ class SampleSync:
             ty = m.sample_time
             if self.first != self.first:
                 self.first = ty - tick * T
-            k = math.floor((ty - self.first) / T + 0.5) if math.isfinite(ty) else tick
+            k = math.floor((ty - self.first) / T + 0.25) if math.isfinite(ty) else tick
             if k >= tick:
+                if math.isfinite(ty):
+                    self.first = min(self.first, ty - k * T)
                 now = self.clock()
                 expected += (k - tick) * T
                 self.anchor, self.anchor_tick = now, k

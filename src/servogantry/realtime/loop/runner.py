@@ -326,7 +326,7 @@ class RealtimeLoop:
         e_max = 0.0
         e_n = 0
         end_at = math.inf
-        last_tick = 0
+        first_wake = last_wake = math.nan
         hw.enable()
         t0 = clock() + (self.lead if realtime else 0.0)
         held_since = t0  # when the command of the last fresh sample left (the enable's 0 V)
@@ -336,8 +336,10 @@ class RealtimeLoop:
         while tick < n:
             if sync:  # released by the next sample's arrival, its tick from its sample time
                 m, k, r, now = release(tick)
-                skipped += k - tick
+                skipped += min(k, n) - tick
                 tick = k
+                if k >= n:  # a sample past the last release
+                    break
             else:
                 r = t0 + tick * T
                 wait(r, spin)
@@ -412,7 +414,9 @@ class RealtimeLoop:
                         e_max = abs(e)
             elif end_at == math.inf and ss[_SAFE] != 0.0:  # safe state reached
                 end_at = t + self.after_trip
-            last_tick = tick
+            if seq == 0:
+                first_wake = now
+            last_wake = now
             seq += 1
             tick += 1
             if t >= end_at or self._abort:
@@ -422,8 +426,7 @@ class RealtimeLoop:
                 j = min(int(late / T), n - tick)  # releases past the end are not run
                 skipped += j
                 tick += j
-        first = jitter[0] if seq else math.nan
-        span = (last_tick * T + jitter[seq - 1]) - first if seq > 1 else math.nan
+        span = last_wake - first_wake if seq > 1 else math.nan
         return {
             "samples": seq, "ticks": min(tick, n), "jitter": jitter[:seq],
             "compute": compute[:seq], "misses": misses, "skipped": skipped,
