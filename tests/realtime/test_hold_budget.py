@@ -33,14 +33,14 @@ UNREACHED = SupervisorConfig(position_min=-1.0, position_max=1.0, following_erro
                              amplifier_tolerance=None)  # fmt: skip
 
 
-def hand_error(sc, start: int, k: int, config=SupervisorConfig()) -> float:
+def hand_error(sc, start: int, k: int) -> float:
     """Largest |true position - reference| over samples ``start .. start + k + REC`` of
     the PID at 1 kHz whose samples ``start .. start + k - 1`` are stale (not stepped)."""
     stage = VirtualStage(sc, step=T)
     rt = compile_for(sc, "pid", T).runtime()
     n = int(round(sc.duration / T))
     ref = sc.trajectory.sample(np.arange(n) * T)
-    u_max, du = sc.axis.u_max, config.rate_max * T
+    u_max, du = sc.axis.u_max, SupervisorConfig().rate_max * T  # the clamp, the rate limit
     u_prev = uc = worst = 0.0
     stage.apply(0.0)
     for j in range(min(start + k + REC, n)):

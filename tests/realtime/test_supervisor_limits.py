@@ -71,8 +71,8 @@ def test_a_limit_the_simulated_run_exceeds_is_named_with_both_numbers(given, lim
 def test_a_gantry_is_checked_on_both_axes_and_the_record_carries_the_hold_budget():
     circle = BUILTIN_SCENARIOS["circle"].model_copy(update={"duration": 1.2})
     hold = tolerated_hold(circle, "pid", RATE, axis="x")
-    check = check_supervisor_limits(circle, "pid", RATE,
-                                    SupervisorConfig(following_error_max=1e-7), hold=hold)  # fmt: skip
+    tight = SupervisorConfig(following_error_max=1e-7)
+    check = check_supervisor_limits(circle, "pid", RATE, tight, hold=hold)
     assert set(check.peaks) == {"x", "y"}
     axes = [w for w in check.warnings if "following_error_max" in w]
     assert len(axes) == 2 and "(axis x)" in axes[0] and "(axis y)" in axes[1]
