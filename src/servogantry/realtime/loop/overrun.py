@@ -135,14 +135,14 @@ class SampleSync:
 
     def release(self, tick: int):
         """Wait for the sample of period ``tick`` or later: ``(measurement, its period,
-        expected arrival [s], now [s])``; at the deadline without one, the last measurement
-        and ``tick`` (a stale period)."""
+        expected arrival [s], now [s], True)``; at the deadline without one, the newest
+        measurement, ``tick`` and False (a stale period)."""
         T = self.period
         expected = self.anchor + (tick - self.anchor_tick) * T
         while True:
             m = self.wait(self.used, -math.inf, expected + T)
-            if m.seq <= self.used:
-                return m, tick, expected, self.clock()
+            if m.seq <= self.used:  # the deadline passed: stale (m may be a sample of an
+                return m, tick, expected, self.clock(), False  # earlier period)
             self.used = m.seq
             ty = m.sample_time
             if self.first != self.first:
@@ -154,4 +154,4 @@ class SampleSync:
                 now = self.clock()
                 expected += (k - tick) * T
                 self.anchor, self.anchor_tick = now, k
-                return m, k, expected, now
+                return m, k, expected, now, True

@@ -335,7 +335,7 @@ class RealtimeLoop:
             release = SampleSync(hw, T, t0).release  # packets before t0 are not this run's
         while tick < n:
             if sync:  # released by the next sample's arrival, its tick from its sample time
-                m, k, r, now = release(tick)
+                m, k, r, now, new = release(tick)
                 skipped += min(k, n) - tick
                 tick = k
                 if k >= n:  # a sample past the last release
@@ -345,9 +345,10 @@ class RealtimeLoop:
                 wait(r, spin)
                 now = clock()
                 m = read()
+                new = True
             y = m[0]
             ty = m[1]
-            fresh = ty > last_ty
+            fresh = new and ty > last_ty
             row = ref[tick]
             t = now - t0
             held = now - held_since
