@@ -55,7 +55,9 @@ def _replay_fresh(log) -> np.ndarray:
     rt = compile_for(SC, "pid", T).runtime()
     ref = SC.trajectory.sample(np.arange(int(log["tick"].max()) + 1) * T)
     out = np.full(len(log), np.nan)
-    for i, (fresh, y, tick) in enumerate(zip(log["fresh"], log["position"], log["tick"])):
+    for i, (fresh, y, tick) in enumerate(
+        zip(log["fresh"], log["position"], log["tick"], strict=True)
+    ):
         if fresh:
             out[i] = rt.step(y, tick * T, ref[tick])
     return out

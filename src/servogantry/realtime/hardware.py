@@ -6,7 +6,7 @@ newest position sample and when it was latched), ``write_command``
 (non-blocking: the command in volts, held until the next), ``enable`` and
 ``disable`` (amplifier power); optionally ``open``/``close``, ``clock`` (the
 loop's time base; default ``time.perf_counter``) and ``await_packet`` (a
-blocking receive for a loop clocked by the samples). Every method is called
+blocking wait for a loop clocked by the samples). Every method is called
 from the loop thread only and must return in a small fraction of the period.
 :class:`UdpHardware` implements the protocol of
 :mod:`servogantry.realtime.protocol` (``servogantry virtual-hw`` speaks it).
@@ -108,8 +108,15 @@ class HardwareInterface(abc.ABC):
         return time.perf_counter()
 
     def wait_until(self, t: float, spin: float = 2e-4) -> None:
-        """Return at time ``t`` [s] on :meth:`clock`: sleep, then busy-wait the last ``spin``
-        seconds [s] (the OS wakes a sleeper late by tens to hundreds of microseconds)."""
+        """Return at time ``t`` on :meth:`clock`: sleep, then busy-wait the last ``spin``.
+
+        Parameters
+        ----------
+        t : float
+            Target time [s].
+        spin : float
+            Busy-wait margin [s] (the OS wakes a sleeper late by tens to hundreds of µs).
+        """
         clock = self.clock
         remaining = t - clock()
         if remaining > spin:
@@ -117,30 +124,16 @@ class HardwareInterface(abc.ABC):
         while clock() < t:
             pass
 
-    def wait_sample(self, after_seq: int, not_before: float, deadline: float) -> Measurement:
-        """Wait for a position sample newer than ``after_seq`` seen at or after ``not_before``
-        [s], until ``deadline`` [s] (both on :meth:`clock`); the newest sample either way.
-
-        The release of a loop clocked by the hardware (``sync="hardware"``). A sample
-        seen before ``not_before`` is kept as the newest, and the wait goes on for the
-        next. The default polls :meth:`read_position` (calling :meth:`await_packet`
-        between polls); a driver with a blocking receive overrides ``await_packet``.
-        """
-        early = after_seq
-        while True:
-            m = self.read_position()
-            now = self.clock()
-            if m.seq > early:
-                if now >= not_before:
-                    return m
-                early = m.seq
-            if now >= deadline:
-                return m
-            self.await_packet(deadline - now)
-
     def await_packet(self, timeout: float) -> None:  # noqa: B027 - optional hook
-        """Block at most ``timeout`` [s] until a packet may be readable (default: return
-        at once, i.e. :meth:`wait_sample` busy-polls)."""
+        """Block until a new sample may be readable, at most ``timeout`` (a loop clocked by
+        the samples polls :meth:`read_position` between calls). Default: return at once
+        (busy polling); a driver with a blocking receive overrides it.
+
+        Parameters
+        ----------
+        timeout : float
+            Longest wait [s].
+        """
 
     def stats(self) -> dict:
         """Counters for the run report (default: none)."""
@@ -393,7 +386,13 @@ class UdpHardware(HardwareInterface):
         return self._last
 
     def await_packet(self, timeout: float) -> None:
-        """Block in ``select`` until the socket is readable, at most ``timeout`` [s]."""
+        """Block in ``select`` until the socket is readable.
+
+        Parameters
+        ----------
+        timeout : float
+            Longest wait [s].
+        """
         select.select((self._sock,), (), (), max(timeout, 0.0))
 
     def _reset_counters(self) -> None:

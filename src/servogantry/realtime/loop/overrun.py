@@ -117,7 +117,7 @@ class SampleSync:
     Parameters
     ----------
     hardware : HardwareInterface
-        Its ``wait_sample`` and ``clock``.
+        Its ``read_position``, ``await_packet`` and ``clock``.
     period : float
         ``T`` [s].
     start : float
@@ -125,13 +125,27 @@ class SampleSync:
     """
 
     def __init__(self, hardware, period: float, start: float) -> None:
-        self.wait = hardware.wait_sample
+        self.read = hardware.read_position
+        self.await_packet = hardware.await_packet
         self.clock = hardware.clock
         self.period = period
         self.used = hardware.read_position().seq
         self.anchor = start  # the last fresh release [s] ...
         self.anchor_tick = 0  # ... and its period
         self.first = math.nan  # sample time of period 0 [s]
+
+    def wait(self, after_seq: int, deadline: float):
+        """The newest sample once one newer than ``after_seq`` arrived, or at ``deadline``
+        [s] on the hardware's clock (polling ``read_position``, blocking in
+        ``await_packet`` between polls)."""
+        while True:
+            m = self.read()
+            if m.seq > after_seq:
+                return m
+            now = self.clock()
+            if now >= deadline:
+                return m
+            self.await_packet(deadline - now)
 
     def release(self, tick: int):
         """Wait for the sample of period ``tick`` or later: ``(measurement, its period,
@@ -140,7 +154,7 @@ class SampleSync:
         T = self.period
         expected = self.anchor + (tick - self.anchor_tick) * T
         while True:
-            m = self.wait(self.used, -math.inf, expected + T)
+            m = self.wait(self.used, expected + T)
             if m.seq <= self.used:  # the deadline passed: stale (m may be a sample of an
                 return m, tick, expected, self.clock(), False  # earlier period)
             self.used = m.seq

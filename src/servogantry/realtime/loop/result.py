@@ -106,6 +106,13 @@ class LoopResult:
     log_path: Path | None = None
     truth: pd.DataFrame | None = None
 
+    def trip_message(self) -> str:
+        """The supervisor's message; for ``OVERRUN`` the loop's, with its numbers."""
+        sup = self.supervisor
+        if self.overrun_message:
+            return f"OVERRUN at t = {sup.time:.6f} s: {self.overrun_message}"
+        return sup.message
+
     def summary(self) -> dict:
         """The figures as a JSON-ready dict (times in seconds, SI).
 
@@ -118,8 +125,7 @@ class LoopResult:
                 "tripped": sup.tripped,
                 "trip_reason": sup.reason.name if sup.tripped else None,
                 "trip_time": sup.time if sup.tripped else None,
-                "trip_message": sup.message
-                + (f": {self.overrun_message}" if self.overrun_message else ""),
+                "trip_message": self.trip_message(),
                 "rate": self.rate,
                 "samples": self.samples,
                 "ticks": self.ticks,
