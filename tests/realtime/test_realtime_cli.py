@@ -227,10 +227,16 @@ def test_end_to_end_fault_mid_run_trips_and_the_log_shows_it(
         assert _tripped_by_a_stall(rc, summary), summary
         _check_log(pd.read_csv(log_path), summary)
         return
+    if reason is TripReason.STALE_SENSOR and summary["trip_reason"] == "OVERRUN":
+        # a frozen sensor gives stale periods: the command held beyond the hold budget
+        # (the tolerated hold, under the scenario's 0.1 s watchdog) trips OVERRUN first
+        assert "caused by the hardware's sample stream" in summary["trip_message"], summary
+        assert summary["max_late"] < 0.1
+        reason = TripReason.OVERRUN
     assert summary["trip_reason"] == reason.name
-    # stale: the 0.1 s watchdog after 5 s; amplifier: the applied command (0 V) differs
-    # from the commands sent within a few samples of 5 s
-    lo, hi = (4.9, 5.5) if reason is TripReason.STALE_SENSOR else (4.9, 5.3)
+    # stale: the hold budget or the 0.1 s watchdog after 5 s; amplifier: the applied
+    # command (0 V) differs from the commands sent within a few samples of 5 s
+    lo, hi = (4.9, 5.5) if reason is not TripReason.AMPLIFIER_MISMATCH else (4.9, 5.3)
     assert lo < summary["trip_time"] < hi
     log = pd.read_csv(log_path)
     _check_log(log, summary)

@@ -429,7 +429,17 @@ def test_end_to_end_promises_hold_under_load(virtual_hw, e2e_scenario, tmp_path,
     check_log(log, summary)
     check_hold_policy(log, summary, T)
     assert summary["max_late_source"] == "simulation" and summary["max_late"] > 0
-    fault_trip = fault and summary["trip_reason"] == "STALE_SENSOR" and summary["trip_time"] > 1.5
+    # a frozen sensor trips the watchdog, or OVERRUN once its stale periods have held the
+    # command beyond the budget (the tolerated hold, under the scenario's 0.1 s watchdog)
+    sample_stream = "caused by the hardware's sample stream" in summary["trip_message"]
+    fault_trip = (
+        fault
+        and summary["trip_time"] > 1.5
+        and (
+            summary["trip_reason"] == "STALE_SENSOR"
+            or (summary["trip_reason"] == "OVERRUN" and sample_stream)
+        )
+    )
     if summary["tripped"] and not fault_trip:
         # the load tripped it (a stale sensor included, before any fault's watchdog could):
         # the loop's figures say so
@@ -439,7 +449,7 @@ def test_end_to_end_promises_hold_under_load(virtual_hw, e2e_scenario, tmp_path,
         assert rc == 0 and summary["status"] == "finished", rt.stdout + rt.stderr
         assert summary["ticks"] == 3 * RATE
     else:  # the supervisor trips on the injected fault (0.1 s watchdog of the scenario)
-        assert rc == 1 and summary["trip_reason"] == "STALE_SENSOR", summary
+        assert rc == 1 and summary["trip_reason"] in ("STALE_SENSOR", "OVERRUN"), summary
         assert 1.5 < summary["trip_time"] < 2.5
         assert log["command"].iloc[-1] == 0.0
     assert hw.finish(timeout=30) == 0
