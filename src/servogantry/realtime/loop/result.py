@@ -181,7 +181,8 @@ def build_result(loop, st: dict) -> LoopResult:
         status = LoopStatus.INTERRUPTED if stop else LoopStatus.TRIPPED
     else:
         status = LoopStatus.INTERRUPTED if loop._abort else LoopStatus.FINISHED
-    j50, j99, jmax = percentiles(st["jitter"])
+    jitter = st["jitter"]
+    j50, j99, jmax = percentiles(jitter[np.isfinite(jitter)])
     c50, c99, cmax = percentiles(st["compute"])
     sink = loop.sink
     return LoopResult(

@@ -28,9 +28,10 @@ Timing: with ``sync="hardware"`` the expected arrival of period ``k`` is
 ``t_a + k T`` (``t_a``: the first sample's arrival) and the *jitter* is the
 arrival (the loop's wake-up) minus it; a packet seen more than half a period
 before it does not release the period (hardware streaming faster than the
-loop). With ``sync="clock"`` the jitter is the wake-up lateness
-``t_wake - r_k``. A *deadline miss* is a sample whose command left after the
-next release. When the loop is more than a period late it skips the
+loop); a stale period has no arrival, its jitter (the wake-up at the deadline
+minus the expected arrival) is logged but left out of the statistics. With
+``sync="clock"`` the jitter is the wake-up lateness ``t_wake - r_k``. A
+*deadline miss* is a sample whose command left after the next release. When the loop is more than a period late it skips the
 releases already past (``skipped_ticks``), without a catch-up burst:
 ``tick`` (the release index, which selects the reference) jumps, ``seq``
 never does. The loop trips ``OVERRUN`` (safe state ``"zero"``) when the
@@ -403,7 +404,7 @@ class RealtimeLoop:
                     self.overrun = overrun_message(held, T, self.max_late, stale_run)
                 held_since = done
                 stale_run = 0
-            jitter[seq] = now - r
+            jitter[seq] = now - r if new else math.nan  # no arrival: out of the statistics
             compute[seq] = done - now
             if done > r + T:  # the command for release r left after the next release
                 misses += 1
