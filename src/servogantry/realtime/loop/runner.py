@@ -24,20 +24,21 @@ is, with the last controller output (its watchdog and a trip's ramp to the
 safe state go on), and its command is re-sent: while healthy the last
 command. Stale periods are counted (``stale_samples``, the log's ``fresh``).
 
-Timing: with ``sync="hardware"`` the expected arrival of period ``k`` is
-``t_a + k T`` (``t_a``: the first sample's arrival) and the *jitter* is the
-arrival (the loop's wake-up) minus it; a packet seen more than half a period
-before it does not release the period (hardware streaming faster than the
-loop); a stale period has no arrival, its jitter (the wake-up at the deadline
-minus the expected arrival) is logged but left out of the statistics. With
-``sync="clock"`` the jitter is the wake-up lateness ``t_wake - r_k``. A
-*deadline miss* is a sample whose command left after the next release. When the loop is more than a period late it skips the
-releases already past (``skipped_ticks``), without a catch-up burst:
-``tick`` (the release index, which selects the reference) jumps, ``seq``
-never does. The loop trips ``OVERRUN`` (safe state ``"zero"``) when the
-command computed from the last fresh sample has been held longer than one
-period plus ``max_late`` [s]: a late loop, skipped releases and stale
-periods all hold it.
+Timing: with ``sync="hardware"`` the period a sample belongs to comes from
+its sample time (:class:`~servogantry.realtime.loop.overrun.SampleSync`; a
+sample of a period already run releases nothing), the expected arrival of a
+period is the previous fresh release plus one period per period since, and
+the *jitter* is the arrival (the loop's wake-up) minus it; a stale period has
+no arrival, its jitter (the wake-up at the deadline minus the expected
+arrival) is logged but left out of the statistics. With ``sync="clock"`` the
+jitter is the wake-up lateness ``t_wake - r_k``. A *deadline miss* is a
+sample whose command left after the next release. When the loop is more
+than a period late it skips the releases already past (``skipped_ticks``),
+without a catch-up burst: ``tick`` (the release index, which selects the
+reference) jumps, ``seq`` never does. The loop trips ``OVERRUN`` (safe state
+``"zero"``) when the command of the last fresh sample has been held longer
+than one period plus ``max_late`` [s]: a late loop, skipped releases and
+stale periods all hold it.
 
 The loop ends after the last release, on a supervisor trip once the
 command has reached the safe state (plus ``after_trip`` seconds of log), or
