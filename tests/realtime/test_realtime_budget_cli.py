@@ -171,3 +171,18 @@ def test_delayed_samples_beyond_a_tiny_budget_trip_overrun_with_the_numbers(
     assert ("caused by the hardware's sample stream" in message
             or "caused by the platform" in message), message  # fmt: skip
     assert summary["stale_samples"] >= 0 and summary["platform_check"]["held"] is None
+
+
+def test_an_infinite_budget_never_trips_overrun_and_prints_null(virtual_hw, e2e_scenario):
+    _, port = virtual_hw("--scenario", str(e2e_scenario), "--rate", "1000")
+    rt = _realtime(e2e_scenario, port, "--duration", "0.3", "--max-late", "inf",
+                   "--platform-check", "0.1")  # fmt: skip
+    rc = rt.finish(timeout=240)
+    summary = summary_of(rt)  # printed with allow_nan=False: the budget inf is null
+    assert summary["max_late"] is None and summary["max_late_source"] == "given"
+    assert summary["platform_check"]["held"] is True and summary["platform_check"]["seconds"] == 0.1
+    assert summary["trip_reason"] != "OVERRUN"
+    if rc == 1:  # the load tripped a physical rule: reported
+        assert summary["trip_reason"] in STALL_TRIPS, summary
+    else:
+        assert rc == 0 and summary["status"] == "finished", rt.stdout + rt.stderr

@@ -68,7 +68,7 @@ def _summary_table(summary: dict) -> Table:
         ("stale periods (share)",
          f"{summary['stale_samples']} ({_num(summary['stale_share'], 100, '.2f')} %)"),
         ("longest hold / budget [ms]", f"{_num(summary['longest_hold'], 1e3, '.3f')} / "
-         f"{_num(None if limit is None else summary['period'] + limit, 1e3, '.3f')}"),
+         + ("never" if limit is None else f"{(summary['period'] + limit) * 1e3:.3f}")),
         ("log rows dropped", str(summary["log_dropped"])),
         ("tracking error RMS / max [µm]",
          f"{_num(summary['rms_error'], _US, '.3f')} / {_num(summary['max_error'], _US, '.3f')}"),
@@ -192,6 +192,7 @@ def realtime(
     )
     from servogantry.realtime.loop.logfile import check_log_path
     from servogantry.realtime.loop.overrun import platform_figures
+    from servogantry.realtime.loop.result import json_ready
     from servogantry.realtime.rate_plan import design_rate, plan_rate
     from servogantry.realtime.scheduling import (
         RealtimeSetupError,
@@ -334,6 +335,7 @@ def realtime(
                "platform_check": check}  # fmt: skip
     if result.overrun_message and check["held"] is not None:
         summary["trip_message"] += f"; {platform_figures(check)}"
+    summary = json_ready(summary)  # a budget of inf: null
     if json_output:
         typer.echo(json.dumps(summary, allow_nan=False))
     else:

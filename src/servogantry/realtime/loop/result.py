@@ -119,7 +119,7 @@ class LoopResult:
         Never NaN nor infinite: a figure that cannot be computed is None.
         """
         sup = self.supervisor
-        return _finite(
+        return json_ready(
             {
                 "status": self.status.value,
                 "tripped": sup.tripped,
@@ -153,12 +153,12 @@ class LoopResult:
         )
 
 
-def _finite(value):
+def json_ready(value):
     """``value`` with every NaN or infinite float (in dicts and lists too) replaced by None."""
     if isinstance(value, dict):
-        return {k: _finite(v) for k, v in value.items()}
+        return {k: json_ready(v) for k, v in value.items()}
     if isinstance(value, list | tuple):
-        return [_finite(v) for v in value]
+        return [json_ready(v) for v in value]
     if isinstance(value, float) and not math.isfinite(value):
         return None
     return value
