@@ -101,9 +101,15 @@ class HoldBudget:
                 "capped": self.capped, "statement": self.statement}  # fmt: skip
 
 
-def hold_instants(reference: np.ndarray, period: float) -> list[int]:
+def hold_instants(reference: np.ndarray) -> list[int]:
     """Sample indices where a hold hurts most: the first largest ``|acceleration|``, then the
-    first two velocity reversals (those within 10 periods of one already taken dropped)."""
+    first two velocity reversals (those within 10 periods of one already taken dropped).
+
+    Parameters
+    ----------
+    reference : ndarray, shape (n, 3)
+        ``[yd, yd', yd'']`` [m, m/s, m/s^2] at the samples.
+    """
     acc = np.abs(reference[:, 2])
     vel = reference[:, 1]
     candidates = []
@@ -246,7 +252,7 @@ def tolerated_hold(
         if key in _CACHE:
             return _CACHE[key]
     loop = _HeldLoop(scenario, controller, period, config, axis)
-    instants = hold_instants(loop.ref, period)
+    instants = hold_instants(loop.ref)
     recovery = int(math.ceil(RECOVERY / period))
     cap = max(1, int(MAX_HOLD / period))
     best, base_error = cap, 0.0
