@@ -313,6 +313,9 @@ def realtime(
         if not check["held"] and not force_platform:
             setup.restore()
             _refuse(check, budget, json_output)
+        verdict = ("within the budget" if check["held"]
+                   else "beyond the budget: --force-platform, running anyway")  # fmt: skip
+        typer.echo(f"realtime: {platform_figures(check)}, {verdict}", err=True)
     try:
         hardware.open()
     except HardwareError as err:
