@@ -4,7 +4,9 @@ Registered on the ``servogantry`` app by :mod:`servogantry.cli.main`; the
 measurement is :func:`servogantry.realtime.platform_check.check_platform`.
 Exits with 0 when the check ran (and, with ``--max-late``, the platform holds
 the rate within it), 3 when it ran and the platform does not hold the rate
-within ``--max-late``, 2 on a usage error.
+within ``--max-late``, 2 on a usage error. With ``--scenario`` the budget
+defaults to the controller's tolerated hold at ``--rate``
+(:mod:`servogantry.realtime.hold_budget`), the default of ``servogantry realtime``.
 """
 
 from __future__ import annotations
@@ -45,6 +47,19 @@ def _table(check) -> Table:
     return table
 
 
+def _tolerated(scenario: str, controller: str, rate: float):
+    """The tolerated hold of ``controller`` on ``scenario`` at ``rate`` [Hz]
+    (:func:`~servogantry.realtime.hold_budget.tolerated_hold`, the supervisor's limit)."""
+    from servogantry.controllers import controller_class
+    from servogantry.realtime.hold_budget import tolerated_hold
+    from servogantry.realtime.simulate import load_supervised_scenario
+
+    controller_class(controller, "--controller")
+    sc, config = load_supervised_scenario(scenario)
+    return tolerated_hold(sc, controller, rate, following_error_max=config.following_error_max,
+                          supervisor=config)  # fmt: skip
+
+
 def rt_check(
     rate: Annotated[float, typer.Option(help="loop rate to check [Hz] (0-1e6)")] = 10000.0,
     duration: Annotated[float, typer.Option(help="time measured at each priority [s] (> 0)")] = 5.0,
@@ -61,9 +76,20 @@ def rt_check(
         float | None,
         typer.Option(
             help="budget: the longest a command may be held beyond one period [s] (>= 0); "
-            "exit 3 when the platform exceeds it"
+            "exit 3 when the platform exceeds it (default with --scenario: the controller's "
+            "tolerated hold)"
         ),
     ] = None,
+    scenario: Annotated[
+        str | None,
+        typer.Option(
+            help="take --max-late from this scenario's controller: its tolerated hold at --rate "
+            "(simulated; built-in name or FILE.yaml)"
+        ),
+    ] = None,
+    controller: Annotated[
+        str, typer.Option(help="the controller of --scenario (pid, pd, smc, asmc, ...)")
+    ] = "pid",
     json_output: Annotated[
         bool, typer.Option("--json", help="print the figures as one JSON line (seconds)")
     ] = False,
@@ -81,7 +107,11 @@ def rt_check(
     lo, hi = priority_range()
     if not lo <= priority <= hi:
         _fail(f"--priority = {priority}: must be an integer in {lo}-{hi} (SCHED_FIFO)")
+    budget = None
     try:
+        if scenario is not None and max_late is None:
+            budget = _tolerated(scenario, controller, rate)
+            max_late = budget.max_late
         cpus = parse_cpus(cpu) if cpu is not None else None
         waiting = f"measuring wake-ups at {rate:g} Hz for {duration:g} s" + (
             "" if no_priority else " at normal, then at real-time priority"
@@ -98,7 +128,11 @@ def rt_check(
     except ParameterError as err:
         _fail(str(err))
     if json_output:
-        print(json.dumps(check.record()))
+        source = "simulation" if budget is not None else ("given" if max_late is not None else None)
+        extra = {"max_late_source": source}
+        if budget is not None:
+            extra["hold_budget"] = budget.record()
+        print(json.dumps({**check.record(), **extra}))
     else:
         platform = check.platform
         console.print(
@@ -107,6 +141,8 @@ def rt_check(
             f"load {platform['load_average']}",
             highlight=False,
         )
+        if budget is not None:
+            console.print(f"hold budget: {escape(budget.statement)}", highlight=False)
         console.print(_table(check))
         if check.priority_refused:
             console.print(f"[yellow]priority refused:[/] {escape(check.priority_refused)}")
