@@ -219,7 +219,7 @@ def build_runner(
 
     import numpy as np
 
-    from servogantry.cli.runner_axes import axis_parts, contour_c, gantry_spec
+    from servogantry.cli.runner_axes import axis_parts, contour_c, gantry_spec, runner_limits
     from servogantry.codegen.runner import (
         SupervisorSpec,
         check_max_late,
@@ -275,6 +275,9 @@ def build_runner(
     source = {"scenario": sc.name, "rate": rate, "runner": True}
     if params is not None:
         source["parameter_file"] = str(params)
+    # unset limits derived from the controller's simulation, the hold budget (--max-late)
+    checked = runner_limits(sc, config, controller, rate, max_late, ("x", "y") if both else (axis,))
+    config, max_late = checked.config, checked.budget["max_late"]
     parts = axis_parts(sc, config, controller, rate, axis, name=name, source=source,
                        force_rate=force_rate)  # fmt: skip
     gantry = None
@@ -297,7 +300,8 @@ def build_runner(
     if sc.is_gantry:  # (n, 2, 3): this axis' (or both axes') position, velocity, acceleration
         reference = reference.reshape(n, 6) if both else reference[:, 1 if axis == "y" else 0, :]
     record = {"supervisor": config.model_dump(mode="json"), "axis": "xy" if both else axis,
-              "design_rate": parts.plan.design_rate, "rate_plan": parts.plan.record()}  # fmt: skip
+              "design_rate": parts.plan.design_rate, "rate_plan": parts.plan.record(),
+              **checked.record()}  # fmt: skip
     if both:
         record["rate_plan_y"] = y.plan.record()
     if params is not None:
@@ -335,6 +339,11 @@ def _runner(controller, out, params, scenario, float32, axis, name, rate, durati
         paths = code.write(out)
     typer.echo("\n".join(str(p) for p in paths))
     typer.echo(code.record["rate_plan"]["statement"])
+    for warning in code.record["supervisor_check"]["warnings"]:
+        typer.echo(f"warning: {warning}", err=True)
+    hold = code.record["supervisor_check"]["hold_budget"]
+    typer.echo(f"hold budget --max-late {hold['max_late']:.6g} s ({hold['source']}): "
+               f"{hold['statement']}")  # fmt: skip
     typer.echo(
         f"({controller} runner at {code.rate:g} Hz, {code.samples} samples; "
         f"build: make -C {out}; run: {Path(out) / code.program} --help)"

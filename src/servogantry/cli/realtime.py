@@ -180,6 +180,7 @@ def realtime(
     """Run a controller at a fixed rate against hardware, behind the safety supervisor."""
     from servogantry.controllers import controller_class
     from servogantry.realtime.hardware import HardwareError, UdpHardware, connect_udp, parse_hw_url
+    from servogantry.realtime.hold_budget import run_hold_budget
     from servogantry.realtime.lockstep_hw import LockstepUdpHardware
     from servogantry.realtime.loop import (
         MAX_RATE,
@@ -271,7 +272,7 @@ def realtime(
             check_loop_work(rate, n, in_memory=False)  # before the simulation and reference
         plan = plan_rate(sc, controller, rate, following_error_max=config.following_error_max,
                          force=force_rate)  # fmt: skip
-        budget = _hold_budget(sc, controller, rate, config, max_late)
+        budget = run_hold_budget(sc, controller, rate, config, max_late)
         compiled = compile_for(sc, controller, T)
         supervisor = Supervisor(config, T, sc.axis)
         chain = CommandChain(sc.command_filters, T, compiled, supervisor.u_max)  # checked here
@@ -346,30 +347,6 @@ def realtime(
         if result.log_path is not None:
             console.print(f"log written to {result.log_path.resolve()}", highlight=False)
     raise typer.Exit(code=_EXIT[summary["status"]])
-
-
-def _hold_budget(scenario, controller: str, rate: float, config, given) -> dict:
-    """The run's hold budget: ``--max-late`` when given, else the controller's tolerated hold
-    (its simulation; the default of 10 periods where the stage cannot be simulated)."""
-    from servogantry.realtime.hold_budget import tolerated_hold
-    from servogantry.realtime.loop.overrun import DEFAULT_MAX_LATE_PERIODS, default_max_late
-
-    if given is not None:
-        return {"max_late": given, "source": "given", "statement": f"--max-late {given:g} s"}
-    try:
-        hold = tolerated_hold(
-            scenario,
-            controller,
-            rate,
-            following_error_max=config.following_error_max,
-            supervisor=config,
-        )
-    except ParameterError as err:  # e.g. non-rigid dynamics: the virtual stage cannot run them
-        late = default_max_late(1.0 / rate)
-        return {"max_late": late, "source": "default",
-                "statement": f"{DEFAULT_MAX_LATE_PERIODS} periods, {late * 1e3:.4g} ms (the "
-                             f"tolerated hold cannot be simulated: {err})"}  # fmt: skip
-    return {**hold.record(), "source": "simulation"}
 
 
 def _platform_check(rate: float, seconds: float, max_late: float, forced: bool) -> dict:

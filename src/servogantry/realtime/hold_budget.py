@@ -42,7 +42,7 @@ from servogantry.realtime.supervisor import Supervisor, SupervisorConfig, superv
 from servogantry.realtime.virtual_hw.stage import VirtualStage
 from servogantry.simulation.scenario import Scenario
 
-__all__ = ["HoldBudget", "tolerated_hold"]
+__all__ = ["HoldBudget", "run_hold_budget", "tolerated_hold"]
 
 #: Most hold instants tried.
 MAX_INSTANTS = 3
@@ -329,3 +329,27 @@ def _budget(period, fe, instants, k, worst, capped, unheld) -> HoldBudget:
     return HoldBudget(hold=(k + 1) * period, max_late=k * period, period=period, held_periods=k,
                       following_error_max=fe, instants=tuple(instants), worst_error=worst,
                       capped=capped, statement=statement)  # fmt: skip
+
+
+def run_hold_budget(scenario, controller: str, rate: float, config, given=None, *,
+                    axis: str = "x") -> dict:  # fmt: skip
+    """A run's hold budget: ``given`` [s] (``--max-late``) when not None, else the controller's
+    :func:`tolerated_hold` at ``rate`` [Hz] under the supervisor ``config`` (its
+    following-error limit the bound), else, where the stage cannot be simulated (e.g.
+    non-rigid dynamics), :data:`~servogantry.realtime.loop.overrun.DEFAULT_MAX_LATE_PERIODS`
+    periods. Returns a plain mapping with ``max_late`` [s], ``source`` (``"given"``,
+    ``"simulation"`` or ``"default"``) and ``statement``."""
+    from servogantry.realtime.loop.overrun import DEFAULT_MAX_LATE_PERIODS, default_max_late
+
+    if given is not None:
+        return {"max_late": given, "source": "given", "statement": f"--max-late {given:g} s"}
+    try:
+        hold = tolerated_hold(scenario, controller, rate, axis=axis,
+                              following_error_max=config.following_error_max,
+                              supervisor=config)  # fmt: skip
+    except ParameterError as err:  # e.g. non-rigid dynamics: the virtual stage cannot run them
+        late = default_max_late(1.0 / rate)
+        return {"max_late": late, "source": "default",
+                "statement": f"{DEFAULT_MAX_LATE_PERIODS} periods, {late * 1e3:.4g} ms (the "
+                             f"tolerated hold cannot be simulated: {err})"}  # fmt: skip
+    return {**hold.record(), "source": "simulation"}

@@ -365,9 +365,7 @@ def generate_runner(
                values=5 + len(columns), hint="give a shorter --duration")  # fmt: skip
     program = f"{code.name}_runner"
     sup_h, sup_c = supervisor_c(supervisor)
-    config = _config_header(
-        code, program, rate, scenario, hw, late, tuple(remedies), columns, axes
-    )
+    config = _config_header(code, program, rate, scenario, hw, late, tuple(remedies), columns, axes)
     full_record = {
         "servogantry": package_version(),
         "controller": code.record["controller"]["name"],

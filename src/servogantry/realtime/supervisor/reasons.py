@@ -42,8 +42,9 @@ _MESSAGES = {
         "by more than amplifier_tolerance"
     ),
     TripReason.OVERRUN: (
-        "the loop missed max_consecutive_misses consecutive deadlines (its releases "
-        "passed without a command)"
+        "the command was held longer than one period plus max_late (a late loop, "
+        "skipped releases or stale samples: the platform or the sample stream, not the "
+        "controller)"
     ),
     TripReason.CONTOUR_ERROR: (
         "the gantry's contour error (distance of the measured point to the path) above "
