@@ -75,7 +75,7 @@ typedef struct {
     int64_t last_sent;        /* ns: when the command held now left */
     int64_t used_seq;         /* seq of the position packet used last */
     int64_t newest;           /* seq of the newest position packet read */
-    int64_t phase;            /* ns, in [-T/2, T/2]: the expected arrivals against first + k T */
+    int64_t phase;            /* ns, in [-T/2, T]: the expected arrivals against first + k T */
     size_t stale, stale_run;  /* stale periods: all, and in a row now */
     double hold_max;          /* s: the longest hold of the run */
     double trip_hold;         /* s: the hold that tripped OVERRUN (NaN: none) */
@@ -317,9 +317,10 @@ static int64_t sgt_first_release(sgt_state *tm, int fd, sgt_reader read, void *h
  * first_arrival + k T + phase; 0: stale, counted, *now the wake-up at the deadline,
  * *release the deadline (expected arrival + T; --sync clock: the release, after the read).
  * The phase follows the arrivals the loop waited for (not those it found queued): an
- * early one sets it, a late one moves it by 1/SGT_PHASE_GAIN of its lateness, within half a
- * period either way, so that the window [expected - T/2, expected + T] stays on the
- * stream when the hardware's phase moves (a stall of its own, a late first packet). */
+ * early one sets it, a late one moves it by 1/SGT_PHASE_GAIN of its lateness, from half a
+ * period early to one period late, so that the window [expected - T/2, expected + T] stays
+ * on the stream when its phase moves (a stall of the hardware, a late first packet, a
+ * release skipped after a stall of the loop). */
 static int sgt_wait(sgt_state *tm, int fd, sgt_reader read, void *hw, int64_t *release,
                     int64_t *now)
 {
@@ -356,7 +357,7 @@ static int sgt_wait(sgt_state *tm, int fd, sgt_reader read, void *hw, int64_t *r
             int64_t d = *now - expected;
             tm->phase += d < 0 ? d : d / SGT_PHASE_GAIN;
             if (tm->phase < -T / 2) tm->phase = -T / 2;
-            if (tm->phase > T / 2) tm->phase = T / 2;
+            if (tm->phase > T) tm->phase = T;
         }
         return 1;
     }
