@@ -5,10 +5,11 @@
  * sg_runner.c is declared below.
  *
  * - the wait for a period's sample: --sync hardware (default), the loop clocked by the
- *   hardware's position packets: period k waits from its expected arrival
- *   e_k = first_arrival + k T minus half a period for the packet after the one it used
- *   last, and runs as soon as it arrives (its release); --sync clock, the loop's own
- *   release e_k, the newest packet read;
+ *   hardware's position packets: period k waits, from half a period before its expected
+ *   arrival e_k = first_arrival + k T + phase (the phase following the stream) until its
+ *   deadline e_k + T, for the packet after the one it used last, and runs as soon as it
+ *   arrives (its release); --sync clock, the loop's own release t0 + k T, the newest
+ *   packet read;
  * - the stale policy (--stale hold, the only one): a period whose deadline e_k + T passes
  *   with no new packet (--sync clock: a read finding none) is stale: the controller is not
  *   stepped, nothing is sent (the hardware holds the last command), the period is counted;
