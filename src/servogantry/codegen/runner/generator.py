@@ -200,7 +200,7 @@ OBJECTS = {objects}
 $(PROGRAM): $(OBJECTS)
 \t$(CC) $(CFLAGS) $(LDFLAGS) -o $@ $(OBJECTS) $(LDLIBS)
 
-sg_runner.o: sg_runner.c sg_timing.h sg_runner_config.h sg_supervisor.h sg_wire.h {name}.h
+sg_runner.o: sg_runner.c sg_runner_config.h sg_supervisor.h sg_wire.h {name}.h sg_timing.h
 sg_supervisor.o: sg_supervisor.c sg_supervisor.h
 {name}.o: {name}.c {name}.h
 
