@@ -5,10 +5,11 @@
  * sg_runner.c is declared below.
  *
  * - the wait for a period's sample: --sync hardware (default), the loop clocked by the
- *   hardware's position packets: period k waits from its expected arrival
- *   e_k = first_arrival + k T minus half a period for the packet after the one it used
- *   last, and runs as soon as it arrives (its release); --sync clock, the loop's own
- *   release e_k, the newest packet read;
+ *   hardware's position packets: period k waits, from half a period before its expected
+ *   arrival e_k = first_arrival + k T + phase (the phase following the stream) until its
+ *   deadline e_k + T, for the packet after the one it used last, and runs as soon as it
+ *   arrives (its release); --sync clock, the loop's own release t0 + k T, the newest
+ *   packet read;
  * - the stale policy (--stale hold, the only one): a period whose deadline e_k + T passes
  *   with no new packet (--sync clock: a read finding none) is stale: the controller is not
  *   stepped, nothing is sent (the hardware holds the last command), the period is counted;
@@ -75,7 +76,7 @@ typedef struct {
     int64_t last_sent;        /* ns: when the command held now left */
     int64_t used_seq;         /* seq of the position packet used last */
     int64_t newest;           /* seq of the newest position packet read */
-    int64_t phase;            /* ns, in [-T/2, T/2]: the expected arrivals against first + k T */
+    int64_t phase;            /* ns, in [-T/2, T]: the expected arrivals against first + k T */
     size_t stale, stale_run;  /* stale periods: all, and in a row now */
     double hold_max;          /* s: the longest hold of the run */
     double trip_hold;         /* s: the hold that tripped OVERRUN (NaN: none) */
@@ -317,9 +318,10 @@ static int64_t sgt_first_release(sgt_state *tm, int fd, sgt_reader read, void *h
  * first_arrival + k T + phase; 0: stale, counted, *now the wake-up at the deadline,
  * *release the deadline (expected arrival + T; --sync clock: the release, after the read).
  * The phase follows the arrivals the loop waited for (not those it found queued): an
- * early one sets it, a late one moves it by 1/SGT_PHASE_GAIN of its lateness, within half a
- * period either way, so that the window [expected - T/2, expected + T] stays on the
- * stream when the hardware's phase moves (a stall of its own, a late first packet). */
+ * early one sets it, a late one moves it by 1/SGT_PHASE_GAIN of its lateness, from half a
+ * period early to one period late, so that the window [expected - T/2, expected + T] stays
+ * on the stream when its phase moves (a stall of the hardware, a late first packet, a
+ * release skipped after a stall of the loop). */
 static int sgt_wait(sgt_state *tm, int fd, sgt_reader read, void *hw, int64_t *release,
                     int64_t *now)
 {
@@ -356,7 +358,7 @@ static int sgt_wait(sgt_state *tm, int fd, sgt_reader read, void *hw, int64_t *r
             int64_t d = *now - expected;
             tm->phase += d < 0 ? d : d / SGT_PHASE_GAIN;
             if (tm->phase < -T / 2) tm->phase = -T / 2;
-            if (tm->phase > T / 2) tm->phase = T / 2;
+            if (tm->phase > T) tm->phase = T;
         }
         return 1;
     }
