@@ -21,8 +21,8 @@ a JSON summary naming the highest rate the loop sustains: achieved rate within
 next release (a late sample and a skipped release are both missed).
 
 The supervisor limits are wide and the overrun trip is off
-(``--max-consecutive-misses 0``; the C runner: ``--max-late 3600
---force-platform``): a timing benchmark must not stop on a
+(the Python loop: ``--max-late inf --platform-check 0``; the C runner:
+``--max-late 3600 --force-platform --platform-check 0``): a timing benchmark must not stop on a
 following error or a missed deadline. ``max_error_um`` is the tracking error of
 the PID (20 Hz) on the 1 mm, 0.5 Hz sine.
 
@@ -98,7 +98,7 @@ def run_rate(rate: float, duration: float, scenario: Path, loop: str, stage: str
         else:
             command = [*CLI, "realtime", str(scenario), "--hw", address, "--rate", str(rate),
                        "--duration", str(duration), "--json",
-                       "--max-consecutive-misses", "0", *rt]  # fmt: skip
+                       "--max-late", "inf", "--platform-check", "0", *rt]  # fmt: skip
         out = subprocess.run(command, capture_output=True, text=True, timeout=duration + 300)
         lines = [x for x in out.stdout.splitlines() if x.startswith("{")]
         if not lines:
@@ -132,7 +132,8 @@ def run_rate(rate: float, duration: float, scenario: Path, loop: str, stage: str
         "compute_p99_us": s["compute_p99"] * 1e6,
         "deadline_misses": s["deadline_misses"],
         "skipped_ticks": s["skipped_ticks"],
-        "longest_miss_streak": s["longest_miss_streak"],
+        "longest_miss_streak": s.get("longest_miss_streak"),
+        "longest_hold_us": None if s.get("longest_hold") is None else s["longest_hold"] * 1e6,
         # releases with their command out before the next one (late samples and
         # skipped releases are both missed)
         "deadlines_met": met,

@@ -34,7 +34,7 @@ from servogantry.codegen.runner import (
     write_runner_table,
 )
 from servogantry.models.base import ParameterError
-from servogantry.realtime.loop import runner as rt_runner
+from servogantry.realtime.loop import overrun
 from servogantry.realtime.loop.log import INT_COLUMNS, LOG_COLUMNS
 from servogantry.realtime.supervisor import TripReason
 
@@ -70,12 +70,16 @@ def test_the_generated_folder_builds_warning_free(built, controller):
 def test_the_runner_shares_the_python_loops_columns_and_limits():
     assert RUNNER_LOG_COLUMNS == LOG_COLUMNS
     assert crunner.INT_COLUMNS == INT_COLUMNS
-    assert crunner.MAX_RATE == rt_runner.MAX_RATE
-    # the hold budget's default: 10 periods (until the controller's simulation gives it)
+    assert crunner.MAX_RATE == overrun.MAX_RATE
+    # the generator's own default budget: 10 periods, as the Python loop's
+    assert crunner.DEFAULT_MAX_LATE_PERIODS == overrun.DEFAULT_MAX_LATE_PERIODS == 10
+    assert crunner.check_max_late(None, 2000.0) == 10 / 2000.0
+    # codegen's default: the controller's tolerated hold, from its simulation
     code = build_runner("pid", "sine", rate=2000.0, duration=0.01, force_rate=True)
-    assert crunner.DEFAULT_MAX_LATE_PERIODS == 10
-    assert code.record["max_late"] == 10 / 2000.0
-    assert f"#define SG_DEFAULT_MAX_LATE {10 / 2000.0!r}" in code.files["sg_runner_config.h"]
+    hold = code.record["supervisor_check"]["hold_budget"]
+    assert hold["source"] == code.record["max_late_source"] == "simulation"
+    assert code.record["max_late"] == hold["max_late"] == hold["held_periods"] / 2000.0
+    assert f"#define SG_DEFAULT_MAX_LATE {hold['max_late']!r}" in code.files["sg_runner_config.h"]
     assert f"#define SGT_MAX_LATE_MAX {crunner.MAX_LATE}" in code.files["sg_timing.h"]
 
 
