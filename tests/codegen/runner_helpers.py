@@ -12,7 +12,7 @@ import pandas as pd
 
 from servogantry.codegen.runner import REPLAY_OUTPUT_COLUMNS
 from servogantry.realtime.loop.runner import control_sample
-from servogantry.realtime.supervisor import initial_state, supervisor_trip
+from servogantry.realtime.supervisor import initial_state, supervisor_step, supervisor_trip
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "realtime"))
 from rt_helpers import LOOPBACK
@@ -29,18 +29,28 @@ def loopback_url(host: str, port: int) -> str:
 
 
 def python_replay(code, frame: pd.DataFrame) -> pd.DataFrame:
-    """What ``RealtimeLoop`` computes on these inputs: ``control_sample`` per row."""
+    """What ``RealtimeLoop`` computes on these inputs: ``control_sample`` per row; a row whose
+    ``fresh`` is 0 (a stale period, ``--stale hold``) steps the supervisor alone with the
+    controller's held output, as the loop does."""
     c = code.controller.compiled
     rt = c.runtime()
     sp = code.supervisor_params.copy()
     ss = initial_state()
     out = np.zeros(2)
+    out[1] = rt.velocity  # the velocity estimate before the first step
     rows = []
     req = frame["trip_request"] if "trip_request" in frame else np.zeros(len(frame))
     req_t = frame["trip_request_time"] if "trip_request_time" in frame else frame["time"]
+    fresh = frame["fresh"].to_numpy() if "fresh" in frame else np.ones(len(frame))
     for i, r in enumerate(frame.itertuples(index=False)):
         if req[i] > 0:
             supervisor_trip(sp, ss, int(req[i]), float(req_t[i]))
+        if fresh[i] == 0.0:  # stale: out keeps the last step's controller output, velocity
+            u = supervisor_step(sp, ss, r.time, r.position, r.sample_time, r.reference, out[0],
+                                r.applied_command)  # fmt: skip
+            tripped = ss[0] != 0.0
+            rows.append((out[0], out[1], u, ss[0], ss[1], ss[2] if tripped else math.nan, ss[11]))
+            continue
         ref = np.array([r.reference, r.reference_velocity, r.reference_acceleration])
         u = control_sample(c.kind, c.params, rt.state, c.velocity_params, rt.velocity_state,
                            rt.signals, sp, ss, r.position, 0.0, ref, r.time, r.sample_time,

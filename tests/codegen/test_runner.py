@@ -221,27 +221,24 @@ def _check_log_and_replay(code, out: Path, summary: dict, log: Path, tmp_path: P
     assert result.exit_code == 0, result.output
     pd.testing.assert_frame_equal(pd.read_parquet(parquet), frame)
     # the recorded inputs replayed through the Python kernels give the logged commands; a
-    # stale row (fresh 0) while healthy was not stepped (--stale hold): it is left out of
-    # the Python replay and repeats the step before it
-    replay_in = frame[list(REPLAY_INPUT_COLUMNS)].copy()
+    # stale row (fresh 0) steps the supervisor alone on the held controller output
+    # (--stale hold), in the Python replay as in the loop
+    replay_in = frame[[*REPLAY_INPUT_COLUMNS, "fresh"]].copy()
     replay_in["trip_request"] = 0.0
     replay_in["trip_request_time"] = replay_in["time"]
     if summary["trip_reason"] in ("OVERRUN", "STOP_REQUESTED"):  # tripped from outside
         first = int(np.argmax(frame["tripped"].to_numpy() != 0))
         replay_in.loc[first, "trip_request"] = int(TripReason[summary["trip_reason"]])
         replay_in.loc[first, "trip_request_time"] = summary["trip_time"]
-    stepped = ((frame["fresh"] != 0) | (frame["tripped"] != 0)).to_numpy()
     assert summary["stale_samples"] == int((frame["fresh"] == 0).sum())
-    py_out = python_replay(code, replay_in[stepped].reset_index(drop=True))
+    py_out = python_replay(code, replay_in)
     for col, logged in (("controller_command", "controller_command"), ("command", "command"),
                         ("velocity_estimate", "velocity_estimate"), ("tripped", "tripped"),
                         ("trip_reason", "trip_reason")):  # fmt: skip
-        np.testing.assert_array_equal(py_out[col].to_numpy(), frame[logged].to_numpy()[stepped],
-                                      col)  # fmt: skip
+        np.testing.assert_array_equal(py_out[col].to_numpy(), frame[logged].to_numpy(), col)
     # the program's replay holds the stale rows itself (its input's fresh column)
-    replay_in["fresh"] = frame["fresh"]
     c_out = _c_replay(out, code.program, replay_in, tmp_path)
-    _assert_same(c_out[stepped].reset_index(drop=True), py_out)
+    _assert_same(c_out, py_out)
     for col in ("controller_command", "command", "velocity_estimate"):
         np.testing.assert_array_equal(c_out[col].to_numpy(), frame[col].to_numpy(), col)
 

@@ -215,19 +215,17 @@ def test_a_runner_killed_mid_run_leaves_a_log_of_what_it_sent(built, virtual_sta
     # a prefix of the run: every sample from the first, in order
     np.testing.assert_array_equal(frame["seq"].to_numpy(), np.arange(rows))
     assert (np.diff(frame["tick"]) >= 1).all() and frame["tick"].iloc[0] == 0
-    # the commands of the samples (all but the enable's zero command) against the rows kept
+    # the commands of the samples (all but the enable's zero command: one per period, a stale
+    # one re-sending its held command) against the rows kept
     sent = received - 1
-    stepped = ((frame["fresh"] != 0) | (frame["tripped"] != 0)).to_numpy()  # stale rows: held
-    assert abs(sent - int(stepped.sum())) <= LOST_MAX, (sent, rows)
+    assert abs(sent - rows) <= LOST_MAX, (sent, rows)
     # the rows are the run's: its inputs replayed give the logged commands (up to a trip)
     healthy = int(np.argmax(frame["tripped"].to_numpy() != 0)) if frame["tripped"].any() else rows
-    fresh = stepped[:healthy]
-    replay_in = frame[list(REPLAY_INPUT_COLUMNS)].iloc[:healthy][fresh].reset_index(drop=True)
+    columns = [*REPLAY_INPUT_COLUMNS, "fresh"]
+    replay_in = frame[columns].iloc[:healthy].reset_index(drop=True)
     py_out = python_replay(code, replay_in)
     for col in ("controller_command", "command", "velocity_estimate"):
-        np.testing.assert_array_equal(
-            py_out[col].to_numpy(), frame[col].to_numpy()[:healthy][fresh]
-        )
+        np.testing.assert_array_equal(py_out[col].to_numpy(), frame[col].to_numpy()[:healthy])
     # the program's --replay reads the open log too: its complete rows
     replayed = tmp_path / "replayed.bin"
     proc = subprocess.run([str(out / code.program), "--replay", str(log), "--out",

@@ -3,10 +3,10 @@ the hold budget ``--max-late`` and the platform pre-check.
 
 A Python peer on loopback speaks the protocol and streams positions at the runner's rate,
 withholding the packets of given sequence numbers: the periods without a sample are stale
-(the controller not stepped, nothing sent, the command held), which the log, the JSON line
-and the commands the peer receives show independently. A load (four busy neighbours) may
-add stale periods or trip the run early: the assertions hold for any number of them, and a
-trip is accepted only as an OVERRUN whose message names its cause.
+(the controller not stepped, its output held through the supervisor, the command re-sent),
+which the log, the JSON line and the commands the peer receives show independently. A load
+(four busy neighbours) may add stale periods or trip the run early: the assertions hold for
+any number of them, and a trip is accepted only as an OVERRUN whose message names its cause.
 """
 
 from __future__ import annotations
@@ -154,14 +154,14 @@ def test_a_period_without_a_new_sample_is_stale_and_holds(built, peer, tmp_path,
     assert s["stale_samples"] == int((~fresh).sum()) >= 1
     assert s["stale_share"] == pytest.approx(s["stale_samples"] / s["samples"], rel=1e-12)
     assert s["samples"] == len(frame)
-    # a stale row repeats the row before it: sample, controller and command held
+    # a stale row holds the row before it: its sample and the controller's output
     healthy = frame["tripped"].to_numpy() == 0
     held = np.flatnonzero(~fresh & healthy)
     assert held.size
     if held[0] == 0:  # --sync clock, a peer late at the start: the enable's zero held
-        assert frame["command"][0] == frame["controller_command"][0] == 0.0
+        assert frame["controller_command"][0] == 0.0
         held = held[1:]
-    for col in ("hw_seq", "position", "sample_time", "controller_command", "command",
+    for col in ("hw_seq", "position", "sample_time", "controller_command",
                 "velocity_estimate"):  # fmt: skip
         np.testing.assert_array_equal(frame[col].to_numpy()[held],
                                       frame[col].to_numpy()[held - 1], col)  # fmt: skip
@@ -169,16 +169,19 @@ def test_a_period_without_a_new_sample_is_stale_and_holds(built, peer, tmp_path,
     seqs = frame["hw_seq"].to_numpy()[fresh].astype(int)
     assert (np.diff(seqs) >= 1).all()
     assert not set(seqs) & p.withheld
-    # nothing sent for a held period: the peer got the enable's zero and one per step
-    stepped = int((fresh | ~healthy).sum())
-    assert len(p.commands()) == 1 + stepped
-    assert s["hardware"]["commands_sent"] - 3 == 1 + stepped  # the three disabling ones
-    # the controller stepped on the fresh rows only: the Python kernels agree bit for bit
-    keep = fresh & healthy
-    inputs = frame[list(REPLAY_INPUT_COLUMNS)][keep].reset_index(drop=True)
+    # one command per period, a stale one re-sending the supervisor's command: the peer got
+    # the enable's zero and one per row
+    assert len(p.commands()) == 1 + len(frame)
+    assert s["hardware"]["commands_sent"] - 3 == 1 + len(frame)  # the three disabling ones
+    # the controller stepped on the fresh rows only, the supervisor alone on the stale ones
+    # (on the held controller output): the Python kernels agree bit for bit
+    inputs = frame[[*REPLAY_INPUT_COLUMNS, "fresh"]][healthy].reset_index(drop=True)
     py_out = python_replay(built("pid")[0], inputs)
     for col in ("controller_command", "command", "velocity_estimate"):
-        np.testing.assert_array_equal(py_out[col].to_numpy(), frame[col].to_numpy()[keep], col)
+        np.testing.assert_array_equal(py_out[col].to_numpy(), frame[col].to_numpy()[healthy], col)
+    # the commands the peer received are the logged ones, in order
+    sent = [c[3] for c in p.commands()][1:]
+    np.testing.assert_array_equal(np.asarray(sent), frame["command"].to_numpy())
 
 
 def test_the_replay_holds_a_stale_row(built, tmp_path):
@@ -201,14 +204,14 @@ def test_the_replay_holds_a_stale_row(built, tmp_path):
     assert proc.returncode == 0, proc.stderr
     names, rows = read_runner_table(res)
     c_out = pd.DataFrame(rows, columns=list(names))
-    py_out = python_replay(code, inputs[fresh != 0].reset_index(drop=True))
-    stepped = np.flatnonzero(fresh != 0)
+    py_out = python_replay(code, inputs)
     for col in ("controller_command", "command", "velocity_estimate"):
-        np.testing.assert_array_equal(c_out[col].to_numpy()[stepped], py_out[col].to_numpy())
-        # a held row: the step before it (row 0: the enable's zero command)
+        np.testing.assert_array_equal(c_out[col].to_numpy(), py_out[col].to_numpy(), col)
+    for col in ("controller_command", "velocity_estimate"):
+        # a held row: the controller's output of the step before it (row 0: none yet)
         for i in (50, 51, 52, 120):
             assert c_out[col][i] == c_out[col][49 if i < 100 else 119]
-    assert c_out["command"][0] == 0.0 and c_out["controller_command"][0] == 0.0
+    assert c_out["controller_command"][0] == 0.0
 
 
 # --- the hold budget --------------------------------------------------------------------------

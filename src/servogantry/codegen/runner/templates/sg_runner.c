@@ -15,7 +15,7 @@
  *   axis, tied into one supervisor: a trip of either axis trips the other, and a
  *   contour error beyond SG_CONTOUR_MAX trips both (CONTOUR_ERROR). The timing is in
  *   sg_timing.h: a period without a new sample is stale (the controllers not stepped,
- *   the last commands held), releases already past are skipped (no catch-up), a
+ *   their last outputs held through the supervisors, whose commands are re-sent), releases already past are skipped (no catch-up), a
  *   command held longer than one period plus --max-late trips OVERRUN, and a
  *   platform pre-check before the hardware is touched refuses a rate the machine
  *   does not hold (exit 5).
@@ -978,7 +978,7 @@ static int replay(const options *o)
     double *out;
     size_t i, m;
     int c_t, c_y, c_ty, c_yd, c_v, c_a, c_app, c_req, c_req_t, c_fresh;
-    double held[3]; /* controller_command, velocity_estimate, command of the last step */
+    double held[2]; /* controller_command, velocity_estimate of the last step */
     const char *what = "--replay";
     if (SG_N_AXES > 1)
         usage_error("--replay: a single-axis runner's mode (this one drives %s axes)%s", "2",
@@ -1001,23 +1001,21 @@ static int replay(const options *o)
     loop_state_init(&L, 0);
     held[0] = 0.0;
     held[1] = SG_CTRL_VELOCITY(L.cs);
-    held[2] = 0.0; /* the enable's command */
     for (i = 0; i < in.rows; i++) {
         const double *r = in.data + i * m;
         double uc, v, u;
         double *w = out + i * REPLAY_OUT_COLUMNS;
         if (c_req >= 0 && r[c_req] > 0.0) /* a trip from outside (Ctrl-C, overrun) */
             (void)sgsup_trip(&L.sp, &L.ss, (int)r[c_req], c_req_t >= 0 ? r[c_req_t] : r[c_t]);
-        if (c_fresh >= 0 && r[c_fresh] == 0.0 && L.ss.tripped == 0.0) { /* --stale hold */
+        if (c_fresh >= 0 && r[c_fresh] == 0.0) { /* --stale hold: the supervisor alone */
             uc = held[0];
             v = held[1];
-            u = held[2];
+            u = sgsup_step(&L.sp, &L.ss, r[c_t], r[c_y], r[c_ty], r[c_yd], uc, r[c_app]);
         } else {
             u = control_sample(&L, r[c_y], r[c_yd], r[c_v], r[c_a], r[c_t], r[c_ty], r[c_app],
                                &uc, &v);
             held[0] = uc;
             held[1] = v;
-            held[2] = u;
         }
         w[0] = uc;
         w[1] = v;
@@ -1346,7 +1344,7 @@ int main(int argc, char **argv)
     double *jitter, *compute;
     double row[L_COLUMNS], u_out[SG_N_AXES];
     log_stream logs;
-    double T = 1.0 / SG_RATE, end_at = INFINITY;
+    double T = 1.0 / SG_RATE, end_at = INFINITY, last_ty = -INFINITY;
     sgt_state tm;
     int64_t t0;
     int status_tripped, stop, code, lockstep_lost = 0;
@@ -1456,6 +1454,13 @@ int main(int argc, char **argv)
             m = &h.last;
         }
         ty = m->sample_time;
+        /* fresh: a new packet whose sample time is later than the last fresh one's (a sensor
+         * frozen behind a live stream is stale too), as in the Python loop */
+        if (fresh && !(ty > last_ty)) {
+            fresh = 0;
+            tm.stale++;
+        }
+        if (fresh) last_ty = ty;
         for (a = 0; a < SG_N_AXES; a++) {
             const double *r = ref.data + tick * ref.columns;
             S[a].y = m->position[a];
@@ -1469,8 +1474,8 @@ int main(int argc, char **argv)
         if (g_sigint && tripped_axis(L) < 0) trip_all(L, SGSUP_REASON_STOP_REQUESTED, t);
         if (!o.lockstep && tripped_axis(L) < 0 && sgt_overrun(&tm, now, !fresh))
             trip_all(L, SGSUP_REASON_OVERRUN, t);
-        stepped = fresh || tripped_axis(L) >= 0; /* --stale hold: a stale period holds */
-        if (stepped) {
+        stepped = fresh || tripped_axis(L) >= 0; /* the hold is over (or moot once tripped) */
+        if (fresh) {
 #if SG_N_AXES > 1
             contour = gantry_supervise(L, S, t, &trip_axis);
 #endif
@@ -1481,7 +1486,16 @@ int main(int argc, char **argv)
             if (trip_axis < 0) trip_axis = tripped_axis(L);
             if (o.lockstep) h.cmd_seq = tick; /* the command of position `tick` */
             hw_command(&h, u_out);
-        } else { /* nothing sent: the hardware holds the last commands (S[a].uc, v, u) */
+        } else { /* --stale hold: the controllers not stepped (S[a].uc, v held); each
+                  * supervisor stepped with its held output, so its watchdogs and a trip's
+                  * ramp act, and the command re-sent (the Python loop's stale period) */
+            for (a = 0; a < SG_N_AXES; a++) {
+                S[a].u = sgsup_step(&L[a].sp, &L[a].ss, t, S[a].y, ty, S[a].yd, S[a].uc,
+                                    S[a].applied);
+                u_out[a] = S[a].u;
+            }
+            if (trip_axis < 0) trip_axis = tripped_axis(L);
+            hw_command(&h, u_out);
 #if SG_N_AXES > 1
             contour = SG_CONTOUR_ERROR(S[0].y, S[1].y); /* of the sample held, logged only */
 #endif

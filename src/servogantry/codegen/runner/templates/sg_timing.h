@@ -11,8 +11,10 @@
  *   arrives (its release); --sync clock, the loop's own release t0 + k T, the newest
  *   packet read;
  * - the stale policy (--stale hold, the only one): a period whose deadline e_k + T passes
- *   with no new packet (--sync clock: a read finding none) is stale: the controller is not
- *   stepped, nothing is sent (the hardware holds the last command), the period is counted;
+ *   with no new packet (--sync clock: a read finding none), or whose packet's sample time is
+ *   not later than the last fresh one's, is stale: the controller is not stepped, the
+ *   supervisor is stepped with its held output (its watchdogs and a trip's ramp act) and
+ *   that command re-sent, the period is counted (sg_runner.c; the Python loop's policy);
  * - the hold budget (--max-late): OVERRUN once the command has been held longer than one
  *   period plus max_late [s] (a late loop, skipped releases and stale periods all hold it);
  * - the platform pre-check (--platform-check): a bare clock_nanosleep(TIMER_ABSTIME) loop at
@@ -385,7 +387,8 @@ static int sgt_overrun(sgt_state *tm, int64_t now, int stale)
     return 1;
 }
 
-/* The end of a period: `sent` whether a command left at `done` [ns]; `fresh` its sample. */
+/* The end of a period: `sent` whether a command computed from a fresh sample (or after a trip)
+ * left at `done` [ns], ending the hold; `fresh` its sample. */
 static void sgt_period_end(sgt_state *tm, int64_t done, int sent, int fresh)
 {
     if (sent) tm->last_sent = done;
