@@ -219,7 +219,8 @@ def build_runner(
 
     import numpy as np
 
-    from servogantry.cli.runner_axes import axis_parts, contour_c, gantry_spec, runner_limits
+    from servogantry.cli.runner_axes import axis_parts, contour_c, gantry_spec
+    from servogantry.cli.supervisor_limits import supervisor_limits
     from servogantry.codegen.runner import (
         SupervisorSpec,
         check_max_late,
@@ -276,7 +277,9 @@ def build_runner(
     if params is not None:
         source["parameter_file"] = str(params)
     # unset limits derived from the controller's simulation, the hold budget (--max-late)
-    checked = runner_limits(sc, config, controller, rate, max_late, ("x", "y") if both else (axis,))
+    checked = supervisor_limits(
+        sc, config, controller, rate, max_late, ("x", "y") if both else (axis,)
+    )
     config, max_late = checked.config, checked.budget["max_late"]
     parts = axis_parts(sc, config, controller, rate, axis, name=name, source=source,
                        force_rate=force_rate)  # fmt: skip

@@ -178,9 +178,9 @@ def realtime(
     ] = "fail",
 ) -> None:
     """Run a controller at a fixed rate against hardware, behind the safety supervisor."""
+    from servogantry.cli.supervisor_limits import supervisor_limits
     from servogantry.controllers import controller_class
     from servogantry.realtime.hardware import HardwareError, UdpHardware, connect_udp, parse_hw_url
-    from servogantry.realtime.hold_budget import run_hold_budget
     from servogantry.realtime.lockstep_hw import LockstepUdpHardware
     from servogantry.realtime.loop import (
         MAX_RATE,
@@ -272,7 +272,11 @@ def realtime(
             check_loop_work(rate, n, in_memory=False)  # before the simulation and reference
         plan = plan_rate(sc, controller, rate, following_error_max=config.following_error_max,
                          force=force_rate)  # fmt: skip
-        budget = run_hold_budget(sc, controller, rate, config, max_late)
+        # unset limits derived from the simulation, given ones checked, the hold budget
+        checked = supervisor_limits(sc, config, controller, rate, max_late, ("x",))
+        config, budget = checked.config, checked.budget
+        for warning in checked.check.warnings:
+            typer.echo(f"warning: {warning}", err=True)
         compiled = compile_for(sc, controller, T)
         supervisor = Supervisor(config, T, sc.axis)
         chain = CommandChain(sc.command_filters, T, compiled, supervisor.u_max)  # checked here
@@ -283,6 +287,7 @@ def realtime(
             "scenario": sc.name, "controller": controller, "rate": rate, "duration": n * T,
             "design_rate": plan.design_rate, "rate_plan": plan.record(),
             "hw": hw, "supervisor": config.model_dump(mode="json"),
+            "supervisor_check": checked.check.record(),
             **({"command_filters": chain.record()} if len(chain) else {}),
             "version": package_version(),
         }  # fmt: skip
