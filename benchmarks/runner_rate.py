@@ -1,6 +1,7 @@
 """The highest rate the C runner holds, beside the bare platform's (``servogantry rt-check``).
 
-For one controller and scenario (single axis; ``--axis`` of a gantry scenario), the
+For one controller and scenario (a gantry scenario such as ``circle``: both axes in one
+runner and one two-axis stage, or one axis with ``--axis x|y``), the
 generated C runner (``codegen --runner``, one build per rate) runs short runs against the
 C virtual stage (``virtual-hw --backend c`` at the same rate) on 127.0.0.1, the rate
 stepped up by ``--factor`` from ``--start`` until a rate is not held, then bisected
@@ -22,7 +23,7 @@ The supervisor limits are widened (following error 1 cm, stale sensor 0.5 s, no 
 limit) and the runner's hold budget is off (``--max-late 3600 --force-platform
 --platform-check 0``): a timing benchmark must not stop on a trip.
 
-    python benchmarks/runner_rate.py [--controller pid] [--scenario sine] [--axis x]
+    python benchmarks/runner_rate.py [--controller pid] [--scenario sine|circle] [--axis x|y]
         [--duration 2] [--start 1000] [--factor 2] [--max-rate 100000] [--bisect 3] [--repeats 2]
         [--sync hardware|clock] [--priority 0] [--cpu N]
 """
@@ -75,7 +76,8 @@ def start_stage(rate: float, scenario: Path, axis: str, priority: int) -> tuple:
     chrt = ["chrt", "-f", str(priority)] if priority > 0 else []
     hw = subprocess.Popen(
         [*chrt, *CLI, "virtual-hw", "--port", "0", "--host", "127.0.0.1", "--rate", repr(rate),
-         "--scenario", str(scenario), "--axis", axis, "--backend", "c", "--exit-on-bye"],
+         "--scenario", str(scenario), *(["--axis", axis] if axis else []), "--backend", "c",
+         "--exit-on-bye"],
         stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
     )  # fmt: skip
     for line in hw.stdout:
@@ -208,7 +210,11 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--controller", default="pid")
     parser.add_argument("--scenario", default="sine", help="built-in name or FILE.yaml")
-    parser.add_argument("--axis", default="x", help="the axis of a gantry scenario: x or y")
+    parser.add_argument(
+        "--axis",
+        default=None,
+        help="one axis of a gantry scenario: x or y (default: both, one runner)",
+    )
     parser.add_argument("--duration", type=float, default=2.0, help="seconds per run")
     parser.add_argument("--start", type=float, default=1000.0, help="first rate [Hz]")
     parser.add_argument("--factor", type=float, default=2.0, help="rate step while held")

@@ -176,6 +176,8 @@ class _HeldLoop:
             t = k * T
             stage.advance(t)
             row = self.ref[k]
+            if not math.isfinite(stage.x[0]):  # diverged: beyond any bound
+                return math.inf
             worst = max(worst, abs(stage.x[0] - row[0]))
             if k < stale_until:  # the frozen sample, the controller not stepped
                 u = supervisor_step(sp, ss, t, self.m[0], self.m[1], row[0], self.uc, math.nan)
