@@ -11,6 +11,7 @@ import numpy as np
 import pandas as pd
 
 from servogantry.codegen.runner import REPLAY_OUTPUT_COLUMNS
+from servogantry.controllers.velocity import bridge_gap, gap_periods
 from servogantry.realtime.loop.runner import control_sample
 from servogantry.realtime.supervisor import initial_state, supervisor_step, supervisor_trip
 
@@ -31,7 +32,8 @@ def loopback_url(host: str, port: int) -> str:
 def python_replay(code, frame: pd.DataFrame) -> pd.DataFrame:
     """What ``RealtimeLoop`` computes on these inputs: ``control_sample`` per row; a row whose
     ``fresh`` is 0 (a stale period, ``--stale hold``) steps the supervisor alone with the
-    controller's held output, as the loop does."""
+    controller's held output, and the first fresh row after a gap in sample time has the
+    velocity estimator span it, as the loop does."""
     c = code.controller.compiled
     rt = c.runtime()
     sp = code.supervisor_params.copy()
@@ -42,6 +44,8 @@ def python_replay(code, frame: pd.DataFrame) -> pd.DataFrame:
     req = frame["trip_request"] if "trip_request" in frame else np.zeros(len(frame))
     req_t = frame["trip_request_time"] if "trip_request_time" in frame else frame["time"]
     fresh = frame["fresh"].to_numpy() if "fresh" in frame else np.ones(len(frame))
+    T = 1.0 / code.rate
+    last_ty = -math.inf  # the last fresh row's sample time [s]
     for i, r in enumerate(frame.itertuples(index=False)):
         if req[i] > 0:
             supervisor_trip(sp, ss, int(req[i]), float(req_t[i]))
@@ -51,6 +55,10 @@ def python_replay(code, frame: pd.DataFrame) -> pd.DataFrame:
             tripped = ss[0] != 0.0
             rows.append((out[0], out[1], u, ss[0], ss[1], ss[2] if tripped else math.nan, ss[11]))
             continue
+        if r.sample_time - last_ty > 1.5 * T:  # after a gap: the estimator spans it
+            bridge_gap(c.velocity_params, rt.velocity_state, r.position,
+                       gap_periods(r.sample_time, last_ty, T))  # fmt: skip
+        last_ty = r.sample_time
         ref = np.array([r.reference, r.reference_velocity, r.reference_acceleration])
         u = control_sample(c.kind, c.params, rt.state, c.velocity_params, rt.velocity_state,
                            rt.signals, sp, ss, r.position, 0.0, ref, r.time, r.sample_time,

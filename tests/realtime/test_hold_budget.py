@@ -35,7 +35,8 @@ UNREACHED = SupervisorConfig(position_min=-1.0, position_max=1.0, following_erro
 
 def hand_error(sc, start: int, k: int) -> float:
     """Largest |true position - reference| over samples ``start .. start + k + REC`` of
-    the PID at 1 kHz whose samples ``start .. start + k - 1`` are stale (not stepped)."""
+    the PID at 1 kHz whose samples ``start .. start + k - 1`` are stale (not stepped); the
+    first fresh sample after them has its velocity difference span the gap, as the loop's."""
     stage = VirtualStage(sc, step=T)
     rt = compile_for(sc, "pid", T).runtime()
     n = int(round(sc.duration / T))
@@ -48,7 +49,11 @@ def hand_error(sc, start: int, k: int) -> float:
         if j >= start:
             worst = max(worst, abs(stage.x[0] - ref[j, 0]))
         if not start <= j < start + k:
-            uc = rt.step(stage.measure(), j * T, ref[j])
+            y = stage.measure()
+            if k and j == start + k:  # after the hold: the difference spans its k + 1 periods
+                vs = rt.velocity_state
+                vs[0] = y - (y - vs[0]) / (k + 1)
+            uc = rt.step(y, j * T, ref[j])
         u = float(np.clip(np.clip(uc, -u_max, u_max), u_prev - du, u_prev + du))
         stage.apply(u)
         u_prev = u

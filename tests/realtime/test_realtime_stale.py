@@ -51,15 +51,22 @@ def _lossy(start: int, stop: int) -> SimulatedHardware:
 
 
 def _replay_fresh(log) -> np.ndarray:
-    """The controller's output replayed on the fresh rows only, by a runtime of its own."""
+    """The controller's output replayed on the fresh rows only, by a runtime of its own; the
+    first fresh row after a gap has its velocity difference span the gap's periods (written
+    out: the low-pass estimator's last position moved along the difference)."""
     rt = compile_for(SC, "pid", T).runtime()
     ref = SC.trajectory.sample(np.arange(int(log["tick"].max()) + 1) * T)
     out = np.full(len(log), np.nan)
+    last = None
     for i, (fresh, y, tick) in enumerate(
         zip(log["fresh"], log["position"], log["tick"], strict=True)
     ):
         if fresh:
+            if last is not None and tick - last > 1:
+                vs = rt.velocity_state
+                vs[0] = y - (y - vs[0]) / (tick - last)
             out[i] = rt.step(y, tick * T, ref[tick])
+            last = tick
     return out
 
 

@@ -73,6 +73,26 @@ class VelocityEstimator(Params):
         return np.array([_METHODS[self.method], a, Ts, self.lipschitz], dtype=np.float64)
 
 
+def bridge_gap(vp, vs, y: float, periods: float) -> None:
+    """Before the step on a sample that comes ``periods`` > 1 control periods after the last
+    one (a stall of a deployed loop: stale periods, a late stream): move the low-pass
+    estimator's last position ``y_prev`` so that its backward difference spans the gap,
+    ``vraw = (y - y_prev) / (periods Ts)``, instead of taking the motion of the whole gap
+    for one period's (a velocity spike the law would answer with a kick). The Levant and
+    ideal estimators, and an estimator not started yet, are left alone. The C runner does
+    the same (``sg_runner.c``, ``bridge_gap``)."""
+    if int(vp[0]) == LOWPASS and vs[2] != 0.0 and periods > 1.0 and math.isfinite(y):
+        vs[0] = y - (y - vs[0]) / periods
+
+
+def gap_periods(t_sample: float, t_last: float, Ts: float) -> float:
+    """Control periods ``Ts`` [s] between a sample time ``t_sample`` [s] and the last fresh one
+    ``t_last`` [s], rounded (1 without a last one)."""
+    if not (math.isfinite(t_last) and math.isfinite(t_sample)):
+        return 1.0
+    return float(max(1.0, math.floor((t_sample - t_last) / Ts + 0.5)))
+
+
 @nb.njit(**INLINE)
 def estimate_velocity(vp, vs, y, v_true):
     """One sample of the velocity estimator [m/s]; updates state ``vs`` in place."""

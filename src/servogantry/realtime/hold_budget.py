@@ -35,6 +35,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from servogantry.controllers.base import CUSTOM_KIND, ControlContext
+from servogantry.controllers.velocity import bridge_gap, gap_periods
 from servogantry.models.base import ParameterError
 from servogantry.realtime.loop.kernels import CommandChain, control_sample, filtered_control_sample
 from servogantry.realtime.simulate import compile_for
@@ -183,6 +184,9 @@ class _HeldLoop:
                 u = supervisor_step(sp, ss, t, self.m[0], self.m[1], row[0], self.uc, math.nan)
             else:
                 y = stage.measure()
+                if t - self.m[1] > 1.5 * T:  # after the hold, as the deployed loop does
+                    bridge_gap(c.velocity_params, rt.velocity_state, y,
+                               gap_periods(t, self.m[1], T))  # fmt: skip
                 self.m = (y, t)
                 if c.kind == CUSTOM_KIND:
                     self.uc = ch.custom_step(rt, y, t, row) if len(ch) else rt.step(y, t, row)

@@ -23,6 +23,9 @@ controller is not stepped (never fed an old sample as new); the supervisor
 is, with the last controller output (its watchdog and a trip's ramp to the
 safe state go on), and its command is re-sent: while healthy the last
 command. Stale periods are counted (``stale_samples``, the log's ``fresh``).
+The first fresh sample after a gap (its sample time more than one period after
+the last fresh one's) has the velocity estimator span the gap
+(:func:`~servogantry.controllers.velocity.bridge_gap`), not one period.
 
 Timing: with ``sync="hardware"`` the period a sample belongs to comes from
 its sample time (:class:`~servogantry.realtime.loop.overrun.SampleSync`; a
@@ -61,6 +64,7 @@ from pathlib import Path
 import numpy as np
 
 from servogantry.controllers.base import CUSTOM_KIND, CompiledController, ControllerRuntime
+from servogantry.controllers.velocity import bridge_gap, gap_periods
 from servogantry.models.base import ParameterError
 from servogantry.realtime.hardware import HardwareInterface
 from servogantry.realtime.loop.kernels import (
@@ -362,6 +366,8 @@ class RealtimeLoop:
                     self.overrun = overrun_message(held, T, self.max_late, stale_run)
                 elif self._stop_requested:
                     sup.request_stop(t)
+            if fresh and ty - last_ty > 1.5 * T:  # after a gap: its velocity not one period's
+                bridge_gap(vp, vs, y, gap_periods(ty, last_ty, T))
             if not fresh:  # stale: the controller is not stepped, the last command held
                 stale_n += 1
                 stale_run += 1

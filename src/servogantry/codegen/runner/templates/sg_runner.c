@@ -838,6 +838,26 @@ static void axis_control(loop_state *L, axis_sample *S, double t, double t_y)
     S->e = S->y - S->yd;
 }
 
+/* Before the step on a sample `periods` > 1 control periods after the last fresh one (a stall):
+ * the low-pass estimator's last position moved so that its backward difference spans the gap,
+ * not one period (servogantry.controllers.velocity.bridge_gap). */
+static void bridge_gap(loop_state *L, double y, double periods)
+{
+    if (L->cp.velocity.method == 0.0 && L->cs.velocity.started != 0.0 && periods > 1.0 &&
+        isfinite(y))
+        L->cs.velocity.y_prev = y - (y - L->cs.velocity.y_prev) / periods;
+}
+
+/* Control periods between the sample time t_y [s] and the last fresh one t_last [s], rounded
+ * (1 without a last one; servogantry.controllers.velocity.gap_periods). */
+static double gap_periods(double t_y, double t_last, double T)
+{
+    double k;
+    if (!isfinite(t_y) || !isfinite(t_last)) return 1.0;
+    k = floor((t_y - t_last) / T + 0.5);
+    return k > 1.0 ? k : 1.0;
+}
+
 /* Latch a trip on every axis (the first latch of each counts). */
 static void trip_all(loop_state *L, int reason, double t)
 {
@@ -979,6 +999,7 @@ static int replay(const options *o)
     size_t i, m;
     int c_t, c_y, c_ty, c_yd, c_v, c_a, c_app, c_req, c_req_t, c_fresh;
     double held[2]; /* controller_command, velocity_estimate of the last step */
+    double last_ty = -INFINITY, T = 1.0 / SG_RATE; /* the last fresh row's sample time [s] */
     const char *what = "--replay";
     if (SG_N_AXES > 1)
         usage_error("--replay: a single-axis runner's mode (this one drives %s axes)%s", "2",
@@ -1012,6 +1033,9 @@ static int replay(const options *o)
             v = held[1];
             u = sgsup_step(&L.sp, &L.ss, r[c_t], r[c_y], r[c_ty], r[c_yd], uc, r[c_app]);
         } else {
+            if (r[c_ty] - last_ty > 1.5 * T) /* after a gap, as the loop does */
+                bridge_gap(&L, r[c_y], gap_periods(r[c_ty], last_ty, T));
+            last_ty = r[c_ty];
             u = control_sample(&L, r[c_y], r[c_yd], r[c_v], r[c_a], r[c_t], r[c_ty], r[c_app],
                                &uc, &v);
             held[0] = uc;
@@ -1460,6 +1484,9 @@ int main(int argc, char **argv)
             fresh = 0;
             tm.stale++;
         }
+        if (fresh && ty - last_ty > 1.5 * T) /* after a gap: its velocity not one period's */
+            for (a = 0; a < SG_N_AXES; a++)
+                bridge_gap(&L[a], m->position[a], gap_periods(ty, last_ty, T));
         if (fresh) last_ty = ty;
         for (a = 0; a < SG_N_AXES; a++) {
             const double *r = ref.data + tick * ref.columns;
