@@ -171,7 +171,7 @@ def highest(measure, args) -> tuple[dict | None, list[dict]]:
     def at(rate: float) -> dict:
         best_of = None  # the best of --repeats runs: the machine is shared
         for _ in range(args.repeats):
-            r = measure(round(rate, 1))
+            r = measure(float(round(rate)))  # whole Hz: a whole number of periods per scenario
             print(json.dumps(r), flush=True)
             tried.append(r)
             if best_of is None or r["deadlines_met"] > best_of["deadlines_met"]:
