@@ -227,7 +227,7 @@ def test_a_pause_of_the_stream_beyond_the_budget_trips_overrun(built, peer, tmp_
     message = s["trip_message"]
     # the numbers: the hold reached beyond the budget, the budget, the pre-check's figures
     held = float(re.search(r"the command held (\d+) us", message).group(1)) * 1e-6
-    assert held > T + max_late
+    assert held >= T + max_late - 0.5e-6  # the message gives whole microseconds
     assert f"beyond one period {T * 1e6:.0f} us + --max-late {max_late * 1e6:.0f} us" in message
     assert "the pre-check at 1000 Hz over 0.05 s measured wake-up latency p50" in message
     assert s["longest_hold"] >= held - 1e-6

@@ -165,7 +165,7 @@ def test_delayed_samples_beyond_a_tiny_budget_trip_overrun_with_the_numbers(
     assert summary["trip_reason"] == "OVERRUN", summary["trip_message"]
     message = summary["trip_message"]
     held = float(re.search(r"held ([0-9.]+) ms", message).group(1))
-    assert held > 6.0  # beyond one period plus 5 ms
+    assert held >= 6.0 - 0.5e-3  # beyond one period plus 5 ms (the message: whole µs)
     assert "1.000 + 5.000 ms" in message and summary["max_late"] == 0.005
     # the fault's packets, or (a loaded machine) a stage or a loop held up before it: named
     assert ("caused by the hardware's sample stream" in message
