@@ -62,7 +62,7 @@ def supervisor_limits(sc, config, controller: str, rate: float, max_late: float 
     derived = {k: v for k, v in first.derived.items()
                if v is not None and k != "u_max" and k not in first.given}  # fmt: skip
     config = config.model_copy(update=derived)
-    check = check_supervisor_limits(sc, controller, rate, config)
+    check = check_supervisor_limits(sc, controller, rate, config, peaks=first.peaks)
     budgets = [run_hold_budget(sc, controller, rate, config, max_late, axis=a) for a in axes]
     budget = min(budgets, key=lambda b: b["max_late"])
     check = replace(check, given=first.given, hold=budget)

@@ -132,7 +132,7 @@ def _fields(limits) -> tuple[dict, dict, tuple[str, ...]]:
 
 
 def check_supervisor_limits(scenario, controller: str, rate: float, limits, *,
-                            hold=None) -> LimitCheck:  # fmt: skip
+                            hold=None, peaks: dict | None = None) -> LimitCheck:  # fmt: skip
     """Compare the supervisor's ``limits`` with ``controller``'s simulation on ``scenario``
     at ``rate`` (module docstring).
 
@@ -148,12 +148,16 @@ def check_supervisor_limits(scenario, controller: str, rate: float, limits, *,
         The supervisor's configuration (its explicitly set fields count as given).
     hold : HoldBudget, optional
         The controller's tolerated hold (``realtime.hold_budget.tolerated_hold``), recorded.
+    peaks : dict, optional
+        The simulated peaks of an earlier check at the same rate (``LimitCheck.peaks``):
+        other limits compared without simulating again.
     """
     if not (isinstance(rate, int | float) and math.isfinite(rate) and 0 < rate <= 1e5):
         raise ParameterError(f"check_supervisor_limits: rate = {rate!r}: must be in (0, 1e5] Hz")
     values, floors, given = _fields(limits)
     T = 1.0 / float(rate)
-    peaks = _simulate(scenario, controller, T)
+    if peaks is None:
+        peaks = _simulate(scenario, controller, T)
     top = {k: max(p[k] for p in peaks.values()) for k in _LIMITS}
     top["position_min"] = min(p["position_min"] for p in peaks.values())
     derived = {}
