@@ -200,8 +200,11 @@ def test_end_to_end_10s_at_1khz_tracks_and_logs_every_sample(virtual_hw, e2e_sce
     if not _stalled(summary):  # the tracking bound holds for a loop that kept its deadlines
         assert np.sqrt(np.mean(err**2)) < 2.5e-5
         assert np.max(np.abs(err)) < 1e-4
-    # the same float64 errors, through Parquet (exact) and JSON (17 digits)
-    assert summary["max_error"] == pytest.approx(np.max(np.abs(err)), rel=1e-12)
+    # the same float64 errors, through Parquet (exact) and JSON (17 digits); the summary's
+    # tracking figures are those of the fresh samples (a stale row's error is its held
+    # sample against a later reference)
+    fresh = log["fresh"].to_numpy() != 0
+    assert summary["max_error"] == pytest.approx(np.max(np.abs(err[fresh])), rel=1e-12)
     assert (log["tripped"] == 0).all()
     assert summary["hardware"]["packets_received"] > RATE * DURATION  # 2 kHz position stream
     assert hw.finish(timeout=30) == 0  # the virtual hardware exits on the loop's BYE
